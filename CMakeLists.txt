@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.22)
+project(shadeval VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SHADEVAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SHADEVAL_WERROR "Treat warnings as errors" ON)
+option(SHADEVAL_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SHADEVAL_BUILD_BENCH "Build the Google Benchmark targets" ON)
+
+# Warnings apply to our own targets only (third-party headers come in as SYSTEM).
+add_library(shadeval_warnings INTERFACE)
+# -ffp-contract=off: no FMA contraction, so results do not depend on the compiler's choice.
+target_compile_options(shadeval_warnings INTERFACE -ffp-contract=off -Wall -Wextra -Wpedantic -Wshadow
+                       -Wconversion -Wno-sign-conversion)
+if(SHADEVAL_WERROR)
+  target_compile_options(shadeval_warnings INTERFACE -Werror)
+endif()
+if(SHADEVAL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(OpenImageIO CONFIG REQUIRED)
+# Debian's OpenImageIO config names /usr/include/opencv4 even when OpenCV is not installed;
+# keep only the include folders that exist, so the build does not need OpenCV.
+foreach(_target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)
+  get_target_property(_dirs ${_target} INTERFACE_INCLUDE_DIRECTORIES)
+  if(_dirs)
+    set(_kept "")
+    foreach(_d IN LISTS _dirs)
+      if(EXISTS "${_d}")
+        list(APPEND _kept "${_d}")
+      endif()
+    endforeach()
+    set_target_properties(${_target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_kept}")
+  endif()
+endforeach()
+find_package(glm CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(TBB CONFIG REQUIRED)
+find_package(tinyobjloader CONFIG REQUIRED)
+find_package(fmt CONFIG REQUIRED)
+
+add_subdirectory(reference)
+
+if(SHADEVAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SHADEVAL_BUILD_BENCH)
+  find_package(benchmark CONFIG REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,15 @@
+add_library(shadeval_reference STATIC
+  loader.cpp
+  obj.cpp
+  bvh.cpp
+  plan.cpp
+  render.cpp
+  image_io.cpp)
+target_include_directories(shadeval_reference PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shadeval_reference
+  PUBLIC glm::glm nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO fmt::fmt
+  PRIVATE TBB::tbb tinyobjloader::tinyobjloader_double shadeval_warnings)
+target_compile_definitions(shadeval_reference PUBLIC GLM_FORCE_XYZW_ONLY)
+
+add_executable(shadeval main.cpp cli_render.cpp)
+target_link_libraries(shadeval PRIVATE shadeval_reference CLI11::CLI11 TBB::tbb shadeval_warnings)

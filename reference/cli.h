@@ -1,0 +1,15 @@
+// Sub-commands of the shadeval binary. Each registers its options on the app and returns
+// the function that runs it (after parsing), giving an exit code from exit_codes.h.
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace shadeval {
+
+using Command = std::function<int()>;
+
+Command add_render_command(CLI::App& app);
+
+}  // namespace shadeval

@@ -1,0 +1,162 @@
+// `shadeval render SCENE -o OUT.exr`: the reference image of a scene, plus its aux channels.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <mutex>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include "reference/cli.h"
+#include "reference/exit_codes.h"
+#include "reference/image_io.h"
+#include "reference/loader.h"
+#include "reference/plan.h"
+#include "reference/render.h"
+
+namespace shadeval {
+
+namespace {
+
+struct RenderArgs {
+    std::string scene;
+    std::string out;
+    std::string renderer = "reference";
+    std::string precision = "double";
+    int spp = 0;
+    int threads = 0;
+    std::string png;
+    bool explain = false;
+    bool adaptive = false;
+    double adaptive_threshold = 1.0 / 256.0;
+};
+
+// Progress on stderr when it is a terminal: a percentage, redrawn at most every 1 %.
+class Progress {
+public:
+    explicit Progress(bool enabled) : enabled_(enabled) {}
+    void operator()(int done, int total) {
+        if (!enabled_) return;
+        const int pct = int(100LL * done / total);
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (pct == last_) return;
+        last_ = pct;
+        std::fprintf(stderr, "\rrendering %3d%%", pct);
+        if (done == total) std::fprintf(stderr, "\r              \r");
+        std::fflush(stderr);
+    }
+
+private:
+    bool enabled_;
+    int last_ = -1;
+    std::mutex mutex_;
+};
+
+int run_render(const RenderArgs& a) {
+    if (a.renderer != "reference") {
+        std::fprintf(stderr,
+                     "shadeval render: the %s renderer is not available in this build yet\n",
+                     a.renderer.c_str());
+        return kExitRendererFailed;
+    }
+    if (a.out.empty() && !a.explain) {
+        std::fprintf(stderr, "shadeval render: -o OUT.exr is required\n");
+        return kExitUsageOrInput;
+    }
+    LoadResult loaded = load_scene_file(a.scene);
+    if (!loaded) {
+        std::fprintf(stderr, "%s\n", loaded.error.c_str());
+        return kExitUsageOrInput;
+    }
+    const Scene& scene = *loaded.scene;
+
+    RenderOptions opt;
+    opt.precision = a.precision == "float" ? Precision::Float : Precision::Double;
+    opt.threads = a.threads;
+    opt.adaptive = a.adaptive;
+    opt.adaptive_threshold = a.adaptive_threshold;
+    if (a.spp > 0) {
+        const int k = int(std::lround(std::sqrt(double(a.spp))));
+        if (k * k != a.spp || k > kMaxGridK) {
+            std::fprintf(stderr,
+                         "shadeval render: --spp must be a square number k*k with k <= %d, got "
+                         "%d\n",
+                         kMaxGridK, a.spp);
+            return kExitUsageOrInput;
+        }
+        opt.grid_k = k;
+    } else if (a.adaptive) {
+        opt.grid_k = std::max(scene.image.k, 4);  // adaptive needs a grid to refine into
+    }
+
+    if (a.explain) {
+        std::fputs(make_plan(scene).explain(scene).c_str(), stdout);
+        const int k = opt.grid_k.value_or(scene.image.k);
+        std::fprintf(stdout, "  sampling: %d x %d grid per pixel%s; precision %s\n", k, k,
+                     a.adaptive ? " where needed (adaptive), else the centre" : "",
+                     a.precision.c_str());
+        if (a.out.empty()) return kExitOk;
+    }
+
+    auto progress = std::make_shared<Progress>(::isatty(2) == 1);
+    opt.progress = [progress](int done, int total) { (*progress)(done, total); };
+    const auto start = std::chrono::steady_clock::now();
+    const RenderResult image = render(scene, opt);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+    WriteRequest req;
+    req.exr = a.out;
+    req.png_preview = a.png;
+    if (auto err = write_render(image, req); !err.empty()) {
+        std::fprintf(stderr, "shadeval render: %s\n", err.c_str());
+        return kExitUsageOrInput;
+    }
+    std::fprintf(stdout, "%s: %dx%d, %s, %.3f s, %llu primary + %llu shadow rays -> %s\n",
+                 scene.name.c_str(), image.width, image.height, a.precision.c_str(), seconds,
+                 (unsigned long long)image.stats.primary_rays,
+                 (unsigned long long)image.stats.shadow_rays, a.out.c_str());
+    return kExitOk;
+}
+
+}  // namespace
+
+Command add_render_command(CLI::App& app) {
+    auto args = std::make_shared<RenderArgs>();
+    CLI::App* cmd = app.add_subcommand("render", "Render a scene to OUT.exr (R, G, B float32, "
+                                                 "linear) and OUT.aux.exr (edge-mask data)");
+    cmd->add_option("scene", args->scene, "Scene file (shadeval-scene/1 JSON)")->required();
+    cmd->add_option("-o,--output", args->out, "Output EXR path (OUT.aux.exr is written beside it)")
+        ->check([](const std::string& s) {
+            return s.size() > 4 && s.substr(s.size() - 4) == ".exr" ? std::string()
+                                                                    : "must end in .exr";
+        });
+    cmd->add_option("--renderer", args->renderer, "Which renderer")
+        ->check(CLI::IsMember({"reference", "povray", "blender", "blender-physical"}))
+        ->capture_default_str();
+    cmd->add_option("--precision", args->precision, "Arithmetic of the reference renderer")
+        ->check(CLI::IsMember({"double", "float"}))
+        ->capture_default_str();
+    cmd->add_option("--spp", args->spp,
+                    "Samples per pixel, a square k*k (overrides image.samples_per_pixel)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    cmd->add_option("--png", args->png, "Also write an sRGB PNG preview here");
+    cmd->add_flag("--explain", args->explain,
+                  "Print the render plan (what this scene skips, and why); renders too if -o "
+                  "is given");
+    cmd->add_flag("--adaptive", args->adaptive,
+                  "Adaptive supersampling: the k x k grid (--spp, default 16) only where a "
+                  "pixel's 3x3 neighbourhood differs in object, triangle or shadows, or spreads "
+                  "by more than --adaptive-threshold; elsewhere the pixel centre");
+    cmd->add_option("--adaptive-threshold", args->adaptive_threshold,
+                    "Value spread that triggers refinement in --adaptive")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    return [args] { return run_render(*args); };
+}
+
+}  // namespace shadeval

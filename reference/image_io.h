@@ -1,0 +1,36 @@
+// Writing what the renderer produced: OUT.exr (R, G, B float32, linear), OUT.aux.exr
+// (id, face, shadow0..., mixed as UINT) and an optional sRGB PNG preview. Every file is
+// written to a temporary name in the same folder and renamed, so an interrupted run never
+// leaves a truncated file behind.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "reference/render.h"
+
+namespace shadeval {
+
+// "OUT.exr" -> "OUT.aux.exr".
+std::filesystem::path aux_path_for(const std::filesystem::path& exr);
+
+struct WriteRequest {
+    std::filesystem::path exr;          // required
+    bool aux = true;                    // OUT.aux.exr beside it
+    std::filesystem::path png_preview;  // empty: none
+};
+
+// Returns an empty string on success, else a message naming the file. On failure nothing
+// is left at any requested path.
+std::string write_render(const RenderResult& image, const WriteRequest& request);
+
+// Float RGB image I/O for tools and tests (first three channels; error message on failure).
+struct RgbImage {
+    int width = 0, height = 0;
+    std::vector<float> rgb;
+};
+std::string read_rgb(const std::filesystem::path& path, RgbImage& out);
+std::string write_rgb_exr(const std::filesystem::path& path, const RgbImage& image);
+
+}  // namespace shadeval

@@ -1,0 +1,38 @@
+// shadeval: one binary, one sub-command per job. Results go to stdout, diagnostics to
+// stderr; exit codes are documented in reference/exit_codes.h and the README.
+#include <cstdio>
+#include <exception>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "reference/cli.h"
+#include "reference/exit_codes.h"
+
+int main(int argc, char** argv) {
+    CLI::App app{
+        "shadeval: cross-validation of Phong/Blinn local illumination between a reference "
+        "renderer, POV-Ray and Blender.\nExit codes: 0 ok, 1 comparison failed, 2 usage or "
+        "input error, 3 external renderer missing or failed."};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", "shadeval 0.1.0");
+
+    std::vector<std::pair<CLI::App*, shadeval::Command>> commands;
+    shadeval::Command render = shadeval::add_render_command(app);
+    commands.emplace_back(app.get_subcommand("render"), render);
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int rc = app.exit(e);  // prints help (rc 0) or the error (rc != 0)
+        return rc == 0 ? shadeval::kExitOk : shadeval::kExitUsageOrInput;
+    }
+    try {
+        for (auto& [sub, run] : commands)
+            if (sub->parsed()) return run();
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "shadeval: internal error: %s\n", e.what());
+        return shadeval::kExitUsageOrInput;
+    }
+    return shadeval::kExitUsageOrInput;
+}

@@ -1,0 +1,535 @@
+#include "reference/render.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glm/geometric.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "reference/bvh.h"
+#include "reference/geometry.h"
+#include "reference/shading.h"
+
+namespace shadeval {
+
+CameraRays::CameraRays(const Scene& scene)
+    : eye_(scene.camera.position),
+      f_(scene.camera.forward()),
+      r_(scene.camera.right()),
+      u_(scene.camera.true_up()),
+      width_(scene.image.width),
+      height_(scene.image.height),
+      aspect_(scene.image.aspect()),
+      tan_half_(std::tan(scene.camera.fov_y * (3.14159265358979323846 / 360.0))),
+      half_height_(scene.camera.height / 2.0),
+      perspective_(scene.camera.type == CameraType::Perspective) {}
+
+CameraRay CameraRays::eye_relative(double x, double y) const {
+    const double xs = (2.0 * x / width_ - 1.0) * aspect_;
+    const double ys = 1.0 - 2.0 * y / height_;
+    if (perspective_) return {dvec3(0.0), glm::normalize(xs * tan_half_ * r_ + ys * tan_half_ * u_ + f_)};
+    return {half_height_ * (xs * r_ + ys * u_), f_};
+}
+
+CameraRay CameraRays::world(double x, double y) const {
+    CameraRay r = eye_relative(x, y);
+    r.origin += eye_;
+    return r;
+}
+
+dvec3 Camera::forward() const { return glm::normalize(look_at - position); }
+dvec3 Camera::right() const { return glm::normalize(glm::cross(forward(), up)); }
+dvec3 Camera::true_up() const { return glm::cross(right(), forward()); }
+
+namespace {
+
+enum class HitKind : uint8_t { None, Sphere, Plane, Box, Triangle };
+
+template <typename T>
+struct Hit {
+    T t = std::numeric_limits<T>::infinity();
+    uint32_t object = kNoObject;
+    HitKind kind = HitKind::None;
+    uint32_t prim = 0;  // index into the per-kind array (BVH order for triangles)
+    T b1 = 0, b2 = 0;   // triangle barycentrics
+    int axis = 0;       // box face axis
+};
+
+// The scene, eye-relative, in precision T: built once, then read by every thread.
+template <typename T>
+struct Prepared {
+    using V = vec3t<T>;
+    struct SphereP {
+        V center;
+        T radius;
+        uint32_t object;
+    };
+    struct PlaneP {
+        V point, normal;
+        uint32_t object;
+    };
+    struct BoxP {
+        V lo, hi;
+        uint32_t object;
+    };
+    struct LightP {
+        bool directional;
+        V to_light;  // directional: L = -direction
+        V position;  // point
+        V radiance;
+        bool inverse_square;
+        bool shadows;        // occlusion matters (for the image and the aux bits)
+        bool trace;          // shadow rays are traced
+        bool constant_half;  // Blinn H precomputed
+        V half;
+    };
+    struct MaterialP {
+        V color, ambient_term;  // C and ka * C * Ia
+        T kd, ks, shininess, ior;
+        SpecularModel specular;
+        FresnelModel fresnel;
+        bool do_specular, do_fresnel;
+    };
+    struct MeshP {
+        bool smooth = false;
+        std::vector<V> normals;
+        const std::vector<std::array<uint32_t, 3>>* normal_indices = nullptr;
+    };
+
+    std::vector<SphereP> spheres;
+    std::vector<PlaneP> planes;
+    std::vector<BoxP> boxes;
+    std::vector<LightP> lights;
+    std::vector<MaterialP> materials;
+    std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
+    std::vector<int> object_material;
+    Bvh<T> bvh;
+    int shadow_channels = 1;
+    bool orthographic = false;
+    V view_dir;  // orthographic: V = -f
+
+    Prepared(const Scene& scene, const RenderPlan& plan) {
+        const dvec3 eye = scene.camera.position;
+        auto rel = [&](const dvec3& p) { return V(p - eye); };
+        orthographic = scene.camera.type == CameraType::Orthographic;
+        view_dir = V(-scene.camera.forward());
+        shadow_channels = std::max<int>(1, int((scene.lights.size() + 31) / 32));
+
+        std::vector<BvhTriangle<double>> triangles;
+        meshes.resize(scene.objects.size());
+        for (uint32_t i = 0; i < scene.objects.size(); ++i) {
+            const Object& o = scene.objects[i];
+            object_material.push_back(o.material);
+            if (const auto* s = std::get_if<Sphere>(&o.shape)) {
+                spheres.push_back({rel(s->center), T(s->radius), i});
+            } else if (const auto* p = std::get_if<Plane>(&o.shape)) {
+                planes.push_back({rel(p->point), V(p->normal), i});
+            } else if (const auto* b = std::get_if<Box>(&o.shape)) {
+                boxes.push_back({rel(b->min), rel(b->max), i});
+            } else if (const auto* m = std::get_if<Mesh>(&o.shape)) {
+                for (uint32_t t = 0; t < m->triangles.size(); ++t) {
+                    const auto& tri = m->triangles[t];
+                    const dvec3 p0 = m->positions[tri[0]], p1 = m->positions[tri[1]],
+                                p2 = m->positions[tri[2]];
+                    // Zero-area triangles are never hit (spec, "Meshes").
+                    if (glm::cross(p1 - p0, p2 - p0) == dvec3(0.0)) continue;
+                    triangles.push_back({p0 - eye, p1 - eye, p2 - eye, i, t});
+                }
+                MeshP& mp = meshes[i];
+                mp.smooth = m->smooth;
+                if (m->smooth) {
+                    for (const auto& n : m->normals) mp.normals.push_back(V(n));
+                    mp.normal_indices = &m->normal_indices;
+                }
+            }
+        }
+        if (plan.build_bvh) bvh = Bvh<T>(triangles);
+
+        for (size_t i = 0; i < scene.lights.size(); ++i) {
+            const Light& l = scene.lights[i];
+            LightP lp{};
+            lp.directional = l.type == LightType::Directional;
+            lp.to_light = V(-l.direction);
+            lp.position = rel(l.position);
+            lp.radiance = V(l.radiance());
+            lp.inverse_square = l.type == LightType::Point && l.falloff == Falloff::InverseSquare;
+            lp.shadows = l.shadows;
+            lp.trace = plan.lights[i].trace_shadows;
+            lp.constant_half = false;
+            if (plan.lights[i].constant_half && lp.directional && orthographic) {
+                const V s = lp.to_light + view_dir;
+                const T len = glm::length(s);
+                if (len > T(0)) {  // else H = N varies per hit: not constant
+                    lp.half = s / len;
+                    lp.constant_half = true;
+                }
+            }
+            lights.push_back(lp);
+        }
+        for (size_t i = 0; i < scene.materials.size(); ++i) {
+            const Material& m = scene.materials[i];
+            MaterialP mp{};
+            mp.color = V(m.color);
+            mp.ambient_term = V(m.ka * m.color * scene.ambient);
+            mp.kd = T(m.kd);
+            mp.ks = T(m.ks);
+            mp.shininess = T(m.shininess);
+            mp.ior = T(m.ior);
+            mp.specular = m.specular;
+            mp.fresnel = m.fresnel;
+            mp.do_specular = plan.materials[i].specular;
+            mp.do_fresnel = plan.materials[i].fresnel;
+            materials.push_back(mp);
+        }
+    }
+
+    static bool better(T t, uint32_t object, const Hit<T>& h) {
+        // Nearest t > 0; on equal t the object listed first wins.
+        return t > T(0) && t < std::numeric_limits<T>::infinity() &&
+               (t < h.t || (t == h.t && object < h.object));
+    }
+
+    Hit<T> closest(const Ray<T>& ray) const {
+        Hit<T> h;
+        {
+            T t_max = std::numeric_limits<T>::infinity(), b1, b2;
+            uint32_t index;
+            if (bvh.closest(ray, t_max, index, b1, b2)) {
+                h.t = t_max;
+                h.object = bvh.triangles()[index].object;
+                h.kind = HitKind::Triangle;
+                h.prim = index;
+                h.b1 = b1;
+                h.b2 = b2;
+            }
+        }
+        for (uint32_t i = 0; i < spheres.size(); ++i) {
+            const auto& s = spheres[i];
+            T t0, t1;
+            if (!sphere_roots(ray, s.center, s.radius, t0, t1)) continue;
+            const T t = t0 > T(0) ? t0 : t1;
+            if (better(t, s.object, h)) h = {t, s.object, HitKind::Sphere, i, 0, 0, 0};
+        }
+        for (uint32_t i = 0; i < planes.size(); ++i) {
+            const auto& p = planes[i];
+            const T denom = glm::dot(ray.dir, p.normal);
+            if (denom == T(0)) continue;
+            const T t = glm::dot(p.point - ray.origin, p.normal) / denom;
+            if (better(t, p.object, h)) h = {t, p.object, HitKind::Plane, i, 0, 0, 0};
+        }
+        for (uint32_t i = 0; i < boxes.size(); ++i) {
+            const auto& b = boxes[i];
+            T tn, tf;
+            int an, af;
+            if (!box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
+            const bool entering = tn > T(0);
+            const T t = entering ? tn : tf;
+            if (better(t, b.object, h))
+                h = {t, b.object, HitKind::Box, i, 0, 0, entering ? an : af};
+        }
+        return h;
+    }
+
+    // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P.
+    bool occluded(const Ray<T>& ray, T t_max, const Hit<T>& at) const {
+        auto counts = [&](T t) { return t > T(0) && t < t_max; };
+        for (const auto& s : spheres) {
+            T t0, t1;
+            if (!sphere_roots(ray, s.center, s.radius, t0, t1)) continue;
+            if (s.object == at.object) {
+                if (counts(far_root_from_zero(t0, t1))) return true;
+            } else if (counts(t0) || counts(t1)) {
+                return true;
+            }
+        }
+        for (const auto& p : planes) {
+            if (p.object == at.object) continue;  // a plane's only crossing is at P
+            const T denom = glm::dot(ray.dir, p.normal);
+            if (denom == T(0)) continue;
+            if (counts(glm::dot(p.point - ray.origin, p.normal) / denom)) return true;
+        }
+        for (const auto& b : boxes) {
+            T tn, tf;
+            int an, af;
+            if (!box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
+            if (b.object == at.object) {
+                if (counts(far_root_from_zero(tn, tf))) return true;
+            } else if (counts(tn) || counts(tf)) {
+                return true;
+            }
+        }
+        const uint32_t skip = at.kind == HitKind::Triangle ? at.prim : UINT32_MAX;
+        return bvh.any(ray, t_max, skip);
+    }
+
+    V facet_normal(uint32_t prim) const {
+        const auto& tri = bvh.triangles()[prim];
+        return glm::normalize(glm::cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
+    }
+
+    V surface_normal(const Hit<T>& h, const V& p) const {
+        switch (h.kind) {
+            case HitKind::Sphere: return glm::normalize(p - spheres[h.prim].center);
+            case HitKind::Plane: return planes[h.prim].normal;
+            case HitKind::Box: {
+                V n(T(0));
+                n[h.axis] = T(1);
+                return n;  // flipped toward the viewer by the caller, giving the face's normal
+            }
+            case HitKind::Triangle: {
+                const auto& tri = bvh.triangles()[h.prim];
+                const MeshP& m = meshes[tri.object];
+                if (!m.smooth) return facet_normal(h.prim);
+                const auto& ni = (*m.normal_indices)[tri.local];
+                const V s = (T(1) - h.b1 - h.b2) * m.normals[ni[0]] + h.b1 * m.normals[ni[1]] +
+                            h.b2 * m.normals[ni[2]];
+                const T len = glm::length(s);
+                return len > T(0) ? s / len : facet_normal(h.prim);
+            }
+            case HitKind::None: break;
+        }
+        return V(T(0));
+    }
+};
+
+// One sample: radiance plus what the edge mask needs.
+struct SampleAux {
+    uint32_t id = kNoObject, face = kNoObject;
+};
+
+template <typename T>
+class Tracer {
+public:
+    using V = vec3t<T>;
+    Tracer(const Scene& scene, const Prepared<T>& prep)
+        : scene_(scene), prep_(prep), camera_(scene) {}
+
+    // Radiance of the sample at pixel coordinates (x, y). `bits` has shadow_channels words.
+    dvec3 sample(double x, double y, SampleAux& aux, uint32_t* bits, uint64_t& shadow_rays) const {
+        std::fill(bits, bits + prep_.shadow_channels, 0u);
+        const CameraRay w = camera_.eye_relative(x, y);
+        const Ray<T> ray{V(w.origin), V(w.dir)};
+        const Hit<T> hit = prep_.closest(ray);
+        aux.id = hit.object;
+        aux.face = kNoObject;
+        if (hit.kind == HitKind::None) return scene_.background;
+        if (hit.kind == HitKind::Triangle && !prep_.meshes[hit.object].smooth)
+            aux.face = prep_.bvh.triangles()[hit.prim].local;
+
+        const V p = ray.origin + hit.t * ray.dir;
+        V n = prep_.surface_normal(hit, p);
+        if (glm::dot(n, ray.dir) > T(0)) n = -n;
+        const V v = prep_.orthographic ? prep_.view_dir : -ray.dir;
+        const auto& mat = prep_.materials[size_t(prep_.object_material[hit.object])];
+
+        V color = mat.ambient_term;
+        for (size_t i = 0; i < prep_.lights.size(); ++i) {
+            const auto& light = prep_.lights[i];
+            V l;
+            T dist = std::numeric_limits<T>::infinity();
+            if (light.directional) {
+                l = light.to_light;
+            } else {
+                const V to = light.position - p;
+                dist = glm::length(to);
+                if (!(dist > T(0))) continue;  // the light sits on the surface: no direction
+                l = to / dist;
+            }
+            const T n_dot_l = glm::dot(n, l);
+            const uint32_t bit = 1u << (i % 32);
+            if (n_dot_l <= T(0)) {  // no light reaches: attached shadow
+                if (light.shadows) bits[i / 32] |= bit;
+                continue;
+            }
+            if (light.trace) {
+                ++shadow_rays;
+                if (prep_.occluded(Ray<T>{p, l}, dist, hit)) {
+                    bits[i / 32] |= bit;
+                    continue;
+                }
+            }
+            V radiance = light.radiance;
+            if (light.inverse_square) radiance = radiance / (dist * dist);
+            V term = (mat.kd * n_dot_l) * mat.color;
+            if (mat.do_specular) {
+                T cosine;
+                if (mat.specular == SpecularModel::Phong) {
+                    cosine = phong_cosine(n, l, v, n_dot_l);
+                } else {
+                    const V h = light.constant_half ? light.half : half_vector(n, l, v);
+                    cosine = glm::dot(n, h);
+                }
+                const T s = specular_lobe(cosine, mat.shininess);
+                const T weight = mat.do_fresnel ? fresnel(mat.fresnel, n_dot_l, mat.ior) : T(1);
+                term += V(mat.ks * weight * s);
+            }
+            color += radiance * term;
+        }
+        return dvec3(color);
+    }
+
+private:
+    const Scene& scene_;
+    const Prepared<T>& prep_;
+    CameraRays camera_;
+};
+
+template <typename T>
+RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
+    const RenderPlan plan = make_plan(scene, opt.skips);
+    const Prepared<T> prep(scene, plan);
+    const Tracer<T> tracer(scene, prep);
+
+    const int w = scene.image.width, h = scene.image.height;
+    const int k = opt.grid_k.value_or(scene.image.k);
+    const int nc = prep.shadow_channels;
+    const size_t npix = size_t(w) * size_t(h);
+    RenderResult out;
+    out.width = w;
+    out.height = h;
+    out.shadow_channels = nc;
+    out.rgb.assign(npix * 3, 0.0f);
+    out.id.assign(npix, kNoObject);
+    out.face.assign(npix, kNoObject);
+    out.shadow.assign(npix * size_t(nc), 0u);
+    if (k > 1) out.mixed.assign(npix, 0u);
+    std::vector<uint8_t> refine;  // adaptive: pixels that get the full grid
+
+    std::atomic<uint64_t> primary{0}, shadow{0}, refined{0};
+    std::atomic<int> rows_done{0};
+    const int centre = k / 2;
+    const bool adaptive = opt.adaptive && k > 1;
+    const int passes = adaptive ? 2 : 1;
+    const int total_rows = h * passes;
+
+    auto store = [&](size_t pix, const dvec3& c) {
+        for (int ch = 0; ch < 3; ++ch) out.rgb[pix * 3 + size_t(ch)] = float(c[ch]);
+    };
+
+    // The k x k grid of one pixel: mean radiance, centre-sample aux, mixed flag.
+    auto grid = [&](int i, int j, std::vector<uint32_t>& bits, std::vector<uint32_t>& centre_bits,
+                    uint64_t& sh) {
+        dvec3 acc(0.0);
+        SampleAux centre_aux;
+        SampleAux aux;
+        bool mixed = false;
+        // The centre sample first, so every other sample compares against it.
+        acc += tracer.sample(i + (centre + 0.5) / k, j + (centre + 0.5) / k, centre_aux,
+                             centre_bits.data(), sh);
+        for (int t = 0; t < k; ++t)
+            for (int s = 0; s < k; ++s) {
+                if (s == centre && t == centre) continue;
+                acc += tracer.sample(i + (s + 0.5) / k, j + (t + 0.5) / k, aux, bits.data(), sh);
+                mixed = mixed || aux.id != centre_aux.id || aux.face != centre_aux.face ||
+                        !std::equal(bits.begin(), bits.end(), centre_bits.begin());
+            }
+        return std::make_tuple(acc / double(k * k), centre_aux, mixed);
+    };
+
+    auto run_rows = [&](auto&& body) {
+        tbb::parallel_for(tbb::blocked_range<int>(0, h, 1), [&](const tbb::blocked_range<int>& r) {
+            std::vector<uint32_t> bits(static_cast<size_t>(nc)), centre_bits(static_cast<size_t>(nc));
+            uint64_t sh = 0, pr = 0, rf = 0;
+            for (int j = r.begin(); j < r.end(); ++j) {
+                body(j, bits, centre_bits, sh, pr, rf);
+                const int done = ++rows_done;
+                if (opt.progress) opt.progress(done, total_rows);
+            }
+            shadow += sh;
+            primary += pr;
+            refined += rf;
+        });
+    };
+
+    auto write_aux = [&](size_t pix, const SampleAux& aux, const std::vector<uint32_t>& b) {
+        out.id[pix] = aux.id;
+        out.face[pix] = aux.face;
+        std::copy(b.begin(), b.end(), out.shadow.begin() + std::ptrdiff_t(pix * size_t(nc)));
+    };
+
+    tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+        if (!adaptive) {
+            run_rows([&](int j, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t&) {
+                for (int i = 0; i < w; ++i) {
+                    const size_t pix = size_t(j) * size_t(w) + size_t(i);
+                    if (k == 1) {
+                        SampleAux aux;
+                        store(pix, tracer.sample(i + 0.5, j + 0.5, aux, cbits.data(), sh));
+                        write_aux(pix, aux, cbits);
+                    } else {
+                        auto [c, aux, mixed] = grid(i, j, bits, cbits, sh);
+                        store(pix, c);
+                        write_aux(pix, aux, cbits);
+                        out.mixed[pix] = mixed ? 1u : 0u;
+                    }
+                    pr += uint64_t(k) * uint64_t(k);
+                }
+            });
+            return;
+        }
+        // Adaptive, pass 1: the pixel centre only.
+        run_rows([&](int j, auto&, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t&) {
+            for (int i = 0; i < w; ++i) {
+                const size_t pix = size_t(j) * size_t(w) + size_t(i);
+                SampleAux aux;
+                store(pix, tracer.sample(i + 0.5, j + 0.5, aux, cbits.data(), sh));
+                write_aux(pix, aux, cbits);
+                ++pr;
+            }
+        });
+        // Which pixels need the grid: any aux difference or a value spread in the 3x3.
+        refine.assign(npix, 0);
+        const std::vector<float> centre_rgb = out.rgb;
+        tbb::parallel_for(0, h, [&](int j) {
+            for (int i = 0; i < w; ++i) {
+                const size_t p = size_t(j) * size_t(w) + size_t(i);
+                bool need = false;
+                for (int dj = -1; dj <= 1 && !need; ++dj)
+                    for (int di = -1; di <= 1 && !need; ++di) {
+                        const int x = i + di, y = j + dj;
+                        if (x < 0 || y < 0 || x >= w || y >= h) continue;
+                        const size_t q = size_t(y) * size_t(w) + size_t(x);
+                        need = out.id[q] != out.id[p] || out.face[q] != out.face[p] ||
+                               !std::equal(out.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
+                                           out.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
+                                           out.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
+                        for (int ch = 0; ch < 3 && !need; ++ch)
+                            need = std::abs(centre_rgb[q * 3 + size_t(ch)] -
+                                            centre_rgb[p * 3 + size_t(ch)]) >
+                                   opt.adaptive_threshold;
+                    }
+                refine[p] = need ? 1 : 0;
+            }
+        });
+        // Pass 2: the full grid where needed (aux from pass 1 stays: the centre sample).
+        run_rows([&](int j, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t& rf) {
+            for (int i = 0; i < w; ++i) {
+                const size_t pix = size_t(j) * size_t(w) + size_t(i);
+                if (!refine[pix]) continue;
+                auto [c, aux, mixed] = grid(i, j, bits, cbits, sh);
+                store(pix, c);
+                write_aux(pix, aux, cbits);
+                out.mixed[pix] = mixed ? 1u : 0u;
+                pr += uint64_t(k) * uint64_t(k);
+                ++rf;
+            }
+        });
+    });
+    out.stats.primary_rays = primary;
+    out.stats.shadow_rays = shadow;
+    out.stats.supersampled_pixels = refined;
+    return out;
+}
+
+}  // namespace
+
+RenderResult render(const Scene& scene, const RenderOptions& options) {
+    return options.precision == Precision::Float ? render_with<float>(scene, options)
+                                                 : render_with<double>(scene, options);
+}
+
+}  // namespace shadeval

@@ -1,0 +1,71 @@
+// The reference renderer: the spec's image of a scene, in double (default) or float.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include "reference/plan.h"
+#include "reference/scene.h"
+
+namespace shadeval {
+
+enum class Precision { Double, Float };
+
+struct RenderOptions {
+    Precision precision = Precision::Double;
+    int threads = 0;              // 0: all hardware threads
+    std::optional<int> grid_k;    // overrides image.samples_per_pixel = k * k
+    bool skips = true;            // false: the plan that skips nothing (for tests)
+    // Adaptive: one centre sample per pixel, the k x k grid only where the pixel or a
+    // neighbour differs in object, triangle (flat meshes) or shadow bits, or where the
+    // centre values of the 3x3 neighbourhood spread by more than adaptive_threshold.
+    bool adaptive = false;
+    double adaptive_threshold = 1.0 / 256.0;
+    // Called from worker threads with (rows done, rows in all) as rows finish.
+    std::function<void(int, int)> progress;
+};
+
+inline constexpr uint32_t kNoObject = 0xFFFFFFFFu;
+
+struct RenderStats {
+    uint64_t primary_rays = 0;
+    uint64_t shadow_rays = 0;
+    uint64_t supersampled_pixels = 0;  // adaptive only
+};
+
+struct RenderResult {
+    int width = 0, height = 0;
+    std::vector<float> rgb;  // width * height * 3, linear, row 0 at the top
+    // Aux, per pixel (of the centre sample s = t = floor(k/2)): the object hit or kNoObject,
+    // the triangle for flat meshes or kNoObject, and occlusion bits (light i -> bit i % 32 of
+    // channel i / 32; 1 = occluded, including "attached" shadow where N.L <= 0).
+    std::vector<uint32_t> id, face;
+    int shadow_channels = 0;
+    std::vector<uint32_t> shadow;  // width * height * shadow_channels
+    std::vector<uint32_t> mixed;   // k > 1 only: 1 where the samples disagree in any aux value
+    RenderStats stats;
+};
+
+RenderResult render(const Scene& scene, const RenderOptions& options = {});
+
+// Primary rays (the spec, "Pixels") for sample positions (x, y) in pixel units.
+struct CameraRay {
+    dvec3 origin, dir;  // dir is unit
+};
+class CameraRays {
+public:
+    explicit CameraRays(const Scene& scene);
+    // Origin relative to the eye (exactly 0 for perspective), as the renderer works.
+    CameraRay eye_relative(double x, double y) const;
+    CameraRay world(double x, double y) const;
+
+private:
+    dvec3 eye_, f_, r_, u_;
+    double width_, height_, aspect_, tan_half_, half_height_;
+    bool perspective_;
+};
+
+}  // namespace shadeval

@@ -1,0 +1,82 @@
+// The spec's local illumination formulas ("The shading model"), one function per term, in
+// either precision. Inputs are unit vectors; N faces the viewer (N.V >= 0).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+
+#include "reference/scene.h"
+
+namespace shadeval {
+
+template <typename T>
+using vec3t = glm::vec<3, T, glm::defaultp>;
+
+// Phong: cos(phi) = R.V with R = 2(N.L)N - L.
+template <typename T>
+T phong_cosine(const vec3t<T>& n, const vec3t<T>& l, const vec3t<T>& v, T n_dot_l) {
+    const vec3t<T> r = (T(2) * n_dot_l) * n - l;
+    return glm::dot(r, v);
+}
+
+// Blinn: H = (L + V)/|L + V|, and H = N when L + V = 0 (the spec's limit).
+template <typename T>
+vec3t<T> half_vector(const vec3t<T>& n, const vec3t<T>& l, const vec3t<T>& v) {
+    const vec3t<T> s = l + v;
+    const T len = glm::length(s);
+    return len > T(0) ? s / len : n;
+}
+
+// S = max(0, cosine)^n; the caller guarantees N.L > 0, where n = 0 gives 1 (0^0 = 1 in pow).
+template <typename T>
+T specular_lobe(T cosine, T exponent) {
+    return std::pow(std::max(T(0), cosine), exponent);
+}
+
+// F0 = ((ior - 1)/(ior + 1))^2.
+template <typename T>
+T fresnel_f0(T ior) {
+    const T r = (ior - T(1)) / (ior + T(1));
+    return r * r;
+}
+
+// Schlick: W = F0 + (1 - F0)(1 - c)^5, c = clamp(N.L, 0, 1).
+template <typename T>
+T fresnel_schlick(T n_dot_l, T ior) {
+    const T c = std::clamp(n_dot_l, T(0), T(1));
+    const T f0 = fresnel_f0(ior);
+    const T m = T(1) - c;
+    const T m2 = m * m;
+    return f0 + (T(1) - f0) * (m2 * m2 * m);
+}
+
+// Exact unpolarised dielectric reflectance: the mean of the s and p reflectances.
+template <typename T>
+T fresnel_exact(T n_dot_l, T ior) {
+    const T c = std::clamp(n_dot_l, T(0), T(1));
+    const T g = std::sqrt(ior * ior - T(1) + c * c);
+    const T a = (g - c) / (g + c);
+    const T b = (c * (g + c) - T(1)) / (c * (g - c) + T(1));
+    return T(0.5) * a * a * (T(1) + b * b);
+}
+
+template <typename T>
+T fresnel(FresnelModel model, T n_dot_l, T ior) {
+    switch (model) {
+        case FresnelModel::Schlick: return fresnel_schlick(n_dot_l, ior);
+        case FresnelModel::Exact: return fresnel_exact(n_dot_l, ior);
+        case FresnelModel::None: break;
+    }
+    return T(1);
+}
+
+// The angle between two vectors, stable for all angles: atan2(|a x b|, a.b).
+template <typename T>
+T angle_between(const vec3t<T>& a, const vec3t<T>& b) {
+    return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
+}
+
+}  // namespace shadeval
