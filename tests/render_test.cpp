@@ -205,7 +205,7 @@ TEST(RenderFormula, CameraInsideSphereSeesFarWallInItsShadow) {
     };
     const RenderResult sun = render(with_light(R"({"type": "directional", "direction": [0, 0, -1]})"));
     for (size_t p = 0; p < sun.id.size(); ++p) {
-        EXPECT_NEAR(sun.rgb[3 * p], 0.1, 1e-12);
+        EXPECT_EQ(sun.rgb[3 * p], 0.1f);  // ka * C * Ia = 0.2 * 0.5, only
         EXPECT_EQ(sun.id[p], 0u);
     }
     // A point light at the centre: N.L = 1 on the wall and d = 10, nothing in between.
