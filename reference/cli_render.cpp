@@ -113,8 +113,11 @@ int run_render(const RenderArgs& a) {
         std::fprintf(stderr, "shadeval render: %s\n", err.c_str());
         return kExitUsageOrInput;
     }
-    std::fprintf(stdout, "%s: %dx%d, %s, %.3f s, %llu primary + %llu shadow rays -> %s\n",
+    std::fprintf(stdout,
+                 "%s: %dx%d, %s, %.3f s (render loop %.3f s), %llu primary + %llu shadow rays "
+                 "-> %s\n",
                  scene.name.c_str(), image.width, image.height, a.precision.c_str(), seconds,
+                 image.stats.loop_seconds,
                  (unsigned long long)image.stats.primary_rays,
                  (unsigned long long)image.stats.shadow_rays, a.out.c_str());
     return kExitOk;

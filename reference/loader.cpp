@@ -150,9 +150,12 @@ private:
     dvec3 nonzero_vec3(const json& j, const std::string& path) const {
         const dvec3 v = vec3(j, path);
         if (v == dvec3(0.0)) fail(path, "expected a non-zero vector, got " + describe(j));
-        if (!std::isfinite(glm::length(v)))
-            fail(path, "vector is too long to normalise: " + describe(j));
         return v;
+    }
+    // Normalise without overflow or underflow: scale by the largest component first.
+    static dvec3 unit(const dvec3& v) {
+        const double m = std::max(std::abs(v.x), std::max(std::abs(v.y), std::abs(v.z)));
+        return glm::normalize(v / m);
     }
     dvec3 colour(const json& j, const std::string& path) const {
         const dvec3 c = vec3(j, path);
@@ -271,9 +274,11 @@ Camera Loader::camera(const json& j, const std::string& path) const {
     c.look_at = vec3(require(j, path, "look_at", "[x, y, z]"), child(path, "look_at"));
     if (auto* v = find(j, "up")) c.up = nonzero_vec3(*v, child(path, "up"));
     const dvec3 f = c.look_at - c.position;
-    if (f == dvec3(0.0) || !std::isfinite(glm::length(f)))
+    if (f == dvec3(0.0))
         fail(child(path, "look_at"), "expected a point different from camera.position");
-    if (glm::length(glm::cross(glm::normalize(f), glm::normalize(c.up))) < 1e-9)
+    if (!std::isfinite(f.x) || !std::isfinite(f.y) || !std::isfinite(f.z))
+        fail(child(path, "look_at"), "look_at - position overflows; expected finite");
+    if (glm::length(glm::cross(unit(f), unit(c.up))) < 1e-9)
         fail(child(path, "up"),
              "degenerate camera basis: up is parallel to the view direction (|f x up| < 1e-9)");
     return c;
@@ -288,7 +293,7 @@ Light Loader::light(const json& j, const std::string& path) const {
     if (l.type == LightType::Directional) {
         check_keys(j, path, {"type", "direction", "color", "intensity", "shadows"},
                    "a directional light");
-        l.direction = glm::normalize(nonzero_vec3(
+        l.direction = unit(nonzero_vec3(
             require(j, path, "direction", "a non-zero [x, y, z]"), child(path, "direction")));
     } else {
         check_keys(j, path, {"type", "position", "color", "intensity", "falloff", "shadows"},
@@ -356,7 +361,7 @@ Object Loader::object(const json& j, const std::string& path,
             check_keys(j, path, {"type", "material", "point", "normal"}, "a plane");
             Plane p;
             p.point = vec3(require(j, path, "point", "[x, y, z]"), child(path, "point"));
-            p.normal = glm::normalize(nonzero_vec3(
+            p.normal = unit(nonzero_vec3(
                 require(j, path, "normal", "a non-zero [x, y, z]"), child(path, "normal")));
             o.shape = p;
             break;
@@ -532,6 +537,69 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     return m;
 }
 
+// Builds the DOM like json::parse, and knows the JSON path of where it is, so that a
+// number too large for a double ("1e999") is reported with its path, like other errors.
+class PathTrackingSax {
+public:
+    explicit PathTrackingSax(json& root) : dom_(root, true) {}
+
+    bool null() { return value(dom_.null()); }
+    bool boolean(bool v) { return value(dom_.boolean(v)); }
+    bool number_integer(json::number_integer_t v) { return value(dom_.number_integer(v)); }
+    bool number_unsigned(json::number_unsigned_t v) { return value(dom_.number_unsigned(v)); }
+    bool number_float(json::number_float_t v, const std::string& s) {
+        return value(dom_.number_float(v, s));
+    }
+    bool string(std::string& v) { return value(dom_.string(v)); }
+    bool binary(json::binary_t& v) { return value(dom_.binary(v)); }
+    bool start_object(std::size_t n) {
+        frames_.push_back({false, 0, {}});
+        return dom_.start_object(n);
+    }
+    bool key(std::string& k) {
+        frames_.back().key = k;
+        return dom_.key(k);
+    }
+    bool end_object() {
+        frames_.pop_back();
+        return value(dom_.end_object());
+    }
+    bool start_array(std::size_t n) {
+        frames_.push_back({true, 0, {}});
+        return dom_.start_array(n);
+    }
+    bool end_array() {
+        frames_.pop_back();
+        return value(dom_.end_array());
+    }
+    bool parse_error(std::size_t position, const std::string&, const nlohmann::detail::exception& e) {
+        failed = true;
+        byte = position;
+        message = e.what();
+        overflow = e.id == 406;
+        for (const auto& f : frames_)
+            path += f.array ? fmt::format("[{}]", f.index) : (path.empty() ? f.key : "." + f.key);
+        return false;
+    }
+
+    bool failed = false, overflow = false;
+    std::size_t byte = 0;
+    std::string message, path;
+
+private:
+    struct Frame {
+        bool array;
+        std::size_t index;
+        std::string key;
+    };
+    bool value(bool ok) {
+        if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+        return ok;
+    }
+    nlohmann::detail::json_sax_dom_parser<json> dom_;
+    std::vector<Frame> frames_;
+};
+
 // 1-based line and column of a byte offset, for malformed-JSON messages.
 std::pair<size_t, size_t> line_column(std::string_view text, size_t byte) {
     size_t line = 1, col = 1;
@@ -551,14 +619,20 @@ std::pair<size_t, size_t> line_column(std::string_view text, size_t byte) {
 LoadResult load_scene_text(std::string_view text, const fs::path& path) {
     const std::string name = path.empty() ? std::string("<scene>") : path.string();
     json root;
-    try {
-        root = json::parse(text.begin(), text.end());
-    } catch (const json::parse_error& e) {
-        // nlohmann reports the byte just past the problem; its text repeats line/column.
-        const auto [line, col] = line_column(text, e.byte > 0 ? e.byte - 1 : 0);
-        std::string what = e.what();
-        if (auto p = what.find("column"); p != std::string::npos)
+    PathTrackingSax sax(root);
+    if (!json::sax_parse(text.begin(), text.end(), &sax) || sax.failed) {
+        // nlohmann reports the byte just past the problem.
+        const auto [line, col] = line_column(text, sax.byte > 0 ? sax.byte - 1 : 0);
+        std::string what = sax.message;
+        if (auto p = what.find("column"); p != std::string::npos) {
             if (auto q = what.find(": ", p); q != std::string::npos) what = what.substr(q + 2);
+        } else if (auto r = what.find("] "); r != std::string::npos) {
+            what = what.substr(r + 2);
+        }
+        if (sax.overflow) what += "; expected a finite number";
+        if (sax.overflow && !sax.path.empty())  // the usual "FILE: PATH: ..." form
+            return {std::nullopt, fmt::format("{}: {}: {} (line {}, column {})", name, sax.path,
+                                              what, line, col)};
         return {std::nullopt, fmt::format("{}:{}:{}: malformed JSON: {}", name, line, col, what)};
     }
     try {

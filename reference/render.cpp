@@ -1,6 +1,7 @@
 #include "reference/render.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -265,6 +266,25 @@ struct Prepared {
         return bvh.any(ray, t_max, skip);
     }
 
+    // P from the primitive rather than from o + t d where that is more accurate: on a
+    // triangle its barycentric combination (error relative to the triangle, not to the
+    // distance travelled), on a box face the face's own coordinate. A shadow ray from a
+    // P that rounding left just behind the surface could otherwise meet a neighbour at a
+    // tiny t (float acne on concave meshes).
+    V hit_point(const Ray<T>& ray, const Hit<T>& h) const {
+        if (h.kind == HitKind::Triangle) {
+            const auto& tri = bvh.triangles()[h.prim];
+            return (T(1) - h.b1 - h.b2) * tri.p0 + h.b1 * tri.p1 + h.b2 * tri.p2;
+        }
+        V p = ray.origin + h.t * ray.dir;
+        if (h.kind == HitKind::Box) {
+            const auto& b = boxes[h.prim];
+            const T face_lo = b.lo[h.axis], face_hi = b.hi[h.axis];
+            p[h.axis] = std::abs(p[h.axis] - face_lo) <= std::abs(p[h.axis] - face_hi) ? face_lo : face_hi;
+        }
+        return p;
+    }
+
     V facet_normal(uint32_t prim) const {
         const auto& tri = bvh.triangles()[prim];
         return glm::normalize(glm::cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
@@ -319,7 +339,7 @@ public:
         if (hit.kind == HitKind::Triangle && !prep_.meshes[hit.object].smooth)
             aux.face = prep_.bvh.triangles()[hit.prim].local;
 
-        const V p = ray.origin + hit.t * ray.dir;
+        const V p = prep_.hit_point(ray, hit);
         V n = prep_.surface_normal(hit, p);
         if (glm::dot(n, ray.dir) > T(0)) n = -n;
         const V v = prep_.orthographic ? prep_.view_dir : -ray.dir;
@@ -451,6 +471,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     };
 
     tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+    const auto loop_start = std::chrono::steady_clock::now();
     arena.execute([&] {
         if (!adaptive) {
             run_rows([&](int j, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t&) {
@@ -519,6 +540,8 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             }
         });
     });
+    out.stats.loop_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
     out.stats.primary_rays = primary;
     out.stats.shadow_rays = shadow;
     out.stats.supersampled_pixels = refined;

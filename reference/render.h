@@ -34,6 +34,7 @@ struct RenderStats {
     uint64_t primary_rays = 0;
     uint64_t shadow_rays = 0;
     uint64_t supersampled_pixels = 0;  // adaptive only
+    double loop_seconds = 0.0;  // wall time of the pixel loops alone (no set-up, no I/O)
 };
 
 struct RenderResult {

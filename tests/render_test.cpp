@@ -437,3 +437,34 @@ TEST(RenderGuarantees, NoNaNOrInfAndContactShadowsStayAttached) {
 
 }  // namespace
 }  // namespace shadeval
+
+namespace shadeval {
+namespace {
+
+TEST(RenderAdaptive, RefinesOnlyWhereNeededWithinItsStatedError) {
+    // Adaptive k = 4: the full grid at silhouettes, shadow edges and steep highlights; the
+    // centre sample elsewhere. Against the full 4 x 4 render, refined pixels are exact and
+    // the others differ by the within-pixel variation of smooth shading.
+    Scene s = scene_from(mixed_scene(0.0));
+    s.image.width = 256;  // large enough that edges are a minority of pixels
+    s.image.height = 192;
+    RenderOptions full, adaptive;
+    full.grid_k = adaptive.grid_k = 4;
+    adaptive.adaptive = true;
+    const RenderResult a = render(s, full), b = render(s, adaptive);
+    const size_t npix = size_t(a.width) * size_t(a.height);
+    EXPECT_GT(b.stats.supersampled_pixels, 0u);
+    EXPECT_LT(b.stats.supersampled_pixels, npix / 2);
+    EXPECT_LT(b.stats.primary_rays, a.stats.primary_rays / 2);
+    double max_err = 0.0;
+    for (size_t p = 0; p < npix * 3; ++p)
+        max_err = std::max(max_err, double(std::abs(a.rgb[p] - b.rgb[p])));
+    // The criterion bounds the spread of centre values in each unrefined 3x3 neighbourhood
+    // by the threshold (1/256); smooth shading varies less than that across one pixel.
+    EXPECT_LT(max_err, 1.0 / 256.0);
+    std::fprintf(stderr, "adaptive: %llu of %zu pixels refined, max error %.3g\n",
+                 (unsigned long long)b.stats.supersampled_pixels, npix, max_err);
+}
+
+}  // namespace
+}  // namespace shadeval
