@@ -24,14 +24,20 @@ struct Ray {
 // Both roots of |o + t d - c|^2 = r^2 (t0 <= t1), or false when the ray misses.
 // Uses the closest-approach form of the discriminant (r^2 - |f|^2, f = oc - b d) and the
 // stable q-form of the roots, so far-away and near-tangent rays keep their precision.
+#define SHADEVAL_INLINE inline __attribute__((always_inline))
+
 template <typename T>
-bool sphere_roots(const Ray<T>& ray, const vec3t<T>& center, T radius, T& t0, T& t1) {
+SHADEVAL_INLINE bool sphere_roots(const Ray<T>& ray, const vec3t<T>& center, T radius, T& t0,
+                                  T& t1) {
     const vec3t<T> oc = ray.origin - center;
     const T b = glm::dot(oc, ray.dir);
+    const T c = glm::dot(oc, oc) - radius * radius;
+    // Both roots negative (origin outside, sphere behind): no crossing with t > 0 at all.
+    // Callers only ever accept roots > 0, so report the miss early.
+    if (c > T(0) && b > T(0)) return false;
     const vec3t<T> f = oc - b * ray.dir;
     const T disc = radius * radius - glm::dot(f, f);
     if (disc < T(0)) return false;
-    const T c = glm::dot(oc, oc) - radius * radius;
     const T q = -b - std::copysign(std::sqrt(disc), b);
     if (q == T(0)) {  // b = 0 and tangent: a double root at 0 (the ray starts on the sphere)
         t0 = t1 = T(0);
@@ -45,7 +51,7 @@ bool sphere_roots(const Ray<T>& ray, const vec3t<T>& center, T radius, T& t0, T&
 
 // Slab test. On a hit, [t_near, t_far] with the axis of each crossing.
 template <typename T>
-bool box_span(const Ray<T>& ray, const vec3t<T>& lo, const vec3t<T>& hi, T& t_near, T& t_far,
+SHADEVAL_INLINE bool box_span(const Ray<T>& ray, const vec3t<T>& lo, const vec3t<T>& hi, T& t_near, T& t_far,
               int& axis_near, int& axis_far) {
     t_near = -std::numeric_limits<T>::infinity();
     t_far = std::numeric_limits<T>::infinity();
