@@ -445,6 +445,15 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
         if (norm.empty() || *norm.begin() == "..")
             fail(fp, "the OBJ path leaves the scene file's folder: " + describe(*file));
         const fs::path full = dir_ / norm;
+        {  // the same check on resolved paths, so a symlink cannot lead outside either
+            std::error_code ec1, ec2;
+            const fs::path real_dir = fs::weakly_canonical(dir_, ec1);
+            const fs::path real_file = fs::weakly_canonical(full, ec2);
+            const fs::path inside = real_file.lexically_relative(real_dir);
+            if (!ec1 && !ec2 && (inside.empty() || *inside.begin() == ".."))
+                fail(fp, "the OBJ path leaves the scene file's folder (through a symlink): " +
+                             describe(*file));
+        }
         ObjResult r = read_obj(full);
         if (!r.mesh) fail(fp, fmt::format("cannot load OBJ file {}: {}", full.string(), r.error));
         m.positions = std::move(r.mesh->positions);
