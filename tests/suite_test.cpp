@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -92,8 +93,7 @@ TEST_P(SuiteScene, LoadsAndRenders) {
     const RenderResult img = render(scene, options);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    RecordProperty("render_seconds", std::to_string(seconds));
-    EXPECT_LT(seconds, 5.0) << "suite scenes are meant to render in well under a second";
+    RecordProperty("render_seconds", std::to_string(seconds));  // speed: see bench/
 
     ASSERT_EQ(img.width, scene.image.width);
     ASSERT_EQ(img.height, scene.image.height);
@@ -117,6 +117,60 @@ TEST_P(SuiteScene, LoadsAndRenders) {
     EXPECT_EQ(negative, 0u) << "negative radiance (every term of the model is >= 0)";
     EXPECT_GT(hit, 0u) << "every pixel is background: the camera sees nothing";
     EXPECT_GT(not_background, 0u) << "every pixel has the background colour";
+}
+
+// Float against double on interior pixels: those whose 3x3 neighbourhood agrees in object,
+// triangle and occlusion bits in the double render (the spec's edge rule, border excluded).
+// A pixel whose float render sees another object or other shadows there is a "flip".
+TEST_P(SuiteScene, FloatAgreesWithDoubleOnInteriorPixels) {
+    const LoadResult loaded = load_scene_file(GetParam());
+    ASSERT_TRUE(loaded.scene.has_value()) << loaded.error;
+    const Scene& scene = *loaded.scene;
+    RenderOptions f;
+    f.precision = Precision::Float;
+    const RenderResult a = render(scene), b = render(scene, f);
+    const int w = a.width, h = a.height, nc = a.shadow_channels;
+    auto same = [&](const RenderResult& r, size_t p, size_t q) {
+        if (r.id[p] != r.id[q] || r.face[p] != r.face[q]) return false;
+        if (!r.mixed.empty() && (r.mixed[p] || r.mixed[q])) return false;
+        for (int c = 0; c < nc; ++c)
+            if (r.shadow[p * size_t(nc) + size_t(c)] != r.shadow[q * size_t(nc) + size_t(c)])
+                return false;
+        return true;
+    };
+    double max_err = 0.0;
+    int flips = 0, interior = 0;
+    for (int j = 1; j + 1 < h; ++j)
+        for (int i = 1; i + 1 < w; ++i) {
+            const size_t p = size_t(j) * size_t(w) + size_t(i);
+            bool in = true;
+            for (int dj = -1; dj <= 1 && in; ++dj)
+                for (int di = -1; di <= 1 && in; ++di)
+                    in = same(a, p, size_t(j + dj) * size_t(w) + size_t(i + di));
+            if (!in) continue;
+            ++interior;
+            bool flipped = a.id[p] != b.id[p] || a.face[p] != b.face[p];
+            for (int c = 0; c < nc; ++c)
+                flipped = flipped || a.shadow[p * size_t(nc) + size_t(c)] !=
+                                         b.shadow[p * size_t(nc) + size_t(c)];
+            if (flipped) {
+                ++flips;
+                continue;
+            }
+            for (size_t c = 0; c < 3; ++c) {
+                const double va = a.rgb[p * 3 + c], vb = b.rgb[p * 3 + c];
+                max_err = std::max(max_err, std::abs(va - vb) / std::max(1.0, std::abs(va)));
+            }
+        }
+    RecordProperty("float_max_rel_error", std::to_string(max_err));
+    EXPECT_GT(interior, 0);
+    // The stated bound for float: 2e-5 relative to max(1, |value|) on interior pixels.
+    EXPECT_LE(max_err, 2e-5) << GetParam();
+    // Known float limit (docs/conventions.md): a hit within float precision of a concave
+    // mesh crease can be shadowed by its neighbour; no more than 1 in 10^4 interior pixels.
+    EXPECT_LE(flips, interior / 10000) << GetParam() << ": " << flips << " of " << interior;
+    std::fprintf(stderr, "%s: float vs double max %.3g over %d interior pixels, %d flips\n",
+                 scene.name.c_str(), max_err, interior, flips);
 }
 
 std::string param_name(const ::testing::TestParamInfo<fs::path>& info) {
