@@ -90,6 +90,7 @@ struct Prepared {
     struct MaterialP {
         V color, ambient_term;  // C and ka * C * Ia
         T kd, ks, shininess, ior;
+        int int_shininess;  // integer_exponent(shininess)
         SpecularModel specular;
         FresnelModel fresnel;
         bool do_specular, do_fresnel;
@@ -178,6 +179,7 @@ struct Prepared {
             mp.kd = T(m.kd);
             mp.ks = T(m.ks);
             mp.shininess = T(m.shininess);
+            mp.int_shininess = integer_exponent<T>(m.shininess);
             mp.ior = T(m.ior);
             mp.specular = m.specular;
             mp.fresnel = m.fresnel;
@@ -382,7 +384,9 @@ public:
                     const V h = light.constant_half ? light.half : half_vector(n, l, v);
                     cosine = glm::dot(n, h);
                 }
-                const T s = specular_lobe(cosine, mat.shininess);
+                const T s = mat.int_shininess >= 0
+                                ? integer_power(std::max(T(0), cosine), unsigned(mat.int_shininess))
+                                : specular_lobe(cosine, mat.shininess);
                 const T weight = mat.do_fresnel ? fresnel(mat.fresnel, n_dot_l, mat.ior) : T(1);
                 term += V(mat.ks * weight * s);
             }

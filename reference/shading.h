@@ -36,6 +36,30 @@ T specular_lobe(T cosine, T exponent) {
     return std::pow(std::max(T(0), cosine), exponent);
 }
 
+// x^n for an integer n >= 0 by repeated squaring, several times cheaper than std::pow.
+// Each squaring doubles the relative error already in x, so the result carries about
+// n/2 roundings: no worse than the n-fold amplification of the rounding error that the
+// cosine itself brings to any x^n, but in float that is 3e-8 * n.
+template <typename T>
+T integer_power(T x, unsigned n) {
+    T result = T(1);
+    while (n) {
+        if (n & 1u) result *= x;
+        n >>= 1;
+        if (n) x *= x;
+    }
+    return result;
+}
+
+// The exponent as an integer when it is one and small enough that integer_power stays
+// within the precision's error budget (double: n <= 4096, 2.3e-13 relative; float:
+// n <= 64, 2e-6 relative), else -1 (std::pow).
+template <typename T>
+int integer_exponent(double n) {
+    const double limit = sizeof(T) == sizeof(float) ? 64.0 : 4096.0;
+    return n >= 0.0 && n <= limit && n == double(int(n)) ? int(n) : -1;
+}
+
 // F0 = ((ior - 1)/(ior + 1))^2.
 template <typename T>
 T fresnel_f0(T ior) {

@@ -131,3 +131,30 @@ TEST(AngleBetween, StableAtSmallAndLargeAngles) {
 
 }  // namespace
 }  // namespace shadeval
+
+namespace shadeval {
+namespace {
+
+TEST(Specular, IntegerPowerMatchesPow) {
+    // Relative error bound: about n/2 roundings (see integer_power), at most n * eps.
+    for (unsigned n : {0u, 1u, 2u, 7u, 40u, 64u, 120u, 1000u, 4096u})
+        for (double x : {0.0, 0.1, 0.5, 0.9, 0.999, 0.99999, 1.0}) {
+            const double want = std::pow(x, double(n));
+            EXPECT_LE(std::abs(integer_power(x, n) - want), (n + 1) * 1.2e-16 * want)
+                << x << "^" << n;
+            if (n > 64) continue;  // float uses it up to n = 64
+            const float wantf = std::pow(float(x), float(n));
+            EXPECT_LE(std::abs(integer_power(float(x), n) - wantf), float(n + 1) * 6e-8f * wantf)
+                << x << "^" << n;
+        }
+    EXPECT_EQ(integer_power(0.0, 0u), 1.0);  // 0^0 = 1: the spec's S = 1 for n = 0
+    EXPECT_EQ(integer_exponent<double>(40.0), 40);
+    EXPECT_EQ(integer_exponent<double>(4096.0), 4096);
+    EXPECT_EQ(integer_exponent<double>(40.5), -1);
+    EXPECT_EQ(integer_exponent<double>(1e6), -1);
+    EXPECT_EQ(integer_exponent<float>(64.0), 64);
+    EXPECT_EQ(integer_exponent<float>(65.0), -1);
+}
+
+}  // namespace
+}  // namespace shadeval
