@@ -52,6 +52,7 @@ find_package(tinyobjloader CONFIG REQUIRED)
 find_package(fmt CONFIG REQUIRED)
 
 add_subdirectory(reference)
+add_subdirectory(exporters)
 
 if(SHADEVAL_BUILD_TESTS)
   enable_testing()

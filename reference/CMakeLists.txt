@@ -11,5 +11,6 @@ target_link_libraries(shadeval_reference
   PRIVATE TBB::tbb tinyobjloader::tinyobjloader_double shadeval_warnings)
 target_compile_definitions(shadeval_reference PUBLIC GLM_FORCE_XYZW_ONLY)
 
-add_executable(shadeval main.cpp cli_render.cpp)
-target_link_libraries(shadeval PRIVATE shadeval_reference CLI11::CLI11 TBB::tbb shadeval_warnings)
+add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp)
+target_link_libraries(shadeval PRIVATE shadeval_reference shadeval_exporters CLI11::CLI11 TBB::tbb
+                      shadeval_warnings)

@@ -23,7 +23,7 @@ struct TriangleHit {
 
 template <typename T>
 class Bvh {
-public:
+  public:
     struct Node {
         vec3t<T> lo, hi;
         uint32_t offset;  // leaf: first triangle; interior: index of the second child
@@ -44,7 +44,7 @@ public:
     // Any hit with 0 < t < t_max other than triangle `skip` (BVH order index).
     bool any(const Ray<T>& ray, T t_max, uint32_t skip) const;
 
-private:
+  private:
     std::vector<Node> nodes_;
     std::vector<BvhTriangle<T>> triangles_;
 };

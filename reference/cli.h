@@ -11,5 +11,6 @@ namespace shadeval {
 using Command = std::function<int()>;
 
 Command add_render_command(CLI::App& app);
+Command add_export_command(CLI::App& app);
 
 }  // namespace shadeval

@@ -4,10 +4,12 @@
 #include <cstdio>
 #include <memory>
 #include <mutex>
+#include <optional>
 
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include "exporters/external.h"
 #include "reference/cli.h"
 #include "reference/exit_codes.h"
 #include "reference/image_io.h"
@@ -30,11 +32,15 @@ struct RenderArgs {
     bool explain = false;
     bool adaptive = false;
     double adaptive_threshold = 1.0 / 256.0;
+    std::string povray = "povray";
+    std::string blender = "blender";
+    double timeout = 600.0;
+    std::string keep;
 };
 
 // Progress on stderr when it is a terminal: a percentage, redrawn at most every 1 %.
 class Progress {
-public:
+  public:
     explicit Progress(bool enabled) : enabled_(enabled) {}
     void operator()(int done, int total) {
         if (!enabled_) return;
@@ -47,19 +53,46 @@ public:
         std::fflush(stderr);
     }
 
-private:
+  private:
     bool enabled_;
     int last_ = -1;
     std::mutex mutex_;
 };
 
-int run_render(const RenderArgs& a) {
-    if (a.renderer != "reference") {
-        std::fprintf(stderr,
-                     "shadeval render: the %s renderer is not available in this build yet\n",
-                     a.renderer.c_str());
-        return kExitRendererFailed;
+// POV-Ray or Blender: export, run headless, read back into OUT.exr (R, G, B float32).
+int run_external(const RenderArgs& a, const Scene& scene, std::optional<int> grid_k) {
+    ExternalOptions opt;
+    opt.povray = a.povray;
+    opt.blender = a.blender;
+    opt.timeout_seconds = a.timeout;
+    opt.threads = a.threads;
+    opt.grid_k = grid_k;
+    opt.keep_dir = a.keep;
+    const ExternalRender r = a.renderer == "povray"
+                                 ? render_povray(scene, opt)
+                                 : render_blender(scene, opt, a.renderer == "blender-physical");
+    for (const auto& d : r.differences)
+        std::fprintf(stderr, "model difference [%s]: %s\n", d.id.c_str(), d.detail.c_str());
+    if (r.exit_code != kExitOk) {
+        std::fprintf(stderr, "shadeval render: %s\n", r.error.c_str());
+        return r.exit_code;
     }
+    if (auto err = write_rgb_exr(a.out, r.image); !err.empty()) {
+        std::fprintf(stderr, "shadeval render: %s\n", err.c_str());
+        return kExitUsageOrInput;
+    }
+    if (!a.png.empty())
+        if (auto err = write_png_preview(a.png, r.image); !err.empty()) {
+            std::fprintf(stderr, "shadeval render: %s\n", err.c_str());
+            return kExitUsageOrInput;
+        }
+    std::fprintf(stdout, "%s: %dx%d, %s, %.3f s (renderer's own time %.3f s) -> %s\n",
+                 scene.name.c_str(), r.image.width, r.image.height, a.renderer.c_str(),
+                 r.wall_seconds, r.trace_seconds, a.out.c_str());
+    return kExitOk;
+}
+
+int run_render(const RenderArgs& a) {
     if (a.out.empty() && !a.explain) {
         std::fprintf(stderr, "shadeval render: -o OUT.exr is required\n");
         return kExitUsageOrInput;
@@ -90,6 +123,14 @@ int run_render(const RenderArgs& a) {
         opt.grid_k = std::max(scene.image.k, 4);  // adaptive needs a grid to refine into
     }
 
+    if (a.renderer != "reference") {
+        if (a.out.empty()) {
+            std::fprintf(stderr, "shadeval render: -o OUT.exr is required\n");
+            return kExitUsageOrInput;
+        }
+        return run_external(a, scene, opt.grid_k);
+    }
+
     if (a.explain) {
         std::fputs(make_plan(scene).explain(scene).c_str(), stdout);
         const int k = opt.grid_k.value_or(scene.image.k);
@@ -117,8 +158,7 @@ int run_render(const RenderArgs& a) {
                  "%s: %dx%d, %s, %.3f s (render loop %.3f s), %llu primary + %llu shadow rays "
                  "-> %s\n",
                  scene.name.c_str(), image.width, image.height, a.precision.c_str(), seconds,
-                 image.stats.loop_seconds,
-                 (unsigned long long)image.stats.primary_rays,
+                 image.stats.loop_seconds, (unsigned long long)image.stats.primary_rays,
                  (unsigned long long)image.stats.shadow_rays, a.out.c_str());
     return kExitOk;
 }
@@ -127,8 +167,9 @@ int run_render(const RenderArgs& a) {
 
 Command add_render_command(CLI::App& app) {
     auto args = std::make_shared<RenderArgs>();
-    CLI::App* cmd = app.add_subcommand("render", "Render a scene to OUT.exr (R, G, B float32, "
-                                                 "linear) and OUT.aux.exr (edge-mask data)");
+    CLI::App* cmd = app.add_subcommand("render",
+                                       "Render a scene to OUT.exr (R, G, B float32, "
+                                       "linear) and OUT.aux.exr (edge-mask data)");
     cmd->add_option("scene", args->scene, "Scene file (shadeval-scene/1 JSON)")->required();
     cmd->add_option("-o,--output", args->out, "Output EXR path (OUT.aux.exr is written beside it)")
         ->check([](const std::string& s) {
@@ -159,6 +200,15 @@ Command add_render_command(CLI::App& app) {
                     "Value spread that triggers refinement in --adaptive")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
+    cmd->add_option("--povray", args->povray, "POV-Ray executable (name on PATH, or a path)")
+        ->capture_default_str();
+    cmd->add_option("--blender", args->blender, "Blender executable (name on PATH, or a path)")
+        ->capture_default_str();
+    cmd->add_option("--timeout", args->timeout, "Seconds before an external renderer is killed")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+    cmd->add_option("--keep", args->keep,
+                    "Keep the exported files and the renderer's log in this folder");
     return [args] { return run_render(*args); };
 }
 

@@ -13,7 +13,12 @@ enum ExitCode : int {
 
 // Combine the outcomes of several steps by the precedence above.
 inline int worst_exit(int a, int b) {
-    auto rank = [](int c) { return c == kExitUsageOrInput ? 3 : c == kExitRendererFailed ? 2 : c == kExitComparisonFailed ? 1 : 0; };
+    auto rank = [](int c) {
+        return c == kExitUsageOrInput       ? 3
+               : c == kExitRendererFailed   ? 2
+               : c == kExitComparisonFailed ? 1
+                                            : 0;
+    };
     return rank(a) >= rank(b) ? a : b;
 }
 

@@ -51,8 +51,8 @@ SHADEVAL_INLINE bool sphere_roots(const Ray<T>& ray, const vec3t<T>& center, T r
 
 // Slab test. On a hit, [t_near, t_far] with the axis of each crossing.
 template <typename T>
-SHADEVAL_INLINE bool box_span(const Ray<T>& ray, const vec3t<T>& lo, const vec3t<T>& hi, T& t_near, T& t_far,
-              int& axis_near, int& axis_far) {
+SHADEVAL_INLINE bool box_span(const Ray<T>& ray, const vec3t<T>& lo, const vec3t<T>& hi, T& t_near,
+                              T& t_far, int& axis_near, int& axis_far) {
     t_near = -std::numeric_limits<T>::infinity();
     t_far = std::numeric_limits<T>::infinity();
     axis_near = axis_far = 0;

@@ -4,10 +4,10 @@
 #include <cstdio>
 #include <system_error>
 
-#include <fmt/format.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
+#include <fmt/format.h>
 #include <unistd.h>
 
 namespace shadeval {
@@ -33,7 +33,9 @@ fs::path temp_name(const fs::path& target) {
 
 std::string write_pixels(const fs::path& path, const OIIO::ImageSpec& spec, const void* data) {
     auto out = OIIO::ImageOutput::create(path.string());
-    if (!out) return fmt::format("{}: cannot create an image writer: {}", path.string(), OIIO::geterror());
+    if (!out)
+        return fmt::format("{}: cannot create an image writer: {}", path.string(),
+                           OIIO::geterror());
     if (!out->open(path.string(), spec) || !out->write_image(spec.format, data) || !out->close()) {
         std::string e = out->geterror();
         return fmt::format("{}: cannot write the image: {}", path.string(), e);
@@ -43,7 +45,7 @@ std::string write_pixels(const fs::path& path, const OIIO::ImageSpec& spec, cons
 
 // Writes every (temp, final) pair, then renames them all; cleans up on any failure.
 class AtomicBatch {
-public:
+  public:
     ~AtomicBatch() {
         std::error_code ec;
         for (auto& [tmp, final] : files_) fs::remove(tmp, ec);
@@ -56,15 +58,31 @@ public:
         for (auto& [tmp, final] : files_) {
             std::error_code ec;
             fs::rename(tmp, final, ec);
-            if (ec) return fmt::format("{}: cannot move the finished file into place: {}", final.string(), ec.message());
+            if (ec)
+                return fmt::format("{}: cannot move the finished file into place: {}",
+                                   final.string(), ec.message());
         }
         files_.clear();
         return {};
     }
 
-private:
+  private:
     std::vector<std::pair<fs::path, fs::path>> files_;
 };
+
+// sRGB-encoded 8-bit preview of linear RGB (clipped to [0, 1] by the encoding).
+std::string write_png(const fs::path& tmp, const fs::path& shown, int width, int height,
+                      const float* rgb) {
+    OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::FLOAT);
+    OIIO::ImageBuf linear(spec, const_cast<float*>(rgb));
+    OIIO::ImageBuf srgb = OIIO::ImageBufAlgo::colorconvert(linear, "linear", "sRGB");
+    if (srgb.has_error())
+        return fmt::format("{}: sRGB conversion failed: {}", shown.string(), srgb.geterror());
+    srgb.set_write_format(OIIO::TypeDesc::UINT8);
+    if (!srgb.write(tmp.string()))
+        return fmt::format("{}: cannot write the preview: {}", shown.string(), srgb.geterror());
+    return {};
+}
 
 }  // namespace
 
@@ -97,16 +115,19 @@ std::string write_render(const RenderResult& img, const WriteRequest& req) {
         if (auto e = write_pixels(batch.add(aux_path_for(req.exr)), spec, data.data()); !e.empty())
             return e;
     }
-    if (!req.png_preview.empty()) {
-        OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::FLOAT);
-        OIIO::ImageBuf linear(spec, const_cast<float*>(img.rgb.data()));
-        OIIO::ImageBuf srgb = OIIO::ImageBufAlgo::colorconvert(linear, "linear", "sRGB");
-        if (srgb.has_error()) return fmt::format("{}: sRGB conversion failed: {}", req.png_preview.string(), srgb.geterror());
-        const fs::path tmp = batch.add(req.png_preview);
-        srgb.set_write_format(OIIO::TypeDesc::UINT8);
-        if (!srgb.write(tmp.string()))
-            return fmt::format("{}: cannot write the preview: {}", req.png_preview.string(), srgb.geterror());
-    }
+    if (!req.png_preview.empty())
+        if (auto e = write_png(batch.add(req.png_preview), req.png_preview, img.width, img.height,
+                               img.rgb.data());
+            !e.empty())
+            return e;
+    return batch.commit();
+}
+
+std::string write_png_preview(const fs::path& path, const RgbImage& image) {
+    AtomicBatch batch;
+    if (auto e = write_png(batch.add(path), path, image.width, image.height, image.rgb.data());
+        !e.empty())
+        return e;
     return batch.commit();
 }
 
@@ -115,7 +136,8 @@ std::string read_rgb(const fs::path& path, RgbImage& out) {
     if (!in) return fmt::format("{}: cannot read the image: {}", path.string(), OIIO::geterror());
     const OIIO::ImageSpec& spec = in->spec();
     if (spec.nchannels < 3)
-        return fmt::format("{}: expected at least 3 channels (R, G, B), got {}", path.string(), spec.nchannels);
+        return fmt::format("{}: expected at least 3 channels (R, G, B), got {}", path.string(),
+                           spec.nchannels);
     out.width = spec.width;
     out.height = spec.height;
     out.rgb.assign(size_t(spec.width) * size_t(spec.height) * 3, 0.0f);

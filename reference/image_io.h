@@ -32,5 +32,6 @@ struct RgbImage {
 };
 std::string read_rgb(const std::filesystem::path& path, RgbImage& out);
 std::string write_rgb_exr(const std::filesystem::path& path, const RgbImage& image);
+std::string write_png_preview(const std::filesystem::path& path, const RgbImage& image);
 
 }  // namespace shadeval

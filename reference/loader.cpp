@@ -48,16 +48,18 @@ std::string describe(const json& j) {
 std::string child(const std::string& parent, std::string_view key) {
     return parent.empty() ? std::string(key) : parent + "." + std::string(key);
 }
-std::string item(const std::string& parent, size_t i) { return fmt::format("{}[{}]", parent, i); }
+std::string item(const std::string& parent, size_t i) {
+    return fmt::format("{}[{}]", parent, i);
+}
 
 class Loader {
-public:
+  public:
     Loader(std::string display_name, fs::path scene_dir)
         : file_(std::move(display_name)), dir_(std::move(scene_dir)) {}
 
     Scene load(const json& root);
 
-private:
+  private:
     std::string file_;
     fs::path dir_;
 
@@ -82,9 +84,9 @@ private:
             std::string list;
             for (auto a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
             fail(child(path, key),
-                 kind.empty() ? fmt::format("unknown key (expected one of: {})", list)
-                              : fmt::format("key does not apply to {} (expected one of: {})", kind,
-                                            list));
+                 kind.empty()
+                     ? fmt::format("unknown key (expected one of: {})", list)
+                     : fmt::format("key does not apply to {} (expected one of: {})", kind, list));
         }
     }
     static const json* find(const json& j, std::string_view key) {
@@ -135,7 +137,8 @@ private:
     Enum choice(const json& j, const std::string& path,
                 std::initializer_list<std::pair<std::string_view, Enum>> options) const {
         std::string list;
-        for (const auto& [name, value] : options) list += (list.empty() ? "" : ", ") + std::string(name);
+        for (const auto& [name, value] : options)
+            list += (list.empty() ? "" : ", ") + std::string(name);
         if (j.is_string())
             for (const auto& [name, value] : options)
                 if (j.get<std::string>() == name) return value;
@@ -161,7 +164,8 @@ private:
         const dvec3 c = vec3(j, path);
         for (int i = 0; i < 3; ++i)
             if (c[i] < 0.0)
-                fail(item(path, size_t(i)), "expected a number >= 0, got " + describe(j[size_t(i)]));
+                fail(item(path, size_t(i)),
+                     "expected a number >= 0, got " + describe(j[size_t(i)]));
         return c;
     }
 
@@ -238,7 +242,8 @@ Scene Loader::load(const json& root) {
 ImageSettings Loader::image(const json& j, const std::string& path) const {
     check_keys(j, path, {"width", "height", "samples_per_pixel"});
     ImageSettings s;
-    if (auto* v = find(j, "width")) s.width = int(integer(*v, child(path, "width"), 1, kMaxImageSide));
+    if (auto* v = find(j, "width"))
+        s.width = int(integer(*v, child(path, "width"), 1, kMaxImageSide));
     if (auto* v = find(j, "height"))
         s.height = int(integer(*v, child(path, "height"), 1, kMaxImageSide));
     if (auto* v = find(j, "samples_per_pixel")) {
@@ -255,16 +260,15 @@ ImageSettings Loader::image(const json& j, const std::string& path) const {
 Camera Loader::camera(const json& j, const std::string& path) const {
     expect_object(j, path);
     Camera c;
-    c.type = choice<CameraType>(require(j, path, "type", "\"perspective\" or \"orthographic\""),
-                                child(path, "type"),
-                                {{"perspective", CameraType::Perspective},
-                                 {"orthographic", CameraType::Orthographic}});
+    c.type = choice<CameraType>(
+        require(j, path, "type", "\"perspective\" or \"orthographic\""), child(path, "type"),
+        {{"perspective", CameraType::Perspective}, {"orthographic", CameraType::Orthographic}});
     if (c.type == CameraType::Perspective) {
-        check_keys(j, path, {"type", "position", "look_at", "up", "fov_y"},
-                   "a perspective camera");
+        check_keys(j, path, {"type", "position", "look_at", "up", "fov_y"}, "a perspective camera");
         c.fov_y = number(require(j, path, "fov_y", "a number in (0, 180)"), child(path, "fov_y"));
         if (!(c.fov_y > 0.0 && c.fov_y < 180.0))
-            fail(child(path, "fov_y"), "expected a number in (0, 180), got " + describe(j["fov_y"]));
+            fail(child(path, "fov_y"),
+                 "expected a number in (0, 180), got " + describe(j["fov_y"]));
     } else {
         check_keys(j, path, {"type", "position", "look_at", "up", "height"},
                    "an orthographic camera");
@@ -287,25 +291,26 @@ Camera Loader::camera(const json& j, const std::string& path) const {
 Light Loader::light(const json& j, const std::string& path) const {
     expect_object(j, path);
     Light l;
-    l.type = choice<LightType>(require(j, path, "type", "\"directional\" or \"point\""),
-                               child(path, "type"),
-                               {{"directional", LightType::Directional}, {"point", LightType::Point}});
+    l.type = choice<LightType>(
+        require(j, path, "type", "\"directional\" or \"point\""), child(path, "type"),
+        {{"directional", LightType::Directional}, {"point", LightType::Point}});
     if (l.type == LightType::Directional) {
         check_keys(j, path, {"type", "direction", "color", "intensity", "shadows"},
                    "a directional light");
-        l.direction = unit(nonzero_vec3(
-            require(j, path, "direction", "a non-zero [x, y, z]"), child(path, "direction")));
+        l.direction = unit(nonzero_vec3(require(j, path, "direction", "a non-zero [x, y, z]"),
+                                        child(path, "direction")));
     } else {
         check_keys(j, path, {"type", "position", "color", "intensity", "falloff", "shadows"},
                    "a point light");
         l.position = vec3(require(j, path, "position", "[x, y, z]"), child(path, "position"));
         if (auto* v = find(j, "falloff"))
-            l.falloff = choice<Falloff>(*v, child(path, "falloff"),
-                                        {{"none", Falloff::None},
-                                         {"inverse_square", Falloff::InverseSquare}});
+            l.falloff = choice<Falloff>(
+                *v, child(path, "falloff"),
+                {{"none", Falloff::None}, {"inverse_square", Falloff::InverseSquare}});
     }
     if (auto* v = find(j, "color")) l.color = colour(*v, child(path, "color"));
-    if (auto* v = find(j, "intensity")) l.intensity = number_at_least_zero(*v, child(path, "intensity"));
+    if (auto* v = find(j, "intensity"))
+        l.intensity = number_at_least_zero(*v, child(path, "intensity"));
     if (auto* v = find(j, "shadows")) l.shadows = boolean(*v, child(path, "shadows"));
     return l;
 }
@@ -318,11 +323,12 @@ Material Loader::material(const json& j, const std::string& path, const std::str
     if (auto* v = find(j, "ka")) m.ka = number_at_least_zero(*v, child(path, "ka"));
     if (auto* v = find(j, "kd")) m.kd = number_at_least_zero(*v, child(path, "kd"));
     if (auto* v = find(j, "ks")) m.ks = number_at_least_zero(*v, child(path, "ks"));
-    if (auto* v = find(j, "shininess")) m.shininess = number_at_least_zero(*v, child(path, "shininess"));
+    if (auto* v = find(j, "shininess"))
+        m.shininess = number_at_least_zero(*v, child(path, "shininess"));
     if (auto* v = find(j, "specular"))
-        m.specular = choice<SpecularModel>(*v, child(path, "specular"),
-                                           {{"phong", SpecularModel::Phong},
-                                            {"blinn", SpecularModel::Blinn}});
+        m.specular = choice<SpecularModel>(
+            *v, child(path, "specular"),
+            {{"phong", SpecularModel::Phong}, {"blinn", SpecularModel::Blinn}});
     if (auto* v = find(j, "fresnel"))
         m.fresnel = choice<FresnelModel>(*v, child(path, "fresnel"),
                                          {{"none", FresnelModel::None},
@@ -361,8 +367,8 @@ Object Loader::object(const json& j, const std::string& path,
             check_keys(j, path, {"type", "material", "point", "normal"}, "a plane");
             Plane p;
             p.point = vec3(require(j, path, "point", "[x, y, z]"), child(path, "point"));
-            p.normal = unit(nonzero_vec3(
-                require(j, path, "normal", "a non-zero [x, y, z]"), child(path, "normal")));
+            p.normal = unit(nonzero_vec3(require(j, path, "normal", "a non-zero [x, y, z]"),
+                                         child(path, "normal")));
             o.shape = p;
             break;
         }
@@ -389,8 +395,8 @@ Object Loader::object(const json& j, const std::string& path,
             break;
     }
 
-    const std::string mat = string(require(j, path, "material", "a key of \"materials\""),
-                                   child(path, "material"));
+    const std::string mat =
+        string(require(j, path, "material", "a key of \"materials\""), child(path, "material"));
     auto it = material_index.find(mat);
     if (it == material_index.end())
         fail(child(path, "material"),
@@ -412,7 +418,8 @@ MeshTransform Loader::transform(const json& j, const std::string& path) const {
             fail(p, "expected a number or [sx, sy, sz], got " + describe(*v));
         }
         for (int a = 0; a < 3; ++a)
-            if (t.scale[a] == 0.0) fail(p, "expected every scale factor to be non-zero, got " + describe(*v));
+            if (t.scale[a] == 0.0)
+                fail(p, "expected every scale factor to be non-zero, got " + describe(*v));
     }
     if (auto* v = find(j, "rotate")) t.rotate_deg = vec3(*v, child(path, "rotate"));
     if (auto* v = find(j, "translate")) t.translate = vec3(*v, child(path, "translate"));
@@ -428,9 +435,12 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     const json* file = find(j, "file");
     const json* vertices = find(j, "vertices");
     const json* triangles = find(j, "triangles");
-    if (file && vertices) fail(child(path, "vertices"), "a mesh has either \"file\" or \"vertices\", not both");
-    if (file && triangles) fail(child(path, "triangles"), "does not apply to a mesh read from \"file\"");
-    if (!file && !vertices) fail(path, "a mesh needs \"file\" (an OBJ path) or \"vertices\" and \"triangles\"");
+    if (file && vertices)
+        fail(child(path, "vertices"), "a mesh has either \"file\" or \"vertices\", not both");
+    if (file && triangles)
+        fail(child(path, "triangles"), "does not apply to a mesh read from \"file\"");
+    if (!file && !vertices)
+        fail(path, "a mesh needs \"file\" (an OBJ path) or \"vertices\" and \"triangles\"");
 
     std::vector<dvec3> obj_normals;                // OBJ vn (object space)
     std::vector<std::array<int64_t, 3>> obj_nidx;  // per corner, -1 when absent
@@ -462,12 +472,15 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
         obj_nidx = std::move(r.mesh->normal_index);
     } else {
         const std::string vp = child(path, "vertices");
-        if (!vertices->is_array()) fail(vp, "expected an array of [x, y, z], got " + describe(*vertices));
+        if (!vertices->is_array())
+            fail(vp, "expected an array of [x, y, z], got " + describe(*vertices));
         m.positions.reserve(vertices->size());
-        for (size_t i = 0; i < vertices->size(); ++i) m.positions.push_back(vec3((*vertices)[i], item(vp, i)));
+        for (size_t i = 0; i < vertices->size(); ++i)
+            m.positions.push_back(vec3((*vertices)[i], item(vp, i)));
         const std::string tp = child(path, "triangles");
         if (!triangles) fail(tp, "missing; expected an array of [i, j, k] vertex indices");
-        if (!triangles->is_array()) fail(tp, "expected an array of [i, j, k], got " + describe(*triangles));
+        if (!triangles->is_array())
+            fail(tp, "expected an array of [i, j, k], got " + describe(*triangles));
         if (int64_t(triangles->size()) > kMaxTriangles)
             fail(tp, fmt::format("more than {} triangles", kMaxTriangles));
         const auto n = int64_t(m.positions.size());
@@ -510,7 +523,8 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     };
 
     bool all_corners_have_vn = file && !m.triangles.empty();
-    for (const auto& c : obj_nidx) all_corners_have_vn = all_corners_have_vn && c[0] >= 0 && c[1] >= 0 && c[2] >= 0;
+    for (const auto& c : obj_nidx)
+        all_corners_have_vn = all_corners_have_vn && c[0] >= 0 && c[1] >= 0 && c[2] >= 0;
 
     if (all_corners_have_vn) {
         // Only the vn that corners use are checked and kept.
@@ -522,7 +536,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
                 if (remap[src] < 0) {
                     remap[src] = int64_t(m.normals.size());
                     m.normals.push_back(world_normal(obj_normals[src], child(path, "file"),
-                                                    fmt::format("OBJ normal vn #{}", src + 1)));
+                                                     fmt::format("OBJ normal vn #{}", src + 1)));
                 }
                 m.normal_indices[t][c] = uint32_t(remap[src]);
             }
@@ -549,7 +563,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
 // Builds the DOM like json::parse, and knows the JSON path of where it is, so that a
 // number too large for a double ("1e999") is reported with its path, like other errors.
 class PathTrackingSax {
-public:
+  public:
     explicit PathTrackingSax(json& root) : dom_(root, true) {}
 
     bool null() { return value(dom_.null()); }
@@ -581,7 +595,8 @@ public:
         frames_.pop_back();
         return value(dom_.end_array());
     }
-    bool parse_error(std::size_t position, const std::string&, const nlohmann::detail::exception& e) {
+    bool parse_error(std::size_t position, const std::string&,
+                     const nlohmann::detail::exception& e) {
         failed = true;
         byte = position;
         message = e.what();
@@ -595,7 +610,7 @@ public:
     std::size_t byte = 0;
     std::string message, path;
 
-private:
+  private:
     struct Frame {
         bool array;
         std::size_t index;

@@ -17,9 +17,12 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     app.set_version_flag("--version", "shadeval 0.1.0");
 
+    // One table: each sub-command registers itself and hands back its runner.
     std::vector<std::pair<CLI::App*, shadeval::Command>> commands;
-    shadeval::Command render = shadeval::add_render_command(app);
-    commands.emplace_back(app.get_subcommand("render"), render);
+    for (auto add : {shadeval::add_render_command, shadeval::add_export_command}) {
+        shadeval::Command run = add(app);
+        commands.emplace_back(app.get_subcommands({}).back(), run);
+    }
 
     try {
         app.parse(argc, argv);

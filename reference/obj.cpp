@@ -15,8 +15,8 @@ ObjResult read_obj(const std::filesystem::path& path) {
     const auto size = std::filesystem::file_size(path, ec);
     if (ec) return {std::nullopt, "cannot read the file: " + ec.message()};
     if (size > uint64_t(kMaxSceneFileBytes))
-        return {std::nullopt, fmt::format("file is {} bytes, over the limit of {}", size,
-                                          kMaxSceneFileBytes)};
+        return {std::nullopt,
+                fmt::format("file is {} bytes, over the limit of {}", size, kMaxSceneFileBytes)};
 
     tinyobj::ObjReaderConfig config;
     config.triangulate = false;  // the spec fixes the fan (c0, ci, ci+1); do it ourselves
@@ -66,8 +66,7 @@ ObjResult read_obj(const std::filesystem::path& path) {
                 mesh.normal_index.push_back(
                     {c[0]->normal_index, c[1]->normal_index, c[2]->normal_index});
                 if (int64_t(mesh.triangles.size()) > kMaxTriangles)
-                    return {std::nullopt,
-                            fmt::format("more than {} triangles", kMaxTriangles)};
+                    return {std::nullopt, fmt::format("more than {} triangles", kMaxTriangles)};
             }
         }
     }

@@ -11,8 +11,8 @@ bool eye_inside(const Shape& shape, const dvec3& eye) {
     if (const auto* s = std::get_if<Sphere>(&shape))
         return glm::length(eye - s->center) <= s->radius;
     if (const auto* b = std::get_if<Box>(&shape))
-        return eye.x >= b->min.x && eye.x <= b->max.x && eye.y >= b->min.y &&
-               eye.y <= b->max.y && eye.z >= b->min.z && eye.z <= b->max.z;
+        return eye.x >= b->min.x && eye.x <= b->max.x && eye.y >= b->min.y && eye.y <= b->max.y &&
+               eye.z >= b->min.z && eye.z <= b->max.z;
     return false;
 }
 
@@ -60,7 +60,8 @@ RenderPlan make_plan(const Scene& scene, bool skips) {
     for (const auto& m : scene.materials)
         plan.materials.push_back({!skips || m.ks > 0.0, !skips || m.fresnel != FresnelModel::None});
     bool any_mesh = false;
-    for (const auto& o : scene.objects) any_mesh = any_mesh || std::holds_alternative<Mesh>(o.shape);
+    for (const auto& o : scene.objects)
+        any_mesh = any_mesh || std::holds_alternative<Mesh>(o.shape);
     plan.build_bvh = !skips || any_mesh;
     return plan;
 }

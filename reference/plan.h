@@ -12,8 +12,9 @@ namespace shadeval {
 struct RenderPlan {
     struct LightPlan {
         bool trace_shadows = true;  // shadow rays toward this light
-        bool constant_half = false; // Blinn H is the same at every hit (ortho camera + directional)
-        std::string why;            // the reason, for --explain
+        bool constant_half =
+            false;        // Blinn H is the same at every hit (ortho camera + directional)
+        std::string why;  // the reason, for --explain
     };
     struct MaterialPlan {
         bool specular = true;  // ks > 0

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <limits>
 
-#include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <glm/geometric.hpp>
 
 #include "reference/bvh.h"
 #include "reference/geometry.h"
@@ -31,7 +31,8 @@ CameraRays::CameraRays(const Scene& scene)
 CameraRay CameraRays::eye_relative(double x, double y) const {
     const double xs = (2.0 * x / width_ - 1.0) * aspect_;
     const double ys = 1.0 - 2.0 * y / height_;
-    if (perspective_) return {dvec3(0.0), glm::normalize(xs * tan_half_ * r_ + ys * tan_half_ * u_ + f_)};
+    if (perspective_)
+        return {dvec3(0.0), glm::normalize(xs * tan_half_ * r_ + ys * tan_half_ * u_ + f_)};
     return {half_height_ * (xs * r_ + ys * u_), f_};
 }
 
@@ -41,9 +42,15 @@ CameraRay CameraRays::world(double x, double y) const {
     return r;
 }
 
-dvec3 Camera::forward() const { return glm::normalize(look_at - position); }
-dvec3 Camera::right() const { return glm::normalize(glm::cross(forward(), up)); }
-dvec3 Camera::true_up() const { return glm::cross(right(), forward()); }
+dvec3 Camera::forward() const {
+    return glm::normalize(look_at - position);
+}
+dvec3 Camera::right() const {
+    return glm::normalize(glm::cross(forward(), up));
+}
+dvec3 Camera::true_up() const {
+    return glm::cross(right(), forward());
+}
 
 namespace {
 
@@ -282,7 +289,8 @@ struct Prepared {
         if (h.kind == HitKind::Box) {
             const auto& b = boxes[h.prim];
             const T face_lo = b.lo[h.axis], face_hi = b.hi[h.axis];
-            p[h.axis] = std::abs(p[h.axis] - face_lo) <= std::abs(p[h.axis] - face_hi) ? face_lo : face_hi;
+            p[h.axis] =
+                std::abs(p[h.axis] - face_lo) <= std::abs(p[h.axis] - face_hi) ? face_lo : face_hi;
         }
         return p;
     }
@@ -294,8 +302,10 @@ struct Prepared {
 
     V surface_normal(const Hit<T>& h, const V& p) const {
         switch (h.kind) {
-            case HitKind::Sphere: return glm::normalize(p - spheres[h.prim].center);
-            case HitKind::Plane: return planes[h.prim].normal;
+            case HitKind::Sphere:
+                return glm::normalize(p - spheres[h.prim].center);
+            case HitKind::Plane:
+                return planes[h.prim].normal;
             case HitKind::Box: {
                 V n(T(0));
                 n[h.axis] = T(1);
@@ -311,7 +321,8 @@ struct Prepared {
                 const T len = glm::length(s);
                 return len > T(0) ? s / len : facet_normal(h.prim);
             }
-            case HitKind::None: break;
+            case HitKind::None:
+                break;
         }
         return V(T(0));
     }
@@ -324,7 +335,7 @@ struct SampleAux {
 
 template <typename T>
 class Tracer {
-public:
+  public:
     using V = vec3t<T>;
     Tracer(const Scene& scene, const Prepared<T>& prep)
         : scene_(scene), prep_(prep), camera_(scene) {}
@@ -395,7 +406,7 @@ public:
         return dvec3(color);
     }
 
-private:
+  private:
     const Scene& scene_;
     const Prepared<T>& prep_;
     CameraRays camera_;
@@ -455,7 +466,8 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
 
     auto run_rows = [&](auto&& body) {
         tbb::parallel_for(tbb::blocked_range<int>(0, h, 1), [&](const tbb::blocked_range<int>& r) {
-            std::vector<uint32_t> bits(static_cast<size_t>(nc)), centre_bits(static_cast<size_t>(nc));
+            std::vector<uint32_t> bits(static_cast<size_t>(nc)),
+                centre_bits(static_cast<size_t>(nc));
             uint64_t sh = 0, pr = 0, rf = 0;
             for (int j = r.begin(); j < r.end(); ++j) {
                 body(j, bits, centre_bits, sh, pr, rf);
@@ -518,14 +530,15 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                         const int x = i + di, y = j + dj;
                         if (x < 0 || y < 0 || x >= w || y >= h) continue;
                         const size_t q = size_t(y) * size_t(w) + size_t(x);
-                        need = out.id[q] != out.id[p] || out.face[q] != out.face[p] ||
-                               !std::equal(out.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
-                                           out.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
-                                           out.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
+                        need =
+                            out.id[q] != out.id[p] || out.face[q] != out.face[p] ||
+                            !std::equal(out.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
+                                        out.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
+                                        out.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
                         for (int ch = 0; ch < 3 && !need; ++ch)
-                            need = std::abs(centre_rgb[q * 3 + size_t(ch)] -
-                                            centre_rgb[p * 3 + size_t(ch)]) >
-                                   opt.adaptive_threshold;
+                            need =
+                                std::abs(centre_rgb[q * 3 + size_t(ch)] -
+                                         centre_rgb[p * 3 + size_t(ch)]) > opt.adaptive_threshold;
                     }
                 refine[p] = need ? 1 : 0;
             }

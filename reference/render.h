@@ -16,9 +16,9 @@ enum class Precision { Double, Float };
 
 struct RenderOptions {
     Precision precision = Precision::Double;
-    int threads = 0;              // 0: all hardware threads
-    std::optional<int> grid_k;    // overrides image.samples_per_pixel = k * k
-    bool skips = true;            // false: the plan that skips nothing (for tests)
+    int threads = 0;            // 0: all hardware threads
+    std::optional<int> grid_k;  // overrides image.samples_per_pixel = k * k
+    bool skips = true;          // false: the plan that skips nothing (for tests)
     // Adaptive: one centre sample per pixel, the k x k grid only where the pixel or a
     // neighbour differs in object, triangle (flat meshes) or shadow bits, or where the
     // centre values of the 3x3 neighbourhood spread by more than adaptive_threshold.
@@ -34,7 +34,7 @@ struct RenderStats {
     uint64_t primary_rays = 0;
     uint64_t shadow_rays = 0;
     uint64_t supersampled_pixels = 0;  // adaptive only
-    double loop_seconds = 0.0;  // wall time of the pixel loops alone (no set-up, no I/O)
+    double loop_seconds = 0.0;         // wall time of the pixel loops alone (no set-up, no I/O)
 };
 
 struct RenderResult {
@@ -57,13 +57,13 @@ struct CameraRay {
     dvec3 origin, dir;  // dir is unit
 };
 class CameraRays {
-public:
+  public:
     explicit CameraRays(const Scene& scene);
     // Origin relative to the eye (exactly 0 for perspective), as the renderer works.
     CameraRay eye_relative(double x, double y) const;
     CameraRay world(double x, double y) const;
 
-private:
+  private:
     dvec3 eye_, f_, r_, u_;
     double width_, height_, aspect_, tan_half_, half_height_;
     bool perspective_;

@@ -90,9 +90,12 @@ T fresnel_exact(T n_dot_l, T ior) {
 template <typename T>
 T fresnel(FresnelModel model, T n_dot_l, T ior) {
     switch (model) {
-        case FresnelModel::Schlick: return fresnel_schlick(n_dot_l, ior);
-        case FresnelModel::Exact: return fresnel_exact(n_dot_l, ior);
-        case FresnelModel::None: break;
+        case FresnelModel::Schlick:
+            return fresnel_schlick(n_dot_l, ior);
+        case FresnelModel::Exact:
+            return fresnel_exact(n_dot_l, ior);
+        case FresnelModel::None:
+            break;
     }
     return T(1);
 }

@@ -1,0 +1,50 @@
+// Rendering a scene with an external renderer (POV-Ray, Blender) and reading its image back,
+// so it can be compared pixel by pixel with the reference.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "reference/image_io.h"
+#include "reference/scene.h"
+
+namespace shadeval {
+
+// Something the external renderer cannot represent exactly, named so that reports can show
+// it (machine-readable `id`, e.g. "fresnel-highlights"; readable `detail`).
+struct ModelDifference {
+    std::string id;
+    std::string detail;
+};
+
+struct ExternalOptions {
+    std::string povray = "povray";  // executable name (found on PATH) or path
+    std::string blender = "blender";
+    double timeout_seconds = 600.0;
+    int threads = 0;                 // 0: all cores
+    std::optional<int> grid_k;       // overrides image.samples_per_pixel = k * k
+    std::filesystem::path keep_dir;  // where to keep the exported files and logs; empty:
+                                     // a temporary folder, removed afterwards
+};
+
+struct ExternalRender {
+    int exit_code = 0;  // reference/exit_codes.h: 0 ok, 2 input error, 3 renderer failed
+    std::string error;  // "povray not found (install the Debian package povray)", ...
+    RgbImage image;     // float RGB, linear, the reference's size
+    std::vector<ModelDifference> differences;
+    double wall_seconds = 0.0;   // the whole job: export, renderer process(es), read-back
+    double trace_seconds = 0.0;  // the renderer's own reported render time, when it has one
+};
+
+// exporters/pov/
+ExternalRender render_povray(const Scene& scene, const ExternalOptions& options);
+// exporters/blender/ (physical = false: the matched mode; true: the physical mode)
+ExternalRender render_blender(const Scene& scene, const ExternalOptions& options, bool physical);
+
+// `shadeval export`: writes the standalone files into `dir`; returns an error message or "".
+std::string export_povray(const Scene& scene, const std::filesystem::path& dir);
+std::string export_blender(const Scene& scene, const std::filesystem::path& dir);
+
+}  // namespace shadeval

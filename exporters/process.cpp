@@ -1,0 +1,144 @@
+#include "exporters/process.h"
+
+#include <chrono>
+#include <cstdlib>
+#include <deque>
+#include <fstream>
+#include <thread>
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+extern char** environ;
+
+namespace shadeval {
+
+namespace fs = std::filesystem;
+
+std::string ProcessResult::describe(const std::string& name) const {
+    std::string s;
+    if (not_found) return fmt::format("{} not found", name);
+    if (timed_out)
+        s = fmt::format("{} timed out and was killed", name);
+    else if (signal != 0)
+        s = fmt::format("{} was killed by signal {}", name, signal);
+    else
+        s = fmt::format("{} exited {}", name, exit_code);
+    if (!log_tail.empty()) s += ":\n" + log_tail;
+    return s;
+}
+
+fs::path find_executable(const std::string& program) {
+    auto runnable = [](const fs::path& p) {
+        struct stat st {};
+        return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode) && ::access(p.c_str(), X_OK) == 0;
+    };
+    if (program.find('/') != std::string::npos)
+        return runnable(program) ? fs::path(program) : fs::path();
+    const char* path = std::getenv("PATH");
+    std::string dirs = path ? path : "/usr/local/bin:/usr/bin:/bin";
+    size_t start = 0;
+    while (start <= dirs.size()) {
+        size_t end = dirs.find(':', start);
+        if (end == std::string::npos) end = dirs.size();
+        const std::string dir = dirs.substr(start, end - start);
+        const fs::path candidate = fs::path(dir.empty() ? "." : dir) / program;
+        if (runnable(candidate)) return candidate;
+        start = end + 1;
+    }
+    return {};
+}
+
+namespace {
+
+std::string tail_of(const fs::path& log, int lines) {
+    std::ifstream in(log, std::ios::binary);
+    std::deque<std::string> last;
+    std::string line;
+    while (std::getline(in, line)) {
+        // Keep what a terminal would show: printable text, no control sequences.
+        std::string clean;
+        for (char c : line)
+            if (c == '\t' || (static_cast<unsigned char>(c) >= 32 && c != 127)) clean += c;
+        if (clean.empty()) continue;
+        last.push_back(clean.substr(0, 300));
+        if (int(last.size()) > lines) last.pop_front();
+    }
+    std::string out;
+    for (const auto& l : last) out += (out.empty() ? "" : "\n") + l;
+    return out;
+}
+
+}  // namespace
+
+ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
+                          const fs::path& log, double timeout_seconds, int tail_lines) {
+    ProcessResult r;
+    const fs::path exe = argv.empty() ? fs::path() : find_executable(argv[0]);
+    if (exe.empty()) {
+        r.not_found = true;
+        return r;
+    }
+    posix_spawn_file_actions_t actions;
+    posix_spawnattr_t attr;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawnattr_init(&attr);
+    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
+    posix_spawnattr_setpgroup(&attr, 0);  // its own group, so a timeout kills its children too
+    sigset_t defaults;
+    sigemptyset(&defaults);
+    sigaddset(&defaults, SIGPIPE);
+    posix_spawnattr_setsigdefault(&attr, &defaults);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGDEF);
+
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    pid_t pid = -1;
+    const int err = posix_spawn(&pid, exe.c_str(), &actions, &attr, args.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    posix_spawnattr_destroy(&attr);
+    if (err != 0) {
+        r.not_found = true;
+        return r;
+    }
+
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
+    int status = 0;
+    for (;;) {
+        const pid_t w = ::waitpid(pid, &status, WNOHANG);
+        if (w == pid) break;
+        if (w < 0) {
+            r.signal = SIGKILL;
+            break;
+        }
+        if (std::chrono::steady_clock::now() > deadline) {
+            ::kill(-pid, SIGKILL);
+            ::waitpid(pid, &status, 0);
+            r.timed_out = true;
+            break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    // Whatever the group left running (a renderer's own children) goes with it.
+    ::kill(-pid, SIGKILL);
+    if (!r.timed_out) {
+        if (WIFEXITED(status))
+            r.exit_code = WEXITSTATUS(status);
+        else if (WIFSIGNALED(status))
+            r.signal = WTERMSIG(status);
+    }
+    r.log_tail = tail_of(log, tail_lines);
+    return r;
+}
+
+}  // namespace shadeval
