@@ -4,8 +4,11 @@ add_executable(shadeval_tests
   cli_test.cpp
   shading_test.cpp
   render_test.cpp
-  suite_test.cpp)
-target_link_libraries(shadeval_tests PRIVATE shadeval_reference GTest::gtest_main TBB::tbb
+  suite_test.cpp
+  process_test.cpp
+  pov_test.cpp
+  blender_test.cpp)
+target_link_libraries(shadeval_tests PRIVATE shadeval_reference shadeval_exporters GTest::gtest_main TBB::tbb
                       OpenImageIO::OpenImageIO shadeval_warnings)
 target_compile_definitions(shadeval_tests PRIVATE
   SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
