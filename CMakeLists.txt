@@ -53,6 +53,7 @@ find_package(fmt CONFIG REQUIRED)
 
 add_subdirectory(reference)
 add_subdirectory(exporters)
+add_subdirectory(compare)
 
 if(SHADEVAL_BUILD_TESTS)
   enable_testing()

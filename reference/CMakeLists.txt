@@ -12,5 +12,5 @@ target_link_libraries(shadeval_reference
 target_compile_definitions(shadeval_reference PUBLIC GLM_FORCE_XYZW_ONLY)
 
 add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp)
-target_link_libraries(shadeval PRIVATE shadeval_reference shadeval_exporters CLI11::CLI11 TBB::tbb
+target_link_libraries(shadeval PRIVATE shadeval_reference shadeval_exporters shadeval_compare CLI11::CLI11 TBB::tbb
                       shadeval_warnings)

@@ -7,8 +7,11 @@ add_executable(shadeval_tests
   suite_test.cpp
   process_test.cpp
   pov_test.cpp
-  blender_test.cpp)
-target_link_libraries(shadeval_tests PRIVATE shadeval_reference shadeval_exporters GTest::gtest_main TBB::tbb
+  blender_test.cpp
+  flip_test.cpp
+  metrics_test.cpp
+  validate_test.cpp)
+target_link_libraries(shadeval_tests PRIVATE shadeval_reference shadeval_exporters shadeval_compare GTest::gtest_main TBB::tbb
                       OpenImageIO::OpenImageIO shadeval_warnings)
 target_compile_definitions(shadeval_tests PRIVATE
   SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
