@@ -201,14 +201,24 @@ bool Bvh<T>::closest(const Ray<T>& ray, T& t_max, uint32_t& index, T& b1, T& b2)
     int top = 0;
     uint32_t current = 0;
     bool found = false;
+    // Boxes and triangles are tested a little beyond t_max: their own rounding (of a box's
+    // slab, of a triangle's scaled t) may put a triangle at exactly t_max just past it, and
+    // that triangle can still win the tie. The exact comparison below decides.
+    constexpr T box_slack = T(1) + T(8) * std::numeric_limits<T>::epsilon();
     for (;;) {
         const Node& n = nodes_[current];
-        if (hit_box(n.lo, n.hi, ray.origin, inv, t_max)) {
+        if (hit_box(n.lo, n.hi, ray.origin, inv, t_max * box_slack)) {
             if (n.count > 0) {
                 for (uint32_t i = n.offset; i < n.offset + n.count; ++i) {
                     const auto& tri = triangles_[i];
                     T t, u, v;
-                    if (intersect_triangle(ray, tri.p0, tri.p1, tri.p2, t_max, t, u, v)) {
+                    // Up to and including t_max, for the tie rule: on equal t the object
+                    // listed first wins, then (within a mesh) the lower triangle index.
+                    if (intersect_triangle(ray, tri.p0, tri.p1, tri.p2, t_max * box_slack, t, u,
+                                           v) &&
+                        (t < t_max || (found && (tri.object < triangles_[index].object ||
+                                                 (tri.object == triangles_[index].object &&
+                                                  tri.local < triangles_[index].local))))) {
                         t_max = t;
                         index = i;
                         b1 = u;

@@ -17,5 +17,13 @@ target_compile_definitions(shadeval_tests PRIVATE
   SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SHADEVAL_BINARY="$<TARGET_FILE:shadeval>")
 add_dependencies(shadeval_tests shadeval)
-include(GoogleTest)
-gtest_discover_tests(shadeval_tests DISCOVERY_TIMEOUT 60)
+# A few ctest entries over one test binary (every process start costs ~0.5 s of dynamic
+# linking for OpenImageIO, so one process per test would dominate the run), split so that
+# ctest -j runs the slow groups side by side. POV-Ray and Blender tests run in CI: never skipped.
+set(_tests $<TARGET_FILE:shadeval_tests>)
+add_test(NAME unit COMMAND ${_tests} --gtest_filter=-Pov*:Blender*:Cli*:Suite*:Process*)
+add_test(NAME suite COMMAND ${_tests} --gtest_filter=Suite*)
+add_test(NAME cli COMMAND ${_tests} --gtest_filter=Cli*:Process*)
+add_test(NAME povray COMMAND ${_tests} --gtest_filter=Pov*)
+add_test(NAME blender COMMAND ${_tests} --gtest_filter=Blender*)
+set_tests_properties(unit suite cli povray blender PROPERTIES TIMEOUT 1800)

@@ -468,3 +468,45 @@ TEST(RenderAdaptive, RefinesOnlyWhereNeededWithinItsStatedError) {
 
 }  // namespace
 }  // namespace shadeval
+
+namespace shadeval {
+namespace {
+
+TEST(RenderFormula, EqualTBetweenMeshesGoesToTheObjectListedFirst) {
+    // Two identical grids of triangles: every hit is a tie, and object 0 must win it.
+    std::string verts, tris;
+    const int n = 12;
+    for (int y = 0; y <= n; ++y)
+        for (int x = 0; x <= n; ++x)
+            verts += fmt::format("{}[{}, {}, 0]", verts.empty() ? "" : ", ", x * 4.0 / n - 2,
+                                 y * 4.0 / n - 2);
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            const int a = y * (n + 1) + x, b = a + 1, c = a + n + 1, d = c + 1;
+            tris += fmt::format("{}[{}, {}, {}], [{}, {}, {}]", tris.empty() ? "" : ", ", a, b, d,
+                                a, d, c);
+        }
+    const std::string mesh = fmt::format(
+        R"({{"type": "mesh", "smooth": false, "material": "m", "vertices": [{}], "triangles": [{}]}})",
+        verts, tris);
+    const Scene s = scene_from(fmt::format(R"({{"format": "shadeval-scene/1", "name": "tie",
+      "image": {{"width": 40, "height": 30}},
+      "camera": {{"type": "perspective", "position": [0.3, 0.2, 3], "look_at": [0, 0, 0], "fov_y": 60}},
+      "materials": {{"m": {{}}}},
+      "objects": [{0}, {0}]}})",
+                                           mesh));
+    for (Precision p : {Precision::Double, Precision::Float}) {
+        RenderOptions o;
+        o.precision = p;
+        const RenderResult r = render(s, o);
+        size_t hits = 0;
+        for (uint32_t id : r.id) {
+            EXPECT_NE(id, 1u);
+            hits += id == 0u;
+        }
+        EXPECT_GT(hits, r.id.size() / 2);
+    }
+}
+
+}  // namespace
+}  // namespace shadeval
