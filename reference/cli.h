@@ -12,5 +12,7 @@ using Command = std::function<int()>;
 
 Command add_render_command(CLI::App& app);
 Command add_export_command(CLI::App& app);
+Command add_compare_command(CLI::App& app);
+Command add_validate_command(CLI::App& app);
 
 }  // namespace shadeval

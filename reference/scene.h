@@ -89,8 +89,9 @@ struct Mesh {
     std::vector<dvec3> positions;
     std::vector<std::array<uint32_t, 3>> triangles;  // indices into positions
     bool smooth = true;
-    // Smooth meshes only: unit world-space corner normals and, per triangle, the index of
-    // each corner's normal in `normals`.
+    // Smooth meshes only: world-space corner normals and, per triangle, the index of each
+    // corner's normal in `normals`. Given normals (OBJ vn, inline) are unit; computed ones
+    // are the unnormalised per-vertex sums of facet cross products (spec, "Meshes").
     std::vector<dvec3> normals;
     std::vector<std::array<uint32_t, 3>> normal_indices;
 };

@@ -1,1 +1,145 @@
+// `shadeval validate` end to end with the real binary: report.json content, the render
+// cache, the regression gate against baselines, and a missing renderer reported as an error.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <nlohmann/json.hpp>
+
+namespace shadeval {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+struct CliRun {
+    int code;
+    std::string out, err;
+};
+
+CliRun shadeval(const std::string& args, const fs::path& dir) {
+    const std::string cmd = std::string("cd '") + dir.string() + "' && '" SHADEVAL_BINARY "' " +
+                            args + " > out.txt 2> err.txt";
+    const int status = std::system(cmd.c_str());
+    auto slurp = [&](const char* name) {
+        std::ifstream in(dir / name);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        return ss.str();
+    };
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp("out.txt"), slurp("err.txt")};
+}
+
+std::string scene(const std::string& name, double ks) {
+    return R"({"format": "shadeval-scene/1", "name": ")" + name + R"(",
+      "description": "validate test",
+      "image": {"width": 48, "height": 36},
+      "camera": {"type": "perspective", "position": [0, 1, 4], "look_at": [0, 0, 0], "fov_y": 45},
+      "lights": [{"type": "point", "position": [2, 3, 2]}],
+      "materials": {"m": {"kd": 0.6, "ks": )" +
+           std::to_string(ks) + R"(, "shininess": 30}},
+      "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"},
+                  {"type": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "material": "m"}]})";
+}
+
+class ValidateTest : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        char tmpl[] = "/tmp/shadeval-validate-XXXXXX";
+        ASSERT_NE(::mkdtemp(tmpl), nullptr);
+        dir_ = tmpl;
+        fs::create_directories(dir_ / "suite");
+        write("suite/alpha.json", scene("alpha", 0.5));
+        write("suite/beta.json", scene("beta", 0.3));
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+    void write(const std::string& rel, const std::string& text) {
+        std::ofstream(dir_ / rel) << text;
+    }
+    json report(const std::string& out) {
+        std::ifstream in(dir_ / out / "report.json");
+        return json::parse(in);
+    }
+    fs::path dir_;
+};
+
+TEST_F(ValidateTest, ReferenceOnlyReportAndCache) {
+    const CliRun first = shadeval("validate suite --renderers reference --out rep", dir_);
+    ASSERT_EQ(first.code, 0) << first.err;
+    const json r = report("rep");
+    ASSERT_EQ(r["scenes"].size(), 2u);
+    EXPECT_EQ(r["scenes"][0]["name"], "alpha");
+    EXPECT_EQ(r["scenes"][1]["name"], "beta");
+    EXPECT_EQ(r["scenes"][0]["results"][0]["renderer"], "reference");
+    EXPECT_EQ(r["scenes"][0]["results"][0]["status"], "pass");
+    EXPECT_FALSE(r["scenes"][0]["results"][0]["cached"].get<bool>());
+    EXPECT_TRUE(fs::exists(dir_ / "rep" / "index.html"));
+    EXPECT_TRUE(fs::exists(dir_ / "rep" / "img" / "alpha-reference.png"));
+    // A second run of the unchanged suite renders nothing.
+    const CliRun second = shadeval("validate suite --renderers reference --out rep", dir_);
+    ASSERT_EQ(second.code, 0) << second.err;
+    EXPECT_TRUE(report("rep")["scenes"][1]["results"][0]["cached"].get<bool>());
+    // Changing a scene invalidates its render only.
+    write("suite/beta.json", scene("beta", 0.31));
+    shadeval("validate suite --renderers reference --out rep", dir_);
+    const json third = report("rep");
+    EXPECT_TRUE(third["scenes"][0]["results"][0]["cached"].get<bool>());
+    EXPECT_FALSE(third["scenes"][1]["results"][0]["cached"].get<bool>());
+}
+
+TEST_F(ValidateTest, RegressionGateCatchesAKsChangeOf002) {
+    const CliRun update = shadeval(
+        "validate suite --renderers reference --out rep --baseline base --update-baseline", dir_);
+    ASSERT_EQ(update.code, 0) << update.err;
+    ASSERT_TRUE(fs::exists(dir_ / "base" / "alpha.exr"));
+    const CliRun same =
+        shadeval("validate suite --renderers reference --out rep --baseline base", dir_);
+    EXPECT_EQ(same.code, 0) << same.err;
+    write("suite/alpha.json", scene("alpha", 0.52));
+    const CliRun changed =
+        shadeval("validate suite --renderers reference --out rep --baseline base", dir_);
+    EXPECT_EQ(changed.code, 1) << changed.err;
+    EXPECT_NE(changed.err.find("alpha baseline: fail"), std::string::npos) << changed.err;
+    EXPECT_EQ(changed.err.find("beta baseline: fail"), std::string::npos) << changed.err;
+    const json r = report("rep");
+    const json& alpha = r["scenes"][0]["results"];
+    bool found = false;
+    for (const auto& res : alpha)
+        if (res["renderer"] == "baseline") {
+            found = true;
+            EXPECT_EQ(res["status"], "fail");
+            EXPECT_GT(res["metrics"]["all"]["max_abs"].get<double>(), 1e-3);
+        }
+    EXPECT_TRUE(found);
+}
+
+TEST_F(ValidateTest, MissingRendererIsAnErrorWithExitThree) {
+    const CliRun r = shadeval(
+        "validate suite/alpha.json --renderers reference,povray --povray "
+        "/nonexistent/povray --out rep",
+        dir_);
+    EXPECT_EQ(r.code, 3) << r.err;
+    const json j = report("rep");
+    const json& res = j["scenes"][0]["results"];
+    ASSERT_EQ(res.size(), 2u);
+    EXPECT_EQ(res[1]["renderer"], "povray");
+    EXPECT_EQ(res[1]["status"], "error");
+    EXPECT_NE(res[1]["reason"].get<std::string>().find("not"), std::string::npos);
+}
+
+TEST_F(ValidateTest, BadInputsExitTwo) {
+    EXPECT_EQ(shadeval("validate nowhere --out rep", dir_).code, 2);
+    EXPECT_EQ(shadeval("validate suite --renderers reference,nosuch --out rep", dir_).code, 2);
+    write("suite/broken.json", "{");
+    const CliRun r = shadeval("validate suite --renderers reference --out rep", dir_);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_EQ(report("rep")["scenes"].size(), 3u);  // the others are still reported
+}
+
+}  // namespace
+}  // namespace shadeval

@@ -1,0 +1,179 @@
+#include "compare/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace shadeval {
+
+namespace {
+
+void check_sizes(const RgbImage& a, const RgbImage& b, const Mask* mask) {
+    if (a.width != b.width || a.height != b.height)
+        throw std::invalid_argument(fmt::format("image sizes differ: {}x{} vs {}x{}", a.width,
+                                                a.height, b.width, b.height));
+    if (mask && !mask->empty() && mask->size() != size_t(a.width) * size_t(a.height))
+        throw std::invalid_argument("the mask's size differs from the images'");
+}
+
+bool selected(const Mask* mask, size_t p) {
+    return !mask || mask->empty() || (*mask)[p];
+}
+
+}  // namespace
+
+PointwiseStats pointwise(const RgbImage& a, const RgbImage& b, const Mask* mask,
+                         double fail_threshold) {
+    check_sizes(a, b, mask);
+    PointwiseStats s;
+    const size_t npix = size_t(a.width) * size_t(a.height);
+    double sum_abs = 0.0, sum_sq = 0.0, maxval = 1.0;
+    size_t failed = 0;
+    for (size_t p = 0; p < npix; ++p) {
+        if (!selected(mask, p)) continue;
+        ++s.pixels;
+        bool fail = false;
+        for (int c = 0; c < 3; ++c) {
+            const double va = a.rgb[p * 3 + size_t(c)], vb = b.rgb[p * 3 + size_t(c)];
+            const double d = std::abs(va - vb);
+            sum_abs += d;
+            sum_sq += d * d;
+            maxval = std::max({maxval, std::abs(va), std::abs(vb)});
+            if (d > s.max_abs || s.max_at[0] < 0) {
+                s.max_abs = d;
+                s.max_at = {int(p % size_t(a.width)), int(p / size_t(a.width)), c};
+            }
+            s.max_rel = std::max(s.max_rel, d / std::max(1.0, std::abs(va)));
+            fail = fail || d > fail_threshold;
+        }
+        if (fail) ++failed;
+    }
+    if (s.pixels == 0) return s;
+    const double n = double(s.pixels) * 3.0;
+    s.mean_abs = sum_abs / n;
+    s.rmse = std::sqrt(sum_sq / n);
+    if (s.rmse > 0.0) s.psnr = 20.0 * std::log10(maxval / s.rmse);
+    s.fail_fraction = double(failed) / double(s.pixels);
+    return s;
+}
+
+namespace {
+
+// Separable Gaussian blur with weights clipped at the border and renormalised.
+std::vector<double> blur(const std::vector<double>& in, int w, int h,
+                         const std::vector<double>& kernel) {
+    const int r = int(kernel.size() / 2);
+    std::vector<double> tmp(in.size()), out(in.size());
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double acc = 0.0, norm = 0.0;
+            for (int k = -r; k <= r; ++k) {
+                const int xx = x + k;
+                if (xx < 0 || xx >= w) continue;
+                acc += kernel[size_t(k + r)] * in[size_t(y) * size_t(w) + size_t(xx)];
+                norm += kernel[size_t(k + r)];
+            }
+            tmp[size_t(y) * size_t(w) + size_t(x)] = acc / norm;
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double acc = 0.0, norm = 0.0;
+            for (int k = -r; k <= r; ++k) {
+                const int yy = y + k;
+                if (yy < 0 || yy >= h) continue;
+                acc += kernel[size_t(k + r)] * tmp[size_t(yy) * size_t(w) + size_t(x)];
+                norm += kernel[size_t(k + r)];
+            }
+            out[size_t(y) * size_t(w) + size_t(x)] = acc / norm;
+        }
+    return out;
+}
+
+}  // namespace
+
+double ssim(const RgbImage& a, const RgbImage& b, const Mask* mask) {
+    check_sizes(a, b, mask);
+    constexpr int kWindow = 11;
+    constexpr double kSigma = 1.5, kK1 = 0.01, kK2 = 0.03, kL = 1.0;
+    constexpr double kC1 = (kK1 * kL) * (kK1 * kL), kC2 = (kK2 * kL) * (kK2 * kL);
+    std::vector<double> kernel(kWindow);
+    for (int i = 0; i < kWindow; ++i) {
+        const double d = i - kWindow / 2;
+        kernel[size_t(i)] = std::exp(-d * d / (2 * kSigma * kSigma));
+    }
+    const int w = a.width, h = a.height, r = kWindow / 2;
+    const size_t npix = size_t(w) * size_t(h);
+    if (npix == 0) return 1.0;
+    // Windows that fit entirely, as in Wang's reference ('valid'); else all (clipped) windows.
+    const bool fits = w >= kWindow && h >= kWindow;
+    auto counted = [&](int x, int y) {
+        if (fits && (x < r || y < r || x >= w - r || y >= h - r)) return false;
+        return selected(mask, size_t(y) * size_t(w) + size_t(x));
+    };
+    double total = 0.0;
+    for (int c = 0; c < 3; ++c) {
+        std::vector<double> x(npix), y(npix), xx(npix), yy(npix), xy(npix);
+        for (size_t p = 0; p < npix; ++p) {
+            x[p] = std::clamp(double(a.rgb[p * 3 + size_t(c)]), 0.0, 1.0);
+            y[p] = std::clamp(double(b.rgb[p * 3 + size_t(c)]), 0.0, 1.0);
+            xx[p] = x[p] * x[p];
+            yy[p] = y[p] * y[p];
+            xy[p] = x[p] * y[p];
+        }
+        const auto mx = blur(x, w, h, kernel), my = blur(y, w, h, kernel);
+        const auto sxx = blur(xx, w, h, kernel), syy = blur(yy, w, h, kernel),
+                   sxy = blur(xy, w, h, kernel);
+        double sum = 0.0;
+        size_t n = 0;
+        for (int py = 0; py < h; ++py)
+            for (int px = 0; px < w; ++px) {
+                if (!counted(px, py)) continue;
+                const size_t p = size_t(py) * size_t(w) + size_t(px);
+                const double vx = sxx[p] - mx[p] * mx[p], vy = syy[p] - my[p] * my[p];
+                const double cxy = sxy[p] - mx[p] * my[p];
+                sum += ((2 * mx[p] * my[p] + kC1) * (2 * cxy + kC2)) /
+                       ((mx[p] * mx[p] + my[p] * my[p] + kC1) * (vx + vy + kC2));
+                ++n;
+            }
+        total += n > 0 ? sum / double(n) : 1.0;
+    }
+    return total / 3.0;
+}
+
+std::vector<float> abs_diff_map(const RgbImage& a, const RgbImage& b) {
+    check_sizes(a, b, nullptr);
+    const size_t npix = size_t(a.width) * size_t(a.height);
+    std::vector<float> d(npix);
+    for (size_t p = 0; p < npix; ++p)
+        d[p] = std::max({std::abs(a.rgb[p * 3] - b.rgb[p * 3]),
+                         std::abs(a.rgb[p * 3 + 1] - b.rgb[p * 3 + 1]),
+                         std::abs(a.rgb[p * 3 + 2] - b.rgb[p * 3 + 2])});
+    return d;
+}
+
+std::string write_heatmap(const std::filesystem::path& png, const RgbImage& a, const RgbImage& b,
+                          double scale) {
+    const std::vector<float> d = abs_diff_map(a, b);
+    // A fixed log scale by default, so maps are comparable: 1e-6 (or less) black, the
+    // 1e-4 gate purple-orange, 0.1 (or more) yellow.
+    const double lo = std::log10(1e-6), hi = std::log10(scale > 0.0 ? scale : 0.1);
+    // Black -> purple -> orange -> yellow: zero is black, the worst pixel bright yellow.
+    static const double stops[][3] = {{0, 0, 0}, {0.25, 0.02, 0.45}, {0.9, 0.3, 0.1}, {1, 1, 0.3}};
+    RgbImage heat{a.width, a.height, std::vector<float>(d.size() * 3)};
+    for (size_t p = 0; p < d.size(); ++p) {
+        double t = d[p] > 0.0f ? (std::log10(double(d[p])) - lo) / (hi - lo) : 0.0;
+        t = std::clamp(t, 0.0, 1.0) * 3.0;
+        const int i = std::min(2, int(t));
+        const double f = t - i;
+        for (int c = 0; c < 3; ++c) {
+            // Stored linear; the PNG writer sRGB-encodes, so square the perceptual ramp.
+            const double v = stops[i][c] + f * (stops[i + 1][c] - stops[i][c]);
+            heat.rgb[p * 3 + size_t(c)] = float(v * v);
+        }
+    }
+    return write_png_preview(png, heat);
+}
+
+}  // namespace shadeval

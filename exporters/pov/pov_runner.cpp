@@ -1,0 +1,274 @@
+// `shadeval render --renderer povray` and `shadeval export --to povray`: export, run povray
+// headless once per pass, read the 16-bit linear PNGs back, rescale, sum and box-average.
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include "exporters/external.h"
+#include "exporters/pov/pov_writer.h"
+#include "exporters/process.h"
+#include "reference/exit_codes.h"
+#include "reference/render.h"
+
+namespace shadeval {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kNotFound = "povray not found (install the Debian package povray)";
+
+// Writes `text` to `path` through a temporary name, so no half-written file is left.
+std::string write_atomic(const fs::path& path, const std::string& text) {
+    const fs::path tmp = path.string() + ".tmp";
+    {
+        std::ofstream out(tmp, std::ios::binary);
+        out << text;
+        if (!out.flush()) {
+            std::error_code ec;
+            fs::remove(tmp, ec);
+            return fmt::format("{}: cannot write", path.string());
+        }
+    }
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) return fmt::format("{}: cannot write: {}", path.string(), ec.message());
+    return {};
+}
+
+std::string export_into(const Scene& scene, const fs::path& dir, int k) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) return fmt::format("{}: cannot create the folder: {}", dir.string(), ec.message());
+    std::ostringstream pov, ini;
+    pov::write(scene, pov);
+    Scene sized = scene;
+    sized.image.k = k;
+    const std::string stem = pov::file_stem(scene);
+    pov::write_ini(sized, stem + ".pov", ini);
+    if (auto e = write_atomic(dir / (stem + ".pov"), pov.str()); !e.empty()) return e;
+    return write_atomic(dir / (stem + ".ini"), ini.str());
+}
+
+// POV-Ray's "Trace Time: ... (0.123 seconds)" from a log, 0 when absent.
+double trace_time(const fs::path& log) {
+    std::ifstream in(log);
+    const std::regex re(R"(Trace Time:.*\(([0-9.]+) seconds\))");
+    std::string line;
+    double t = 0.0;
+    std::smatch m;
+    while (std::getline(in, line))
+        if (std::regex_search(line, m, re)) t = std::atof(m[1].str().c_str());
+    return t;
+}
+
+// The largest radiances, so that the render can be scaled into [0, 1]: the reference image's
+// maxima (float, one sample per pixel) over surfaces and over background pixels. A render
+// that still clips is redone with the bound that cannot clip (analytic_bound).
+struct Maxima {
+    double surfaces = 0.0, background = 0.0;
+};
+Maxima image_maxima(const Scene& scene, int threads) {
+    RenderOptions opt;
+    opt.precision = Precision::Float;
+    opt.threads = threads;
+    opt.grid_k = 1;
+    const RenderResult r = render(scene, opt);
+    Maxima m;
+    for (size_t i = 0; i < r.id.size(); ++i) {
+        double& into = r.id[i] == kNoObject ? m.background : m.surfaces;
+        for (size_t c = 0; c < 3; ++c) into = std::max(into, double(r.rgb[i * 3 + c]));
+    }
+    return m;
+}
+
+double margin(double max) {
+    return std::max(1e-3, 1.25 * max);
+}
+
+// ka C Ia + sum_i I_i (kd C + ks) over materials, and the background: no pixel exceeds it
+// (W <= 1, S <= 1, N.L <= 1) unless inverse_square lights come closer than distance 1.
+double analytic_bound(const Scene& scene) {
+    double b = std::max({scene.background.x, scene.background.y, scene.background.z});
+    for (const auto& m : scene.materials)
+        for (int c = 0; c < 3; ++c) {
+            double v = m.ka * m.color[c] * scene.ambient[c];
+            for (const auto& l : scene.lights) v += l.radiance()[c] * (m.kd * m.color[c] + m.ks);
+            b = std::max(b, v);
+        }
+    return std::max(1e-3, 1.05 * b);
+}
+
+struct TempDir {
+    fs::path path;
+    bool remove = false;
+    ~TempDir() {
+        std::error_code ec;
+        if (remove && !path.empty()) fs::remove_all(path, ec);
+    }
+};
+
+// One povray run of pass `pass`: radiances scaled by 1/bound, the background by
+// 1/background_bound (0: none); read back and rescaled. bound = 0 is the background's own pass
+// (every other radiance 0). The image is k times the scene's size.
+struct PassResult {
+    std::string error;
+    RgbImage image;
+    double trace_seconds = 0.0;
+    bool clipped = false;
+};
+
+PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::path& dir, int k,
+                    int pass, double bound, double background_bound) {
+    PassResult r;
+    const std::string tag = bound > 0 ? fmt::format("pass{}", pass) : "background";
+    const fs::path log = dir / (tag + ".log");
+    std::error_code ec;
+    fs::remove(log, ec);
+    std::vector<std::string> argv = {
+        opt.povray,
+        "-D",
+        "-V",
+        "+FN16",
+        "File_Gamma=1.0",
+        "-A",
+        fmt::format("+W{}", scene.image.width * k),
+        fmt::format("+H{}", scene.image.height * k),
+        "+I" + pov::file_stem(scene) + ".pov",
+        "+O" + tag + ".png",
+        fmt::format("Declare=Shadeval_Scale={:.17g}", bound > 0 ? 1.0 / bound : 0.0),
+        fmt::format("Declare=Shadeval_Pass={}", pass),
+        fmt::format("Declare=Shadeval_Background_Scale={:.17g}",
+                    background_bound > 0 ? 1.0 / background_bound : 0.0)};
+    if (opt.threads > 0) argv.push_back(fmt::format("+WT{}", opt.threads));
+    const ProcessResult p = run_process(argv, dir, log, opt.timeout_seconds, 15);
+    if (p.not_found) {
+        r.error = kNotFound;
+        return r;
+    }
+    if (!p.ok()) {
+        r.error = p.describe("povray");
+        return r;
+    }
+    if (auto e = read_rgb(dir / (tag + ".png"), r.image); !e.empty()) {
+        r.error = e;
+        return r;
+    }
+    r.trace_seconds = trace_time(log);
+    for (float& v : r.image.rgb) {
+        r.clipped |= v >= 1.0f;
+        v = float(double(v) * (bound > 0 ? bound : background_bound));
+    }
+    return r;
+}
+
+// Sum of the passes (in double), box-averaged over k x k blocks.
+RgbImage combine(const std::vector<RgbImage>& parts, int width, int height, int k) {
+    RgbImage out;
+    out.width = width;
+    out.height = height;
+    out.rgb.assign(size_t(width) * size_t(height) * 3, 0.0f);
+    const int big_w = width * k;
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x)
+            for (int c = 0; c < 3; ++c) {
+                double sum = 0.0;
+                for (const auto& part : parts)
+                    for (int t = 0; t < k; ++t)
+                        for (int s = 0; s < k; ++s)
+                            sum +=
+                                part.rgb[(size_t(y * k + t) * size_t(big_w) + size_t(x * k + s)) *
+                                             3 +
+                                         size_t(c)];
+                out.rgb[(size_t(y) * size_t(width) + size_t(x)) * 3 + size_t(c)] =
+                    float(sum / double(k * k));
+            }
+    return out;
+}
+
+fs::path make_temp_dir() {
+    std::string tmpl = (fs::temp_directory_path() / "shadeval-povray-XXXXXX").string();
+    if (::mkdtemp(tmpl.data()) == nullptr) return {};
+    return tmpl;
+}
+
+}  // namespace
+
+std::string export_povray(const Scene& scene, const fs::path& dir) {
+    return export_into(scene, dir, scene.image.k);
+}
+
+ExternalRender render_povray(const Scene& scene, const ExternalOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    ExternalRender r;
+    r.differences = pov::model_differences(scene);
+    auto fail = [&](int code, std::string msg) {
+        r.exit_code = code;
+        r.error = std::move(msg);
+        r.wall_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return r;
+    };
+    if (find_executable(options.povray).empty()) return fail(kExitRendererFailed, kNotFound);
+
+    TempDir dir;
+    if (!options.keep_dir.empty()) {
+        dir.path = options.keep_dir;
+    } else {
+        dir.path = make_temp_dir();
+        dir.remove = true;
+        if (dir.path.empty()) return fail(kExitRendererFailed, "cannot create a temporary folder");
+    }
+    const int k = options.grid_k.value_or(scene.image.k);
+    if (auto e = export_into(scene, dir.path, k); !e.empty()) return fail(kExitUsageOrInput, e);
+
+    const std::vector<pov::Pass> ps = pov::passes(scene);
+    // Quantisation is absolute (about 7.6e-6 of the bound), but exact at 0: a background much
+    // brighter than every surface gets a pass of its own (surfaces 0 there), so it does not
+    // cost the surfaces precision.
+    const Maxima maxima = image_maxima(scene, options.threads);
+    const bool separate = maxima.background > 2.0 * maxima.surfaces;
+    double bound =
+        margin(separate ? maxima.surfaces : std::max(maxima.surfaces, maxima.background));
+    double background_bound = separate ? margin(maxima.background) : bound;
+    for (int attempt = 0;; ++attempt) {
+        std::vector<RgbImage> parts;
+        bool clipped = false;
+        r.trace_seconds = 0.0;
+        for (size_t p = 0; p < ps.size(); ++p) {
+            PassResult pr =
+                run_pass(scene, options, dir.path, k, int(p) + 1, bound, separate ? 0.0 : bound);
+            if (!pr.error.empty()) return fail(kExitRendererFailed, pr.error);
+            r.trace_seconds += pr.trace_seconds;
+            clipped |= pr.clipped;
+            parts.push_back(std::move(pr.image));
+        }
+        if (separate) {
+            PassResult pr = run_pass(scene, options, dir.path, k, 1, 0.0, background_bound);
+            if (!pr.error.empty()) return fail(kExitRendererFailed, pr.error);
+            r.trace_seconds += pr.trace_seconds;
+            clipped |= pr.clipped;
+            parts.push_back(std::move(pr.image));
+        }
+        // Clipping: the reference's maximum missed a peak (or the model differs); retry with
+        // the analytic bound, then keep doubling (inverse_square lights have no bound).
+        if (clipped && attempt < 6) {
+            bound = attempt == 0 ? std::max(2.0 * bound, analytic_bound(scene)) : 2.0 * bound;
+            background_bound = separate ? 2.0 * background_bound : bound;
+            continue;
+        }
+        r.image = combine(parts, scene.image.width, scene.image.height, k);
+        break;
+    }
+    r.wall_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return r;
+}
+
+}  // namespace shadeval
