@@ -252,13 +252,21 @@ TEST_F(Cli, UnknownRendererExitsTwo) {
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
-// The POV-Ray exporter has not landed yet: until it does, asking for it is "external
-// renderer missing" (3). This will change when the exporter lands; update it then.
-TEST_F(Cli, PovrayRendererIsNotAvailableYet) {
+// External renderers through the CLI: POV-Ray renders into OUT.exr (three float channels,
+// the scene's size); a missing executable is exit 3 with the Debian package named, and
+// leaves nothing behind.
+TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr --renderer povray");
-    EXPECT_EQ(r.code, 3) << Describe(r);
-    EXPECT_NE(r.err.find("not available"), std::string::npos) << Describe(r);
+    const Outcome ok = Shadeval("render scene.json -o OUT.exr --renderer povray");
+    EXPECT_EQ(ok.code, 0) << Describe(ok);
+    EXPECT_EQ(Files(), (std::set<std::string>{"OUT.exr", "scene.json"}));
+    fs::remove(work_ / "OUT.exr");
+    const Outcome missing =
+        Shadeval("render scene.json -o OUT.exr --renderer povray --povray /nonexistent/povray");
+    EXPECT_EQ(missing.code, 3) << Describe(missing);
+    EXPECT_NE(missing.err.find("povray not found (install the Debian package povray)"),
+              std::string::npos)
+        << Describe(missing);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 

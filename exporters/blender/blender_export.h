@@ -1,0 +1,33 @@
+// The Blender exporter's internals, shared by the exporter, the runner and the tests.
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "reference/scene.h"
+
+namespace shadeval::blender {
+
+// The scene as the generated script reads it: everything relative to the eye (subtracted in
+// double here, so float32 in Blender stays accurate far from the origin), materials as a
+// list, meshes as flat arrays, `k` the grid (render at k x the resolution, box-average).
+nlohmann::json scene_json(const Scene& scene, int k);
+
+// The standalone Python script: the fixed template (blender_script.cpp) plus one line that
+// holds scene_json as base64, so no scene string can reach Python as code.
+std::string script_text(const Scene& scene, int k);
+
+// Whether primary rays can start inside the sphere (perspective: the eye is inside;
+// orthographic: the sphere crosses the image plane). Cycles culls a point-cloud sphere's
+// back faces, so such a sphere is exported as a fine mesh instead.
+bool camera_inside(const Sphere& s, const Camera& camera);
+
+// Standard base64 (RFC 4648, with padding); exposed for the tests.
+std::string base64_encode(const std::string& bytes);
+std::string base64_decode(const std::string& text);
+
+// The Python template; "@SCENE_BASE64@" is replaced by the data.
+extern const char* const kScriptTemplate;
+
+}  // namespace shadeval::blender

@@ -1,0 +1,184 @@
+// `shadeval render --renderer blender|blender-physical`: export, run Blender headless, read
+// the EXR back.
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <system_error>
+
+#include <fmt/format.h>
+
+#include "exporters/blender/blender_export.h"
+#include "exporters/blender/blender_measure.h"
+#include "exporters/external.h"
+#include "exporters/process.h"
+#include "reference/exit_codes.h"
+#include "reference/render.h"
+
+namespace shadeval {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// What the matched mode cannot make exact, and what the physical mode changes by design.
+std::vector<ModelDifference> model_differences(const Scene& scene, bool physical) {
+    std::vector<ModelDifference> out;
+    if (!physical) {
+        out.push_back({"blender-float32",
+                       "Cycles intersects and shades in float32 (geometry recentred on the eye "
+                       "in double first); expected error ~1e-5 on interior pixels"});
+        return out;
+    }
+    bool phong = false, fresnel = false, specular = false;
+    for (const Material& m : scene.materials) {
+        phong |= m.specular == SpecularModel::Phong && m.ks > 0.0;
+        fresnel |= m.fresnel != FresnelModel::None && m.ks > 0.0;
+        specular |= m.ks > 0.0;
+    }
+    if (specular)
+        out.push_back({"glossy-ggx-lobe",
+                       "specular is Cycles' Glossy BSDF (GGX, energy-normalised microfacet lobe, "
+                       "roughness (2/(n+2))^(1/4)) instead of ks*cos^n: the highlight's peak "
+                       "height, width and total energy differ"});
+    if (phong)
+        out.push_back({"phong-as-blinn-4n",
+                       "a Phong (R.V)^n lobe is rendered as a Blinn-equivalent lobe of exponent "
+                       "4n: the highlight's shape and position differ away from the mirror "
+                       "configuration"});
+    if (fresnel)
+        out.push_back({"fresnel-view-angle",
+                       "Fresnel is the Fresnel node (dielectric, at the viewing angle) times the "
+                       "Glossy colour, not W(theta) at the light's incidence angle"});
+    for (const Light& l : scene.lights)
+        if (l.type == LightType::Point && l.falloff == Falloff::None) {
+            out.push_back({"point-light-inverse-square",
+                           "falloff none is not physical: the point light is inverse-square, "
+                           "matched to I at the camera's look_at distance"});
+            break;
+        }
+    const bool inside =
+        std::any_of(scene.objects.begin(), scene.objects.end(), [&](const Object& o) {
+            const Sphere* s = std::get_if<Sphere>(&o.shape);
+            return s != nullptr && blender::camera_inside(*s, scene.camera);
+        });
+    if (inside)
+        out.push_back({"inside-sphere-facets",
+                       "a sphere the camera is inside is a 512 x 256 flat-shaded UV-sphere mesh "
+                       "(Cycles culls a point-cloud sphere's back faces); only matched mode "
+                       "corrects it to the exact sphere in nodes"});
+    if (scene.lights.size() > 1)
+        out.push_back({"sampled-lights",
+                       "Cycles picks one light per sample: several lights add Monte Carlo "
+                       "noise"});
+    return out;
+}
+
+// The folder for the job: --keep DIR, or a fresh temporary one removed afterwards.
+struct JobDir {
+    fs::path path;
+    bool remove = false;
+    ~JobDir() {
+        std::error_code ec;
+        if (remove) fs::remove_all(path, ec);
+    }
+};
+
+std::string make_job_dir(const ExternalOptions& options, JobDir& dir) {
+    std::error_code ec;
+    if (!options.keep_dir.empty()) {
+        dir.path = options.keep_dir;
+        fs::create_directories(dir.path, ec);
+        return ec ? dir.path.string() + ": " + ec.message() : "";
+    }
+    std::string pattern = (fs::temp_directory_path(ec) / "shadeval-blender-XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) return "cannot create a temporary folder";
+    dir.path = pattern;
+    dir.remove = true;
+    return "";
+}
+
+// The script prints "shadeval: NAME MODE: render X s, total Y s".
+double render_seconds_from_log(const fs::path& log) {
+    std::ifstream in(log);
+    std::stringstream text;
+    text << in.rdbuf();
+    static const std::regex line(R"(shadeval: \S+ \S+: render ([0-9.]+) s)");
+    std::smatch m;
+    const std::string s = text.str();
+    return std::regex_search(s, m, line) ? std::atof(m[1].str().c_str()) : 0.0;
+}
+
+// Physical mode: how far its highlights are from the reference's, as numbers.
+void add_highlight_measurement(const Scene& scene, std::optional<int> grid_k, ExternalRender& r) {
+    RenderOptions opt;
+    opt.grid_k = grid_k;
+    const auto c = blender::compare_highlights(r.image, render(scene, opt),
+                                               blender::diffuse_reference(scene, grid_k));
+    if (!c) return;
+    r.differences.push_back(
+        {"highlight-measured",
+         fmt::format("peak shift {:.2f} px, peak height x{:.3f}, half-peak width x{:.3f}, "
+                     "energy x{:.3f} (physical / reference, specular luminance over the ks = 0 "
+                     "reference)",
+                     c->shift_px, c->peak_ratio, c->width_ratio, c->energy_ratio)});
+}
+
+ExternalRender fail(ExternalRender r, int code, std::string error) {
+    r.exit_code = code;
+    r.error = std::move(error);
+    return r;
+}
+
+}  // namespace
+
+ExternalRender render_blender(const Scene& scene, const ExternalOptions& options, bool physical) {
+    const auto start = std::chrono::steady_clock::now();
+    ExternalRender r;
+    r.differences = model_differences(scene, physical);
+    if (find_executable(options.blender).empty())
+        return fail(r, kExitRendererFailed,
+                    "blender not found (install the Debian package blender)");
+    JobDir dir;
+    if (auto err = make_job_dir(options, dir); !err.empty()) return fail(r, kExitUsageOrInput, err);
+
+    const int k = options.grid_k.value_or(scene.image.k);
+    const fs::path script = dir.path / (scene.name + ".py");
+    const fs::path exr = dir.path / (scene.name + (physical ? ".physical.exr" : ".matched.exr"));
+    {
+        std::ofstream out(script, std::ios::binary);
+        out << blender::script_text(scene, k);
+        if (!out) return fail(r, kExitUsageOrInput, script.string() + ": cannot write");
+    }
+    // -t and --python-exit-code must come before -P: flags after it are not seen in time.
+    std::vector<std::string> argv = {
+        options.blender,      "-b",     "--factory-startup",
+        "-noaudio",           "-t",     std::to_string(options.threads),
+        "--python-exit-code", "1",      "-P",
+        script.string(),      "--",     "--output",
+        exr.string(),         "--mode", physical ? "physical" : "matched"};
+    if (physical) {
+        // About 128 samples per output pixel: the k x k grid already supplies k^2 of them.
+        argv.insert(argv.end(),
+                    {"--samples", std::to_string(std::max(16, (128 + k * k - 1) / (k * k)))});
+    }
+    const fs::path log = dir.path / (scene.name + ".blender.log");
+    const ProcessResult run = run_process(argv, dir.path, log, options.timeout_seconds);
+    if (!run.ok()) return fail(r, kExitRendererFailed, run.describe("blender"));
+
+    if (auto err = read_rgb(exr, r.image); !err.empty())
+        return fail(r, kExitRendererFailed, "blender wrote no readable image: " + err);
+    if (r.image.width != scene.image.width || r.image.height != scene.image.height)
+        return fail(r, kExitRendererFailed,
+                    fmt::format("blender wrote {}x{}, expected {}x{}", r.image.width,
+                                r.image.height, scene.image.width, scene.image.height));
+    r.trace_seconds = render_seconds_from_log(log);
+    if (physical) add_highlight_measurement(scene, options.grid_k, r);
+    r.wall_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return r;
+}
+
+}  // namespace shadeval
