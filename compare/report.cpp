@@ -27,7 +27,8 @@ namespace {
 json result_json(const RendererResult& r) {
     json j = {{"renderer", r.renderer}, {"status", r.status},   {"reason", r.reason},
               {"time_s", r.time_s},     {"cached", r.cached},   {"log", r.log},
-              {"image", r.image},       {"heatmap", r.heatmap}, {"exr", r.exr}};
+              {"image", r.image},       {"heatmap", r.heatmap}, {"exr", r.exr},
+              {"profile", r.profile}};
     if (r.metrics) {
         json m = metrics_json(r.metrics->interior);  // the gate: interior pixels
         m["edge"] = metrics_json(r.metrics->edge);
@@ -209,6 +210,11 @@ named model difference. Hover over a render to see the reference in its place.</
                     "0.1</div><img src=\"{}\" "
                     "alt=\"heat map\">",
                     html_escape(r.heatmap));
+            if (!r.profile.empty())
+                h += fmt::format(
+                    "<div class=small>intensity profile across the highlight</div>"
+                    "<img src=\"{}\" alt=\"profile\">",
+                    html_escape(r.profile));
             h += metrics_cell(r);
             h += "<div class=small>" + html_escape(r.reason) + "</div>";
             if (!r.differences.empty()) {

@@ -38,6 +38,7 @@ struct RendererResult {
     bool cached = false;
     std::string log;             // an excerpt of the renderer's log (errors)
     std::string image, heatmap;  // relative paths to PNG previews
+    std::string profile;         // physical mode: an SVG intensity profile across the highlight
     std::string exr;             // relative path of the render
 };
 

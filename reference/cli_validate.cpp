@@ -166,6 +166,50 @@ double relative_fail_fraction(const RgbImage& ref, const RgbImage& img, const Ma
     return n ? double(over) / double(n) : 0.0;
 }
 
+// An SVG plot of luminance along the image row through the reference's brightest interior
+// pixel (the highlight), reference against the renderer: where physical mode moves, widens
+// or scales the highlight, it shows at a glance.
+std::string write_profile_svg(const fs::path& path, const RgbImage& ref, const RgbImage& img,
+                              const Mask& interior, const std::string& name) {
+    auto lum = [](const RgbImage& im, size_t p) {
+        return 0.2126 * im.rgb[p * 3] + 0.7152 * im.rgb[p * 3 + 1] + 0.0722 * im.rgb[p * 3 + 2];
+    };
+    size_t best = 0;
+    double best_v = -1.0;
+    for (size_t p = 0; p < interior.size(); ++p)
+        if (interior[p] && lum(ref, p) > best_v) {
+            best_v = lum(ref, p);
+            best = p;
+        }
+    const int w = ref.width, row = int(best / size_t(std::max(1, w)));
+    double top = 1e-6;
+    for (int x = 0; x < w; ++x) {
+        const size_t p = size_t(row) * size_t(w) + size_t(x);
+        top = std::max({top, lum(ref, p), lum(img, p)});
+    }
+    const double W = 480, H = 200, m = 30;
+    auto poly = [&](const RgbImage& im) {
+        std::string pts;
+        for (int x = 0; x < w; ++x) {
+            const double v = lum(im, size_t(row) * size_t(w) + size_t(x));
+            pts += fmt::format("{:.1f},{:.1f} ", m + (W - 2 * m) * x / std::max(1, w - 1),
+                               H - m - (H - 2 * m) * v / top);
+        }
+        return pts;
+    };
+    const std::string svg = fmt::format(
+        R"(<svg xmlns="http://www.w3.org/2000/svg" width="{0}" height="{1}" font-family="sans-serif" font-size="11">)"
+        R"(<rect width="{0}" height="{1}" fill="white"/>)"
+        R"(<line x1="{2}" y1="{3}" x2="{4}" y2="{3}" stroke="#999"/><line x1="{2}" y1="{2}" x2="{2}" y2="{3}" stroke="#999"/>)"
+        R"(<text x="{2}" y="14">luminance along row {5} (max {6:.3g})</text>)"
+        R"(<polyline fill="none" stroke="#222" stroke-width="1.5" points="{7}"/>)"
+        R"(<polyline fill="none" stroke="#d9480f" stroke-width="1.5" points="{8}"/>)"
+        R"(<text x="{4}" y="{9}" text-anchor="end">black: reference, orange: {10}</text></svg>)",
+        W, H, m, H - m, W - m, row, top, poly(ref), poly(img), H - 8, name);
+    std::ofstream(path) << svg;
+    return {};
+}
+
 // --- one scene ---------------------------------------------------------------------------
 
 RendererResult make_result(std::string renderer, std::string status, std::string reason) {
@@ -298,6 +342,10 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         r.heatmap = fmt::format("img/{}-{}-diff.png", scene.name, name);
         write_png_preview(out_ / r.image, img);
         write_heatmap(out_ / r.heatmap, ref, img);
+        if (name == "blender-physical") {
+            r.profile = fmt::format("img/{}-{}-profile.svg", scene.name, name);
+            write_profile_svg(out_ / r.profile, ref, img, masks.interior, name);
+        }
     };
 
     if (!args_.baseline.empty()) {
