@@ -14,6 +14,7 @@
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include "compare/masks.h"
 #include "exporters/blender/blender_export.h"
 #include "exporters/blender/blender_measure.h"
 #include "exporters/external.h"
@@ -219,27 +220,8 @@ TEST(BlenderRunner, FailingBlenderIsExit3WithTheLogTail) {
 // Interior pixels (the spec's "Interior and edge pixels"): off the border, the same object,
 // face and shadow bits over the 3 x 3 neighbourhood, and (k > 1) no mixed samples.
 std::vector<bool> interior_mask(const RenderResult& ref) {
-    const int w = ref.width, h = ref.height, sc = ref.shadow_channels;
-    auto same = [&](size_t a, size_t b) {
-        if (ref.id[a] != ref.id[b] || ref.face[a] != ref.face[b]) return false;
-        for (int c = 0; c < sc; ++c)
-            if (ref.shadow[a * size_t(sc) + size_t(c)] != ref.shadow[b * size_t(sc) + size_t(c)])
-                return false;
-        return true;
-    };
-    std::vector<bool> mask(size_t(w) * size_t(h), false);
-    for (int y = 1; y + 1 < h; ++y)
-        for (int x = 1; x + 1 < w; ++x) {
-            const size_t i = size_t(y) * size_t(w) + size_t(x);
-            bool ok = ref.mixed.empty() || ref.mixed[i] == 0;
-            for (int dy = -1; dy <= 1 && ok; ++dy)
-                for (int dx = -1; dx <= 1 && ok; ++dx) {
-                    const size_t j = size_t(y + dy) * size_t(w) + size_t(x + dx);
-                    ok = same(i, j) && (ref.mixed.empty() || ref.mixed[j] == 0);
-                }
-            mask[i] = ok;
-        }
-    return mask;
+    const Mask m = edge_masks(ref).interior;  // compare/masks.h: the spec's rule
+    return std::vector<bool>(m.begin(), m.end());
 }
 
 struct Agreement {

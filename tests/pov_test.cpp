@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "compare/masks.h"
 #include "exporters/external.h"
 #include "exporters/pov/pov_writer.h"
 #include "exporters/process.h"
@@ -363,25 +364,8 @@ TEST_F(PovRun, PovExportWritesPovAndIni) {
 
 // The spec's interior pixels from the reference's aux channels.
 std::vector<bool> interior(const RenderResult& ref) {
-    const int w = ref.width, h = ref.height, sc = ref.shadow_channels;
-    std::vector<bool> in(size_t(w) * size_t(h), false);
-    auto same = [&](size_t a, size_t b) {
-        if (ref.id[a] != ref.id[b] || ref.face[a] != ref.face[b]) return false;
-        for (int c = 0; c < sc; ++c)
-            if (ref.shadow[a * size_t(sc) + size_t(c)] != ref.shadow[b * size_t(sc) + size_t(c)])
-                return false;
-        return true;
-    };
-    for (int y = 1; y + 1 < h; ++y)
-        for (int x = 1; x + 1 < w; ++x) {
-            const size_t i = size_t(y) * size_t(w) + size_t(x);
-            bool ok = ref.mixed.empty() || ref.mixed[i] == 0;
-            for (int dy = -1; dy <= 1 && ok; ++dy)
-                for (int dx = -1; dx <= 1 && ok; ++dx)
-                    ok = same(i, size_t(y + dy) * size_t(w) + size_t(x + dx));
-            in[i] = ok;
-        }
-    return in;
+    const Mask m = edge_masks(ref).interior;  // compare/masks.h: the spec's rule
+    return std::vector<bool>(m.begin(), m.end());
 }
 
 struct Agreement {
