@@ -143,3 +143,48 @@ TEST_F(ValidateTest, BadInputsExitTwo) {
 
 }  // namespace
 }  // namespace shadeval
+
+namespace shadeval {
+namespace {
+
+TEST_F(ValidateTest, CompareExitCodesAndJson) {
+    ASSERT_EQ(shadeval("render suite/alpha.json -o a.exr", dir_).code, 0);
+    ASSERT_EQ(shadeval("render suite/beta.json -o b.exr", dir_).code, 0);
+    // Identical images: pass, SSIM 1, FLIP 0, PSNR null.
+    const CliRun same = shadeval("compare a.exr a.exr --json", dir_);
+    ASSERT_EQ(same.code, 0) << same.err;
+    const json j = json::parse(same.out);
+    for (const char* key : {"max_abs", "mean_abs", "rmse", "psnr", "ssim", "flip", "fail_fraction"})
+        EXPECT_TRUE(j.contains(key)) << key;
+    EXPECT_EQ(j["max_abs"], 0.0);
+    EXPECT_TRUE(j["psnr"].is_null());
+    EXPECT_EQ(j["ssim"], 1.0);
+    EXPECT_EQ(j["flip"], 0.0);
+    // ks 0.5 vs 0.3: the highlight differs, so the default idiff-like gate fails (exit 1),
+    // and passes with a generous threshold.
+    const CliRun diff = shadeval("compare a.exr b.exr --json --heatmap heat.png", dir_);
+    EXPECT_EQ(diff.code, 1) << diff.err;
+    EXPECT_GT(json::parse(diff.out)["max_abs"].get<double>(), 0.01);
+    EXPECT_TRUE(fs::exists(dir_ / "heat.png"));
+    EXPECT_EQ(shadeval("compare a.exr b.exr --fail 10", dir_).code, 0);
+    // Interior pixels only, with the reference's aux image as the mask.
+    const CliRun masked = shadeval("compare a.exr b.exr --json --mask a.aux.exr", dir_);
+    EXPECT_LT(json::parse(masked.out)["pixels"].get<int>(), 48 * 36);
+    // Bad input: a missing file, a size mismatch.
+    const CliRun missing = shadeval("compare a.exr nothere.exr", dir_);
+    EXPECT_EQ(missing.code, 2);
+    EXPECT_NE(missing.err.find("nothere.exr"), std::string::npos) << missing.err;
+    write("suite/small.json", scene("small", 0.5));
+    {
+        std::string t = scene("small", 0.5);
+        t.replace(t.find("\"width\": 48"), 11, "\"width\": 40");
+        write("suite/small.json", t);
+    }
+    ASSERT_EQ(shadeval("render suite/small.json -o s.exr", dir_).code, 0);
+    const CliRun mismatch = shadeval("compare a.exr s.exr", dir_);
+    EXPECT_EQ(mismatch.code, 2);
+    EXPECT_NE(mismatch.err.find("sizes differ"), std::string::npos) << mismatch.err;
+}
+
+}  // namespace
+}  // namespace shadeval
