@@ -206,8 +206,7 @@ std::string write_profile_svg(const fs::path& path, const RgbImage& ref, const R
         R"(<polyline fill="none" stroke="#d9480f" stroke-width="1.5" points="{8}"/>)"
         R"(<text x="{4}" y="{9}" text-anchor="end">black: reference, orange: {10}</text></svg>)",
         W, H, m, H - m, W - m, row, top, poly(ref), poly(img), H - 8, name);
-    std::ofstream(path) << svg;
-    return {};
+    return write_text_atomically(path, svg);
 }
 
 // --- one scene ---------------------------------------------------------------------------
@@ -271,9 +270,7 @@ void write_cache_meta(const fs::path& dir, const std::vector<std::string>& names
         h.add_file(dir / n);
         meta["files"].push_back({{"name", n}, {"size", fs::file_size(dir / n)}, {"hash", h.hex()}});
     }
-    const fs::path tmp = dir / ".meta.json.tmp";
-    std::ofstream(tmp) << meta.dump(2);
-    fs::rename(tmp, dir / "meta.json");
+    write_text_atomically(dir / "meta.json", meta.dump(2));
 }
 
 SceneReport Validator::run(const fs::path& file, int index, int total, int& exit_code) {
@@ -495,18 +492,6 @@ std::vector<fs::path> collect_scenes(const std::vector<std::string>& inputs, std
     return files;
 }
 
-std::string write_atomically(const fs::path& path, const std::string& text) {
-    const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
-    {
-        std::ofstream o(tmp, std::ios::binary);
-        o << text;
-        if (!o) return "cannot write " + tmp.string();
-    }
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    return ec ? "cannot write " + path.string() + ": " + ec.message() : std::string();
-}
-
 int run_validate(const ValidateArgs& args) {
     std::vector<std::string> renderers;
     {
@@ -547,11 +532,11 @@ int run_validate(const ValidateArgs& args) {
 
     const json report = report_json(reports);
     const fs::path out(args.out);
-    if (auto e = write_atomically(out / "report.json", report.dump(2) + "\n"); !e.empty()) {
+    if (auto e = write_text_atomically(out / "report.json", report.dump(2) + "\n"); !e.empty()) {
         std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
         return kExitUsageOrInput;
     }
-    if (auto e = write_atomically(out / "index.html", report_html(reports, report["summary"]));
+    if (auto e = write_text_atomically(out / "index.html", report_html(reports, report["summary"]));
         !e.empty()) {
         std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
         return kExitUsageOrInput;

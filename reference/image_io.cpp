@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <cstdio>
+#include <fstream>
 #include <system_error>
 
 #include <OpenImageIO/imagebuf.h>
@@ -128,6 +129,16 @@ std::string write_png_preview(const fs::path& path, const RgbImage& image) {
     if (auto e = write_png(batch.add(path), path, image.width, image.height, image.rgb.data());
         !e.empty())
         return e;
+    return batch.commit();
+}
+
+std::string write_text_atomically(const fs::path& path, const std::string& text) {
+    AtomicBatch batch;
+    {
+        std::ofstream out(batch.add(path), std::ios::binary);
+        out << text;
+        if (!out.flush()) return fmt::format("{}: cannot write the file", path.string());
+    }
     return batch.commit();
 }
 

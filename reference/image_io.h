@@ -34,4 +34,7 @@ std::string read_rgb(const std::filesystem::path& path, RgbImage& out);
 std::string write_rgb_exr(const std::filesystem::path& path, const RgbImage& image);
 std::string write_png_preview(const std::filesystem::path& path, const RgbImage& image);
 
+// Text files (reports, cache records) by the same temporary-name-and-rename rule.
+std::string write_text_atomically(const std::filesystem::path& path, const std::string& text);
+
 }  // namespace shadeval
