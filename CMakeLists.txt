@@ -26,6 +26,9 @@ endif()
 if(SHADEVAL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
+  # GCC 12 reports false -Wmaybe-uninitialized inside libstdc++ (std::regex, std::function)
+  # when the sanitizers instrument the code; it stays an error in the normal build.
+  target_compile_options(shadeval_warnings INTERFACE -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
