@@ -142,6 +142,17 @@ double ssim(const RgbImage& a, const RgbImage& b, const Mask* mask) {
     return total / 3.0;
 }
 
+double masked_mean(const std::vector<float>& map, const Mask* mask) {
+    double sum = 0.0;
+    size_t n = 0;
+    for (size_t p = 0; p < map.size(); ++p)
+        if (selected(mask, p)) {
+            sum += map[p];
+            ++n;
+        }
+    return n ? sum / double(n) : 0.0;
+}
+
 std::vector<float> abs_diff_map(const RgbImage& a, const RgbImage& b) {
     check_sizes(a, b, nullptr);
     const size_t npix = size_t(a.width) * size_t(a.height);

@@ -39,6 +39,10 @@ PointwiseStats pointwise(const RgbImage& a, const RgbImage& b, const Mask* mask 
 // Images smaller than the window use windows clipped to the image.
 double ssim(const RgbImage& a, const RgbImage& b, const Mask* mask = nullptr);
 
+// The mean of a per-pixel map (e.g. FLIP's error map) over the masked pixels (all when
+// mask is null or empty); 0 when none is selected.
+double masked_mean(const std::vector<float>& map, const Mask* mask);
+
 // Per-pixel max over channels of |a - b| (for heat maps and fail counts).
 std::vector<float> abs_diff_map(const RgbImage& a, const RgbImage& b);
 

@@ -66,17 +66,8 @@ int run_compare(const CompareArgs& args) {
     const double ss = ssim(a, b, mp);
     const bool hdr = is_float_file(args.a) || is_float_file(args.b);
     const FlipResult f = hdr ? flip_hdr(a, b) : flip_ldr(a, b);
-    double flip_mean = f.mean;
-    if (mp) {  // FLIP is computed on the whole image (it is spatial); averaged over the mask
-        double sum = 0.0;
-        size_t n = 0;
-        for (size_t p = 0; p < mask.size(); ++p)
-            if (mask[p] && p < f.error_map.size()) {
-                sum += f.error_map[p];
-                ++n;
-            }
-        flip_mean = n ? sum / double(n) : 0.0;
-    }
+    // FLIP is spatial, so it is computed on the whole image, then averaged over the mask.
+    const double flip_mean = mp ? masked_mean(f.error_map, mp) : f.mean;
     const bool pass = s.fail_fraction * 100.0 <= args.failpercent;
 
     if (!args.heatmap.empty())

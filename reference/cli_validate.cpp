@@ -138,14 +138,7 @@ MetricSet measure(const RgbImage& ref, const RgbImage& img, const Mask* mask, do
     MetricSet m;
     m.pointwise = pointwise(ref, img, mask, threshold);
     m.ssim = ssim(ref, img, mask);
-    double sum = 0.0;
-    size_t n = 0;
-    for (size_t p = 0; p < flip.error_map.size(); ++p)
-        if (!mask || (*mask)[p]) {
-            sum += flip.error_map[p];
-            ++n;
-        }
-    m.flip = n ? sum / double(n) : 0.0;
+    m.flip = masked_mean(flip.error_map, mask);
     return m;
 }
 
