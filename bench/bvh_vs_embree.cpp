@@ -40,9 +40,10 @@
 
 #include <benchmark/benchmark.h>
 #include <embree3/rtcore.h>
-#include <glm/geometric.hpp>
 #include <tbb/task_arena.h>
+#include <glm/geometric.hpp>
 
+#include "bench/bench_args.h"
 #include "reference/bvh.h"
 #include "reference/geometry.h"
 #include "reference/loader.h"
@@ -137,8 +138,8 @@ void make_random(Workload& w, size_t count, uint64_t seed) {
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u01(0.0, 1.0);
     for (size_t n = 0; n < count; ++n) {
-        const glm::dvec3 o = centre + half * glm::dvec3(2 * u01(rng) - 1, 2 * u01(rng) - 1,
-                                                       2 * u01(rng) - 1);
+        const glm::dvec3 o =
+            centre + half * glm::dvec3(2 * u01(rng) - 1, 2 * u01(rng) - 1, 2 * u01(rng) - 1);
         const double z = 2 * u01(rng) - 1, phi = 2 * 3.14159265358979323846 * u01(rng);
         const double s = std::sqrt(std::max(0.0, 1 - z * z));
         const glm::dvec3 d(s * std::cos(phi), s * std::sin(phi), z);
@@ -165,8 +166,8 @@ std::unique_ptr<Workload> make_torus(const std::string& name, int nu, int nv) {
     for (int i = 0; i < nu; ++i)
         for (int j = 0; j < nv; ++j) {
             const double u = two_pi * i / nu, v = two_pi * j / nv;
-            const double r = 0.35 * (1 + 0.15 * std::sin(9 * u) * std::sin(7 * v) +
-                                     0.02 * jitter(rng));
+            const double r =
+                0.35 * (1 + 0.15 * std::sin(9 * u) * std::sin(7 * v) + 0.02 * jitter(rng));
             const glm::dvec3 p((1 + r * std::cos(v)) * std::cos(u), r * std::sin(v),
                                (1 + r * std::cos(v)) * std::sin(u));
             w->vertices.emplace_back(p - eye);
@@ -220,7 +221,8 @@ std::unique_ptr<Workload> make_suite(const fs::path& dir) {
         if (m == nullptr) continue;
         const auto base = uint32_t(w->vertices.size());
         for (const auto& p : m->positions) w->vertices.emplace_back(p - eye);
-        for (const auto& t : m->triangles) w->indices.push_back({base + t[0], base + t[1], base + t[2]});
+        for (const auto& t : m->triangles)
+            w->indices.push_back({base + t[0], base + t[1], base + t[2]});
     }
     finish_geometry(*w);
     make_primary(*w, *best);
@@ -236,14 +238,11 @@ RTCScene build_embree(const Workload& w) {
     rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_HIGH);
     RTCGeometry geom = rtcNewGeometry(g_device, RTC_GEOMETRY_TYPE_TRIANGLE);
     rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_HIGH);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                                          w.vertices.size()));
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), w.vertices.size()));
     std::memcpy(v, w.vertices.data(), w.vertices.size() * 3 * sizeof(float));
-    auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0,
-                                                               RTC_FORMAT_UINT3,
-                                                               3 * sizeof(uint32_t),
-                                                               w.indices.size()));
+    auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), w.indices.size()));
     std::memcpy(idx, w.indices.data(), w.indices.size() * 3 * sizeof(uint32_t));
     rtcCommitGeometry(geom);
     rtcAttachGeometry(scene, geom);
@@ -344,8 +343,8 @@ void explain(const Workload& w, const Bvh<T>& bvh, const Ray<T>& ray, float tmax
 
 // Ours (precision T) against Embree on one ray set; prints one line per query kind.
 template <typename T>
-void check(const Workload& w, const Bvh<T>& bvh, const std::vector<Ray<T>>& rays,
-           const RaySet& set, const char* precision) {
+void check(const Workload& w, const Bvh<T>& bvh, const std::vector<Ray<T>>& rays, const RaySet& set,
+           const char* precision) {
     const size_t n = rays.size();
     size_t hit_miss = 0, t_diff = 0, both = 0, prim_diff = 0, hits = 0, any_diff = 0, any_hits = 0;
     double worst_rel = 0.0;
@@ -359,8 +358,8 @@ void check(const Workload& w, const Bvh<T>& bvh, const std::vector<Ray<T>>& rays
             report = true;
         } else if (e.hit) {
             ++both;
-            const double rel = std::abs(double(o.t) - double(e.t)) /
-                               std::max(std::abs(double(e.t)), 1e-30);
+            const double rel =
+                std::abs(double(o.t) - double(e.t)) / std::max(std::abs(double(e.t)), 1e-30);
             worst_rel = std::max(worst_rel, rel);
             if (rel > 1e-4) {
                 ++t_diff;
@@ -375,8 +374,8 @@ void check(const Workload& w, const Bvh<T>& bvh, const std::vector<Ray<T>>& rays
         if (ea != oa) ++any_diff;
     }
     const double limit = 1e-4;  // 99.99 % agreement
-    const bool ok = double(hit_miss) <= limit * double(n) && double(t_diff) <= limit * double(both) &&
-                    double(any_diff) <= limit * double(n);
+    const bool ok = double(hit_miss) <= limit * double(n) &&
+                    double(t_diff) <= limit * double(both) && double(any_diff) <= limit * double(n);
     if (!ok) g_check_failed = true;
     std::fprintf(stderr,
                  "check %-22s %-7s %-6s rays=%zu closest: hits=%zu hit/miss mismatches=%zu "
@@ -473,22 +472,26 @@ void bm_embree(benchmark::State& state, const Workload* w, const RaySet* set, bo
 void register_workload(const Workload* w) {
     const std::string b = "build/" + w->name + "/";
     benchmark::RegisterBenchmark((b + "ours_float").c_str(), bm_build_ours<float>, w)
-        ->UseRealTime()->Unit(benchmark::kMillisecond);
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark((b + "ours_double").c_str(), bm_build_ours<double>, w)
-        ->UseRealTime()->Unit(benchmark::kMillisecond);
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark((b + "embree").c_str(), bm_build_embree, w, 0)
-        ->UseRealTime()->Unit(benchmark::kMillisecond);
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark((b + "embree_1thread").c_str(), bm_build_embree, w, 1)
-        ->UseRealTime()->Unit(benchmark::kMillisecond);
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
     for (const RaySet* set : {&w->primary, &w->random})
         for (const bool any : {false, true}) {
             const std::string p =
                 "trace/" + w->name + "/" + set->name + "/" + (any ? "any" : "closest") + "/";
-            benchmark::RegisterBenchmark((p + "ours_float").c_str(), bm_ours<float>, &w->bvh_f,
-                                         set, any)
+            benchmark::RegisterBenchmark((p + "ours_float").c_str(), bm_ours<float>, &w->bvh_f, set,
+                                         any)
                 ->Unit(benchmark::kMillisecond);
-            benchmark::RegisterBenchmark((p + "ours_double").c_str(), bm_ours<double>,
-                                         &w->bvh_d, set, any)
+            benchmark::RegisterBenchmark((p + "ours_double").c_str(), bm_ours<double>, &w->bvh_d,
+                                         set, any)
                 ->Unit(benchmark::kMillisecond);
             benchmark::RegisterBenchmark((p + "embree").c_str(), bm_embree, w, set, any)
                 ->Unit(benchmark::kMillisecond);
@@ -499,18 +502,7 @@ void register_workload(const Workload* w) {
 
 int main(int argc, char** argv) {
     std::string scenes_arg;
-    std::string min_time = "--benchmark_min_time=0.2";
-    std::vector<char*> args{argv[0], min_time.data()};
-    for (int i = 1; i < argc; ++i) {
-        const std::string_view a(argv[i]);
-        if (a.rfind("--scenes=", 0) == 0)
-            scenes_arg = std::string(a.substr(9));
-        else
-            args.push_back(argv[i]);
-    }
-    int n = int(args.size());
-    benchmark::Initialize(&n, args.data());
-    if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 1;
+    if (!shadeval::init_benchmark(argc, argv, scenes_arg)) return 1;
 
     if (const char* v = std::getenv("SHADEVAL_BENCH_VERBOSE"); v != nullptr && *v != '\0')
         g_verbose = std::string_view(v) != "0";

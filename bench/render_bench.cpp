@@ -2,7 +2,8 @@
 // and 2 threads. Benchmarks are named render/<scene>/<double|float>/threads:<n> (Google
 // Benchmark appends /real_time) and report rays/s (primary + shadow, a rate over wall time),
 // primary_rays and shadow_rays (per render), and bvh_build_ms: the renderer's own BVH build for
-// that scene and precision, timed (fastest of 3) outside the loop (render() includes that build, serial).
+// that scene and precision, timed (fastest of 3) outside the loop (render() includes that build,
+// serial).
 //
 // Scenes come from, in order of precedence: --scenes=DIR on the command line, the environment
 // variable SHADEVAL_BENCH_SCENES, SHADEVAL_SOURCE_DIR/scenes. They load once, before any
@@ -24,6 +25,7 @@
 #include <benchmark/benchmark.h>
 #include <glm/geometric.hpp>
 
+#include "bench/bench_args.h"
 #include "reference/bvh.h"
 #include "reference/loader.h"
 #include "reference/render.h"
@@ -134,21 +136,8 @@ void bm_render(benchmark::State& state, LoadedScene* s, shadeval::Precision prec
 }  // namespace
 
 int main(int argc, char** argv) {
-    // Our --scenes=DIR is taken out before Google Benchmark sees the flags; a default
-    // --benchmark_min_time goes first so that one given on the command line wins.
     std::string scenes_arg;
-    std::string min_time = "--benchmark_min_time=0.2";
-    std::vector<char*> args{argv[0], min_time.data()};
-    for (int i = 1; i < argc; ++i) {
-        const std::string_view a(argv[i]);
-        if (a.rfind("--scenes=", 0) == 0)
-            scenes_arg = std::string(a.substr(9));
-        else
-            args.push_back(argv[i]);
-    }
-    int n = int(args.size());
-    benchmark::Initialize(&n, args.data());
-    if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 1;
+    if (!shadeval::init_benchmark(argc, argv, scenes_arg)) return 1;
 
     const fs::path dir = scenes_dir(scenes_arg);
     const auto scenes = load_scenes(dir);
