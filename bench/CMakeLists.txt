@@ -13,3 +13,9 @@ add_executable(bvh_bench bvh_vs_embree.cpp)
 target_link_libraries(bvh_bench PRIVATE shadeval_reference embree TBB::tbb benchmark::benchmark
                       shadeval_warnings)
 target_compile_definitions(bvh_bench PRIVATE SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# trace_ratio: POV-Ray's Trace Time over the reference's render loop, per scene (issue 3's ratio).
+add_executable(trace_ratio trace_ratio.cpp)
+target_link_libraries(trace_ratio PRIVATE shadeval_reference shadeval_exporters fmt::fmt
+                      nlohmann_json::nlohmann_json shadeval_warnings)
+target_compile_definitions(trace_ratio PRIVATE SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -66,6 +66,13 @@ struct Hit {
     int axis = 0;       // box face axis
 };
 
+// The bounded primitives a group of primary rays can hit (indices into Prepared's arrays, in
+// increasing order, so the hit and its tie rule are exactly those of testing everything).
+struct Candidates {
+    std::vector<uint32_t> spheres, boxes;
+    bool bvh = true;
+};
+
 // The scene, eye-relative, in precision T: built once, then read by every thread.
 template <typename T>
 struct Prepared {
@@ -202,9 +209,10 @@ struct Prepared {
                (t < h.t || (t == h.t && object < h.object));
     }
 
-    Hit<T> closest(const Ray<T>& ray) const {
+    // The nearest hit among the candidates (all planes are always candidates).
+    Hit<T> closest(const Ray<T>& ray, const Candidates& cand) const {
         Hit<T> h;
-        {
+        if (cand.bvh) {
             T t_max = std::numeric_limits<T>::infinity(), b1, b2;
             uint32_t index;
             if (bvh.closest(ray, t_max, index, b1, b2)) {
@@ -216,7 +224,7 @@ struct Prepared {
                 h.b2 = b2;
             }
         }
-        for (uint32_t i = 0; i < spheres.size(); ++i) {
+        for (const uint32_t i : cand.spheres) {
             const auto& s = spheres[i];
             T t0, t1;
             if (!sphere_roots(ray, s.center, s.radius, t0, t1)) continue;
@@ -230,7 +238,7 @@ struct Prepared {
             const T t = glm::dot(p.point - ray.origin, p.normal) / denom;
             if (better(t, p.object, h)) h = {t, p.object, HitKind::Plane, i, 0, 0, 0};
         }
-        for (uint32_t i = 0; i < boxes.size(); ++i) {
+        for (const uint32_t i : cand.boxes) {
             const auto& b = boxes[i];
             T tn, tf;
             int an, af;
@@ -328,6 +336,140 @@ struct Prepared {
     }
 };
 
+// Which bounded primitives the primary rays of a rectangle of pixels can hit, decided from
+// the camera alone: POV-Ray's "vista buffer" idea, made exact. Each primitive gets a
+// conservative rectangle on the image plane (perspective: in tan coordinates x/z, y/z of the
+// camera frame; orthographic: in lengths along right and up), widened by 1e-6 relative, far
+// above any rounding of a primary ray (float or double) or of the intersection tests; a
+// primitive whose rectangle misses the pixels' rectangle cannot be hit by their rays, so the
+// image is bit-identical to testing every primitive.
+class PrimaryCull {
+  public:
+    // enabled = false: every primitive is a candidate (RenderOptions::skips = false).
+    template <typename T>
+    PrimaryCull(const Scene& scene, const Prepared<T>& prep, bool enabled)
+        : enabled_(enabled),
+          perspective_(scene.camera.type == CameraType::Perspective),
+          f_(scene.camera.forward()),
+          r_(scene.camera.right()),
+          u_(scene.camera.true_up()),
+          width_(scene.image.width),
+          height_(scene.image.height),
+          scale_(perspective_ ? std::tan(scene.camera.fov_y * (3.14159265358979323846 / 360.0))
+                              : scene.camera.height / 2.0),
+          aspect_(scene.image.aspect()) {
+        for (const auto& s : prep.spheres)
+            spheres_.push_back(sphere_rect(dvec3(s.center), double(s.radius)));
+        for (const auto& b : prep.boxes) boxes_.push_back(box_rect(dvec3(b.lo), dvec3(b.hi)));
+        has_bvh_ = !prep.bvh.empty();
+        if (has_bvh_) bvh_ = box_rect(dvec3(prep.bvh.nodes()[0].lo), dvec3(prep.bvh.nodes()[0].hi));
+    }
+
+    // Primary rays through pixel coordinates x in [x0, x1], y in [y0, y1].
+    void candidates(double x0, double x1, double y0, double y1, Candidates& out) const {
+        const Rect pixels{plane_x(x0), plane_x(x1), plane_y(y1), plane_y(y0)};
+        out.spheres.clear();
+        out.boxes.clear();
+        for (uint32_t i = 0; i < spheres_.size(); ++i)
+            if (!enabled_ || spheres_[i].overlaps(pixels)) out.spheres.push_back(i);
+        for (uint32_t i = 0; i < boxes_.size(); ++i)
+            if (!enabled_ || boxes_[i].overlaps(pixels)) out.boxes.push_back(i);
+        out.bvh = has_bvh_ && (!enabled_ || bvh_.overlaps(pixels));
+    }
+
+  private:
+    struct Rect {
+        double x0, x1, y0, y1;
+        bool overlaps(const Rect& o) const {
+            return x0 <= o.x1 && o.x0 <= x1 && y0 <= o.y1 && o.y0 <= y1;
+        }
+    };
+    static constexpr double kInf = std::numeric_limits<double>::infinity();
+    static constexpr Rect kEverywhere{-kInf, kInf, -kInf, kInf};
+    static constexpr Rect kNowhere{kInf, -kInf, kInf, -kInf};
+
+    // Image-plane coordinates of pixel coordinates (the spec's xs, ys times tan or h/2).
+    double plane_x(double x) const { return (2.0 * x / width_ - 1.0) * aspect_ * scale_; }
+    double plane_y(double y) const { return (1.0 - 2.0 * y / height_) * scale_; }
+
+    dvec3 camera_frame(const dvec3& p) const {
+        return {glm::dot(p, r_), glm::dot(p, u_), glm::dot(p, f_)};
+    }
+
+    static Rect widen(Rect r, double by) {
+        r.x0 -= by;
+        r.x1 += by;
+        r.y0 -= by;
+        r.y1 += by;
+        return r;
+    }
+
+    Rect sphere_rect(const dvec3& center, double radius) const {
+        const dvec3 c = camera_frame(center);
+        if (!perspective_) {
+            if (c.z + radius < 0.0) return kNowhere;  // wholly behind the image plane
+            return widen({c.x - radius, c.x + radius, c.y - radius, c.y + radius},
+                         1e-6 * (glm::length(c) + radius));
+        }
+        if (c.z + radius * (1.0 + 1e-6) < 0.0) return kNowhere;  // behind the eye
+        const double denom = c.z * c.z - radius * radius;
+        if (!(c.z > 0.0) || !(denom > 1e-6 * c.z * c.z)) return kEverywhere;  // around the eye
+        // The planes through the eye tangent to the sphere: x = t z with
+        // (c.x - t c.z)^2 = r^2 (1 + t^2), and likewise for y.
+        auto span = [&](double a, double& lo, double& hi) {
+            const double root = radius * std::sqrt(std::max(0.0, a * a + denom));
+            lo = (a * c.z - root) / denom;
+            hi = (a * c.z + root) / denom;
+        };
+        Rect r;
+        span(c.x, r.x0, r.x1);
+        span(c.y, r.y0, r.y1);
+        return tan_widen(r);
+    }
+
+    Rect box_rect(const dvec3& lo, const dvec3& hi) const {
+        Rect r = kNowhere;
+        bool behind = true;
+        for (int i = 0; i < 8; ++i) {
+            const dvec3 corner(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
+            const dvec3 c = camera_frame(corner);
+            behind = behind && c.z < 0.0;
+            double x = c.x, y = c.y;
+            if (perspective_) {
+                // A corner near or behind the eye plane: the projection is unbounded.
+                if (!(c.z > 1e-6 * glm::length(c))) {
+                    r = kEverywhere;
+                    continue;
+                }
+                x /= c.z;
+                y /= c.z;
+            }
+            r.x0 = std::min(r.x0, x);
+            r.x1 = std::max(r.x1, x);
+            r.y0 = std::min(r.y0, y);
+            r.y1 = std::max(r.y1, y);
+        }
+        if (behind) return kNowhere;  // every corner behind: the whole (convex) box is
+        if (!perspective_) return widen(r, 1e-6 * (glm::length(lo) + glm::length(hi) + 1.0));
+        if (r.x0 == -kInf) return kEverywhere;
+        return tan_widen(r);
+    }
+
+    // 1e-6 rad or more at every tan value (d(angle) = d(tan) / (1 + tan^2)).
+    static Rect tan_widen(const Rect& r) {
+        const double m = std::max({std::abs(r.x0), std::abs(r.x1), std::abs(r.y0), std::abs(r.y1)});
+        return widen(r, 1e-6 * (1.0 + m * m));
+    }
+
+    bool enabled_;
+    bool perspective_;
+    dvec3 f_, r_, u_;
+    double width_, height_, scale_, aspect_;
+    std::vector<Rect> spheres_, boxes_;
+    Rect bvh_ = kNowhere;
+    bool has_bvh_ = false;
+};
+
 // One sample: radiance plus what the edge mask needs.
 struct SampleAux {
     uint32_t id = kNoObject, face = kNoObject;
@@ -341,11 +483,16 @@ class Tracer {
         : scene_(scene), prep_(prep), camera_(scene) {}
 
     // Radiance of the sample at pixel coordinates (x, y). `bits` has shadow_channels words.
-    dvec3 sample(double x, double y, SampleAux& aux, uint32_t* bits, uint64_t& shadow_rays) const {
-        std::fill(bits, bits + prep_.shadow_channels, 0u);
+    // `cand`: what the primary ray may hit (PrimaryCull, for a rectangle containing (x, y)).
+    dvec3 sample(double x, double y, const Candidates& cand, SampleAux& aux, uint32_t* bits,
+                 uint64_t& shadow_rays) const {
+        if (prep_.shadow_channels == 1)  // the common case, without a call to memset
+            bits[0] = 0;
+        else
+            std::fill(bits, bits + prep_.shadow_channels, 0u);
         const CameraRay w = camera_.eye_relative(x, y);
         const Ray<T> ray{V(w.origin), V(w.dir)};
-        const Hit<T> hit = prep_.closest(ray);
+        const Hit<T> hit = prep_.closest(ray, cand);
         aux.id = hit.object;
         aux.face = kNoObject;
         if (hit.kind == HitKind::None) return scene_.background;
@@ -445,32 +592,47 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     };
 
     // The k x k grid of one pixel: mean radiance, centre-sample aux, mixed flag.
-    auto grid = [&](int i, int j, std::vector<uint32_t>& bits, std::vector<uint32_t>& centre_bits,
-                    uint64_t& sh) {
+    auto grid = [&](int i, int j, const Candidates& cand, std::vector<uint32_t>& bits,
+                    std::vector<uint32_t>& centre_bits, uint64_t& sh) {
         dvec3 acc(0.0);
         SampleAux centre_aux;
         SampleAux aux;
         bool mixed = false;
         // The centre sample first, so every other sample compares against it.
-        acc += tracer.sample(i + (centre + 0.5) / k, j + (centre + 0.5) / k, centre_aux,
+        acc += tracer.sample(i + (centre + 0.5) / k, j + (centre + 0.5) / k, cand, centre_aux,
                              centre_bits.data(), sh);
         for (int t = 0; t < k; ++t)
             for (int s = 0; s < k; ++s) {
                 if (s == centre && t == centre) continue;
-                acc += tracer.sample(i + (s + 0.5) / k, j + (t + 0.5) / k, aux, bits.data(), sh);
+                acc +=
+                    tracer.sample(i + (s + 0.5) / k, j + (t + 0.5) / k, cand, aux, bits.data(), sh);
                 mixed = mixed || aux.id != centre_aux.id || aux.face != centre_aux.face ||
                         !std::equal(bits.begin(), bits.end(), centre_bits.begin());
             }
         return std::make_tuple(acc / double(k * k), centre_aux, mixed);
     };
 
+    // Rows run in parallel; within a row, spans of kSpan pixels share one candidate list.
+    constexpr int kSpan = 16;
+    const PrimaryCull cull(scene, prep, opt.skips);
     auto run_rows = [&](auto&& body) {
         tbb::parallel_for(tbb::blocked_range<int>(0, h, 1), [&](const tbb::blocked_range<int>& r) {
             std::vector<uint32_t> bits(static_cast<size_t>(nc)),
                 centre_bits(static_cast<size_t>(nc));
+            Candidates cand;
+            // The candidates of pixel i's span (recomputed when i enters a new span).
+            int span = -1;
+            auto candidates = [&](int i, int j) -> const Candidates& {
+                if (i / kSpan != span) {
+                    span = i / kSpan;
+                    cull.candidates(span * kSpan, std::min(w, (span + 1) * kSpan), j, j + 1, cand);
+                }
+                return cand;
+            };
             uint64_t sh = 0, pr = 0, rf = 0;
             for (int j = r.begin(); j < r.end(); ++j) {
-                body(j, bits, centre_bits, sh, pr, rf);
+                span = -1;
+                body(j, candidates, bits, centre_bits, sh, pr, rf);
                 const int done = ++rows_done;
                 if (opt.progress) opt.progress(done, total_rows);
             }
@@ -490,15 +652,17 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const auto loop_start = std::chrono::steady_clock::now();
     arena.execute([&] {
         if (!adaptive) {
-            run_rows([&](int j, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t&) {
+            run_rows([&](int j, auto& cands, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr,
+                         uint64_t&) {
                 for (int i = 0; i < w; ++i) {
                     const size_t pix = size_t(j) * size_t(w) + size_t(i);
+                    const Candidates& cand = cands(i, j);
                     if (k == 1) {
                         SampleAux aux;
-                        store(pix, tracer.sample(i + 0.5, j + 0.5, aux, cbits.data(), sh));
+                        store(pix, tracer.sample(i + 0.5, j + 0.5, cand, aux, cbits.data(), sh));
                         write_aux(pix, aux, cbits);
                     } else {
-                        auto [c, aux, mixed] = grid(i, j, bits, cbits, sh);
+                        auto [c, aux, mixed] = grid(i, j, cand, bits, cbits, sh);
                         store(pix, c);
                         write_aux(pix, aux, cbits);
                         out.mixed[pix] = mixed ? 1u : 0u;
@@ -509,15 +673,16 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             return;
         }
         // Adaptive, pass 1: the pixel centre only.
-        run_rows([&](int j, auto&, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t&) {
-            for (int i = 0; i < w; ++i) {
-                const size_t pix = size_t(j) * size_t(w) + size_t(i);
-                SampleAux aux;
-                store(pix, tracer.sample(i + 0.5, j + 0.5, aux, cbits.data(), sh));
-                write_aux(pix, aux, cbits);
-                ++pr;
-            }
-        });
+        run_rows(
+            [&](int j, auto& cands, auto&, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t&) {
+                for (int i = 0; i < w; ++i) {
+                    const size_t pix = size_t(j) * size_t(w) + size_t(i);
+                    SampleAux aux;
+                    store(pix, tracer.sample(i + 0.5, j + 0.5, cands(i, j), aux, cbits.data(), sh));
+                    write_aux(pix, aux, cbits);
+                    ++pr;
+                }
+            });
         // Which pixels need the grid: any aux difference or a value spread in the 3x3.
         refine.assign(npix, 0);
         const std::vector<float> centre_rgb = out.rgb;
@@ -544,11 +709,12 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             }
         });
         // Pass 2: the full grid where needed (aux from pass 1 stays: the centre sample).
-        run_rows([&](int j, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t& rf) {
+        run_rows([&](int j, auto& cands, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr,
+                     uint64_t& rf) {
             for (int i = 0; i < w; ++i) {
                 const size_t pix = size_t(j) * size_t(w) + size_t(i);
                 if (!refine[pix]) continue;
-                auto [c, aux, mixed] = grid(i, j, bits, cbits, sh);
+                auto [c, aux, mixed] = grid(i, j, cands(i, j), bits, cbits, sh);
                 store(pix, c);
                 write_aux(pix, aux, cbits);
                 out.mixed[pix] = mixed ? 1u : 0u;

@@ -48,7 +48,9 @@ std::string ortho_plane_scene(const std::string& material, const std::string& li
                        lights, material, extra_objects);
 }
 
-dv world_of_pixel(int i, int j) { return {-2 + (i + 0.5) / 4, 2 - (j + 0.5) / 4, 0}; }
+dv world_of_pixel(int i, int j) {
+    return {-2 + (i + 0.5) / 4, 2 - (j + 0.5) / 4, 0};
+}
 
 const dv kC(0.8, 0.5, 0.2);
 const dv kIa(0.1, 0.2, 0.3);
@@ -64,7 +66,8 @@ TEST(RenderFormula, PhongPlane) {
         kSlantedSun));
     const RenderResult r = render(s);
     const double c = std::sqrt(0.5);
-    const dv want = 0.3 * kC * kIa + 2.0 * kLightColour * (0.6 * c * kC + dv(0.7 * std::pow(c, 10)));
+    const dv want =
+        0.3 * kC * kIa + 2.0 * kLightColour * (0.6 * c * kC + dv(0.7 * std::pow(c, 10)));
     for (int j = 0; j < 16; j += 5)
         for (int i = 0; i < 16; i += 5) expect_rgb_near(pixel(r, i, j), want, 1e-6, "phong");
 }
@@ -153,8 +156,9 @@ TEST(RenderFormula, LightWithoutShadowsIsNotOccluded) {
         R"(, {"type": "sphere", "center": [0, 0, 1], "radius": 0.5, "material": "m"})"));
     const RenderResult r = render(s);
     // (-1.125, -0.125) is inside the shadow ellipse, but this light casts none.
-    expect_rgb_near(pixel(r, 3, 8), 0.3 * kC * kIa + 2.0 * kLightColour * (0.6 * std::sqrt(0.5) * kC),
-                    1e-6, "shadowless");
+    expect_rgb_near(pixel(r, 3, 8),
+                    0.3 * kC * kIa + 2.0 * kLightColour * (0.6 * std::sqrt(0.5) * kC), 1e-6,
+                    "shadowless");
 }
 
 TEST(RenderFormula, SmoothMeshInterpolatesNormals) {
@@ -164,8 +168,8 @@ TEST(RenderFormula, SmoothMeshInterpolatesNormals) {
         "vertices": [[-2, -2, 0.5], [2, -2, 0.5], [2, 2, 0.5], [-2, 2, 0.5]],
         "triangles": [[0, 1, 2], [0, 2, 3]],
         "normals": [[0, 0, 1], [1, 0, 1], [0, 1, 2], [-1, 1, 1]]})";
-    std::string text = ortho_plane_scene(R"({"kd": 1})",
-                                         R"({"type": "directional", "direction": [0, 0, -1]})", mesh);
+    std::string text = ortho_plane_scene(
+        R"({"kd": 1})", R"({"type": "directional", "direction": [0, 0, -1]})", mesh);
     const Scene s = scene_from(text);
     const RenderResult r = render(s);
     const dv n[4] = {glm::normalize(dv(0, 0, 1)), glm::normalize(dv(1, 0, 1)),
@@ -203,7 +207,8 @@ TEST(RenderFormula, CameraInsideSphereSeesFarWallInItsShadow) {
         t.replace(t.find("%LIGHT%"), 7, light);
         return scene_from(t);
     };
-    const RenderResult sun = render(with_light(R"({"type": "directional", "direction": [0, 0, -1]})"));
+    const RenderResult sun =
+        render(with_light(R"({"type": "directional", "direction": [0, 0, -1]})"));
     for (size_t p = 0; p < sun.id.size(); ++p) {
         EXPECT_EQ(sun.rgb[3 * p], 0.1f);  // ka * C * Ia = 0.2 * 0.5, only
         EXPECT_EQ(sun.id[p], 0u);
@@ -269,7 +274,8 @@ std::string mixed_scene(double offset, const std::string& camera_type = "perspec
             : R"("type": "orthographic", "position": [@, @+1.5, @+6], "look_at": [@, @, @], "height": 5)";
     return at_offset(R"({"format": "shadeval-scene/1", "name": "mixed",
       "image": {"width": 64, "height": 48},
-      "camera": {)" + cam + R"(},
+      "camera": {)" + cam +
+                         R"(},
       "ambient": [0.1, 0.1, 0.1],
       "lights": [{"type": "directional", "direction": [-1, -1, -1], "color": [1, 0.9, 0.8]},
                  {"type": "point", "position": [@+4, @+6, @+5], "falloff": "inverse_square", "intensity": 60},
@@ -322,10 +328,11 @@ void expect_skips_bit_identical(const Scene& s, const std::string& what) {
 
 TEST(RenderPlanSkips, LoneObjectsNeedNoShadowRays) {
     for (double offset : {0.0, 1e5, 1e7}) {
-        for (const char* object :
-             {R"({"type": "sphere", "center": [%, %, %], "radius": 1, "material": "m"})",
-              R"({"type": "box", "min": [%, %, %], "max": [%, %, %], "material": "m"})",
-              R"({"type": "plane", "point": [%, %, %], "normal": [0.2, 1, 0.1], "material": "m"})"}) {
+        for (
+            const char* object :
+            {R"({"type": "sphere", "center": [%, %, %], "radius": 1, "material": "m"})",
+             R"({"type": "box", "min": [%, %, %], "max": [%, %, %], "material": "m"})",
+             R"({"type": "plane", "point": [%, %, %], "normal": [0.2, 1, 0.1], "material": "m"})"}) {
             std::string obj = object;
             int n = 0;
             for (size_t at; (at = obj.find('%')) != std::string::npos; ++n)
@@ -336,7 +343,8 @@ TEST(RenderPlanSkips, LoneObjectsNeedNoShadowRays) {
               "lights": [{"type": "directional", "direction": [-1, -2, -0.5]},
                          {"type": "point", "position": [@+3, @+2, @]}],
               "materials": {"m": {"kd": 0.6, "ks": 0.4, "shininess": 25, "specular": "blinn"}},
-              "objects": [)" + obj + "]}", offset));
+              "objects": [)" + obj + "]}",
+                                                 offset));
             const RenderPlan plan = make_plan(s);
             EXPECT_FALSE(plan.lights[0].trace_shadows) << obj;
             expect_skips_bit_identical(s, fmt::format("{} at {}", obj, offset));
@@ -352,9 +360,55 @@ TEST(RenderPlanSkips, ConstantHalfVectorSpecularAndFresnelSkips) {
         expect_skips_bit_identical(scene_from(mixed_scene(offset)), "perspective");
     }
     // ks = 0 and fresnel none.
-    const Scene s = scene_from(ortho_plane_scene(R"({"kd": 0.5, "ks": 0, "fresnel": "exact"})", kSlantedSun));
+    const Scene s =
+        scene_from(ortho_plane_scene(R"({"kd": 0.5, "ks": 0, "fresnel": "exact"})", kSlantedSun));
     EXPECT_FALSE(make_plan(s).materials[0].specular);
     expect_skips_bit_identical(s, "ks = 0");
+}
+
+// Primary-ray culling (part of the plan's skips) may drop a primitive only where no ray of
+// the span can hit it: random crowds of small spheres and boxes (many near span and
+// silhouette boundaries), both cameras, near and far from the origin, must render
+// bit-identically with and without it.
+TEST(RenderPlanSkips, PrimaryCullingIsExactOnRandomScenes) {
+    uint64_t state = 20261214;
+    auto uniform = [&](double lo, double hi) {
+        state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+        return lo + (hi - lo) * double(state >> 11) * 0x1.0p-53;
+    };
+    for (int trial = 0; trial < 12; ++trial) {
+        const double offset = trial % 3 == 0 ? 0.0 : (trial % 3 == 1 ? 1e4 : 1e6);
+        const char* type = trial % 2 ? "orthographic" : "perspective";
+        const std::string lens = trial % 2 ? fmt::format(R"("height": {})", 3 + trial)
+                                           : fmt::format(R"("fov_y": {})", 30 + 10 * trial);
+        std::string objects =
+            R"({"type": "plane", "point": [@, @-2, @], "normal": [0, 1, 0], "material": "m"})";
+        for (int i = 0; i < 25; ++i) {
+            const double x = uniform(-3, 3), y = uniform(-1.5, 1.5), z = uniform(-3, 1);
+            const double r = uniform(0.01, 0.4);
+            if (i % 2)
+                objects += fmt::format(
+                    R"(, {{"type": "sphere", "center": [@{:+}, @{:+}, @{:+}], "radius": {}, "material": "m"}})",
+                    x, y, z, r);
+            else
+                objects += fmt::format(
+                    R"(, {{"type": "box", "min": [@{:+}, @{:+}, @{:+}], "max": [@{:+}, @{:+}, @{:+}], "material": "m"}})",
+                    x, y, z, x + r, y + 2 * r, z + r);
+        }
+        objects +=
+            R"(, {"type": "mesh", "material": "m", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+                          "triangles": [[0, 1, 2]], "transform": {"translate": [@+1.2, @+0.3, @-0.5]}})";
+        const Scene s =
+            scene_from(at_offset(fmt::format(R"({{"format": "shadeval-scene/1", "name": "crowd",
+          "image": {{"width": 67, "height": 45, "samples_per_pixel": 4}},
+          "camera": {{"type": "{}", "position": [@+0.3, @+0.5, @+6], "look_at": [@, @, @], {}}},
+          "lights": [{{"type": "directional", "direction": [-1, -2, -0.5]}}],
+          "materials": {{"m": {{"kd": 0.6, "ks": 0.4, "shininess": 25}}}},
+          "objects": [{}]}})",
+                                             type, lens, objects),
+                                 offset));
+        expect_skips_bit_identical(s, fmt::format("trial {} ({}, offset {})", trial, type, offset));
+    }
 }
 
 TEST(RenderGuarantees, FloatAgreesWithDouble) {
@@ -400,14 +454,15 @@ TEST(RenderGuarantees, NoNaNOrInfAndContactShadowsStayAttached) {
     // plane point within the sphere's footprint is shadowed, right up to the contact point.
     for (Precision p : {Precision::Double, Precision::Float}) {
         for (double offset : {0.0, 1e5}) {
-            const Scene s = scene_from(at_offset(R"({"format": "shadeval-scene/1", "name": "contact",
+            const Scene s =
+                scene_from(at_offset(R"({"format": "shadeval-scene/1", "name": "contact",
               "image": {"width": 64, "height": 64},
               "camera": {"type": "perspective", "position": [@, @-0.9, @+3], "look_at": [@, @-1, @], "fov_y": 50},
               "lights": [{"type": "directional", "direction": [0, -1, 0]}],
               "materials": {"m": {"kd": 1}},
               "objects": [{"type": "sphere", "center": [@, @, @], "radius": 1, "material": "m"},
                           {"type": "plane", "point": [@, @-1, @], "normal": [0, 1, 0], "material": "m"}]})",
-                                                 offset));
+                                     offset));
             RenderOptions o;
             o.precision = p;
             const RenderResult r = render(s, o);
@@ -416,7 +471,8 @@ TEST(RenderGuarantees, NoNaNOrInfAndContactShadowsStayAttached) {
             for (int j = 0; j < r.height; ++j)
                 for (int i = 0; i < r.width; ++i) {
                     const size_t pix = size_t(j) * size_t(r.width) + size_t(i);
-                    for (int c = 0; c < 3; ++c) ASSERT_TRUE(std::isfinite(r.rgb[3 * pix + size_t(c)]));
+                    for (int c = 0; c < 3; ++c)
+                        ASSERT_TRUE(std::isfinite(r.rgb[3 * pix + size_t(c)]));
                     if (r.id[pix] != 1u) continue;
                     const CameraRay ray = rays.world(i + 0.5, j + 0.5);
                     const double t = (offset - 1 - ray.origin.y) / ray.dir.y;
