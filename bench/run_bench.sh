@@ -10,6 +10,10 @@
 #               SHADEVAL_BENCH_SCENES)
 #   SKIP_BUILD=1  run what is already built
 #
+# Also runs trace_ratio (POV-Ray's Trace Time over the reference's render loop, per suite scene,
+# median of TRACE_RUNS (default 5) runs each, 1 spp, TRACE_THREADS threads (default 1)) into
+# OUT_DIR/trace_ratio.json and .txt; POV-Ray missing or failing makes the run fail.
+#
 # Writes OUT_DIR/render_bench.json, OUT_DIR/bvh_bench.json (Google Benchmark JSON), the console
 # output and stderr of each run (*.txt, *.stderr.txt; bvh_bench's correctness check lines are in
 # bvh_bench.stderr.txt), and OUT_DIR/summary.txt. Exits non-zero if a run or the BVH/Embree
@@ -31,7 +35,7 @@ if [[ "${SKIP_BUILD:-0}" != 1 ]]; then
   fi
   cmake -S "$repo" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
     -DSHADEVAL_BUILD_BENCH=ON >/dev/null
-  cmake --build "$build" --target shadeval_bench bvh_bench -j "$(nproc)"
+  cmake --build "$build" --target shadeval_bench bvh_bench trace_ratio -j "$(nproc)"
 fi
 
 status=0
@@ -51,6 +55,17 @@ run() {  # run NAME BINARY: console to the terminal and NAME.txt, JSON to NAME.j
 }
 run render_bench "$build/bench/shadeval_bench"
 run bvh_bench "$build/bench/bvh_bench"
+
+echo "== trace_ratio"
+set +e
+"$build/bench/trace_ratio" --runs="${TRACE_RUNS:-5}" --threads="${TRACE_THREADS:-1}" \
+  --json="$out/trace_ratio.json" | tee "$out/trace_ratio.txt"
+rc=${PIPESTATUS[0]}
+set -e
+if [[ $rc -ne 0 ]]; then
+  echo "run_bench: trace_ratio exited with $rc" >&2
+  status=1
+fi
 
 python3 - "$out" <<'EOF' | tee "$out/summary.txt"
 import json, os, re, sys

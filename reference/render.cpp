@@ -89,6 +89,8 @@ struct Prepared {
     struct BoxP {
         V lo, hi;
         uint32_t object;
+        V centre;  // of a bounding sphere, generous by 1e-5 relative: a ray that misses
+        T radius;  // it cannot meet the box, whatever the rounding (box_bound_missed)
     };
     struct LightP {
         bool directional;
@@ -144,7 +146,11 @@ struct Prepared {
             } else if (const auto* p = std::get_if<Plane>(&o.shape)) {
                 planes.push_back({rel(p->point), V(p->normal), i});
             } else if (const auto* b = std::get_if<Box>(&o.shape)) {
-                boxes.push_back({rel(b->min), rel(b->max), i});
+                const V lo = rel(b->min), hi = rel(b->max);
+                const dvec3 centre = 0.5 * (dvec3(lo) + dvec3(hi));
+                const double half = 0.5 * glm::length(dvec3(hi) - dvec3(lo));
+                boxes.push_back(
+                    {lo, hi, i, V(centre), T(half + 1e-5 * (half + glm::length(centre)))});
             } else if (const auto* m = std::get_if<Mesh>(&o.shape)) {
                 for (uint32_t t = 0; t < m->triangles.size(); ++t) {
                     const auto& tri = m->triangles[t];
@@ -203,6 +209,17 @@ struct Prepared {
         }
     }
 
+    // True when the ray (t > 0) surely misses box b: a dozen multiplications instead of the
+    // slab test's six divisions, for the many rays that pass far from a box.
+    static bool box_bound_missed(const Ray<T>& ray, const BoxP& b) {
+        const V oc = ray.origin - b.centre;
+        const T along = glm::dot(oc, ray.dir);
+        const T r2 = b.radius * b.radius;
+        if (along > T(0) && glm::dot(oc, oc) > r2) return true;  // wholly behind the origin
+        const V f = oc - along * ray.dir;
+        return glm::dot(f, f) > r2;
+    }
+
     static bool better(T t, uint32_t object, const Hit<T>& h) {
         // Nearest t > 0; on equal t the object listed first wins.
         return t > T(0) && t < std::numeric_limits<T>::infinity() &&
@@ -242,7 +259,7 @@ struct Prepared {
             const auto& b = boxes[i];
             T tn, tf;
             int an, af;
-            if (!box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
+            if (box_bound_missed(ray, b) || !box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
             const bool entering = tn > T(0);
             const T t = entering ? tn : tf;
             if (better(t, b.object, h))
@@ -272,7 +289,7 @@ struct Prepared {
         for (const auto& b : boxes) {
             T tn, tf;
             int an, af;
-            if (!box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
+            if (box_bound_missed(ray, b) || !box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
             if (b.object == at.object) {
                 if (counts(far_root_from_zero(tn, tf))) return true;
             } else if (counts(tn) || counts(tf)) {
