@@ -66,6 +66,13 @@ struct Hit {
     int axis = 0;       // box face axis
 };
 
+// The last primitive that blocked a light, per thread (Prepared::occluded). Triangles are
+// cached as a whole: the BVH is then queried first.
+struct Occluder {
+    HitKind kind = HitKind::None;
+    uint32_t index = 0;
+};
+
 // The bounded primitives a group of primary rays can hit (indices into Prepared's arrays, in
 // increasing order, so the hit and its tie rule are exactly those of testing everything).
 struct Candidates {
@@ -268,36 +275,70 @@ struct Prepared {
         return h;
     }
 
-    // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P.
-    bool occluded(const Ray<T>& ray, T t_max, const Hit<T>& at) const {
+    // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P. `last` is
+    // the occluder this thread found last for this light (POV-Ray's shadow cache): it is
+    // tested first, since neighbouring shadow rays tend to meet the same occluder. Any
+    // order gives the same answer.
+    bool occluded(const Ray<T>& ray, T t_max, const Hit<T>& at, Occluder& last) const {
         auto counts = [&](T t) { return t > T(0) && t < t_max; };
-        for (const auto& s : spheres) {
+        auto sphere = [&](uint32_t i) {
+            const auto& s = spheres[i];
             T t0, t1;
-            if (!sphere_roots(ray, s.center, s.radius, t0, t1)) continue;
-            if (s.object == at.object) {
-                if (counts(far_root_from_zero(t0, t1))) return true;
-            } else if (counts(t0) || counts(t1)) {
-                return true;
-            }
-        }
-        for (const auto& p : planes) {
-            if (p.object == at.object) continue;  // a plane's only crossing is at P
+            if (!sphere_roots(ray, s.center, s.radius, t0, t1)) return false;
+            if (s.object == at.object) return counts(far_root_from_zero(t0, t1));
+            return counts(t0) || counts(t1);
+        };
+        auto plane = [&](uint32_t i) {
+            const auto& p = planes[i];
+            if (p.object == at.object) return false;  // a plane's only crossing is at P
             const T denom = glm::dot(ray.dir, p.normal);
-            if (denom == T(0)) continue;
-            if (counts(glm::dot(p.point - ray.origin, p.normal) / denom)) return true;
-        }
-        for (const auto& b : boxes) {
+            if (denom == T(0)) return false;
+            return counts(glm::dot(p.point - ray.origin, p.normal) / denom);
+        };
+        auto box = [&](uint32_t i) {
+            const auto& b = boxes[i];
             T tn, tf;
             int an, af;
-            if (box_bound_missed(ray, b) || !box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
-            if (b.object == at.object) {
-                if (counts(far_root_from_zero(tn, tf))) return true;
-            } else if (counts(tn) || counts(tf)) {
-                return true;
+            if (box_bound_missed(ray, b) || !box_span(ray, b.lo, b.hi, tn, tf, an, af))
+                return false;
+            if (b.object == at.object) return counts(far_root_from_zero(tn, tf));
+            return counts(tn) || counts(tf);
+        };
+        auto triangles = [&] {
+            return bvh.any(ray, t_max, at.kind == HitKind::Triangle ? at.prim : UINT32_MAX);
+        };
+        auto test = [&](HitKind kind, uint32_t i) {
+            switch (kind) {
+                case HitKind::Sphere:
+                    return sphere(i);
+                case HitKind::Plane:
+                    return plane(i);
+                case HitKind::Box:
+                    return box(i);
+                case HitKind::Triangle:
+                    return triangles();
+                case HitKind::None:
+                    break;
             }
-        }
-        const uint32_t skip = at.kind == HitKind::Triangle ? at.prim : UINT32_MAX;
-        return bvh.any(ray, t_max, skip);
+            return false;
+        };
+        const Occluder cached = last;
+        if (cached.kind != HitKind::None && test(cached.kind, cached.index)) return true;
+        auto found = [&](HitKind kind, uint32_t i) {
+            last = {kind, i};
+            return true;
+        };
+        for (uint32_t i = 0; i < spheres.size(); ++i)
+            if (!(cached.kind == HitKind::Sphere && cached.index == i) && sphere(i))
+                return found(HitKind::Sphere, i);
+        for (uint32_t i = 0; i < planes.size(); ++i)
+            if (!(cached.kind == HitKind::Plane && cached.index == i) && plane(i))
+                return found(HitKind::Plane, i);
+        for (uint32_t i = 0; i < boxes.size(); ++i)
+            if (!(cached.kind == HitKind::Box && cached.index == i) && box(i))
+                return found(HitKind::Box, i);
+        if (cached.kind != HitKind::Triangle && triangles()) return found(HitKind::Triangle, 0);
+        return false;
     }
 
     // P from the primitive rather than from o + t d where that is more accurate: on a
@@ -501,8 +542,9 @@ class Tracer {
 
     // Radiance of the sample at pixel coordinates (x, y). `bits` has shadow_channels words.
     // `cand`: what the primary ray may hit (PrimaryCull, for a rectangle containing (x, y)).
+    // `last`: one Occluder per light, this thread's shadow cache.
     dvec3 sample(double x, double y, const Candidates& cand, SampleAux& aux, uint32_t* bits,
-                 uint64_t& shadow_rays) const {
+                 Occluder* last, uint64_t& shadow_rays) const {
         if (prep_.shadow_channels == 1)  // the common case, without a call to memset
             bits[0] = 0;
         else
@@ -543,7 +585,7 @@ class Tracer {
             }
             if (light.trace) {
                 ++shadow_rays;
-                if (prep_.occluded(Ray<T>{p, l}, dist, hit)) {
+                if (prep_.occluded(Ray<T>{p, l}, dist, hit, last[i])) {
                     bits[i / 32] |= bit;
                     continue;
                 }
@@ -608,54 +650,66 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         for (int ch = 0; ch < 3; ++ch) out.rgb[pix * 3 + size_t(ch)] = float(c[ch]);
     };
 
+    // What one worker keeps between pixels: shadow-bit scratch, the current span's
+    // candidate list, and its shadow cache (one Occluder per light).
+    constexpr int kSpan = 16;  // pixels of a row that share one candidate list
+    const PrimaryCull cull(scene, prep, opt.skips);
+    struct Worker {
+        std::vector<uint32_t> bits, centre_bits;
+        std::vector<Occluder> last;
+        Candidates cand;
+        int span = -1;
+        uint64_t shadow_rays = 0, primary_rays = 0, refined = 0;
+    };
+    auto candidates = [&](Worker& wk, int i, int j) -> const Candidates& {
+        if (i / kSpan != wk.span) {
+            wk.span = i / kSpan;
+            cull.candidates(wk.span * kSpan, std::min(w, (wk.span + 1) * kSpan), j, j + 1, wk.cand);
+        }
+        return wk.cand;
+    };
+    auto centre_sample = [&](Worker& wk, int i, int j, SampleAux& aux) {
+        return tracer.sample(i + 0.5, j + 0.5, candidates(wk, i, j), aux, wk.centre_bits.data(),
+                             wk.last.data(), wk.shadow_rays);
+    };
+
     // The k x k grid of one pixel: mean radiance, centre-sample aux, mixed flag.
-    auto grid = [&](int i, int j, const Candidates& cand, std::vector<uint32_t>& bits,
-                    std::vector<uint32_t>& centre_bits, uint64_t& sh) {
+    auto grid = [&](Worker& wk, int i, int j) {
+        const Candidates& cand = candidates(wk, i, j);
         dvec3 acc(0.0);
         SampleAux centre_aux;
         SampleAux aux;
         bool mixed = false;
         // The centre sample first, so every other sample compares against it.
         acc += tracer.sample(i + (centre + 0.5) / k, j + (centre + 0.5) / k, cand, centre_aux,
-                             centre_bits.data(), sh);
+                             wk.centre_bits.data(), wk.last.data(), wk.shadow_rays);
         for (int t = 0; t < k; ++t)
             for (int s = 0; s < k; ++s) {
                 if (s == centre && t == centre) continue;
-                acc +=
-                    tracer.sample(i + (s + 0.5) / k, j + (t + 0.5) / k, cand, aux, bits.data(), sh);
+                acc += tracer.sample(i + (s + 0.5) / k, j + (t + 0.5) / k, cand, aux,
+                                     wk.bits.data(), wk.last.data(), wk.shadow_rays);
                 mixed = mixed || aux.id != centre_aux.id || aux.face != centre_aux.face ||
-                        !std::equal(bits.begin(), bits.end(), centre_bits.begin());
+                        !std::equal(wk.bits.begin(), wk.bits.end(), wk.centre_bits.begin());
             }
         return std::make_tuple(acc / double(k * k), centre_aux, mixed);
     };
 
-    // Rows run in parallel; within a row, spans of kSpan pixels share one candidate list.
-    constexpr int kSpan = 16;
-    const PrimaryCull cull(scene, prep, opt.skips);
+    // Rows run in parallel, each chunk of rows with its own Worker.
     auto run_rows = [&](auto&& body) {
         tbb::parallel_for(tbb::blocked_range<int>(0, h, 1), [&](const tbb::blocked_range<int>& r) {
-            std::vector<uint32_t> bits(static_cast<size_t>(nc)),
-                centre_bits(static_cast<size_t>(nc));
-            Candidates cand;
-            // The candidates of pixel i's span (recomputed when i enters a new span).
-            int span = -1;
-            auto candidates = [&](int i, int j) -> const Candidates& {
-                if (i / kSpan != span) {
-                    span = i / kSpan;
-                    cull.candidates(span * kSpan, std::min(w, (span + 1) * kSpan), j, j + 1, cand);
-                }
-                return cand;
-            };
-            uint64_t sh = 0, pr = 0, rf = 0;
+            Worker wk;
+            wk.bits.resize(size_t(nc));
+            wk.centre_bits.resize(size_t(nc));
+            wk.last.resize(prep.lights.size());
             for (int j = r.begin(); j < r.end(); ++j) {
-                span = -1;
-                body(j, candidates, bits, centre_bits, sh, pr, rf);
+                wk.span = -1;
+                body(wk, j);
                 const int done = ++rows_done;
                 if (opt.progress) opt.progress(done, total_rows);
             }
-            shadow += sh;
-            primary += pr;
-            refined += rf;
+            shadow += wk.shadow_rays;
+            primary += wk.primary_rays;
+            refined += wk.refined;
         });
     };
 
@@ -669,37 +723,34 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const auto loop_start = std::chrono::steady_clock::now();
     arena.execute([&] {
         if (!adaptive) {
-            run_rows([&](int j, auto& cands, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr,
-                         uint64_t&) {
+            run_rows([&](Worker& wk, int j) {
                 for (int i = 0; i < w; ++i) {
                     const size_t pix = size_t(j) * size_t(w) + size_t(i);
-                    const Candidates& cand = cands(i, j);
                     if (k == 1) {
                         SampleAux aux;
-                        store(pix, tracer.sample(i + 0.5, j + 0.5, cand, aux, cbits.data(), sh));
-                        write_aux(pix, aux, cbits);
+                        store(pix, centre_sample(wk, i, j, aux));
+                        write_aux(pix, aux, wk.centre_bits);
                     } else {
-                        auto [c, aux, mixed] = grid(i, j, cand, bits, cbits, sh);
+                        auto [c, aux, mixed] = grid(wk, i, j);
                         store(pix, c);
-                        write_aux(pix, aux, cbits);
+                        write_aux(pix, aux, wk.centre_bits);
                         out.mixed[pix] = mixed ? 1u : 0u;
                     }
-                    pr += uint64_t(k) * uint64_t(k);
+                    wk.primary_rays += uint64_t(k) * uint64_t(k);
                 }
             });
             return;
         }
         // Adaptive, pass 1: the pixel centre only.
-        run_rows(
-            [&](int j, auto& cands, auto&, auto& cbits, uint64_t& sh, uint64_t& pr, uint64_t&) {
-                for (int i = 0; i < w; ++i) {
-                    const size_t pix = size_t(j) * size_t(w) + size_t(i);
-                    SampleAux aux;
-                    store(pix, tracer.sample(i + 0.5, j + 0.5, cands(i, j), aux, cbits.data(), sh));
-                    write_aux(pix, aux, cbits);
-                    ++pr;
-                }
-            });
+        run_rows([&](Worker& wk, int j) {
+            for (int i = 0; i < w; ++i) {
+                const size_t pix = size_t(j) * size_t(w) + size_t(i);
+                SampleAux aux;
+                store(pix, centre_sample(wk, i, j, aux));
+                write_aux(pix, aux, wk.centre_bits);
+                ++wk.primary_rays;
+            }
+        });
         // Which pixels need the grid: any aux difference or a value spread in the 3x3.
         refine.assign(npix, 0);
         const std::vector<float> centre_rgb = out.rgb;
@@ -726,17 +777,16 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             }
         });
         // Pass 2: the full grid where needed (aux from pass 1 stays: the centre sample).
-        run_rows([&](int j, auto& cands, auto& bits, auto& cbits, uint64_t& sh, uint64_t& pr,
-                     uint64_t& rf) {
+        run_rows([&](Worker& wk, int j) {
             for (int i = 0; i < w; ++i) {
                 const size_t pix = size_t(j) * size_t(w) + size_t(i);
                 if (!refine[pix]) continue;
-                auto [c, aux, mixed] = grid(i, j, cands(i, j), bits, cbits, sh);
+                auto [c, aux, mixed] = grid(wk, i, j);
                 store(pix, c);
-                write_aux(pix, aux, cbits);
+                write_aux(pix, aux, wk.centre_bits);
                 out.mixed[pix] = mixed ? 1u : 0u;
-                pr += uint64_t(k) * uint64_t(k);
-                ++rf;
+                wk.primary_rays += uint64_t(k) * uint64_t(k);
+                ++wk.refined;
             }
         });
     });
