@@ -32,6 +32,23 @@ if(SHADEVAL_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# std::fma is a libm call on baseline x86-64 and one instruction with FMA (the watertight
+# triangle test calls it six times). The results are the same either way (fma rounds once
+# by definition, and -ffp-contract=off keeps the compiler from fusing anything else), so use
+# the instructions when the build machine runs them (a binary built here runs here).
+option(SHADEVAL_HOST_FMA "Use the build machine's FMA instructions when it has them" ON)
+if(SHADEVAL_HOST_FMA AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  include(CheckCXXSourceRuns)
+  set(CMAKE_REQUIRED_FLAGS -mfma)
+  check_cxx_source_runs([=[
+    int main() { return __builtin_cpu_supports("fma") ? 0 : 1; }
+  ]=] SHADEVAL_HOST_HAS_FMA)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(SHADEVAL_HOST_HAS_FMA)
+    add_compile_options(-mfma)
+  endif()
+endif()
+
 find_package(OpenImageIO CONFIG REQUIRED)
 # Debian's OpenImageIO config names /usr/include/opencv4 even when OpenCV is not installed;
 # keep only the include folders that exist, so the build does not need OpenCV.
