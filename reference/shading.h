@@ -78,12 +78,17 @@ T fresnel_schlick(T n_dot_l, T ior) {
 }
 
 // Exact unpolarised dielectric reflectance: the mean of the s and p reflectances.
+// With k = ior^2 - 1 = g^2 - c^2, g - c is computed as k / (g + c): for ior near 1, g is
+// near c and both ior^2 - 1 and g - c would cancel (shadeval stress measured 2.6e5 ulps of
+// W in double, 150 in float, at ior = 1 + 1e-7 and 1 + 2.5e-4).
 template <typename T>
 T fresnel_exact(T n_dot_l, T ior) {
     const T c = std::clamp(n_dot_l, T(0), T(1));
-    const T g = std::sqrt(ior * ior - T(1) + c * c);
-    const T a = (g - c) / (g + c);
-    const T b = (c * (g + c) - T(1)) / (c * (g - c) + T(1));
+    const T k = (ior - T(1)) * (ior + T(1));
+    const T g = std::sqrt(k + c * c);
+    const T g_minus_c = k / (g + c);
+    const T a = g_minus_c / (g + c);
+    const T b = (c * (g + c) - T(1)) / (c * g_minus_c + T(1));
     return T(0.5) * a * a * (T(1) + b * b);
 }
 
