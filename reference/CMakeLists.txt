@@ -4,14 +4,16 @@ add_library(shadeval_reference STATIC
   bvh.cpp
   plan.cpp
   render.cpp
-  image_io.cpp)
+  image_io.cpp
+  stress.cpp stress_formulas.cpp stress_claims.cpp stress_geometry.cpp stress_scenes.cpp
+  stress_page.cpp)
 target_include_directories(shadeval_reference PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shadeval_reference
   PUBLIC glm::glm nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO fmt::fmt
   PRIVATE TBB::tbb tinyobjloader::tinyobjloader_double shadeval_warnings)
 target_compile_definitions(shadeval_reference PUBLIC GLM_FORCE_XYZW_ONLY)
 
-add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp cli_compare.cpp cli_validate.cpp)
+add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp cli_compare.cpp cli_validate.cpp cli_stress.cpp)
 target_compile_definitions(shadeval PRIVATE SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(shadeval PRIVATE shadeval_reference shadeval_exporters shadeval_compare CLI11::CLI11 TBB::tbb
                       shadeval_warnings)
