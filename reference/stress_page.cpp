@@ -185,6 +185,27 @@ std::string stress_html(const json& r) {
         }
         h += "</table>";
     }
+    if (r.contains("scene_files")) {
+        h += "<h2>Scene files (float and double renders)</h2><table><tr><th class=l>file</th>"
+             "<th>NaN</th><th>Inf</th><th>interior pixels</th><th>float vs double max</th>"
+             "<th>flipped</th></tr>";
+        for (const auto& f : r["scene_files"]) {
+            if (f.contains("error")) {
+                h += fmt::format("<tr><td class=l>{}</td><td class=fail colspan=5>{}</td></tr>",
+                                 esc(f["file"].get<std::string>()),
+                                 esc(f["error"].get<std::string>()));
+                continue;
+            }
+            const bool bad = f["nan"].get<uint64_t>() + f["inf"].get<uint64_t>() > 0;
+            h += fmt::format(
+                "<tr><td class=l>{}</td><td class=\"{}\">{}</td><td>{}</td><td>{}</td>"
+                "<td>{}</td><td>{}</td></tr>",
+                esc(f["file"].get<std::string>()), bad ? "fail" : "pass", num(f["nan"]),
+                num(f["inf"]), num(f["interior_pixels"]),
+                num(f["float_vs_double_max_interior_error"]), num(f["interior_pixels_flipped"]));
+        }
+        h += "</table>";
+    }
     h += "<p>Everything here is in <code>stress.json</code>; how cases are made and why each bound "
          "is what it is: <code>docs/stress.md</code>.</p></body></html>\n";
     return h;
