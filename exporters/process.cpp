@@ -5,6 +5,7 @@
 #include <deque>
 #include <fstream>
 #include <thread>
+#include <vector>
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -56,19 +57,45 @@ fs::path find_executable(const std::string& program) {
 
 namespace {
 
+// Only the log's last 64 KiB are read and each line is cut at 300 characters as it is read,
+// so a renderer that prints megabytes without a newline (or binary garbage) costs no memory.
 std::string tail_of(const fs::path& log, int lines) {
+    constexpr std::streamoff kWindow = 64 * 1024;
+    constexpr size_t kLineChars = 300;
     std::ifstream in(log, std::ios::binary);
+    if (!in) return {};
+    in.seekg(0, std::ios::end);
+    const std::streamoff size = in.tellg();
+    const bool cut = size > kWindow;
+    in.seekg(cut ? size - kWindow : 0);
     std::deque<std::string> last;
-    std::string line;
-    while (std::getline(in, line)) {
-        // Keep what a terminal would show: printable text, no control sequences.
-        std::string clean;
-        for (char c : line)
-            if (c == '\t' || (static_cast<unsigned char>(c) >= 32 && c != 127)) clean += c;
-        if (clean.empty()) continue;
-        last.push_back(clean.substr(0, 300));
-        if (int(last.size()) > lines) last.pop_front();
+    std::string clean;
+    bool first = true;  // after a cut, the first (partial) line is dropped
+    auto finish_line = [&] {
+        if (!clean.empty() && !(first && cut)) {
+            last.push_back(clean);
+            if (int(last.size()) > lines) last.pop_front();
+        }
+        first = false;
+        clean.clear();
+    };
+    std::vector<char> buf(8192);
+    while (in) {
+        in.read(buf.data(), std::streamsize(buf.size()));
+        for (std::streamsize i = 0; i < in.gcount(); ++i) {
+            const char c = buf[size_t(i)];
+            if (c == '\n') {
+                finish_line();
+                continue;
+            }
+            // Printable ASCII only: no control sequences, and no bytes that could be invalid
+            // UTF-8 (report.json must stay valid JSON whatever the renderer printed).
+            const auto u = static_cast<unsigned char>(c);
+            if (clean.size() >= kLineChars || (u < 32 && c != '\t') || u == 127) continue;
+            clean += u < 128 ? c : '?';
+        }
     }
+    finish_line();
     std::string out;
     for (const auto& l : last) out += (out.empty() ? "" : "\n") + l;
     return out;

@@ -254,16 +254,20 @@ bool cache_valid(const fs::path& dir) {
     }
 }
 
-void write_cache_meta(const fs::path& dir, const std::vector<std::string>& names,
-                      const json& extra) {
+// Written last, after the files it lists: an entry interrupted before it is never reused.
+std::string write_cache_meta(const fs::path& dir, const std::vector<std::string>& names,
+                             const json& extra) {
     json meta = extra;
     meta["files"] = json::array();
     for (const auto& n : names) {
         Hash h;
-        h.add_file(dir / n);
-        meta["files"].push_back({{"name", n}, {"size", fs::file_size(dir / n)}, {"hash", h.hex()}});
+        std::error_code ec;
+        const auto size = fs::file_size(dir / n, ec);
+        if (ec || !h.add_file(dir / n))
+            return fmt::format("{}: cannot read back the cached file", (dir / n).string());
+        meta["files"].push_back({{"name", n}, {"size", size}, {"hash", h.hex()}});
     }
-    write_text_atomically(dir / "meta.json", meta.dump(2));
+    return write_text_atomically(dir / "meta.json", meta.dump(2));
 }
 
 SceneReport Validator::run(const fs::path& file, int index, int total, int& exit_code) {
@@ -305,7 +309,10 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             exit_code = worst_exit(exit_code, kExitUsageOrInput);
             return rep;
         }
-        write_cache_meta(ref_dir, {"image.exr", "image.aux.exr"}, {{"scene", rep.file}});
+        if (auto err =
+                write_cache_meta(ref_dir, {"image.exr", "image.aux.exr"}, {{"scene", rep.file}});
+            !err.empty())
+            progress(fmt::format("[{}/{}] {}: not cached: {}", index, total, scene.name, err));
     }
     ref_result.time_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -414,12 +421,18 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                 continue;
             }
             img = er.image;
-            fs::create_directories(dir);
-            write_rgb_exr(dir / "image.exr", img);
+            std::error_code ec;
+            fs::create_directories(dir, ec);
             json diffs = json::array();
             for (const auto& d : er.differences)
                 diffs.push_back({{"id", d.id}, {"detail", d.detail}});
-            write_cache_meta(dir, {"image.exr"}, {{"scene", rep.file}, {"differences", diffs}});
+            std::string err = write_rgb_exr(dir / "image.exr", img);
+            if (err.empty())
+                err = write_cache_meta(dir, {"image.exr"},
+                                       {{"scene", rep.file}, {"differences", diffs}});
+            if (!err.empty())
+                progress(fmt::format("[{}/{}] {} {}: not cached: {}", index, total, scene.name,
+                                     name, err));
         }
         r.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         r.exr = fs::relative(dir / "image.exr", out_).string();
@@ -517,7 +530,11 @@ int run_validate(const ValidateArgs& args) {
     tbb::task_arena arena(std::max(1, args.jobs));
     arena.execute([&] {
         tbb::parallel_for(size_t(0), files.size(), [&](size_t i) {
-            reports[i] = v.run(files[i], int(i) + 1, int(files.size()), codes[i]);
+            // Isolated: a worker waiting inside the renderer's own parallel loops must not
+            // start another scene meanwhile, or more than --jobs scenes (and their images)
+            // would be in memory at once.
+            tbb::this_task_arena::isolate(
+                [&] { reports[i] = v.run(files[i], int(i) + 1, int(files.size()), codes[i]); });
         });
     });
     int exit_code = kExitOk;
@@ -563,6 +580,7 @@ Command add_validate_command(CLI::App& app) {
     cmd->add_option("--povray", args->povray, "POV-Ray executable")->capture_default_str();
     cmd->add_option("--blender", args->blender, "Blender executable")->capture_default_str();
     cmd->add_option("--timeout", args->timeout, "Seconds before an external renderer is killed")
+        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     return [args] { return run_validate(*args); };
 }

@@ -204,6 +204,8 @@ Scene Loader::load(const json& root) {
 
     if (auto* j = find(root, "lights")) {
         if (!j->is_array()) fail("lights", "expected an array of lights, got " + describe(*j));
+        if (int64_t(j->size()) > kMaxLights)
+            fail("lights", fmt::format("{} lights, over the limit of {}", j->size(), kMaxLights));
         for (size_t i = 0; i < j->size(); ++i)
             scene.lights.push_back(light((*j)[i], item("lights", i)));
     }
@@ -246,6 +248,10 @@ ImageSettings Loader::image(const json& j, const std::string& path) const {
         s.width = int(integer(*v, child(path, "width"), 1, kMaxImageSide));
     if (auto* v = find(j, "height"))
         s.height = int(integer(*v, child(path, "height"), 1, kMaxImageSide));
+    if (int64_t(s.width) * s.height > kMaxPixels)
+        fail(path, fmt::format("width x height = {} x {} = {} pixels, over the limit of {} "
+                               "(e.g. 4096 x 4096)",
+                               s.width, s.height, int64_t(s.width) * s.height, kMaxPixels));
     if (auto* v = find(j, "samples_per_pixel")) {
         const std::string p = child(path, "samples_per_pixel");
         const auto spp = integer(*v, p, 1, int64_t(kMaxGridK) * kMaxGridK);
@@ -677,7 +683,8 @@ LoadResult load_scene_file(const fs::path& path) {
                                           path.string())};
     const auto size = fs::file_size(path, ec);
     if (!ec && size > uint64_t(kMaxSceneFileBytes))
-        return {std::nullopt, fmt::format("{}: file is {} bytes, over the limit of {}",
+        return {std::nullopt, fmt::format("{}: file is {} bytes, over the limit of {} for "
+                                          "scene files",
                                           path.string(), size, kMaxSceneFileBytes)};
     std::ifstream in(path, std::ios::binary);
     if (!in) return {std::nullopt, fmt::format("{}: cannot open the scene file", path.string())};

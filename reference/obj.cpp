@@ -14,9 +14,9 @@ ObjResult read_obj(const std::filesystem::path& path) {
     if (!std::filesystem::is_regular_file(path, ec)) return {std::nullopt, "file not found"};
     const auto size = std::filesystem::file_size(path, ec);
     if (ec) return {std::nullopt, "cannot read the file: " + ec.message()};
-    if (size > uint64_t(kMaxSceneFileBytes))
-        return {std::nullopt,
-                fmt::format("file is {} bytes, over the limit of {}", size, kMaxSceneFileBytes)};
+    if (size > uint64_t(kMaxObjFileBytes))
+        return {std::nullopt, fmt::format("file is {} bytes, over the limit of {} for OBJ files",
+                                          size, kMaxObjFileBytes)};
 
     tinyobj::ObjReaderConfig config;
     config.triangulate = false;  // the spec fixes the fan (c0, ci, ci+1); do it ourselves

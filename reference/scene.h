@@ -117,10 +117,16 @@ struct Scene {
     nlohmann::json validation;  // opaque to renderers
 };
 
-// Limits that keep a hostile or mistaken file from exhausting memory.
-inline constexpr int kMaxImageSide = 16384;
-inline constexpr int kMaxGridK = 64;                    // samples_per_pixel <= 4096
-inline constexpr int64_t kMaxTriangles = 50'000'000;    // per scene
-inline constexpr int64_t kMaxSceneFileBytes = 1 << 30;  // JSON and OBJ files
+// Limits that keep a hostile or mistaken file from exhausting memory (docs/limits.md says
+// what each costs). Every one is checked before the memory it bounds is allocated.
+inline constexpr int kMaxImageSide = 16384;              // the spec: width, height in 1..16384
+inline constexpr int64_t kMaxPixels = int64_t(1) << 24;  // width * height (4096 x 4096)
+inline constexpr int kMaxGridK = 64;                     // samples_per_pixel <= 4096
+// POV-Ray and Blender render the k x k grid as one (width k) x (height k) image.
+inline constexpr int64_t kMaxExternalPixels = int64_t(1) << 24;
+inline constexpr int64_t kMaxLights = 256;                        // shadow bits per pixel
+inline constexpr int64_t kMaxTriangles = 10'000'000;              // per scene
+inline constexpr int64_t kMaxSceneFileBytes = int64_t(64) << 20;  // the JSON file
+inline constexpr int64_t kMaxObjFileBytes = int64_t(256) << 20;   // each OBJ file
 
 }  // namespace shadeval

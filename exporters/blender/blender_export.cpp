@@ -4,12 +4,12 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <fstream>
 #include <system_error>
 
 #include <glm/geometric.hpp>
 
 #include "exporters/external.h"
+#include "reference/image_io.h"
 
 namespace shadeval::blender {
 
@@ -280,11 +280,7 @@ std::string export_blender(const Scene& scene, const std::filesystem::path& dir)
     std::filesystem::create_directories(dir, ec);
     if (ec) return dir.string() + ": cannot create the folder: " + ec.message();
     const auto path = dir / (scene.name + ".py");
-    std::ofstream out(path, std::ios::binary);
-    out << blender::script_text(scene, scene.image.k);
-    out.close();
-    if (!out) return path.string() + ": cannot write";
-    return "";
+    return write_text_atomically(path, blender::script_text(scene, scene.image.k));
 }
 
 }  // namespace shadeval

@@ -14,7 +14,9 @@
 #include "exporters/blender/blender_measure.h"
 #include "exporters/external.h"
 #include "exporters/process.h"
+#include "exporters/readback.h"
 #include "reference/exit_codes.h"
+#include "reference/image_io.h"
 #include "reference/render.h"
 
 namespace shadeval {
@@ -138,20 +140,20 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
     const auto start = std::chrono::steady_clock::now();
     ExternalRender r;
     r.differences = model_differences(scene, physical);
+    const int k = options.grid_k.value_or(scene.image.k);
+    if (auto e = check_external_size(scene, k, physical ? "blender-physical" : "blender");
+        !e.empty())
+        return fail(r, kExitUsageOrInput, e);
     if (find_executable(options.blender).empty())
         return fail(r, kExitRendererFailed,
                     "blender not found (install the Debian package blender)");
     JobDir dir;
     if (auto err = make_job_dir(options, dir); !err.empty()) return fail(r, kExitUsageOrInput, err);
 
-    const int k = options.grid_k.value_or(scene.image.k);
     const fs::path script = dir.path / (scene.name + ".py");
     const fs::path exr = dir.path / (scene.name + (physical ? ".physical.exr" : ".matched.exr"));
-    {
-        std::ofstream out(script, std::ios::binary);
-        out << blender::script_text(scene, k);
-        if (!out) return fail(r, kExitUsageOrInput, script.string() + ": cannot write");
-    }
+    if (auto err = write_text_atomically(script, blender::script_text(scene, k)); !err.empty())
+        return fail(r, kExitUsageOrInput, err);
     // -t and --python-exit-code must come before -P: flags after it are not seen in time.
     std::vector<std::string> argv = {
         options.blender,      "-b",     "--factory-startup",
@@ -168,12 +170,12 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
     const ProcessResult run = run_process(argv, dir.path, log, options.timeout_seconds);
     if (!run.ok()) return fail(r, kExitRendererFailed, run.describe("blender"));
 
-    if (auto err = read_rgb(exr, r.image); !err.empty())
-        return fail(r, kExitRendererFailed, "blender wrote no readable image: " + err);
-    if (r.image.width != scene.image.width || r.image.height != scene.image.height)
+    // Exit 0 proves nothing: the image must be there, whole, of the scene's size and finite.
+    if (auto err = read_render_back(exr, scene.image.width, scene.image.height, r.image);
+        !err.empty())
         return fail(r, kExitRendererFailed,
-                    fmt::format("blender wrote {}x{}, expected {}x{}", r.image.width,
-                                r.image.height, scene.image.width, scene.image.height));
+                    "blender exited 0 but " + err +
+                        (run.log_tail.empty() ? std::string() : ":\n" + run.log_tail));
     r.trace_seconds = render_seconds_from_log(log);
     if (physical) add_highlight_measurement(scene, options.grid_k, r);
     r.wall_seconds =

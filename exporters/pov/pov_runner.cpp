@@ -13,7 +13,9 @@
 #include "exporters/external.h"
 #include "exporters/pov/pov_writer.h"
 #include "exporters/process.h"
+#include "exporters/readback.h"
 #include "reference/exit_codes.h"
+#include "reference/image_io.h"
 #include "reference/render.h"
 
 namespace shadeval {
@@ -23,24 +25,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kNotFound = "povray not found (install the Debian package povray)";
-
-// Writes `text` to `path` through a temporary name, so no half-written file is left.
-std::string write_atomic(const fs::path& path, const std::string& text) {
-    const fs::path tmp = path.string() + ".tmp";
-    {
-        std::ofstream out(tmp, std::ios::binary);
-        out << text;
-        if (!out.flush()) {
-            std::error_code ec;
-            fs::remove(tmp, ec);
-            return fmt::format("{}: cannot write", path.string());
-        }
-    }
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    if (ec) return fmt::format("{}: cannot write: {}", path.string(), ec.message());
-    return {};
-}
 
 std::string export_into(const Scene& scene, const fs::path& dir, int k) {
     std::error_code ec;
@@ -52,8 +36,8 @@ std::string export_into(const Scene& scene, const fs::path& dir, int k) {
     sized.image.k = k;
     const std::string stem = pov::file_stem(scene);
     pov::write_ini(sized, stem + ".pov", ini);
-    if (auto e = write_atomic(dir / (stem + ".pov"), pov.str()); !e.empty()) return e;
-    return write_atomic(dir / (stem + ".ini"), ini.str());
+    if (auto e = write_text_atomically(dir / (stem + ".pov"), pov.str()); !e.empty()) return e;
+    return write_text_atomically(dir / (stem + ".ini"), ini.str());
 }
 
 // POV-Ray's "Trace Time: ... (0.123 seconds)" from a log, 0 when absent.
@@ -156,8 +140,12 @@ PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::pa
         r.error = p.describe("povray");
         return r;
     }
-    if (auto e = read_rgb(dir / (tag + ".png"), r.image); !e.empty()) {
-        r.error = e;
+    // Exit 0 proves nothing: the image must be there, whole, of the size asked for.
+    if (auto e = read_render_back(dir / (tag + ".png"), scene.image.width * k,
+                                  scene.image.height * k, r.image);
+        !e.empty()) {
+        r.error = "povray exited 0 but " + e;
+        if (!p.log_tail.empty()) r.error += ":\n" + p.log_tail;
         return r;
     }
     r.trace_seconds = trace_time(log);
@@ -168,27 +156,30 @@ PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::pa
     return r;
 }
 
-// Sum of the passes (in double), box-averaged over k x k blocks.
-RgbImage combine(const std::vector<RgbImage>& parts, int width, int height, int k) {
-    RgbImage out;
-    out.width = width;
-    out.height = height;
-    out.rgb.assign(size_t(width) * size_t(height) * 3, 0.0f);
+// Adds one pass (k times the scene's size) into `sum` (the scene's size, in double), value by
+// value in the same order as summing all passes at once; each pass is dropped right after,
+// so memory holds one pass, not all of them.
+void accumulate(const RgbImage& part, int width, int height, int k, std::vector<double>& sum) {
     const int big_w = width * k;
     for (int y = 0; y < height; ++y)
         for (int x = 0; x < width; ++x)
             for (int c = 0; c < 3; ++c) {
-                double sum = 0.0;
-                for (const auto& part : parts)
-                    for (int t = 0; t < k; ++t)
-                        for (int s = 0; s < k; ++s)
-                            sum +=
-                                part.rgb[(size_t(y * k + t) * size_t(big_w) + size_t(x * k + s)) *
-                                             3 +
-                                         size_t(c)];
-                out.rgb[(size_t(y) * size_t(width) + size_t(x)) * 3 + size_t(c)] =
-                    float(sum / double(k * k));
+                double& into = sum[(size_t(y) * size_t(width) + size_t(x)) * 3 + size_t(c)];
+                for (int t = 0; t < k; ++t)
+                    for (int s = 0; s < k; ++s)
+                        into +=
+                            part.rgb[(size_t(y * k + t) * size_t(big_w) + size_t(x * k + s)) * 3 +
+                                     size_t(c)];
             }
+}
+
+// The box average over k x k blocks.
+RgbImage box_average(const std::vector<double>& sum, int width, int height, int k) {
+    RgbImage out;
+    out.width = width;
+    out.height = height;
+    out.rgb.resize(sum.size());
+    for (size_t i = 0; i < sum.size(); ++i) out.rgb[i] = float(sum[i] / double(k * k));
     return out;
 }
 
@@ -215,6 +206,9 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         return r;
     };
+    const int k = options.grid_k.value_or(scene.image.k);
+    if (auto e = check_external_size(scene, k, "povray"); !e.empty())
+        return fail(kExitUsageOrInput, e);
     if (find_executable(options.povray).empty()) return fail(kExitRendererFailed, kNotFound);
 
     TempDir dir;
@@ -225,7 +219,6 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
         dir.remove = true;
         if (dir.path.empty()) return fail(kExitRendererFailed, "cannot create a temporary folder");
     }
-    const int k = options.grid_k.value_or(scene.image.k);
     if (auto e = export_into(scene, dir.path, k); !e.empty()) return fail(kExitUsageOrInput, e);
 
     const std::vector<pov::Pass> ps = pov::passes(scene);
@@ -238,7 +231,7 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
         margin(separate ? maxima.surfaces : std::max(maxima.surfaces, maxima.background));
     double background_bound = separate ? margin(maxima.background) : bound;
     for (int attempt = 0;; ++attempt) {
-        std::vector<RgbImage> parts;
+        std::vector<double> sum(size_t(scene.image.width) * size_t(scene.image.height) * 3, 0.0);
         bool clipped = false;
         r.trace_seconds = 0.0;
         for (size_t p = 0; p < ps.size(); ++p) {
@@ -247,14 +240,14 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
             if (!pr.error.empty()) return fail(kExitRendererFailed, pr.error);
             r.trace_seconds += pr.trace_seconds;
             clipped |= pr.clipped;
-            parts.push_back(std::move(pr.image));
+            accumulate(pr.image, scene.image.width, scene.image.height, k, sum);
         }
         if (separate) {
             PassResult pr = run_pass(scene, options, dir.path, k, 1, 0.0, background_bound);
             if (!pr.error.empty()) return fail(kExitRendererFailed, pr.error);
             r.trace_seconds += pr.trace_seconds;
             clipped |= pr.clipped;
-            parts.push_back(std::move(pr.image));
+            accumulate(pr.image, scene.image.width, scene.image.height, k, sum);
         }
         // Clipping: the reference's maximum missed a peak (or the model differs); retry with
         // the analytic bound, then keep doubling (inverse_square lights have no bound).
@@ -263,7 +256,7 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
             background_bound = separate ? 2.0 * background_bound : bound;
             continue;
         }
-        r.image = combine(parts, scene.image.width, scene.image.height, k);
+        r.image = box_average(sum, scene.image.width, scene.image.height, k);
         break;
     }
     r.wall_seconds =
