@@ -106,7 +106,10 @@ std::string tail_of(const fs::path& log, int lines) {
 ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
                           const fs::path& log, double timeout_seconds, int tail_lines) {
     ProcessResult r;
-    const fs::path exe = argv.empty() ? fs::path() : find_executable(argv[0]);
+    // Absolute: the child changes into `cwd` before the exec, where "./fake" is not found.
+    fs::path exe = argv.empty() ? fs::path() : find_executable(argv[0]);
+    std::error_code abs_ec;
+    if (!exe.empty()) exe = fs::absolute(exe, abs_ec);
     if (exe.empty()) {
         r.not_found = true;
         return r;

@@ -32,14 +32,16 @@ fs::path temp_name(const fs::path& target) {
                              target.extension().string());
 }
 
-std::string write_pixels(const fs::path& path, const OIIO::ImageSpec& spec, const void* data) {
-    auto out = OIIO::ImageOutput::create(path.string());
+// Writes to `tmp`; errors name `shown`, the file the caller asked for.
+std::string write_pixels(const fs::path& tmp, const fs::path& shown, const OIIO::ImageSpec& spec,
+                         const void* data) {
+    auto out = OIIO::ImageOutput::create(tmp.string());
     if (!out)
-        return fmt::format("{}: cannot create an image writer: {}", path.string(),
+        return fmt::format("{}: cannot create an image writer: {}", shown.string(),
                            OIIO::geterror());
-    if (!out->open(path.string(), spec) || !out->write_image(spec.format, data) || !out->close()) {
+    if (!out->open(tmp.string(), spec) || !out->write_image(spec.format, data) || !out->close()) {
         std::string e = out->geterror();
-        return fmt::format("{}: cannot write the image: {}", path.string(), e);
+        return fmt::format("{}: cannot write the image: {}", shown.string(), e);
     }
     return {};
 }
@@ -93,7 +95,8 @@ std::string write_render(const RenderResult& img, const WriteRequest& req) {
         OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::FLOAT);
         spec.channelnames = {"R", "G", "B"};
         spec.attribute("compression", "zip");
-        if (auto e = write_pixels(batch.add(req.exr), spec, img.rgb.data()); !e.empty()) return e;
+        if (auto e = write_pixels(batch.add(req.exr), req.exr, spec, img.rgb.data()); !e.empty())
+            return e;
     }
     if (req.aux) {
         const int nc = img.shadow_channels;
@@ -113,7 +116,9 @@ std::string write_render(const RenderResult& img, const WriteRequest& req) {
             for (int c = 0; c < nc; ++c) d[2 + c] = img.shadow[p * size_t(nc) + size_t(c)];
             if (has_mixed) d[2 + nc] = img.mixed[p];
         }
-        if (auto e = write_pixels(batch.add(aux_path_for(req.exr)), spec, data.data()); !e.empty())
+        if (auto e = write_pixels(batch.add(aux_path_for(req.exr)), aux_path_for(req.exr), spec,
+                                  data.data());
+            !e.empty())
             return e;
     }
     if (!req.png_preview.empty())
@@ -162,7 +167,7 @@ std::string write_rgb_exr(const fs::path& path, const RgbImage& image) {
     OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::FLOAT);
     spec.channelnames = {"R", "G", "B"};
     spec.attribute("compression", "zip");
-    if (auto e = write_pixels(batch.add(path), spec, image.rgb.data()); !e.empty()) return e;
+    if (auto e = write_pixels(batch.add(path), path, spec, image.rgb.data()); !e.empty()) return e;
     return batch.commit();
 }
 

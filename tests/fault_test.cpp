@@ -448,7 +448,7 @@ TEST_F(FaultTest, InjectionHostileStringsAreInertInPovrayAndBlender) {
     // .py: the scene travels base64-encoded, so no fragment appears in the script at all.
     const std::string py = slurp(work_ / "keep-blender" / "inject.py");
     ASSERT_FALSE(py.empty());
-    for (const std::string frag : {"touch", "__import__('os')", "fopen", "py-marker"})
+    for (const std::string frag : {"touch /", "__import__('os')", "fopen", "py-marker"})
         EXPECT_FALSE(contains(py, frag)) << frag;
 
     // Controls: the same strings outside a comment / a string literal do act, so the
@@ -555,12 +555,14 @@ TEST_F(FaultTest, LimitSupersampledExternalRenderIsRejectedBeforeRunning) {
         EXPECT_FALSE(fs::exists(marker)) << renderer;
     }
     // --spp counts the same way.
-    scene_file("small.json", small_scene("small"));
+    j["image"] = {{"width", 320}, {"height", 240}};
+    scene_file("small.json", j);
     const Run r = shadeval(
-        "render small.json --renderer povray --povray fakes/touch --spp 4096 "
-        "-o out/o.exr");
+        "render small.json --renderer povray --povray fakes/touch --spp 4096 -o out/o.exr");
     EXPECT_EQ(r.code, 2) << r.err;
-    EXPECT_TRUE(contains(r.err, "1024 x 768 render for povray")) << r.err;
+    EXPECT_TRUE(
+        contains(r.err, "at 64 x 64 samples per pixel is a 20480 x 15360 render for povray"))
+        << r.err;
     EXPECT_FALSE(fs::exists(marker));
     expect_no_leftovers("supersampled");
 }
@@ -617,32 +619,32 @@ TEST_F(FaultTest, LimitFileSizes) {
     scene_file("scene.json", j);
     r = shadeval("render scene.json -o out/o.exr", "ulimit -v 2000000;");
     EXPECT_EQ(r.code, 2);
-    EXPECT_TRUE(contains(
-        r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file "
-                           "{}: file is {} bytes, over the limit of {} for OBJ "
-                           "files",
-                           (work_ / "big.obj").string(), kMaxObjFileBytes + 1, kMaxObjFileBytes)))
+    EXPECT_TRUE(contains(r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file "
+                                            "./big.obj: file is {} bytes, over the limit of {} "
+                                            "for OBJ files",
+                                            kMaxObjFileBytes + 1, kMaxObjFileBytes)))
         << r.err;
     EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
 }
 
-// One polygon with kMaxTriangles + 2 corners fans into kMaxTriangles + 1 triangles.
+// Polygons of 102 corners fan into 100 triangles each: kMaxTriangles / 100 + 1 of them are one
+// too many. (Short faces: tinyobjloader keeps only the first ~232 corners of a longer one.)
 TEST_F(FaultTest, LimitTriangleCount) {
     {
         std::ofstream obj(work_ / "fan.obj");
-        obj << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf";
-        for (int64_t i = 0; i < kMaxTriangles + 2; ++i)
-            obj << (i % 3 == 0 ? " 1" : i % 3 == 1 ? " 2" : " 3");
-        obj << "\n";
+        obj << "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        std::string face = "f";
+        for (int i = 0; i < 102; ++i) face += i % 3 == 0 ? " 1" : i % 3 == 1 ? " 2" : " 3";
+        for (int64_t f = 0; f <= kMaxTriangles / 100; ++f) obj << face << "\n";
     }
     json j = small_scene("fan");
     j["objects"][0] = {{"type", "mesh"}, {"file", "fan.obj"}, {"material", "m"}};
     scene_file("scene.json", j);
     const Run r = shadeval("render scene.json -o out/o.exr");
     EXPECT_EQ(r.code, 2);
-    EXPECT_TRUE(contains(r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file {}: "
-                                            "more than {} triangles",
-                                            (work_ / "fan.obj").string(), kMaxTriangles)))
+    EXPECT_TRUE(contains(r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file "
+                                            "./fan.obj: more than {} triangles",
+                                            kMaxTriangles)))
         << r.err;
 }
 

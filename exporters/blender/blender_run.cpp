@@ -91,7 +91,8 @@ struct JobDir {
 std::string make_job_dir(const ExternalOptions& options, JobDir& dir) {
     std::error_code ec;
     if (!options.keep_dir.empty()) {
-        dir.path = options.keep_dir;
+        // Absolute: Blender runs in this folder and is given paths inside it.
+        dir.path = fs::absolute(options.keep_dir, ec);
         fs::create_directories(dir.path, ec);
         return ec ? dir.path.string() + ": " + ec.message() : "";
     }
