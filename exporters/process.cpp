@@ -1,5 +1,6 @@
 #include "exporters/process.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <deque>
@@ -53,6 +54,19 @@ fs::path find_executable(const std::string& program) {
         start = end + 1;
     }
     return {};
+}
+
+std::string log_end(const fs::path& log, size_t max_bytes) {
+    std::ifstream in(log, std::ios::binary);
+    if (!in) return {};
+    in.seekg(0, std::ios::end);
+    const auto size = static_cast<size_t>(std::max<std::streamoff>(0, in.tellg()));
+    const size_t n = std::min(size, max_bytes);
+    in.seekg(static_cast<std::streamoff>(size - n));
+    std::string text(n, '\0');
+    in.read(text.data(), static_cast<std::streamsize>(n));
+    text.resize(static_cast<size_t>(in.gcount()));
+    return text;
 }
 
 namespace {

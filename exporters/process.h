@@ -22,6 +22,10 @@ struct ProcessResult {
 // Resolves `program` on PATH (unless it contains a '/'); empty when not found.
 std::filesystem::path find_executable(const std::string& program);
 
+// The last `max_bytes` of a log, raw: what the runners search for timings, so that a log of
+// gigabytes (a renderer printing garbage until the timeout) is never read whole.
+std::string log_end(const std::filesystem::path& log, size_t max_bytes = 64 * 1024);
+
 // Runs argv[0] with argv in `cwd`, stdout and stderr appended to `log`, in its own process
 // group; kills the group after `timeout_seconds`. Never throws for the child's failures.
 ProcessResult run_process(const std::vector<std::string>& argv, const std::filesystem::path& cwd,

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
-#include <fstream>
 #include <regex>
 #include <sstream>
 #include <system_error>
@@ -105,12 +104,9 @@ std::string make_job_dir(const ExternalOptions& options, JobDir& dir) {
 
 // The script prints "shadeval: NAME MODE: render X s, total Y s".
 double render_seconds_from_log(const fs::path& log) {
-    std::ifstream in(log);
-    std::stringstream text;
-    text << in.rdbuf();
     static const std::regex line(R"(shadeval: \S+ \S+: render ([0-9.]+) s)");
     std::smatch m;
-    const std::string s = text.str();
+    const std::string s = log_end(log);
     return std::regex_search(s, m, line) ? std::atof(m[1].str().c_str()) : 0.0;
 }
 

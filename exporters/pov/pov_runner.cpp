@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
-#include <fstream>
 #include <regex>
 #include <sstream>
 
@@ -42,7 +41,7 @@ std::string export_into(const Scene& scene, const fs::path& dir, int k) {
 
 // POV-Ray's "Trace Time: ... (0.123 seconds)" from a log, 0 when absent.
 double trace_time(const fs::path& log) {
-    std::ifstream in(log);
+    std::istringstream in(log_end(log));
     const std::regex re(R"(Trace Time:.*\(([0-9.]+) seconds\))");
     std::string line;
     double t = 0.0;
