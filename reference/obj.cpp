@@ -41,6 +41,13 @@ ObjResult read_obj(const std::filesystem::path& path) {
     const auto npos = int64_t(mesh.positions.size());
     const auto nnrm = int64_t(mesh.normals.size());
     for (const auto& shape : reader.GetShapes()) {
+        // tinyobjloader counts a face's corners in an unsigned char: a face of 256 or more
+        // wraps, and every later face would be read from the wrong indices. Reject it.
+        size_t corners_total = 0;
+        for (const unsigned char n : shape.mesh.num_face_vertices) corners_total += n;
+        if (corners_total != shape.mesh.indices.size())
+            return {std::nullopt,
+                    "a face has more than 255 corners; expected polygons of at most 255 corners"};
         size_t offset = 0;
         for (size_t f = 0; f < shape.mesh.num_face_vertices.size(); ++f) {
             const size_t corners = shape.mesh.num_face_vertices[f];

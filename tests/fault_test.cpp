@@ -628,7 +628,7 @@ TEST_F(FaultTest, LimitFileSizes) {
 }
 
 // Polygons of 102 corners fan into 100 triangles each: kMaxTriangles / 100 + 1 of them are one
-// too many. (Short faces: tinyobjloader keeps only the first ~232 corners of a longer one.)
+// too many.
 TEST_F(FaultTest, LimitTriangleCount) {
     {
         std::ofstream obj(work_ / "fan.obj");
@@ -645,6 +645,23 @@ TEST_F(FaultTest, LimitTriangleCount) {
     EXPECT_TRUE(contains(r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file "
                                             "./fan.obj: more than {} triangles",
                                             kMaxTriangles)))
+        << r.err;
+}
+
+// tinyobjloader stores a face's corner count in a byte: 256 or more would wrap and shift every
+// later face, so such a face is an input error rather than a silently different mesh.
+TEST_F(FaultTest, LimitFaceCorners) {
+    std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf";
+    for (int i = 0; i < 300; ++i) obj += i % 3 == 0 ? " 1" : i % 3 == 1 ? " 2" : " 3";
+    spit(work_ / "wide.obj", obj + "\nf 1 2 3\n");
+    json j = small_scene("wide");
+    j["objects"][0] = {{"type", "mesh"}, {"file", "wide.obj"}, {"material", "m"}};
+    scene_file("scene.json", j);
+    const Run r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(contains(r.err,
+                         "scene.json: objects[0].file: cannot load OBJ file ./wide.obj: a "
+                         "face has more than 255 corners"))
         << r.err;
 }
 
