@@ -1,10 +1,12 @@
 #include "exporters/process.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <deque>
 #include <fstream>
 #include <thread>
+#include <vector>
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -54,21 +56,60 @@ fs::path find_executable(const std::string& program) {
     return {};
 }
 
+std::string log_end(const fs::path& log, size_t max_bytes) {
+    std::ifstream in(log, std::ios::binary);
+    if (!in) return {};
+    in.seekg(0, std::ios::end);
+    const auto size = static_cast<size_t>(std::max<std::streamoff>(0, in.tellg()));
+    const size_t n = std::min(size, max_bytes);
+    in.seekg(static_cast<std::streamoff>(size - n));
+    std::string text(n, '\0');
+    in.read(text.data(), static_cast<std::streamsize>(n));
+    text.resize(static_cast<size_t>(in.gcount()));
+    return text;
+}
+
 namespace {
 
+// Only the log's last 64 KiB are read and each line is cut at 300 characters as it is read,
+// so a renderer that prints megabytes without a newline (or binary garbage) costs no memory.
 std::string tail_of(const fs::path& log, int lines) {
+    constexpr std::streamoff kWindow = 64 * 1024;
+    constexpr size_t kLineChars = 300;
     std::ifstream in(log, std::ios::binary);
+    if (!in) return {};
+    in.seekg(0, std::ios::end);
+    const std::streamoff size = in.tellg();
+    const bool cut = size > kWindow;
+    in.seekg(cut ? size - kWindow : 0);
     std::deque<std::string> last;
-    std::string line;
-    while (std::getline(in, line)) {
-        // Keep what a terminal would show: printable text, no control sequences.
-        std::string clean;
-        for (char c : line)
-            if (c == '\t' || (static_cast<unsigned char>(c) >= 32 && c != 127)) clean += c;
-        if (clean.empty()) continue;
-        last.push_back(clean.substr(0, 300));
-        if (int(last.size()) > lines) last.pop_front();
+    std::string clean;
+    bool first = true;  // after a cut, the first (partial) line is dropped
+    auto finish_line = [&] {
+        if (!clean.empty() && !(first && cut)) {
+            last.push_back(clean);
+            if (int(last.size()) > lines) last.pop_front();
+        }
+        first = false;
+        clean.clear();
+    };
+    std::vector<char> buf(8192);
+    while (in) {
+        in.read(buf.data(), std::streamsize(buf.size()));
+        for (std::streamsize i = 0; i < in.gcount(); ++i) {
+            const char c = buf[size_t(i)];
+            if (c == '\n') {
+                finish_line();
+                continue;
+            }
+            // Printable ASCII only: no control sequences, and no bytes that could be invalid
+            // UTF-8 (report.json must stay valid JSON whatever the renderer printed).
+            const auto u = static_cast<unsigned char>(c);
+            if (clean.size() >= kLineChars || (u < 32 && c != '\t') || u == 127) continue;
+            clean += u < 128 ? c : '?';
+        }
     }
+    finish_line();
     std::string out;
     for (const auto& l : last) out += (out.empty() ? "" : "\n") + l;
     return out;
@@ -79,7 +120,10 @@ std::string tail_of(const fs::path& log, int lines) {
 ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
                           const fs::path& log, double timeout_seconds, int tail_lines) {
     ProcessResult r;
-    const fs::path exe = argv.empty() ? fs::path() : find_executable(argv[0]);
+    // Absolute: the child changes into `cwd` before the exec, where "./fake" is not found.
+    fs::path exe = argv.empty() ? fs::path() : find_executable(argv[0]);
+    std::error_code abs_ec;
+    if (!exe.empty()) exe = fs::absolute(exe, abs_ec);
     if (exe.empty()) {
         r.not_found = true;
         return r;
