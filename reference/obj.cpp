@@ -52,7 +52,9 @@ ObjResult read_obj(const std::filesystem::path& path) {
                             fmt::format("face {}: vertex index out of range (the file has {} "
                                         "vertices)",
                                         f + 1, npos)};
-                if (idx[c].normal_index >= nnrm)
+                // tinyobj resolves a relative index past the start to a negative value
+                // other than its "none" (-1), e.g. "f 1//-5" with one vn gives -4.
+                if (idx[c].normal_index < -1 || idx[c].normal_index >= nnrm)
                     return {std::nullopt,
                             fmt::format("face {}: normal index out of range (the file has {} "
                                         "normals)",
