@@ -7,6 +7,9 @@ namespace shadeval {
 
 namespace {
 
+// A largest-size render with four aux channels (id, face, shadow0, mixed): 4 GiB of words.
+constexpr int64_t kMaxAuxValues = int64_t(kMaxImageSide) * kMaxImageSide * 4;
+
 // Per pixel: id, face, mixed and `nc` shadow words, in that order.
 EdgeMasks masks_from(int w, int h, int nc, const std::vector<uint32_t>& id,
                      const std::vector<uint32_t>& face, const std::vector<uint32_t>& shadow,
@@ -49,6 +52,16 @@ std::string read_edge_masks(const std::filesystem::path& aux, EdgeMasks& out) {
         return fmt::format("{}: cannot read the aux image: {}", aux.string(), OIIO::geterror());
     const OIIO::ImageSpec spec = in->spec();
     const int w = spec.width, h = spec.height, n = spec.nchannels;
+    // Every channel of the header's size is allocated below: a few bytes must not ask for
+    // gigabytes. An aux image is id, face, mixed and a shadow word per 32 lights.
+    if (w < 1 || h < 1 || w > kMaxImageSide || h > kMaxImageSide)
+        return fmt::format("{}: the aux image is {}x{}; expected 1 to {} pixels a side",
+                           aux.string(), w, h, kMaxImageSide);
+    if (int64_t(w) * h * n > kMaxAuxValues)
+        return fmt::format(
+            "{}: the aux image is {}x{} with {} channels, over the limit of {} "
+            "values",
+            aux.string(), w, h, n, kMaxAuxValues);
     std::vector<uint32_t> data(size_t(w) * size_t(h) * size_t(n));
     if (!in->read_image(0, 0, 0, n, OIIO::TypeDesc::UINT, data.data()))
         return fmt::format("{}: cannot read the pixels: {}", aux.string(), in->geterror());

@@ -149,6 +149,11 @@ std::string read_rgb(const fs::path& path, RgbImage& out) {
     if (spec.nchannels < 3)
         return fmt::format("{}: expected at least 3 channels (R, G, B), got {}", path.string(),
                            spec.nchannels);
+    // The header's size is allocated below: a few bytes must not ask for gigabytes.
+    if (spec.width < 1 || spec.height < 1 || spec.width > kMaxImageSide ||
+        spec.height > kMaxImageSide)
+        return fmt::format("{}: the image is {}x{}; expected 1 to {} pixels a side", path.string(),
+                           spec.width, spec.height, kMaxImageSide);
     out.width = spec.width;
     out.height = spec.height;
     out.rgb.assign(size_t(spec.width) * size_t(spec.height) * 3, 0.0f);

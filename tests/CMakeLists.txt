@@ -10,7 +10,8 @@ add_executable(shadeval_tests
   blender_test.cpp
   flip_test.cpp
   metrics_test.cpp
-  validate_test.cpp)
+  validate_test.cpp
+  fuzz_regression_test.cpp)
 target_link_libraries(shadeval_tests PRIVATE shadeval_reference shadeval_exporters shadeval_compare GTest::gtest_main TBB::tbb
                       OpenImageIO::OpenImageIO shadeval_warnings)
 target_compile_definitions(shadeval_tests PRIVATE

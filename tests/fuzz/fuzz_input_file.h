@@ -20,8 +20,8 @@ class InputFile {
     explicit InputFile(const std::string& ext) {
         namespace fs = std::filesystem;
         std::error_code ec;
-        const fs::path dir = fs::is_directory("/dev/shm", ec) ? fs::path("/dev/shm")
-                                                              : fs::temp_directory_path();
+        const fs::path dir =
+            fs::is_directory("/dev/shm", ec) ? fs::path("/dev/shm") : fs::temp_directory_path();
         path_ = dir / ("shadeval-fuzz-" + std::to_string(::getpid()) + ext);
     }
     ~InputFile() {
@@ -40,6 +40,8 @@ class InputFile {
         }
         return path_;
     }
+
+    const std::filesystem::path& path() const { return path_; }
 
   private:
     std::filesystem::path path_;
