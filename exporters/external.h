@@ -27,6 +27,13 @@ struct ExternalOptions {
     std::optional<int> grid_k;       // overrides image.samples_per_pixel = k * k
     std::filesystem::path keep_dir;  // where to keep the exported files and logs; empty:
                                      // a temporary folder, removed afterwards
+    // POV-Ray: adaptive anti-aliasing (+AM2 +A<threshold> +R<depth>, jitter off) in place of
+    // -A, on top of the k x k grid; depth 0: off (-A).
+    double pov_aa_threshold = 0.3;
+    int pov_aa_depth = 0;
+    // Blender physical mode: Cycles samples per rendered pixel of the k-times-larger image;
+    // none: about 128 per output pixel.
+    std::optional<int> samples;
 };
 
 struct ExternalRender {

@@ -11,7 +11,8 @@ target_link_libraries(shadeval_reference
   PRIVATE TBB::tbb tinyobjloader::tinyobjloader_double shadeval_warnings)
 target_compile_definitions(shadeval_reference PUBLIC GLM_FORCE_XYZW_ONLY)
 
-add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp cli_compare.cpp cli_validate.cpp)
+add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp cli_compare.cpp cli_validate.cpp
+               cli_bench.cpp bench_points.cpp)
 target_compile_definitions(shadeval PRIVATE SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(shadeval PRIVATE shadeval_reference shadeval_exporters shadeval_compare CLI11::CLI11 TBB::tbb
                       shadeval_warnings)

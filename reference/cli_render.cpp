@@ -5,6 +5,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <vector>
 
 #include <fmt/format.h>
 #include <unistd.h>
@@ -36,6 +37,8 @@ struct RenderArgs {
     std::string blender = "blender";
     double timeout = 600.0;
     std::string keep;
+    std::vector<double> pov_aa;  // THRESHOLD, DEPTH
+    int samples = 0;
 };
 
 // Progress on stderr when it is a terminal: a percentage, redrawn at most every 1 %.
@@ -68,6 +71,11 @@ int run_external(const RenderArgs& a, const Scene& scene, std::optional<int> gri
     opt.threads = a.threads;
     opt.grid_k = grid_k;
     opt.keep_dir = a.keep;
+    if (a.pov_aa.size() == 2) {
+        opt.pov_aa_threshold = a.pov_aa[0];
+        opt.pov_aa_depth = int(a.pov_aa[1]);
+    }
+    if (a.samples > 0) opt.samples = a.samples;
     const ExternalRender r = a.renderer == "povray"
                                  ? render_povray(scene, opt)
                                  : render_blender(scene, opt, a.renderer == "blender-physical");
@@ -207,6 +215,16 @@ Command add_render_command(CLI::App& app) {
     cmd->add_option("--timeout", args->timeout, "Seconds before an external renderer is killed")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
+    cmd->add_option("--pov-aa", args->pov_aa,
+                    "POV-Ray: adaptive anti-aliasing THRESHOLD,DEPTH (+AM2 +A<t> +R<d>) in place "
+                    "of -A")
+        ->delimiter(',')
+        ->expected(2)
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--samples", args->samples,
+                    "Blender physical mode: Cycles samples per rendered pixel (default: about "
+                    "128 per output pixel)")
+        ->check(CLI::PositiveNumber);
     cmd->add_option("--keep", args->keep,
                     "Keep the exported files and the renderer's log in this folder");
     return [args] { return run_render(*args); };

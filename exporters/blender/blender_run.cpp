@@ -161,8 +161,8 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
         exr.string(),         "--mode", physical ? "physical" : "matched"};
     if (physical) {
         // About 128 samples per output pixel: the k x k grid already supplies k^2 of them.
-        argv.insert(argv.end(),
-                    {"--samples", std::to_string(std::max(16, (128 + k * k - 1) / (k * k)))});
+        const int samples = options.samples.value_or(std::max(16, (128 + k * k - 1) / (k * k)));
+        argv.insert(argv.end(), {"--samples", std::to_string(samples)});
     }
     const fs::path log = dir.path / (scene.name + ".blender.log");
     const ProcessResult run = run_process(argv, dir.path, log, options.timeout_seconds);

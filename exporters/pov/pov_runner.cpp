@@ -137,7 +137,6 @@ PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::pa
         "-V",
         "+FN16",
         "File_Gamma=1.0",
-        "-A",
         fmt::format("+W{}", scene.image.width * k),
         fmt::format("+H{}", scene.image.height * k),
         "+I" + pov::file_stem(scene) + ".pov",
@@ -146,6 +145,13 @@ PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::pa
         fmt::format("Declare=Shadeval_Pass={}", pass),
         fmt::format("Declare=Shadeval_Background_Scale={:.17g}",
                     background_bound > 0 ? 1.0 / background_bound : 0.0)};
+    if (opt.pov_aa_depth > 0) {
+        // Jitter off: the same image on every run, as with -A.
+        argv.insert(argv.end(), {"+AM2", fmt::format("+A{:.17g}", opt.pov_aa_threshold),
+                                 fmt::format("+R{}", opt.pov_aa_depth), "-J"});
+    } else {
+        argv.push_back("-A");
+    }
     if (opt.threads > 0) argv.push_back(fmt::format("+WT{}", opt.threads));
     const ProcessResult p = run_process(argv, dir, log, opt.timeout_seconds, 15);
     if (p.not_found) {
