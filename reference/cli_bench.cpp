@@ -355,6 +355,13 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
                 kExitRendererFailed,
                 {}};
     }
+    for (size_t i = 0; i < points.size(); ++i)
+        if (!res[i].error.empty()) {
+            std::fprintf(stderr, "bench %s %s %s: %s\n", scene.name.c_str(),
+                         points[i].renderer.c_str(), points[i].setting.c_str(),
+                         res[i].error.c_str());
+            exit_code = worst_exit(exit_code, res[i].exit_code);
+        }
     for (int run = 0; run < args_.runs; ++run)
         for (size_t i = 0; i < points.size(); ++i) {
             PointResult& pr = res[i];
@@ -577,9 +584,9 @@ std::vector<fs::path> collect(const std::vector<std::string>& inputs, std::strin
                 if (e.is_regular_file() && e.path().extension() == ".json")
                     found.push_back(e.path());
             std::sort(found.begin(), found.end());
-            files.insert(files.end(), found.begin(), found.end());
+            for (const auto& f : found) files.push_back(fs::absolute(f));
         } else if (fs::is_regular_file(r, ec)) {
-            files.emplace_back(r);
+            files.emplace_back(fs::absolute(r));
         } else {
             error = r + ": no such scene file or folder";
             return {};
@@ -658,7 +665,7 @@ int run_bench(const BenchArgs& a) {
     }
     const int threads =
         a.threads > 0 ? a.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    const fs::path out(a.out);
+    const fs::path out = fs::absolute(a.out);  // the children run in a folder of their own
     std::error_code ec;
     fs::create_directories(out, ec);
     std::string tmpl = (out / "tmp-XXXXXX").string();

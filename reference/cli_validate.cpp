@@ -46,6 +46,7 @@ struct ValidateArgs {
     std::string povray = "povray", blender = "blender";
     double timeout = 600.0;
     double baseline_tolerance = 1e-5;
+    std::string bench;  // a `shadeval bench --out` folder to embed in index.html
 };
 
 // --- content hashes for the render cache -----------------------------------------------
@@ -485,6 +486,23 @@ std::vector<fs::path> collect_scenes(const std::vector<std::string>& inputs, std
     return files;
 }
 
+// The bench's plot and tables (DIR/bench-section.html, DIR/bench.svg) at the end of the
+// report page; the SVG is copied beside index.html, which refers to it by name.
+std::string embed_bench(const fs::path& dir, const fs::path& out, std::string& html) {
+    std::ifstream in(dir / "bench-section.html");
+    if (!in) return (dir / "bench-section.html").string() + ": cannot read (run shadeval bench)";
+    std::stringstream section;
+    section << in.rdbuf();
+    std::ifstream svg_in(dir / "bench.svg");
+    std::stringstream svg;
+    svg << svg_in.rdbuf();
+    if (!svg_in) return (dir / "bench.svg").string() + ": cannot read";
+    if (auto e = write_text_atomically(out / "bench.svg", svg.str()); !e.empty()) return e;
+    const size_t at = html.rfind("</body>");
+    html.insert(at == std::string::npos ? html.size() : at, section.str());
+    return {};
+}
+
 int run_validate(const ValidateArgs& args) {
     std::vector<std::string> renderers;
     {
@@ -529,8 +547,14 @@ int run_validate(const ValidateArgs& args) {
         std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
         return kExitUsageOrInput;
     }
-    if (auto e = write_text_atomically(out / "index.html", report_html(reports, report["summary"]));
-        !e.empty()) {
+    std::string html = report_html(reports, report["summary"]);
+    if (!args.bench.empty()) {
+        if (auto e = embed_bench(args.bench, out, html); !e.empty()) {
+            std::fprintf(stderr, "shadeval validate: --bench: %s\n", e.c_str());
+            return kExitUsageOrInput;
+        }
+    }
+    if (auto e = write_text_atomically(out / "index.html", html); !e.empty()) {
         std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
         return kExitUsageOrInput;
     }
@@ -564,6 +588,8 @@ Command add_validate_command(CLI::App& app) {
     cmd->add_option("--blender", args->blender, "Blender executable")->capture_default_str();
     cmd->add_option("--timeout", args->timeout, "Seconds before an external renderer is killed")
         ->capture_default_str();
+    cmd->add_option("--bench", args->bench,
+                    "Embed the plot and tables of a `shadeval bench --out DIR` in index.html");
     return [args] { return run_validate(*args); };
 }
 

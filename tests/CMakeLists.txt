@@ -10,7 +10,8 @@ add_executable(shadeval_tests
   blender_test.cpp
   flip_test.cpp
   metrics_test.cpp
-  validate_test.cpp)
+  validate_test.cpp
+  bench_test.cpp)
 target_link_libraries(shadeval_tests PRIVATE shadeval_reference shadeval_exporters shadeval_compare GTest::gtest_main TBB::tbb
                       OpenImageIO::OpenImageIO shadeval_warnings)
 target_compile_definitions(shadeval_tests PRIVATE
@@ -21,12 +22,13 @@ add_dependencies(shadeval_tests shadeval)
 # linking for OpenImageIO, so one process per test would dominate the run), split so that
 # ctest -j runs the slow groups side by side. POV-Ray and Blender tests run in CI: never skipped.
 set(_tests $<TARGET_FILE:shadeval_tests>)
-add_test(NAME unit COMMAND ${_tests} --gtest_filter=-Pov*:Blender*:Cli*:Suite*:Process*:Validate*)
+add_test(NAME unit COMMAND ${_tests} --gtest_filter=-Pov*:Blender*:Cli*:Suite*:Process*:Validate*:Bench*)
 add_test(NAME suite COMMAND ${_tests} --gtest_filter=Suite*)
 add_test(NAME cli COMMAND ${_tests} --gtest_filter=Cli*:Process*:Validate*)
+add_test(NAME bench-cli COMMAND ${_tests} --gtest_filter=Bench*)
 add_test(NAME povray COMMAND ${_tests} --gtest_filter=Pov*)
 add_test(NAME blender COMMAND ${_tests} --gtest_filter=Blender*)
-set_tests_properties(unit suite cli povray blender PROPERTIES TIMEOUT 1800)
+set_tests_properties(unit suite cli bench-cli povray blender PROPERTIES TIMEOUT 1800)
 
 # The report page in headless Chromium: a small validate run, then every image must load
 # with no console errors; the screenshot is the test's artefact (build/report-page.png).
