@@ -147,8 +147,6 @@ std::string panel_svg(const PlotPanel& panel, const PlotAxes& axes, double ox, d
         std::vector<PlotPoint> pts;
         for (const auto& p : s.points)
             if (drawable(p)) pts.push_back(p);
-        std::sort(pts.begin(), pts.end(),
-                  [](const PlotPoint& a, const PlotPoint& b) { return a.x < b.x; });
         std::string line;
         for (const auto& p : pts) line += fmt::format("{:.1f},{:.1f} ", sx(p.x), sy(p.y));
         out += fmt::format(
@@ -174,7 +172,8 @@ std::string loglog_svg(const std::vector<PlotPanel>& panels, const PlotAxes& axe
             if (std::none_of(legend.begin(), legend.end(),
                              [&](const PlotSeries* l) { return l->name == s.name; }))
                 legend.push_back(&s);
-    const double legend_rows = double((legend.size() + 2) / 3) + 1;
+    const size_t legend_cols = std::max<size_t>(1, size_t(kPanelW * double(cols) / 230.0));
+    const double legend_rows = double((legend.size() + legend_cols - 1) / legend_cols) + 1;
     const double width = kPanelW * double(cols),
                  height = kPanelH * double(rows) + 18 * legend_rows + 10;
     std::string out = fmt::format(
@@ -185,14 +184,15 @@ std::string loglog_svg(const std::vector<PlotPanel>& panels, const PlotAxes& axe
         out += panel_svg(panels[i], axes, kPanelW * double(i % cols), kPanelH * double(i / cols));
     const double ly = kPanelH * double(rows) + 12;
     for (size_t i = 0; i < legend.size(); ++i) {
-        const double x = 20 + 300.0 * double(i % 3), y = ly + 18.0 * double(i / 3);
+        const double x = 20 + 230.0 * double(i % legend_cols),
+                     y = ly + 18.0 * double(i / legend_cols);
         out += fmt::format(
             R"(<line x1="{0}" y1="{1}" x2="{2}" y2="{1}" stroke="{3}" stroke-width="2"{4}/>)"
             R"(<circle cx="{5}" cy="{1}" r="3" fill="{3}"/><text x="{6}" y="{7}">{8}</text>)",
             x, y, x + 28, legend[i]->colour, legend[i]->dashed ? R"( stroke-dasharray="5,3")" : "",
             x + 14, x + 34, y + 4, xml_escape(legend[i]->name));
     }
-    const double fy = ly + 18.0 * double((legend.size() + 2) / 3);
+    const double fy = ly + 18.0 * double((legend.size() + legend_cols - 1) / legend_cols);
     out += fmt::format(
         R"(<line x1="20" y1="{0}" x2="48" y2="{0}" stroke="#999" stroke-width="6" stroke-opacity="0.35"/>)"
         R"(<circle cx="34" cy="{0}" r="6.5" fill="none" stroke="#555"/><text x="54" y="{1}">Pareto front (no other point is as fast and as accurate)</text>)",

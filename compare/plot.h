@@ -22,7 +22,7 @@ struct PlotSeries {
     std::string name;    // legend entry, e.g. "reference double"
     std::string colour;  // any SVG colour
     bool dashed = false;
-    std::vector<PlotPoint> points;  // drawn joined in increasing x
+    std::vector<PlotPoint> points;  // joined in this order (e.g. increasing samples)
 };
 
 struct PlotPanel {

@@ -10,6 +10,18 @@ namespace shadeval {
 
 namespace fs = std::filesystem;
 
+std::string bench_family(const std::string& renderer, const nlohmann::json& params) {
+    if (renderer == "reference")
+        return fmt::format("reference {}{}", params.value("precision", std::string("?")),
+                           params.value("adaptive", false) ? " adaptive" : "");
+    if (renderer == "povray")
+        return params.value("antialias", std::string()) == "adaptive" ? "povray adaptive (+AM2)"
+                                                                      : "povray -A";
+    if (renderer == "blender") return "blender matched";
+    if (renderer == "blender-physical") return "blender physical";
+    return renderer;
+}
+
 std::vector<BenchPoint> bench_points(const BenchSettings& s) {
     std::vector<BenchPoint> out;
     auto wants = [&](const char* r) {
@@ -25,7 +37,6 @@ std::vector<BenchPoint> bench_points(const BenchSettings& s) {
                     BenchPoint p;
                     p.renderer = "reference";
                     p.setting = fmt::format("{} {} spp{}", prec, spp, adaptive ? " adaptive" : "");
-                    p.family = fmt::format("reference {}{}", prec, adaptive ? " adaptive" : "");
                     p.render_args = {"--renderer", "reference", "--precision",
                                      prec,         "--spp",     std::to_string(spp)};
                     if (adaptive) p.render_args.push_back("--adaptive");
@@ -37,14 +48,12 @@ std::vector<BenchPoint> bench_points(const BenchSettings& s) {
             if (spp > 16) continue;
             out.push_back({"povray",
                            fmt::format("-A {} spp", spp),
-                           "povray -A",
                            {"--renderer", "povray", "--spp", std::to_string(spp)},
                            {{"spp", spp}, {"antialias", "none"}}});
         }
         for (const auto& [threshold, depth] : s.pov_aa)
             out.push_back({"povray",
                            fmt::format("+AM2 +A{:g} +R{}", threshold, depth),
-                           "povray adaptive (+AM2)",
                            {"--renderer", "povray", "--spp", "1", "--pov-aa",
                             fmt::format("{:.17g},{}", threshold, depth)},
                            {{"spp", 1},
@@ -57,7 +66,6 @@ std::vector<BenchPoint> bench_points(const BenchSettings& s) {
             if (spp > 16) continue;
             out.push_back({"blender",
                            fmt::format("matched {} spp", spp),
-                           "blender matched",
                            {"--renderer", "blender", "--spp", std::to_string(spp)},
                            {{"spp", spp}}});
         }
@@ -66,7 +74,6 @@ std::vector<BenchPoint> bench_points(const BenchSettings& s) {
             out.push_back(
                 {"blender-physical",
                  fmt::format("physical {} samples", n),
-                 "blender physical",
                  {"--renderer", "blender-physical", "--spp", "1", "--samples", std::to_string(n)},
                  {{"spp", 1}, {"samples", n}}});
     return out;

@@ -21,10 +21,13 @@ struct BenchSettings {
 struct BenchPoint {
     std::string renderer;
     std::string setting;  // readable, unique per renderer: "double 16 spp adaptive"
-    std::string family;   // the plot's series: "reference double adaptive", "povray -A", ...
     std::vector<std::string> render_args;  // after `shadeval render SCENE -o OUT.exr`
     nlohmann::json params;                 // the same, as fields (spp, precision, ...)
 };
+
+// The plot's series a point belongs to, from its renderer and params: "reference double
+// adaptive", "povray -A", "povray adaptive (+AM2)", "blender matched", "blender physical".
+std::string bench_family(const std::string& renderer, const nlohmann::json& params);
 
 // Reference: precision x spp x adaptive off/on (adaptive only where spp > 1: at one sample
 // there is nothing to refine, so it would repeat the non-adaptive point). POV-Ray: -A on the

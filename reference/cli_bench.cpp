@@ -53,6 +53,7 @@ struct BenchArgs {
     std::string pov_aa = "0.3:2,0.1:3,0.02:4";
     std::string samples = "16,64,256";
     bool optimisations = true;
+    bool replot = false;
     std::string povray = "povray", blender = "blender";
     double timeout = 600.0;
 };
@@ -105,8 +106,11 @@ json errors_json(const Errors& e) {
             {"max_abs", e.max_abs}};
 }
 
-std::string first_line(const std::string& s) {
-    return s.substr(0, s.find('\n'));
+// "shadeval render exited 2:\n<log tail>" on one line, for progress and the JSON's "error".
+std::string one_line(const std::string& s) {
+    std::string out;
+    for (char c : s) out += c == '\n' ? std::string(" | ") : std::string(1, c);
+    return out;
 }
 
 // What the machine was doing: CPU model, cores, load, and what starting a shadeval process
@@ -262,7 +266,6 @@ const char* colour_for(const std::string& family) {
 struct SceneBench {
     json scene;              // ground truth, optimisations
     std::vector<json> runs;  // one per point
-    PlotPanel panel;
 };
 
 class Bench {
@@ -301,7 +304,6 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
         return out;
     }
     const Scene& scene = *loaded.scene;
-    out.panel.title = fmt::format("{} ({}x{})", scene.name, scene.image.width, scene.image.height);
 
     // Ground truth and its convergence: the same render at about half the samples.
     const int k = int(std::lround(std::sqrt(double(args_.truth_spp))));
@@ -397,7 +399,7 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
                          args_.runs, points[i].renderer.c_str(), points[i].setting.c_str(),
                          pr.error.empty()
                              ? fmt::format("{:.3f} s, RMSE {:.3g}", t.seconds, pr.err.rmse).c_str()
-                             : first_line(pr.error).c_str());
+                             : one_line(pr.error).c_str());
             if (!pr.error.empty()) exit_code = worst_exit(exit_code, pr.exit_code);
         }
 
@@ -409,7 +411,6 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
             ref_points.push_back({median(res[i].times), res[i].err.rmse, points[i].setting});
             ref_index.push_back(i);
         }
-    std::map<std::string, size_t> series_of;
     for (size_t i = 0; i < points.size(); ++i) {
         const BenchPoint& p = points[i];
         const PointResult& pr = res[i];
@@ -419,7 +420,7 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
                   {"params", p.params},
                   {"threads", threads_}};
         if (!pr.error.empty()) {
-            j["error"] = first_line(pr.error);
+            j["error"] = one_line(pr.error);
             j["log"] = pr.error;
             for (const char* key : {"time_s", "time_min_s", "time_max_s", "rmse", "flip",
                                     "rmse_interior", "flip_interior"})
@@ -442,16 +443,6 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
                 d.time_ratio >= 0 ? json(points[ref_index[d.by]].setting) : json(nullptr);
         }
         out.runs.push_back(j);
-        if (!series_of.count(p.family)) {
-            series_of[p.family] = out.panel.series.size();
-            out.panel.series.push_back({p.family,
-                                        colour_for(p.family),
-                                        p.family.find("adaptive") != std::string::npos,
-                                        {}});
-        }
-        out.panel.series[series_of[p.family]].points.push_back(
-            {t, pr.err.rmse,
-             fmt::format("{} {}: {:.3g} s, RMSE {:.3g}", p.renderer, p.setting, t, pr.err.rmse)});
     }
     if (args_.optimisations) {
         std::fprintf(stderr, "bench %s: optimisations (in process) ...\n", scene.name.c_str());
@@ -462,6 +453,40 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
 }
 
 // --- outputs -------------------------------------------------------------------------------
+
+// One panel per scene, one series per setting family, points in the order measured.
+std::vector<PlotPanel> panels_from(const json& bench) {
+    std::vector<PlotPanel> panels;
+    for (const auto& s : bench["scenes"]) {
+        if (!s.contains("scene")) continue;
+        PlotPanel panel;
+        panel.title = fmt::format("{} ({}x{}), {} threads", s["scene"].get<std::string>(),
+                                  s["width"].get<int>(), s["height"].get<int>(),
+                                  bench["machine"]["threads"].get<int>());
+        std::map<std::string, size_t> series_of;
+        for (const auto& r : bench["runs"]) {
+            if (r["scene"] != s["scene"] || !r["time_s"].is_number()) continue;
+            const std::string family =
+                bench_family(r["renderer"].get<std::string>(), r.value("params", json::object()));
+            if (!series_of.count(family)) {
+                series_of[family] = panel.series.size();
+                panel.series.push_back(
+                    {family, colour_for(family), family.find("adaptive") != std::string::npos, {}});
+            }
+            const double t = r["time_s"], e = r["rmse"];
+            panel.series[series_of[family]].points.push_back(
+                {t, e,
+                 fmt::format("{} {}: {:.3g} s, RMSE {:.3g}", r["renderer"].get<std::string>(),
+                             r["setting"].get<std::string>(), t, e)});
+        }
+        panels.push_back(std::move(panel));
+    }
+    return panels;
+}
+
+// bench.svg, bench-section.html and index.html from a bench.json (and bench.json itself
+// when `with_json`).
+std::string write_outputs(const json& j, const fs::path& out, bool with_json);
 
 std::string num(const json& v, const char* f = "{:.3g}") {
     return v.is_number() ? fmt::format(fmt::runtime(f), v.get<double>()) : "–";
@@ -613,7 +638,39 @@ bool parse_ints(const std::string& text, const char* option, bool square, std::v
     return true;
 }
 
+std::string write_outputs(const json& j, const fs::path& out, bool with_json) {
+    const std::string section = section_html(j);
+    std::vector<std::pair<std::string, std::string>> files = {
+        {"bench.svg", loglog_svg(panels_from(j))},
+        {"bench-section.html", section},
+        {"index.html", index_html(section)}};
+    if (with_json) files.insert(files.begin(), {"bench.json", j.dump(2) + "\n"});
+    for (const auto& [name, text] : files)
+        if (auto e = write_text_atomically(out / name, text); !e.empty()) return e;
+    return {};
+}
+
+// --replot: the plot and pages again from DIR/bench.json, nothing run.
+int replot(const fs::path& out) {
+    std::ifstream in(out / "bench.json");
+    json j;
+    try {
+        j = json::parse(in);
+        if (auto e = write_outputs(j, out, false); !e.empty()) {
+            std::fprintf(stderr, "shadeval bench: %s\n", e.c_str());
+            return kExitUsageOrInput;
+        }
+    } catch (const json::exception& e) {
+        std::fprintf(stderr, "shadeval bench: %s: not a bench.json: %s\n",
+                     (out / "bench.json").string().c_str(), e.what());
+        return kExitUsageOrInput;
+    }
+    print_summary(j);
+    return kExitOk;
+}
+
 int run_bench(const BenchArgs& a) {
+    if (a.replot) return replot(a.out);
     BenchSettings s;
     s.renderers = split(a.renderers, ',');
     const std::set<std::string> known = {"reference", "povray", "blender", "blender-physical"};
@@ -686,27 +743,19 @@ int run_bench(const BenchArgs& a) {
     j["flip_mode"] = "hdr";
     j["runs"] = json::array();
     j["scenes"] = json::array();
-    std::vector<PlotPanel> panels;
     int exit_code = kExitOk;
     for (const auto& f : files) {
         SceneBench sb = bench.run(f, exit_code);
         for (auto& r : sb.runs) j["runs"].push_back(std::move(r));
         j["scenes"].push_back(sb.scene);
-        if (!sb.panel.title.empty()) panels.push_back(std::move(sb.panel));
     }
     fs::remove_all(tmp, ec);
     j["machine"]["load_average_end"] = load_average();
 
-    const std::string section = section_html(j);
-    for (const auto& [name, text] :
-         std::vector<std::pair<std::string, std::string>>{{"bench.json", j.dump(2) + "\n"},
-                                                          {"bench.svg", loglog_svg(panels)},
-                                                          {"bench-section.html", section},
-                                                          {"index.html", index_html(section)}})
-        if (auto e = write_text_atomically(out / name, text); !e.empty()) {
-            std::fprintf(stderr, "shadeval bench: %s\n", e.c_str());
-            return kExitUsageOrInput;
-        }
+    if (auto e = write_outputs(j, out, true); !e.empty()) {
+        std::fprintf(stderr, "shadeval bench: %s\n", e.c_str());
+        return kExitUsageOrInput;
+    }
     print_summary(j);
     std::printf("bench: %s, %s\n", (out / "bench.json").string().c_str(),
                 (out / "index.html").string().c_str());
@@ -721,7 +770,9 @@ Command add_bench_command(CLI::App& app) {
         "bench",
         "Time each renderer at several settings (each a whole process) against its error "
         "from a high-sample ground truth; write DIR/bench.json, DIR/bench.svg, DIR/index.html");
-    cmd->add_option("scenes", args->inputs, "Scene files or folders")->required();
+    cmd->add_option("scenes", args->inputs, "Scene files or folders");
+    cmd->add_flag("--replot", args->replot,
+                  "Only redraw DIR/bench.svg and the pages from an existing DIR/bench.json");
     cmd->add_option("--out", args->out, "Output folder")->required();
     cmd->add_option("--renderers", args->renderers, "Comma-separated renderers")
         ->capture_default_str();

@@ -182,6 +182,11 @@ TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
     for (const auto& e : fs::directory_iterator(dir_ / "out"))
         EXPECT_EQ(e.path().filename().string().rfind("tmp-", 0), std::string::npos) << e.path();
 
+    // --replot redraws the plot from bench.json alone.
+    fs::remove(dir_ / "out" / "bench.svg");
+    ASSERT_EQ(Shadeval("bench --replot --out out"), 0) << ReadText(dir_ / "stderr.txt");
+    EXPECT_EQ(ReadText(dir_ / "out" / "bench.svg"), svg);
+
     // validate --bench embeds the plot and the tables in its page.
     ASSERT_EQ(Shadeval("validate small.json --renderers reference --out report --bench out"), 0)
         << ReadText(dir_ / "stderr.txt");
