@@ -48,7 +48,7 @@ struct BenchArgs {
     int runs = 3;
     int threads = 0;
     int truth_spp = 1024;
-    std::string spp = "1,4,16,64";
+    std::string spp = "1,4,16,64,256";
     std::string precisions = "float,double";
     std::string pov_aa = "0.3:2,0.1:3,0.02:4";
     std::string samples = "16,64,256";
