@@ -700,6 +700,13 @@ int run_bench(const BenchArgs& a) {
             return kExitUsageOrInput;
         }
     }
+    // A point at the truth's own grid would measure zero error: it is left out.
+    const auto at_truth =
+        std::remove_if(s.spp.begin(), s.spp.end(), [&](int spp) { return spp >= a.truth_spp; });
+    if (at_truth != s.spp.end())
+        std::fprintf(stderr, "shadeval bench: --spp values >= --truth-spp %d left out\n",
+                     a.truth_spp);
+    s.spp.erase(at_truth, s.spp.end());
     for (const auto& pa : split(a.pov_aa, ',')) {
         const auto parts = split(pa, ':');
         char* end1 = nullptr;
