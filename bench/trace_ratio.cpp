@@ -3,8 +3,8 @@
 //
 //   ratio = median of N POV-Ray "Trace Time"s / median of N reference loop times (double)
 //
-// The resolution is the scene's times an integer factor, chosen from one probe render so that
-// POV-Ray traces for at least --min-trace seconds (the issue asks >= 0.5 s, where POV-Ray's
+// The resolution is the scene's, scaled after probe renders so that POV-Ray traces for at
+// least --min-trace seconds (the issue asks >= 0.5 s, where POV-Ray's
 // own timer, printed to 3 decimals, is well resolved). POV-Ray renders the standalone export
 // (what `shadeval export --to povray` writes), each pass of the scene (a scene whose lights
 // differ in `shadows` needs one per light group; their sum is the image), with -A and
@@ -196,13 +196,15 @@ int main(int argc, char** argv) {
         shadeval::Scene scene = *loaded.scene;
         scene.image.k = 1;
         const fs::path dir = work / scene.name;
-        // The probe fixes the factor: trace time grows with the pixel count.
+        // Probes fix the factor (trace time grows with the pixel count); a probe is one noisy
+        // run, so grow again until one of them traces long enough.
         PovTime probe = pov_trace(scene, a, dir);
-        if (probe.error.empty() && probe.seconds < a.min_trace) {
+        for (int attempt = 0; attempt < 4 && probe.error.empty() && probe.seconds < a.min_trace;
+             ++attempt) {
             const double f =
-                std::ceil(std::sqrt(1.3 * a.min_trace / std::max(probe.seconds, 1e-3)));
-            scene.image.width *= int(f);
-            scene.image.height *= int(f);
+                std::ceil(std::sqrt(1.5 * a.min_trace / std::max(probe.seconds, 1e-3)) * 8.0) / 8.0;
+            scene.image.width = int(std::ceil(scene.image.width * f));
+            scene.image.height = int(std::ceil(scene.image.height * f));
             probe = pov_trace(scene, a, dir);
         }
         if (!probe.error.empty()) {
