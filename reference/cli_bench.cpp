@@ -171,6 +171,50 @@ std::vector<std::string> applicable_skips(const Scene& scene) {
     return out;
 }
 
+// One switch of Skips, and what it changes in this scene (empty: it does not apply).
+struct SkipSwitch {
+    std::string name;
+    bool Skips::*member;
+    std::vector<std::string> (*applies)(const Scene& scene, const Skips& without);
+};
+
+// What `without` (all skips but one) changes against the full plan, in applicable_skips' words.
+std::vector<std::string> plan_changes(const Scene& scene, const Skips& without) {
+    const RenderPlan on = make_plan(scene, Skips{}), off = make_plan(scene, without);
+    std::vector<std::string> out;
+    for (size_t i = 0; i < on.lights.size(); ++i) {
+        if (on.lights[i].trace_shadows != off.lights[i].trace_shadows)
+            out.push_back(fmt::format("light {}: shadow rays skipped ({})", i, on.lights[i].why));
+        if (on.lights[i].constant_half != off.lights[i].constant_half)
+            out.push_back(fmt::format("light {}: constant half vector", i));
+    }
+    for (size_t i = 0; i < on.materials.size(); ++i)
+        if (on.materials[i].specular != off.materials[i].specular ||
+            on.materials[i].fresnel != off.materials[i].fresnel)
+            out.push_back(fmt::format("material '{}': {} skipped", scene.materials[i].name,
+                                      on.materials[i].specular ? "fresnel" : "specular"));
+    if (on.build_bvh != off.build_bvh) out.push_back("no BVH (no meshes)");
+    return out;
+}
+
+std::vector<std::string> culling_applies(const Scene& scene, const Skips&) {
+    for (const auto& o : scene.objects)
+        if (!std::holds_alternative<Plane>(o.shape))
+            return {
+                "primary rays test only the spheres, boxes and BVH their 16-pixel span can hit"};
+    return {};
+}
+
+const std::vector<SkipSwitch>& skip_switches() {
+    static const std::vector<SkipSwitch> switches = {
+        {"shadow rays skipped", &Skips::shadow_rays, plan_changes},
+        {"constant half vector", &Skips::constant_half, plan_changes},
+        {"material terms skipped", &Skips::material_terms, plan_changes},
+        {"no BVH", &Skips::bvh, plan_changes},
+        {"primary-ray culling", &Skips::primary_culling, culling_applies}};
+    return switches;
+}
+
 // In-process timing of render() (set-up included: the BVH skip is set-up time), the two
 // option sets alternated, median of `runs` each.
 struct AB {
@@ -204,22 +248,33 @@ json optimisations_json(const Scene& scene, const RgbImage& truth, const EdgeMas
     RenderOptions base;
     base.threads = threads;
     base.grid_k = 4;  // 16 spp: long enough to time, the bench's middle setting
-    const std::vector<std::string> skips = applicable_skips(scene);
-    if (!skips.empty()) {
-        RenderOptions none = base;
-        none.skips = false;
-        const AB r = time_ab(scene, none, base, runs);
+    // Each skip that applies against the same render with only that skip switched off,
+    // then all of them together against the plan that skips nothing.
+    auto time_skip = [&](const std::string& name, const RenderOptions& without,
+                         const json& details) {
+        const AB r = time_ab(scene, without, base, runs);
         const PointwiseStats d = pointwise(to_rgb(r.a), to_rgb(r.b));
-        const bool identical = same_bits(r.a, r.b);
-        out.push_back({{"name", "plan skips"},
-                       {"skips", skips},
+        out.push_back({{"name", name},
+                       {"skips", details},
                        {"setting", "double 16 spp"},
                        {"time_without_s", r.a_s},
                        {"time_with_s", r.b_s},
                        {"speedup", r.a_s / std::max(1e-9, r.b_s)},
-                       {"bit_identical", identical},
+                       {"bit_identical", same_bits(r.a, r.b)},
                        {"max_abs_diff", d.max_abs},
                        {"method", fmt::format("in-process render(), median of {}", runs)}});
+    };
+    for (const SkipSwitch& sw : skip_switches()) {
+        RenderOptions without = base;
+        without.skip.*sw.member = false;
+        const std::vector<std::string> applies = sw.applies(scene, without.skip);
+        if (!applies.empty()) time_skip(sw.name, without, applies);
+    }
+    const std::vector<std::string> skips = applicable_skips(scene);
+    if (!skips.empty()) {
+        RenderOptions none = base;
+        none.skips = false;
+        time_skip("plan skips", none, skips);
     }
     for (int k : {4, 8}) {
         RenderOptions grid = base, adaptive = base;

@@ -37,8 +37,13 @@ std::string lone_object_cannot_self_shadow(const Scene& scene) {
 }  // namespace
 
 RenderPlan make_plan(const Scene& scene, bool skips) {
+    return make_plan(scene, skips ? Skips{} : Skips::none());
+}
+
+RenderPlan make_plan(const Scene& scene, const Skips& skips) {
     RenderPlan plan;
-    const std::string lone = skips ? lone_object_cannot_self_shadow(scene) : std::string();
+    const std::string lone =
+        skips.shadow_rays ? lone_object_cannot_self_shadow(scene) : std::string();
     const bool ortho = scene.camera.type == CameraType::Orthographic;
     for (const auto& light : scene.lights) {
         RenderPlan::LightPlan lp;
@@ -46,23 +51,24 @@ RenderPlan make_plan(const Scene& scene, bool skips) {
             lp.trace_shadows = false;
             lp.why = "shadows: false";
         } else if (scene.objects.empty()) {
-            lp.trace_shadows = !skips;
-            lp.why = skips ? "no objects" : "skips disabled";
+            lp.trace_shadows = !skips.shadow_rays;
+            lp.why = skips.shadow_rays ? "no objects" : "skips disabled";
         } else if (!lone.empty()) {
             lp.trace_shadows = false;
             lp.why = lone;
         } else {
             lp.why = "occluders possible";
         }
-        lp.constant_half = skips && ortho && light.type == LightType::Directional;
+        lp.constant_half = skips.constant_half && ortho && light.type == LightType::Directional;
         plan.lights.push_back(lp);
     }
     for (const auto& m : scene.materials)
-        plan.materials.push_back({!skips || m.ks > 0.0, !skips || m.fresnel != FresnelModel::None});
+        plan.materials.push_back({!skips.material_terms || m.ks > 0.0,
+                                  !skips.material_terms || m.fresnel != FresnelModel::None});
     bool any_mesh = false;
     for (const auto& o : scene.objects)
         any_mesh = any_mesh || std::holds_alternative<Mesh>(o.shape);
-    plan.build_bvh = !skips || any_mesh;
+    plan.build_bvh = !skips.bvh || any_mesh;
     return plan;
 }
 

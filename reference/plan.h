@@ -28,6 +28,18 @@ struct RenderPlan {
     std::string explain(const Scene& scene) const;
 };
 
+// Which skips may be taken, one switch each (all on by default), so each can be timed and
+// checked against its absence (`shadeval bench`).
+struct Skips {
+    bool shadow_rays = true;      // no shadow rays where nothing can occlude (lone object...)
+    bool constant_half = true;    // Blinn H precomputed (orthographic camera, directional light)
+    bool material_terms = true;   // no specular term where ks = 0, no Fresnel where none
+    bool bvh = true;              // no BVH without meshes
+    bool primary_culling = true;  // primary rays test only what their span can hit (render.cpp)
+    static Skips none() { return {false, false, false, false, false}; }
+};
+
+RenderPlan make_plan(const Scene& scene, const Skips& skips);
 // `skips = false` gives the plan that skips nothing (the comparison baseline for tests).
 RenderPlan make_plan(const Scene& scene, bool skips = true);
 

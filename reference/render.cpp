@@ -403,7 +403,7 @@ struct Prepared {
 // image is bit-identical to testing every primitive.
 class PrimaryCull {
   public:
-    // enabled = false: every primitive is a candidate (RenderOptions::skips = false).
+    // enabled = false: every primitive is a candidate (Skips::primary_culling off).
     template <typename T>
     PrimaryCull(const Scene& scene, const Prepared<T>& prep, bool enabled)
         : enabled_(enabled),
@@ -620,7 +620,8 @@ class Tracer {
 
 template <typename T>
 RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
-    const RenderPlan plan = make_plan(scene, opt.skips);
+    const Skips skips = opt.skips ? opt.skip : Skips::none();
+    const RenderPlan plan = make_plan(scene, skips);
     const Prepared<T> prep(scene, plan);
     const Tracer<T> tracer(scene, prep);
 
@@ -653,7 +654,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     // What one worker keeps between pixels: shadow-bit scratch, the current span's
     // candidate list, and its shadow cache (one Occluder per light).
     constexpr int kSpan = 16;  // pixels of a row that share one candidate list
-    const PrimaryCull cull(scene, prep, opt.skips);
+    const PrimaryCull cull(scene, prep, skips.primary_culling);
     struct Worker {
         std::vector<uint32_t> bits, centre_bits;
         std::vector<Occluder> last;

@@ -19,6 +19,7 @@ struct RenderOptions {
     int threads = 0;            // 0: all hardware threads
     std::optional<int> grid_k;  // overrides image.samples_per_pixel = k * k
     bool skips = true;          // false: the plan that skips nothing (for tests)
+    Skips skip;                 // with skips = true: which of them (plan.h), all by default
     // Adaptive: one centre sample per pixel, the k x k grid only where the pixel or a
     // neighbour differs in object, triangle (flat meshes) or shadow bits, or where the
     // centre values of the 3x3 neighbourhood spread by more than adaptive_threshold.

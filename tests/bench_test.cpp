@@ -157,7 +157,14 @@ TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
     // Converged: the truth moves by far less, between 121 and 256 spp, than any point's error.
     EXPECT_LT(g["error_of_half"]["rmse"].get<double>(), 0.5 * e16);
     // Plan skips here: no BVH, no fresnel; bit-identical to the plan without skips.
-    bool saw_skips = false;
+    bool saw_skips = false, saw_no_bvh = false;
+    for (const auto& o : b["scenes"][0]["optimisations"]) {
+        if (o["name"] != "adaptive AA") {
+            EXPECT_TRUE(o["bit_identical"].get<bool>()) << o["name"];
+        }
+        saw_no_bvh = saw_no_bvh || o["name"] == "no BVH";
+    }
+    EXPECT_TRUE(saw_no_bvh);  // each skip is also timed on its own
     for (const auto& o : b["scenes"][0]["optimisations"])
         if (o["name"] == "plan skips") {
             saw_skips = true;

@@ -352,6 +352,36 @@ TEST(RenderPlanSkips, LoneObjectsNeedNoShadowRays) {
     }
 }
 
+// Each skip on its own (the others kept), as shadeval bench times them: bit-identical.
+TEST(RenderPlanSkips, EachSkipAloneIsBitIdentical) {
+    const Scene lone = scene_from(R"({"format": "shadeval-scene/1", "name": "lone",
+      "image": {"width": 40, "height": 30, "samples_per_pixel": 4},
+      "camera": {"type": "orthographic", "position": [0, 1, 5], "look_at": [0, 0, 0], "height": 3},
+      "lights": [{"type": "directional", "direction": [-1, -2, -0.5]}],
+      "materials": {"m": {"kd": 0.6, "ks": 0.4, "shininess": 25, "specular": "blinn"}},
+      "objects": [{"type": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "material": "m"}]})");
+    const RenderPlan on = make_plan(lone);
+    ASSERT_FALSE(on.lights[0].trace_shadows);  // the lone plane: this scene has every skip
+    ASSERT_TRUE(on.lights[0].constant_half);
+    ASSERT_FALSE(on.build_bvh);
+    for (const Scene& s :
+         {lone, scene_from(mixed_scene(0.0)), scene_from(mixed_scene(1e5, "orthographic"))})
+        for (bool Skips::*member : {&Skips::shadow_rays, &Skips::constant_half,
+                                    &Skips::material_terms, &Skips::bvh, &Skips::primary_culling})
+            for (Precision p : {Precision::Double, Precision::Float}) {
+                RenderOptions all, one;
+                all.precision = one.precision = p;
+                one.skip.*member = false;
+                EXPECT_TRUE(same_output(render(s, all), render(s, one))) << s.name;
+            }
+    Skips no_shadow_skip;
+    no_shadow_skip.shadow_rays = false;
+    EXPECT_TRUE(make_plan(lone, no_shadow_skip).lights[0].trace_shadows);
+    Skips no_half;
+    no_half.constant_half = false;
+    EXPECT_FALSE(make_plan(lone, no_half).lights[0].constant_half);
+}
+
 TEST(RenderPlanSkips, ConstantHalfVectorSpecularAndFresnelSkips) {
     for (double offset : {0.0, 1e5}) {
         const Scene ortho = scene_from(mixed_scene(offset, "orthographic"));
