@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include "reference/html.h"
+
 namespace shadeval {
 
 using json = nlohmann::json;
@@ -49,32 +51,6 @@ int severity(const std::string& status) {
            : status == "difference" ? 2
            : status == "skipped"    ? 3
                                     : 4;
-}
-
-std::string html_escape(const std::string& s) {
-    std::string out;
-    for (char c : s) {
-        switch (c) {
-            case '&':
-                out += "&amp;";
-                break;
-            case '<':
-                out += "&lt;";
-                break;
-            case '>':
-                out += "&gt;";
-                break;
-            case '"':
-                out += "&quot;";
-                break;
-            case '\'':
-                out += "&#39;";
-                break;
-            default:
-                out += c;
-        }
-    }
-    return out;
 }
 
 std::string fmt_num(double v) {

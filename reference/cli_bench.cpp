@@ -29,6 +29,7 @@
 #include "reference/bench_points.h"
 #include "reference/cli.h"
 #include "reference/exit_codes.h"
+#include "reference/html.h"
 #include "reference/image_io.h"
 #include "reference/loader.h"
 #include "reference/plan.h"
@@ -547,13 +548,6 @@ std::string num(const json& v, const char* f = "{:.3g}") {
     return v.is_number() ? fmt::format(fmt::runtime(f), v.get<double>()) : "–";
 }
 
-std::string html_escape(const std::string& s) {
-    std::string o;
-    for (char c : s)
-        o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : std::string(1, c);
-    return o;
-}
-
 // The plot and the tables, as an HTML fragment (used by index.html and validate's report).
 std::string section_html(const json& bench) {
     std::string h = "<h2 id=bench>Run time against error</h2>\n";
@@ -654,25 +648,10 @@ void print_summary(const json& bench) {
     }
 }
 
+// Absolute: every point runs as a child process in a folder of its own.
 std::vector<fs::path> collect(const std::vector<std::string>& inputs, std::string& error) {
-    std::vector<fs::path> files;
-    for (const auto& r : inputs) {
-        std::error_code ec;
-        if (fs::is_directory(r, ec)) {
-            std::vector<fs::path> found;
-            for (const auto& e : fs::directory_iterator(r, ec))
-                if (e.is_regular_file() && e.path().extension() == ".json")
-                    found.push_back(e.path());
-            std::sort(found.begin(), found.end());
-            for (const auto& f : found) files.push_back(fs::absolute(f));
-        } else if (fs::is_regular_file(r, ec)) {
-            files.emplace_back(fs::absolute(r));
-        } else {
-            error = r + ": no such scene file or folder";
-            return {};
-        }
-    }
-    if (files.empty()) error = "no scene files (*.json) given";
+    std::vector<fs::path> files = scene_files(inputs, error);
+    for (auto& f : files) f = fs::absolute(f);
     return files;
 }
 

@@ -478,25 +478,7 @@ std::vector<fs::path> collect_scenes(const std::vector<std::string>& inputs, std
     std::vector<std::string> roots = inputs;
     if (roots.empty())
         roots.push_back(fs::exists("scenes") ? "scenes" : SHADEVAL_SOURCE_DIR "/scenes");
-    std::vector<fs::path> files;
-    for (const auto& r : roots) {
-        std::error_code ec;
-        if (fs::is_directory(r, ec)) {
-            std::vector<fs::path> found;
-            for (const auto& e : fs::directory_iterator(r, ec))
-                if (e.is_regular_file() && e.path().extension() == ".json")
-                    found.push_back(e.path());
-            std::sort(found.begin(), found.end());
-            files.insert(files.end(), found.begin(), found.end());
-        } else if (fs::is_regular_file(r, ec)) {
-            files.emplace_back(r);
-        } else {
-            error = r + ": no such scene file or folder";
-            return {};
-        }
-    }
-    if (files.empty()) error = "no scene files (*.json) found";
-    return files;
+    return scene_files(roots, error);
 }
 
 // The bench's plot and tables (DIR/bench-section.html, DIR/bench.svg) at the end of the

@@ -1,5 +1,6 @@
 #include "reference/loader.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
@@ -691,6 +692,28 @@ LoadResult load_scene_file(const fs::path& path) {
     std::ostringstream ss;
     ss << in.rdbuf();
     return load_scene_text(ss.str(), path);
+}
+
+std::vector<fs::path> scene_files(const std::vector<std::string>& inputs, std::string& error) {
+    std::vector<fs::path> files;
+    for (const auto& r : inputs) {
+        std::error_code ec;
+        if (fs::is_directory(r, ec)) {
+            std::vector<fs::path> found;
+            for (const auto& e : fs::directory_iterator(r, ec))
+                if (e.is_regular_file() && e.path().extension() == ".json")
+                    found.push_back(e.path());
+            std::sort(found.begin(), found.end());
+            files.insert(files.end(), found.begin(), found.end());
+        } else if (fs::is_regular_file(r, ec)) {
+            files.emplace_back(r);
+        } else {
+            error = r + ": no such scene file or folder";
+            return {};
+        }
+    }
+    if (files.empty()) error = "no scene files (*.json) found";
+    return files;
 }
 
 }  // namespace shadeval

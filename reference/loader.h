@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <glm/mat3x3.hpp>
 
@@ -22,6 +23,12 @@ struct LoadResult {
 };
 
 LoadResult load_scene_file(const std::filesystem::path& path);
+
+// The scene files named by `inputs`: each a scene file, or a folder whose *.json files are
+// taken in name order. Empty, with `error` set, when an input does not exist or nothing is
+// found.
+std::vector<std::filesystem::path> scene_files(const std::vector<std::string>& inputs,
+                                               std::string& error);
 
 // `path` names the file in messages and anchors relative OBJ paths.
 LoadResult load_scene_text(std::string_view text, const std::filesystem::path& path);

@@ -3,6 +3,7 @@
 // precision x placement x range, the claims, watertightness, external renderers).
 #include <fmt/format.h>
 
+#include "reference/html.h"
 #include "reference/stress.h"
 
 namespace shadeval {
@@ -10,35 +11,12 @@ namespace {
 
 using json = nlohmann::json;
 
-std::string esc(const std::string& s) {
-    std::string o;
-    for (char c : s) {
-        switch (c) {
-            case '<':
-                o += "&lt;";
-                break;
-            case '>':
-                o += "&gt;";
-                break;
-            case '&':
-                o += "&amp;";
-                break;
-            case '"':
-                o += "&quot;";
-                break;
-            default:
-                o += c;
-        }
-    }
-    return o;
-}
-
 std::string num(const json& v) {
     if (v.is_number_integer() || v.is_number_unsigned()) return fmt::format("{}", v.get<int64_t>());
     if (v.is_number()) return fmt::format("{:.3g}", v.get<double>());
     if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
-    if (v.is_string()) return esc(v.get<std::string>());
-    return esc(v.dump());
+    if (v.is_string()) return html_escape(v.get<std::string>());
+    return html_escape(v.dump());
 }
 
 const char* kStyle = R"(<style>
@@ -69,9 +47,9 @@ std::string stress_html(const json& r) {
         h += fmt::format(
             "<tr><td class=l>{}</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td><td "
             "class=l>{}</td></tr>",
-            esc(b["name"].get<std::string>()), num(b["value"]), num(b["limit"]),
+            html_escape(b["name"].get<std::string>()), num(b["value"]), num(b["limit"]),
             b["pass"].get<bool>() ? "pass" : "fail", b["pass"].get<bool>() ? "pass" : "FAIL",
-            esc(b["what"].get<std::string>()));
+            html_escape(b["what"].get<std::string>()));
     h += "</table>";
 
     h += "<h2>Errors per formula (against long double on the same rounded inputs)</h2>"
@@ -83,7 +61,7 @@ std::string stress_html(const json& r) {
             h += fmt::format(
                 "<tr><td "
                 "class=l>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                esc(name), num(f["max_rel"]), num(f["max_ulps"]), num(d["max_rel"]),
+                html_escape(name), num(f["max_rel"]), num(f["max_ulps"]), num(d["max_rel"]),
                 num(d["max_ulps"]), num(d["cases"]));
         }
     h += "</table>";
@@ -126,7 +104,7 @@ std::string stress_html(const json& r) {
             }
     h += "</table>";
     h += fmt::format("<p>Float's stated range: {}</p>",
-                     esc(r["float_stated_range"].value("note", std::string())));
+                     html_escape(r["float_stated_range"].value("note", std::string())));
     h += cells("leak", "Light leaking (plane pairs certainly in the occluder's shadow, lit)");
     h += cells("false_shadow", "False shadows (plane pairs certainly lit, marked occluded)");
     h += cells("contact_acne", "Acne on the resting occluder");
@@ -166,20 +144,21 @@ std::string stress_html(const json& r) {
                 h += fmt::format(
                     "<tr><td class=l>{}</td><td class=l>-</td><td class=fail>{}</td>"
                     "<td></td><td></td><td class=l>{}</td></tr>",
-                    esc(name), "error", esc(e["error"].get<std::string>()));
+                    html_escape(name), "error", html_escape(e["error"].get<std::string>()));
                 continue;
             }
             for (const auto& s : e["scenes"]) {
                 const bool ok = s.value("status", "") == "agrees";
                 std::string diffs;
-                if (s.contains("error")) diffs = esc(s["error"].get<std::string>());
+                if (s.contains("error")) diffs = html_escape(s["error"].get<std::string>());
                 for (const auto& d : s.value("differences", json::array()))
-                    diffs += esc(d.get<std::string>()) + " ";
+                    diffs += html_escape(d.get<std::string>()) + " ";
                 h += fmt::format(
                     "<tr><td class=l>{}</td><td class=l>{}</td><td class=\"{}\">{}</td><td>{}</td>"
                     "<td>{}</td><td class=l>{}</td></tr>",
-                    esc(name), esc(s["scene"].get<std::string>()), ok ? "pass" : "warn",
-                    esc(s.value("status", "")), num(s.value("max_interior_error", json())),
+                    html_escape(name), html_escape(s["scene"].get<std::string>()),
+                    ok ? "pass" : "warn", html_escape(s.value("status", "")),
+                    num(s.value("max_interior_error", json())),
                     num(s.value("fail_fraction", json())), diffs);
             }
         }
@@ -192,15 +171,15 @@ std::string stress_html(const json& r) {
         for (const auto& f : r["scene_files"]) {
             if (f.contains("error")) {
                 h += fmt::format("<tr><td class=l>{}</td><td class=fail colspan=5>{}</td></tr>",
-                                 esc(f["file"].get<std::string>()),
-                                 esc(f["error"].get<std::string>()));
+                                 html_escape(f["file"].get<std::string>()),
+                                 html_escape(f["error"].get<std::string>()));
                 continue;
             }
             const bool bad = f["nan"].get<uint64_t>() + f["inf"].get<uint64_t>() > 0;
             h += fmt::format(
                 "<tr><td class=l>{}</td><td class=\"{}\">{}</td><td>{}</td><td>{}</td>"
                 "<td>{}</td><td>{}</td></tr>",
-                esc(f["file"].get<std::string>()), bad ? "fail" : "pass", num(f["nan"]),
+                html_escape(f["file"].get<std::string>()), bad ? "fail" : "pass", num(f["nan"]),
                 num(f["inf"]), num(f["interior_pixels"]),
                 num(f["float_vs_double_max_interior_error"]), num(f["interior_pixels_flipped"]));
         }
