@@ -18,7 +18,12 @@
 
 #include "compare/plot.h"
 
+#include "tests/test_util.h"
+
 namespace {
+
+using shadeval::test::read_text;
+using shadeval::test::shell_quote;
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -82,17 +87,6 @@ const char* const kScene = R"({
               {"type": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "material": "m"}]
 })";
 
-std::string Quote(const std::string& s) {
-    std::string q = "'";
-    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-}
-
-std::string ReadText(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 class BenchCli : public ::testing::Test {
   protected:
     fs::path dir_;
@@ -108,19 +102,20 @@ class BenchCli : public ::testing::Test {
     }
     // Exit code of `shadeval ARGS` run in dir_ (stdout and stderr to files there).
     int Shadeval(const std::string& args) const {
-        const std::string cmd = "cd " + Quote(dir_.string()) + " && " + Quote(SHADEVAL_BINARY) +
-                                " " + args + " >stdout.txt 2>stderr.txt";
+        const std::string cmd = "cd " + shell_quote(dir_.string()) + " && " +
+                                shell_quote(SHADEVAL_BINARY) + " " + args +
+                                " >stdout.txt 2>stderr.txt";
         const int status = std::system(cmd.c_str());
         return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     }
-    json ReadJson(const fs::path& p) const { return json::parse(ReadText(p)); }
+    json ReadJson(const fs::path& p) const { return json::parse(read_text(p)); }
 };
 
 TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
     ASSERT_EQ(Shadeval("bench small.json --out out --renderers reference --runs 2 --spp 1,4,16 "
                        "--precisions double --truth-spp 256"),
               0)
-        << ReadText(dir_ / "stderr.txt");
+        << read_text(dir_ / "stderr.txt");
     const json b = ReadJson(dir_ / "out" / "bench.json");
     ASSERT_TRUE(b.contains("machine"));
     EXPECT_EQ(b["machine"]["threads"].get<int>() > 0, true);
@@ -174,15 +169,15 @@ TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
         }
     EXPECT_TRUE(saw_skips);
 
-    const std::string svg = ReadText(dir_ / "out" / "bench.svg");
+    const std::string svg = read_text(dir_ / "out" / "bench.svg");
     EXPECT_NE(svg.find(R"(data-series="reference double")"), std::string::npos);
     EXPECT_NE(svg.find(R"(data-series="reference double adaptive")"), std::string::npos);
     EXPECT_NE(svg.find(R"(class="front")"), std::string::npos);
     const std::string check =
         "python3 -c 'import sys, xml.dom.minidom as m; m.parse(sys.argv[1])' " +
-        Quote((dir_ / "out" / "bench.svg").string());
+        shell_quote((dir_ / "out" / "bench.svg").string());
     EXPECT_EQ(std::system(check.c_str()), 0) << "bench.svg is not well-formed XML";
-    const std::string html = ReadText(dir_ / "out" / "index.html");
+    const std::string html = read_text(dir_ / "out" / "index.html");
     EXPECT_NE(html.find("<img src=bench.svg"), std::string::npos);
     EXPECT_NE(html.find("double 16 spp adaptive"), std::string::npos);
     // No temporary folder left behind.
@@ -191,13 +186,13 @@ TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
 
     // --replot redraws the plot from bench.json alone.
     fs::remove(dir_ / "out" / "bench.svg");
-    ASSERT_EQ(Shadeval("bench --replot --out out"), 0) << ReadText(dir_ / "stderr.txt");
-    EXPECT_EQ(ReadText(dir_ / "out" / "bench.svg"), svg);
+    ASSERT_EQ(Shadeval("bench --replot --out out"), 0) << read_text(dir_ / "stderr.txt");
+    EXPECT_EQ(read_text(dir_ / "out" / "bench.svg"), svg);
 
     // validate --bench embeds the plot and the tables in its page.
     ASSERT_EQ(Shadeval("validate small.json --renderers reference --out report --bench out"), 0)
-        << ReadText(dir_ / "stderr.txt");
-    const std::string page = ReadText(dir_ / "report" / "index.html");
+        << read_text(dir_ / "stderr.txt");
+    const std::string page = read_text(dir_ / "report" / "index.html");
     EXPECT_NE(page.find("Run time against error"), std::string::npos);
     EXPECT_NE(page.find("<img src=bench.svg"), std::string::npos);
     EXPECT_TRUE(fs::exists(dir_ / "report" / "bench.svg"));
@@ -210,7 +205,7 @@ TEST_F(BenchCli, MissingRendererIsAnErrorEntryAndExit3) {
                        "--precisions double --truth-spp 16 --pov-aa 0.3:2 --no-optimisations "
                        "--povray /nonexistent/povray"),
               3)
-        << ReadText(dir_ / "stderr.txt");
+        << read_text(dir_ / "stderr.txt");
     const json b = ReadJson(dir_ / "out" / "bench.json");
     int errors = 0, ok = 0;
     for (const auto& r : b["runs"]) {
@@ -227,7 +222,7 @@ TEST_F(BenchCli, MissingRendererIsAnErrorEntryAndExit3) {
     }
     EXPECT_EQ(errors, 2);  // -A 1 spp and +AM2 +A0.3 +R2
     EXPECT_EQ(ok, 1);
-    EXPECT_NE(ReadText(dir_ / "stdout.txt").find("ERROR"), std::string::npos);
+    EXPECT_NE(read_text(dir_ / "stdout.txt").find("ERROR"), std::string::npos);
 }
 
 TEST_F(BenchCli, UsageErrors) {

@@ -18,7 +18,12 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include "tests/test_util.h"
+
 namespace {
+
+using shadeval::test::read_text;
+using shadeval::test::shell_quote;
 
 namespace fs = std::filesystem;
 
@@ -35,17 +40,6 @@ const char* const kGoodScene = R"({
   "materials": {"m": {}},
   "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}]
 })";
-
-std::string Quote(const std::string& s) {
-    std::string q = "'";
-    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-}
-
-std::string ReadText(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 fs::path MakeTempDir(const char* tag) {
     std::string tmpl =
@@ -77,14 +71,15 @@ class Cli : public ::testing::Test {
     // Runs `shadeval ARGS` (ARGS already shell-quoted where needed) inside work_.
     Outcome Shadeval(const std::string& args) const {
         const fs::path out = logs_ / "stdout", err = logs_ / "stderr";
-        const std::string cmd = "cd " + Quote(work_.string()) + " && " + Quote(SHADEVAL_BINARY) +
-                                " " + args + " >" + Quote(out.string()) + " 2>" +
-                                Quote(err.string()) + " </dev/null";
+        const std::string cmd = "cd " + shell_quote(work_.string()) + " && " +
+                                shell_quote(SHADEVAL_BINARY) + " " + args + " >" +
+                                shell_quote(out.string()) + " 2>" + shell_quote(err.string()) +
+                                " </dev/null";
         const int status = std::system(cmd.c_str());
         Outcome r;
         r.code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
-        r.out = ReadText(out);
-        r.err = ReadText(err);
+        r.out = read_text(out);
+        r.err = read_text(err);
         return r;
     }
 

@@ -26,8 +26,13 @@
 
 #include "reference/scene.h"
 
+#include "tests/test_util.h"
+
 namespace shadeval {
 namespace {
+
+using shadeval::test::read_text;
+using shadeval::test::shell_quote;
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -44,12 +49,6 @@ void spit(const fs::path& p, const std::string& text) {
 
 bool contains(const std::string& text, const std::string& part) {
     return text.find(part) != std::string::npos;
-}
-
-std::string quote(const std::string& s) {
-    std::string q = "'";
-    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
 }
 
 // Every path under `dir`, relative, sorted ({} when `dir` does not exist).
@@ -145,11 +144,11 @@ class FaultTest : public ::testing::Test {
         std::string out, err;
     };
     Run shadeval(const std::string& args, const std::string& shell_prefix = "") const {
-        const std::string cmd = "cd " + quote(work_.string()) + " && " + shell_prefix +
-                                " TMPDIR=" + quote((work_ / "tmp").string()) +
+        const std::string cmd = "cd " + shell_quote(work_.string()) + " && " + shell_prefix +
+                                " TMPDIR=" + shell_quote((work_ / "tmp").string()) +
                                 " '" SHADEVAL_BINARY "' " + args + " > " +
-                                quote((work_ / "stdout.txt").string()) + " 2> " +
-                                quote((work_ / "stderr.txt").string());
+                                shell_quote((work_ / "stdout.txt").string()) + " 2> " +
+                                shell_quote((work_ / "stderr.txt").string());
         const int status = std::system(cmd.c_str());
         Run r;
         r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
@@ -193,9 +192,9 @@ class FaultTest : public ::testing::Test {
         else if (mode == "nofile")
             body = "echo 'FAKE-LOG: all done'\nexit 0";
         else if (mode == "truncated")
-            body = "cp " + quote((fix / ("trunc." + ext)).string()) + " \"$out\"\nexit 0";
+            body = "cp " + shell_quote((fix / ("trunc." + ext)).string()) + " \"$out\"\nexit 0";
         else if (mode == "wrongsize")
-            body = "cp " + quote((fix / ("small." + ext)).string()) + " \"$out\"\nexit 0";
+            body = "cp " + shell_quote((fix / ("small." + ext)).string()) + " \"$out\"\nexit 0";
         else if (mode == "garbage")
             body =
                 "head -c 65536 /dev/urandom\nhead -c 3000000 /dev/zero | tr '\\0' 'x'\n"
@@ -203,7 +202,7 @@ class FaultTest : public ::testing::Test {
         else if (mode == "notimage")
             body = "head -c 5000 /dev/urandom > \"$out\"\nexit 0";
         else if (mode == "nan" || mode == "inf")
-            body = "cp " + quote((fix / (mode + ".exr")).string()) + " \"$out\"\nexit 0";
+            body = "cp " + shell_quote((fix / (mode + ".exr")).string()) + " \"$out\"\nexit 0";
         else
             ADD_FAILURE() << "unknown mode " << mode;
         const fs::path p = fix / (renderer + "-" + mode);
@@ -246,10 +245,10 @@ TEST_P(FaultRender, ExitsThreeWithTheReasonAndLeavesNothing) {
     const fs::path stand_in = fake(program, c.mode);
     scene_file("scene.json", small_scene("fault"));
     const auto start = std::chrono::steady_clock::now();
-    const Run r = shadeval(
-        fmt::format("render scene.json --renderer {} --{} {} --timeout {} -o "
-                    "out/o.exr --png out/o.png",
-                    c.renderer, program, quote(stand_in.string()), c.mode == "hang" ? 1 : 30));
+    const Run r = shadeval(fmt::format(
+        "render scene.json --renderer {} --{} {} --timeout {} -o "
+        "out/o.exr --png out/o.png",
+        c.renderer, program, shell_quote(stand_in.string()), c.mode == "hang" ? 1 : 30));
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf("[ fault    ] %-16s %-9s exit %d: %s\n", c.renderer.c_str(), c.mode.c_str(), r.code,
@@ -319,8 +318,8 @@ TEST_F(FaultTest, ValidateReportsEveryFailureAsErrorAndGoesOn) {
         const Run r = shadeval(fmt::format(
             "validate suite --renderers reference,povray,blender --povray {} --blender {} "
             "--timeout 1 --jobs 2 --out rep-{}",
-            quote(fake("povray", v.povray_mode).string()),
-            quote(fake("blender", v.blender_mode).string()), v.povray_mode));
+            shell_quote(fake("povray", v.povray_mode).string()),
+            shell_quote(fake("blender", v.blender_mode).string()), v.povray_mode));
         EXPECT_EQ(r.code, 3) << tag << "\n" << r.err;
         const fs::path rep = work_ / ("rep-" + v.povray_mode);
         const json j = json::parse(slurp(rep / "report.json"));
@@ -454,14 +453,14 @@ TEST_F(FaultTest, InjectionHostileStringsAreInertInPovrayAndBlender) {
     // Controls: the same strings outside a comment / a string literal do act, so the
     // absence of the markers above means something.
     spit(work_ / "control" / "control.pov", "#version 3.7;\n" + h[1]);
-    std::system(("cd " + quote((work_ / "control").string()) +
+    std::system(("cd " + shell_quote((work_ / "control").string()) +
                  " && povray -D -V +W8 +H8 +Icontrol.pov -Ocontrol.png > /dev/null 2>&1")
                     .c_str());
     EXPECT_TRUE(fs::exists(work_ / "control" / "pov-marker.txt"));
     spit(work_ / "control" / "control.py", "x = \"\"\"" + h[3] + "\"\"\"\n");
-    std::system(
-        ("python3 " + quote((work_ / "control" / "control.py").string()) + " > /dev/null 2>&1")
-            .c_str());
+    std::system(("python3 " + shell_quote((work_ / "control" / "control.py").string()) +
+                 " > /dev/null 2>&1")
+                    .c_str());
     EXPECT_TRUE(fs::exists(py_marker));
 }
 
@@ -540,7 +539,7 @@ TEST_F(FaultTest, LimitSupersampledExternalRenderIsRejectedBeforeRunning) {
     j["image"] = {{"width", 4096}, {"height", 4096}, {"samples_per_pixel", 4}};
     scene_file("scene.json", j);
     const fs::path marker = work_ / "ran";
-    spit(work_ / "fakes" / "touch", "#!/bin/sh\ntouch " + quote(marker.string()) + "\n");
+    spit(work_ / "fakes" / "touch", "#!/bin/sh\ntouch " + shell_quote(marker.string()) + "\n");
     ::chmod((work_ / "fakes" / "touch").c_str(), 0755);
     for (const std::string renderer : {"povray", "blender", "blender-physical"}) {
         const std::string program = renderer == "povray" ? "povray" : "blender";

@@ -17,8 +17,13 @@
 #include "reference/shading.h"
 #include "reference/stress.h"
 
+#include "tests/test_util.h"
+
 namespace shadeval {
 namespace {
+
+using shadeval::test::read_text;
+using shadeval::test::shell_quote;
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -163,12 +168,6 @@ TEST(StressFresnel, ExactIsStableNearIorOne) {
 
 // --- the command -------------------------------------------------------------------------
 
-std::string quote(const std::string& s) {
-    std::string q = "'";
-    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-}
-
 fs::path temp_dir(const char* tag) {
     std::string tmpl =
         (fs::temp_directory_path() / (std::string("shadeval-stress-") + tag + "-XXXXXX")).string();
@@ -178,20 +177,16 @@ fs::path temp_dir(const char* tag) {
 
 int run_shadeval(const std::string& args, const fs::path& log) {
     const std::string cmd =
-        quote(SHADEVAL_BINARY) + " " + args + " >" + quote(log.string()) + " 2>&1";
+        shell_quote(SHADEVAL_BINARY) + " " + args + " >" + shell_quote(log.string()) + " 2>&1";
     const int status = std::system(cmd.c_str());
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-std::string read_text(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 TEST(StressCli, SmallRunExitsZeroAndWritesTheReport) {
     const fs::path dir = temp_dir("ok");
-    const int rc = run_shadeval(
-        "stress --scale 0.01 --renderers reference --out " + quote(dir.string()), dir / "log.txt");
+    const int rc =
+        run_shadeval("stress --scale 0.01 --renderers reference --out " + shell_quote(dir.string()),
+                     dir / "log.txt");
     EXPECT_EQ(rc, 0) << read_text(dir / "log.txt");
     const json j = json::parse(read_text(dir / "stress.json"));
     for (const char* k : {"cases", "nan", "inf", "acne_fraction", "acne", "max_rel_error", "errors",
@@ -215,7 +210,7 @@ TEST(StressCli, MissingRendererIsAnErrorEntryAndExitThree) {
     const int rc = run_shadeval(
         "stress --scale 0.01 --renderers reference,povray --povray "
         "/nonexistent/povray --out " +
-            quote(dir.string()),
+            shell_quote(dir.string()),
         dir / "log.txt");
     EXPECT_EQ(rc, 3) << read_text(dir / "log.txt");
     const json j = json::parse(read_text(dir / "stress.json"));
@@ -226,13 +221,15 @@ TEST(StressCli, MissingRendererIsAnErrorEntryAndExitThree) {
 
 TEST(StressCli, UsageErrorsExitTwoAndWriteNothing) {
     const fs::path dir = temp_dir("usage");
-    EXPECT_EQ(run_shadeval("stress --renderers reference,nope --out " + quote((dir / "o").string()),
-                           dir / "log.txt"),
-              2);
+    EXPECT_EQ(
+        run_shadeval("stress --renderers reference,nope --out " + shell_quote((dir / "o").string()),
+                     dir / "log.txt"),
+        2);
     EXPECT_NE(read_text(dir / "log.txt").find("unknown renderer 'nope'"), std::string::npos);
     EXPECT_FALSE(fs::exists(dir / "o" / "stress.json"));
-    EXPECT_EQ(
-        run_shadeval("stress --scale 0 --out " + quote((dir / "o").string()), dir / "log.txt"), 2);
+    EXPECT_EQ(run_shadeval("stress --scale 0 --out " + shell_quote((dir / "o").string()),
+                           dir / "log.txt"),
+              2);
     EXPECT_EQ(run_shadeval("stress", dir / "log.txt"), 2);  // --out is required
     fs::remove_all(dir);
 }
