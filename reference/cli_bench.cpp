@@ -840,11 +840,7 @@ Command add_bench_command(CLI::App& app) {
         ->capture_default_str();
     cmd->add_flag("!--no-optimisations", args->optimisations,
                   "Skip timing the plan skips and adaptive AA against their absence");
-    cmd->add_option("--povray", args->povray, "POV-Ray executable")->capture_default_str();
-    cmd->add_option("--blender", args->blender, "Blender executable")->capture_default_str();
-    cmd->add_option("--timeout", args->timeout, "Seconds before an external renderer is killed")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
+    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
     return [args] { return run_bench(*args); };
 }
 

@@ -208,13 +208,7 @@ Command add_render_command(CLI::App& app) {
                     "Value spread that triggers refinement in --adaptive")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
-    cmd->add_option("--povray", args->povray, "POV-Ray executable (name on PATH, or a path)")
-        ->capture_default_str();
-    cmd->add_option("--blender", args->blender, "Blender executable (name on PATH, or a path)")
-        ->capture_default_str();
-    cmd->add_option("--timeout", args->timeout, "Seconds before an external renderer is killed")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
+    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
     cmd->add_option("--pov-aa", args->pov_aa,
                     "POV-Ray: adaptive anti-aliasing THRESHOLD,DEPTH (+AM2 +A<t> +R<d>) in place "
                     "of -A")

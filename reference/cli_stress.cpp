@@ -244,11 +244,7 @@ Command add_stress_command(CLI::App& app) {
     cmd->add_option("--renderers", args->renderers,
                     "Comma-separated: reference (always run), povray, blender")
         ->capture_default_str();
-    cmd->add_option("--povray", args->povray, "POV-Ray executable")->capture_default_str();
-    cmd->add_option("--blender", args->blender, "Blender executable")->capture_default_str();
-    cmd->add_option("--timeout", args->timeout, "Seconds before an external renderer is killed")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
+    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
     cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();

@@ -583,11 +583,7 @@ Command add_validate_command(CLI::App& app) {
     cmd->add_option("--baseline-tolerance", args->baseline_tolerance,
                     "Max abs difference allowed against a baseline, on every pixel")
         ->capture_default_str();
-    cmd->add_option("--povray", args->povray, "POV-Ray executable")->capture_default_str();
-    cmd->add_option("--blender", args->blender, "Blender executable")->capture_default_str();
-    cmd->add_option("--timeout", args->timeout, "Seconds before an external renderer is killed")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
+    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
     cmd->add_option("--bench", args->bench,
                     "Embed the plot and tables of a `shadeval bench --out DIR` in index.html");
     return [args] { return run_validate(*args); };
