@@ -37,11 +37,6 @@ using shadeval::test::shell_quote;
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 void spit(const fs::path& p, const std::string& text) {
     if (p.has_parent_path()) fs::create_directories(p.parent_path());
     std::ofstream(p, std::ios::binary) << text;
@@ -71,11 +66,11 @@ std::vector<std::string> live_processes_with(const std::string& marker) {
         for (const auto& e : fs::directory_iterator("/proc", ec)) {
             const std::string pid = e.path().filename().string();
             if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
-            std::string cmd = slurp(e.path() / "cmdline");
+            std::string cmd = read_text(e.path() / "cmdline");
             for (char& c : cmd)
                 if (c == '\0') c = ' ';
             if (!contains(cmd, marker)) continue;
-            const std::string stat = slurp(e.path() / "stat");
+            const std::string stat = read_text(e.path() / "stat");
             const auto close = stat.rfind(')');
             if (close != std::string::npos && close + 2 < stat.size() && stat[close + 2] == 'Z')
                 continue;
@@ -152,8 +147,8 @@ class FaultTest : public ::testing::Test {
         const int status = std::system(cmd.c_str());
         Run r;
         r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-        r.out = slurp(work_ / "stdout.txt");
-        r.err = slurp(work_ / "stderr.txt");
+        r.out = read_text(work_ / "stdout.txt");
+        r.err = read_text(work_ / "stderr.txt");
         fs::remove(work_ / "stdout.txt");
         fs::remove(work_ / "stderr.txt");
         return r;
@@ -173,7 +168,7 @@ class FaultTest : public ::testing::Test {
         if (!fs::exists(fix / ("good." + ext))) {
             write_image(fix / ("good." + ext), 16, 12, noise);
             write_image(fix / ("small." + ext), 8, 8, noise);
-            const std::string good = slurp(fix / ("good." + ext));
+            const std::string good = read_text(fix / ("good." + ext));
             spit(fix / ("trunc." + ext), good.substr(0, good.size() / 2));
             const float nan = std::numeric_limits<float>::quiet_NaN();
             const float inf = std::numeric_limits<float>::infinity();
@@ -322,7 +317,7 @@ TEST_F(FaultTest, ValidateReportsEveryFailureAsErrorAndGoesOn) {
             shell_quote(fake("blender", v.blender_mode).string()), v.povray_mode));
         EXPECT_EQ(r.code, 3) << tag << "\n" << r.err;
         const fs::path rep = work_ / ("rep-" + v.povray_mode);
-        const json j = json::parse(slurp(rep / "report.json"));
+        const json j = json::parse(read_text(rep / "report.json"));
         ASSERT_EQ(j["scenes"].size(), 2u) << tag;
         for (const json& s : j["scenes"]) {
             const json& res = s["results"];
@@ -340,7 +335,7 @@ TEST_F(FaultTest, ValidateReportsEveryFailureAsErrorAndGoesOn) {
                     << tag << " " << log;
             }
         }
-        const std::string html = slurp(rep / "index.html");
+        const std::string html = read_text(rep / "index.html");
         EXPECT_TRUE(contains(html, "alpha") && contains(html, "beta")) << tag;
         EXPECT_TRUE(contains(html, "FAKE-")) << tag << ": the log excerpt is on the page";
         // Failed renders are not cached; nothing half-written is left in the report folder.
@@ -422,7 +417,7 @@ TEST_F(FaultTest, InjectionHostileStringsAreInertInPovrayAndBlender) {
     EXPECT_FALSE(fs::exists(work_ / "keep-blender" / "pov-marker.txt"));
 
     // .pov: every line that carries a fragment of the attack is a line comment.
-    const std::string pov = slurp(work_ / "keep-povray" / "inject.pov");
+    const std::string pov = read_text(work_ / "keep-povray" / "inject.pov");
     ASSERT_FALSE(pov.empty());
     EXPECT_TRUE(contains(pov, "#fopen Shadeval_F")) << "the description is kept, as a comment";
     std::istringstream lines(pov);
@@ -441,11 +436,11 @@ TEST_F(FaultTest, InjectionHostileStringsAreInertInPovrayAndBlender) {
     EXPECT_EQ(pov.find('\0'), std::string::npos);
     for (const auto& f : listing(work_ / "keep-povray")) {
         if (fs::path(f).extension() == ".ini") {
-            EXPECT_FALSE(contains(slurp(work_ / "keep-povray" / f), "fopen")) << f;
+            EXPECT_FALSE(contains(read_text(work_ / "keep-povray" / f), "fopen")) << f;
         }
     }
     // .py: the scene travels base64-encoded, so no fragment appears in the script at all.
-    const std::string py = slurp(work_ / "keep-blender" / "inject.py");
+    const std::string py = read_text(work_ / "keep-blender" / "inject.py");
     ASSERT_FALSE(py.empty());
     for (const std::string frag : {"touch /", "__import__('os')", "fopen", "py-marker"})
         EXPECT_FALSE(contains(py, frag)) << frag;
@@ -678,7 +673,7 @@ TEST_F(FaultTest, CacheCorruptedEntriesAreRerendered) {
         return fs::path();
     };
     auto cached = [&](int i) {
-        const json j = json::parse(slurp(work_ / "rep" / "report.json"));
+        const json j = json::parse(read_text(work_ / "rep" / "report.json"));
         const json& res = j["scenes"][0]["results"][i];
         EXPECT_EQ(res["status"], "pass") << res.dump(2);
         return res["cached"].get<bool>();
@@ -690,7 +685,7 @@ TEST_F(FaultTest, CacheCorruptedEntriesAreRerendered) {
         for (const std::string renderer : {"reference", "povray"}) {
             const fs::path f = entry(renderer);
             ASSERT_FALSE(f.empty()) << renderer;
-            std::string bytes = slurp(f);
+            std::string bytes = read_text(f);
             const size_t size = bytes.size();
             if (how == "truncate")
                 bytes.resize(size / 2);
@@ -727,12 +722,13 @@ TEST_F(FaultTest, AtomicInterruptedWritesLeaveNothingTrusted) {
 
     r = shadeval("validate scene.json --renderers reference --out rep", limit);
     EXPECT_NE(r.code, 0);
-    EXPECT_FALSE(fs::exists(work_ / "rep" / "report.json") &&
-                 json::parse(slurp(work_ / "rep" / "report.json"), nullptr, false).is_discarded())
+    EXPECT_FALSE(
+        fs::exists(work_ / "rep" / "report.json") &&
+        json::parse(read_text(work_ / "rep" / "report.json"), nullptr, false).is_discarded())
         << "a report.json that exists is whole";
     r = shadeval("validate scene.json --renderers reference --out rep");
     ASSERT_EQ(r.code, 0) << r.err;
-    const json rep = json::parse(slurp(work_ / "rep" / "report.json"));
+    const json rep = json::parse(read_text(work_ / "rep" / "report.json"));
     EXPECT_FALSE(rep["scenes"][0]["results"][0]["cached"].get<bool>());
     EXPECT_EQ(rep["scenes"][0]["results"][0]["status"], "pass");
 }
