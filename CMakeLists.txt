@@ -45,19 +45,21 @@ if(SHADEVAL_FUZZ)
 endif()
 
 # std::fma is a libm call on baseline x86-64 and one instruction with FMA (the watertight
-# triangle test calls it six times). The results are the same either way (fma rounds once
-# by definition, and -ffp-contract=off keeps the compiler from fusing anything else), so use
-# the instructions when the build machine runs them (a binary built here runs here).
-option(SHADEVAL_HOST_FMA "Use the build machine's FMA instructions when it has them" ON)
-if(SHADEVAL_HOST_FMA AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+# triangle test calls it six times), and the renderer's loops over ray lanes (render.cpp)
+# run 4 doubles per instruction with AVX2 instead of 2 with baseline SSE2. The results are
+# the same either way (IEEE operations round the same in every lane and width, fma rounds
+# once by definition, and -ffp-contract=off keeps the compiler from fusing anything else),
+# so use the instructions when the build machine runs them (a binary built here runs here).
+option(SHADEVAL_HOST_SIMD "Use the build machine's AVX2 and FMA instructions when it has them" ON)
+if(SHADEVAL_HOST_SIMD AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   include(CheckCXXSourceRuns)
-  set(CMAKE_REQUIRED_FLAGS -mfma)
+  set(CMAKE_REQUIRED_FLAGS "-mavx2 -mfma")
   check_cxx_source_runs([=[
-    int main() { return __builtin_cpu_supports("fma") ? 0 : 1; }
-  ]=] SHADEVAL_HOST_HAS_FMA)
+    int main() { return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? 0 : 1; }
+  ]=] SHADEVAL_HOST_HAS_AVX2_FMA)
   unset(CMAKE_REQUIRED_FLAGS)
-  if(SHADEVAL_HOST_HAS_FMA)
-    add_compile_options(-mfma)
+  if(SHADEVAL_HOST_HAS_AVX2_FMA)
+    add_compile_options(-mavx2 -mfma)
   endif()
 endif()
 

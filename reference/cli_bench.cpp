@@ -206,13 +206,20 @@ std::vector<std::string> culling_applies(const Scene& scene, const Skips&) {
     return {};
 }
 
+std::vector<std::string> lanes_apply(const Scene&, const Skips&) {
+    return {
+        "primary rays, their hits and (inside one object) their shading 16 at a time, in "
+        "SIMD lanes"};
+}
+
 const std::vector<SkipSwitch>& skip_switches() {
     static const std::vector<SkipSwitch> switches = {
         {"shadow rays skipped", &Skips::shadow_rays, plan_changes},
         {"constant half vector", &Skips::constant_half, plan_changes},
         {"material terms skipped", &Skips::material_terms, plan_changes},
         {"no BVH", &Skips::bvh, plan_changes},
-        {"primary-ray culling", &Skips::primary_culling, culling_applies}};
+        {"primary-ray culling", &Skips::primary_culling, culling_applies},
+        {"rays in lanes", &Skips::ray_batches, lanes_apply}};
     return switches;
 }
 

@@ -36,7 +36,8 @@ struct Skips {
     bool material_terms = true;   // no specular term where ks = 0, no Fresnel where none
     bool bvh = true;              // no BVH without meshes
     bool primary_culling = true;  // primary rays test only what their span can hit (render.cpp)
-    static Skips none() { return {false, false, false, false, false}; }
+    bool ray_batches = true;      // primary rays traced 16 at a time, in SIMD lanes (render.cpp)
+    static Skips none() { return {false, false, false, false, false, false}; }
 };
 
 RenderPlan make_plan(const Scene& scene, const Skips& skips);

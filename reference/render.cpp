@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -34,6 +35,35 @@ CameraRay CameraRays::eye_relative(double x, double y) const {
     if (perspective_)
         return {dvec3(0.0), glm::normalize(xs * tan_half_ * r_ + ys * tan_half_ * u_ + f_)};
     return {half_height_ * (xs * r_ + ys * u_), f_};
+}
+
+// The same operations as eye_relative, in the same order (glm's normalize is v * (1 / sqrt(
+// v.v)) with the dot product summed x, y, z), written per component so that they vectorise.
+void CameraRays::eye_relative(const double* x, const double* y, Lanes& out) const {
+    if (perspective_) {
+        for (int l = 0; l < kMaxLanes; ++l) {
+            const double a = (2.0 * x[l] / width_ - 1.0) * aspect_ * tan_half_;
+            const double b = (1.0 - 2.0 * y[l] / height_) * tan_half_;
+            const double vx = a * r_.x + b * u_.x + f_.x, vy = a * r_.y + b * u_.y + f_.y,
+                         vz = a * r_.z + b * u_.z + f_.z;
+            const double inv = 1.0 / std::sqrt(vx * vx + vy * vy + vz * vz);
+            out.ox[l] = out.oy[l] = out.oz[l] = 0.0;
+            out.dx[l] = vx * inv;
+            out.dy[l] = vy * inv;
+            out.dz[l] = vz * inv;
+        }
+        return;
+    }
+    for (int l = 0; l < kMaxLanes; ++l) {
+        const double xs = (2.0 * x[l] / width_ - 1.0) * aspect_;
+        const double ys = 1.0 - 2.0 * y[l] / height_;
+        out.ox[l] = half_height_ * (xs * r_.x + ys * u_.x);
+        out.oy[l] = half_height_ * (xs * r_.y + ys * u_.y);
+        out.oz[l] = half_height_ * (xs * r_.z + ys * u_.z);
+        out.dx[l] = f_.x;
+        out.dy[l] = f_.y;
+        out.dz[l] = f_.z;
+    }
 }
 
 CameraRay CameraRays::world(double x, double y) const {
@@ -78,6 +108,37 @@ struct Occluder {
 struct Candidates {
     std::vector<uint32_t> spheres, boxes;
     bool bvh = true;
+};
+
+// Primary rays and their nearest hits, kLanes at a time (structure of arrays, so that loops
+// over lanes compile to SIMD instructions). Lane integers have T's width, which keeps the
+// loops that mix them with T uniform in vector length.
+constexpr int kLanes = CameraRays::kMaxLanes;
+
+template <typename T>
+struct RayLanes {
+    alignas(64) T ox[kLanes], oy[kLanes], oz[kLanes], dx[kLanes], dy[kLanes], dz[kLanes];
+    Ray<T> ray(int l) const { return {{ox[l], oy[l], oz[l]}, {dx[l], dy[l], dz[l]}}; }
+};
+
+template <typename T>
+struct HitLanes {
+    using I = std::conditional_t<sizeof(T) == sizeof(double), int64_t, int32_t>;
+    alignas(64) T t[kLanes], b1[kLanes], b2[kLanes];
+    alignas(64) I object[kLanes], kind[kLanes], prim[kLanes], axis[kLanes];
+    Hit<T> hit(int l) const {
+        Hit<T> h;
+        h.t = t[l];
+        h.object = uint32_t(object[l]);
+        h.kind = HitKind(kind[l]);
+        h.prim = uint32_t(prim[l]);
+        if (h.kind == HitKind::Triangle) {  // written only by triangle hits
+            h.b1 = b1[l];
+            h.b2 = b2[l];
+        }
+        if (h.kind == HitKind::Box) h.axis = int(axis[l]);
+        return h;
+    }
 };
 
 // The scene, eye-relative, in precision T: built once, then read by every thread.
@@ -273,6 +334,124 @@ struct Prepared {
                 h = {t, b.object, HitKind::Box, i, 0, 0, entering ? an : af};
         }
         return h;
+    }
+
+    // closest() for kLanes rays at once. Every lane computes exactly what closest() computes
+    // for its ray (the same operations in the same order; -ffp-contract=off), with the
+    // branches turned into selects so that the loops over lanes vectorise. The order in which
+    // the primitives are tried does not matter: the winner is the least (t, object) pair.
+    void closest_lanes(const RayLanes<T>& rays, const Candidates& cand, HitLanes<T>& out) const {
+        using I = typename HitLanes<T>::I;
+        constexpr T inf = std::numeric_limits<T>::infinity();
+        for (int l = 0; l < kLanes; ++l) {
+            out.t[l] = inf;
+            out.object[l] = I(kNoObject);
+            out.kind[l] = I(HitKind::None);
+            out.prim[l] = out.axis[l] = 0;
+        }
+        // Nearest t > 0; on equal t the object listed first wins (better(), branch-free).
+        auto better_lane = [&](T t, I object, int l) {
+            return (t > T(0)) & (t < inf) &
+                   ((t < out.t[l]) | ((t == out.t[l]) & (object < out.object[l])));
+        };
+        if (cand.bvh)  // triangles one ray at a time, through the BVH
+            for (int l = 0; l < kLanes; ++l) {
+                T t_max = inf, b1, b2;
+                uint32_t index;
+                if (bvh.closest(rays.ray(l), t_max, index, b1, b2)) {
+                    out.t[l] = t_max;
+                    out.object[l] = I(bvh.triangles()[index].object);
+                    out.kind[l] = I(HitKind::Triangle);
+                    out.prim[l] = I(index);
+                    out.b1[l] = b1;
+                    out.b2[l] = b2;
+                }
+            }
+        for (const uint32_t i : cand.spheres) {
+            const auto& s = spheres[i];
+            const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
+            const I object = I(s.object);
+            for (int l = 0; l < kLanes; ++l) {  // sphere_roots, then t0 > 0 ? t0 : t1
+                const T ox = rays.ox[l] - cx, oy = rays.oy[l] - cy, oz = rays.oz[l] - cz;
+                const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
+                const T b = ox * dx + oy * dy + oz * dz;
+                const T c = (ox * ox + oy * oy + oz * oz) - r2;
+                const T fx = ox - b * dx, fy = oy - b * dy, fz = oz - b * dz;
+                const T disc = r2 - (fx * fx + fy * fy + fz * fz);
+                const T q = -b - std::copysign(std::sqrt(disc), b);
+                const T t1 = c / q;
+                const T lo = q > t1 ? t1 : q, hi = q > t1 ? q : t1;
+                const T t = lo > T(0) ? lo : hi;
+                const bool hit = !((c > T(0)) & (b > T(0))) & !(disc < T(0)) & (q != T(0)) &
+                                 better_lane(t, object, l);
+                out.t[l] = hit ? t : out.t[l];
+                out.object[l] = hit ? object : out.object[l];
+                out.kind[l] = hit ? I(HitKind::Sphere) : out.kind[l];
+                out.prim[l] = hit ? I(i) : out.prim[l];
+            }
+        }
+        for (uint32_t i = 0; i < planes.size(); ++i) {
+            const auto& p = planes[i];
+            const T nx = p.normal.x, ny = p.normal.y, nz = p.normal.z;
+            const I object = I(p.object);
+            for (int l = 0; l < kLanes; ++l) {
+                const T denom = rays.dx[l] * nx + rays.dy[l] * ny + rays.dz[l] * nz;
+                const T t = ((p.point.x - rays.ox[l]) * nx + (p.point.y - rays.oy[l]) * ny +
+                             (p.point.z - rays.oz[l]) * nz) /
+                            denom;
+                const bool hit = (denom != T(0)) & better_lane(t, object, l);
+                out.t[l] = hit ? t : out.t[l];
+                out.object[l] = hit ? object : out.object[l];
+                out.kind[l] = hit ? I(HitKind::Plane) : out.kind[l];
+                out.prim[l] = hit ? I(i) : out.prim[l];
+            }
+        }
+        for (const uint32_t i : cand.boxes) {
+            const auto& bx = boxes[i];
+            // box_bound_missed per lane; a box that every lane misses costs no division.
+            bool missed[kLanes];
+            bool all_missed = true;
+            const T r2 = bx.radius * bx.radius;
+            for (int l = 0; l < kLanes; ++l) {
+                const T ox = rays.ox[l] - bx.centre.x, oy = rays.oy[l] - bx.centre.y,
+                        oz = rays.oz[l] - bx.centre.z;
+                const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
+                const T along = ox * dx + oy * dy + oz * dz;
+                const T fx = ox - along * dx, fy = oy - along * dy, fz = oz - along * dz;
+                missed[l] = ((along > T(0)) & ((ox * ox + oy * oy + oz * oz) > r2)) |
+                            ((fx * fx + fy * fy + fz * fz) > r2);
+                all_missed &= missed[l];
+            }
+            if (all_missed) continue;
+            const I object = I(bx.object);
+            for (int l = 0; l < kLanes; ++l) {  // box_span, then entering ? near : far
+                const T o[3] = {rays.ox[l], rays.oy[l], rays.oz[l]};
+                const T d[3] = {rays.dx[l], rays.dy[l], rays.dz[l]};
+                T tn = -inf, tf = inf;
+                I an = 0, af = 0;
+                bool outside = false;
+                for (int a = 0; a < 3; ++a) {
+                    const bool zero = d[a] == T(0);
+                    const T lo = bx.lo[a], hi = bx.hi[a];
+                    outside |= zero & ((o[a] < lo) | (o[a] > hi));
+                    const T ta = (lo - o[a]) / d[a], tb = (hi - o[a]) / d[a];
+                    const T near = ta > tb ? tb : ta, far = ta > tb ? ta : tb;
+                    const bool up_near = !zero & (near > tn), up_far = !zero & (far < tf);
+                    tn = up_near ? near : tn;
+                    an = up_near ? I(a) : an;
+                    tf = up_far ? far : tf;
+                    af = up_far ? I(a) : af;
+                }
+                const bool entering = tn > T(0);
+                const T t = entering ? tn : tf;
+                const bool hit = !missed[l] & !outside & (tn <= tf) & better_lane(t, object, l);
+                out.t[l] = hit ? t : out.t[l];
+                out.object[l] = hit ? object : out.object[l];
+                out.kind[l] = hit ? I(HitKind::Box) : out.kind[l];
+                out.prim[l] = hit ? I(i) : out.prim[l];
+                out.axis[l] = hit ? (entering ? an : af) : out.axis[l];
+            }
+        }
     }
 
     // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P. `last` is
@@ -545,13 +724,212 @@ class Tracer {
     // `last`: one Occluder per light, this thread's shadow cache.
     dvec3 sample(double x, double y, const Candidates& cand, SampleAux& aux, uint32_t* bits,
                  Occluder* last, uint64_t& shadow_rays) const {
+        const CameraRay w = camera_.eye_relative(x, y);
+        const Ray<T> ray{V(w.origin), V(w.dir)};
+        return shade(ray, prep_.closest(ray, cand), aux, bits, last, shadow_rays);
+    }
+
+    // sample() for up to kLanes positions at once: the primary rays and their hits in lanes,
+    // then each lane shaded in order (so the shadow cache sees the same sequence). Lane l's
+    // results are exactly sample(x[l], y[l]): out[l], aux[l] and bits + l * shadow_channels.
+    void sample_lanes(int n, const double* x, const double* y, const Candidates& cand,
+                      SampleAux* aux, uint32_t* bits, Occluder* last, uint64_t& shadow_rays,
+                      dvec3* out) const {
+        double px[kLanes], py[kLanes];
+        for (int l = 0; l < kLanes; ++l) {  // unused lanes repeat lane 0
+            px[l] = x[l < n ? l : 0];
+            py[l] = y[l < n ? l : 0];
+        }
+        CameraRays::Lanes w;
+        camera_.eye_relative(px, py, w);
+        RayLanes<T> rays;
+        for (int l = 0; l < kLanes; ++l) {
+            rays.ox[l] = T(w.ox[l]);
+            rays.oy[l] = T(w.oy[l]);
+            rays.oz[l] = T(w.oz[l]);
+            rays.dx[l] = T(w.dx[l]);
+            rays.dy[l] = T(w.dy[l]);
+            rays.dz[l] = T(w.dz[l]);
+        }
+        HitLanes<T> hits;
+        prep_.closest_lanes(rays, cand, hits);
+        const int nc = prep_.shadow_channels;
+        bool one_object = hits.object[0] != typename HitLanes<T>::I(kNoObject);
+        for (int l = 1; l < n; ++l) one_object = one_object && hits.object[l] == hits.object[0];
+        if (one_object) {  // the common case inside an object: shaded in lanes as well
+            shade_lanes(n, rays, hits, aux, bits, last, shadow_rays, out);
+            return;
+        }
+        for (int l = 0; l < n; ++l)
+            out[l] = shade(rays.ray(l), hits.hit(l), aux[l], bits + size_t(l) * size_t(nc), last,
+                           shadow_rays);
+    }
+
+  private:
+    // shade() for lanes 0..n-1 that all hit one object (so one material): every lane computes
+    // exactly what shade() computes, in the same order, with its branches turned into selects
+    // where they vary by lane. Shadow rays and pow() stay one lane at a time.
+    void shade_lanes(int n, const RayLanes<T>& rays, const HitLanes<T>& hits, SampleAux* aux,
+                     uint32_t* bits, Occluder* last, uint64_t& shadow_rays, dvec3* out) const {
+        constexpr T inf = std::numeric_limits<T>::infinity();
+        const int nc = prep_.shadow_channels;
+        std::fill(bits, bits + size_t(n) * size_t(nc), 0u);
+        const uint32_t object = uint32_t(hits.object[0]);
+        const HitKind kind = HitKind(hits.kind[0]);
+        const bool flat = kind == HitKind::Triangle && !prep_.meshes[object].smooth;
+        for (int l = 0; l < n; ++l) {
+            aux[l].id = object;
+            aux[l].face = flat ? prep_.bvh.triangles()[uint32_t(hits.prim[l])].local : kNoObject;
+        }
+
+        // P and N (hit_point, surface_normal, then N turned toward the viewer).
+        alignas(64) T px[kLanes], py[kLanes], pz[kLanes], nx[kLanes], ny[kLanes], nz[kLanes];
+        if (kind == HitKind::Triangle) {  // gathers from the mesh: one lane at a time
+            for (int l = 0; l < kLanes; ++l) {
+                const Hit<T> h = hits.hit(l < n ? l : 0);
+                const V p = prep_.hit_point(rays.ray(l), h), nrm = prep_.surface_normal(h, p);
+                px[l] = p.x, py[l] = p.y, pz[l] = p.z;
+                nx[l] = nrm.x, ny[l] = nrm.y, nz[l] = nrm.z;
+            }
+        } else {
+            for (int l = 0; l < kLanes; ++l) {
+                const T t = hits.t[l];
+                px[l] = rays.ox[l] + t * rays.dx[l];
+                py[l] = rays.oy[l] + t * rays.dy[l];
+                pz[l] = rays.oz[l] + t * rays.dz[l];
+            }
+            const uint32_t prim = uint32_t(hits.prim[0]);
+            if (kind == HitKind::Sphere) {
+                const V c = prep_.spheres[prim].center;
+                for (int l = 0; l < kLanes; ++l) {
+                    const T sx = px[l] - c.x, sy = py[l] - c.y, sz = pz[l] - c.z;
+                    const T inv = T(1) / std::sqrt(sx * sx + sy * sy + sz * sz);
+                    nx[l] = sx * inv, ny[l] = sy * inv, nz[l] = sz * inv;
+                }
+            } else if (kind == HitKind::Plane) {
+                const V pn = prep_.planes[prim].normal;
+                for (int l = 0; l < kLanes; ++l) nx[l] = pn.x, ny[l] = pn.y, nz[l] = pn.z;
+            } else {  // a box face: P snapped onto it, N its axis
+                const auto& b = prep_.boxes[prim];
+                T* pc[3] = {px, py, pz};
+                T* nc3[3] = {nx, ny, nz};
+                for (int a = 0; a < 3; ++a)
+                    for (int l = 0; l < kLanes; ++l) {
+                        const bool on = hits.axis[l] == a;
+                        const T v = pc[a][l];
+                        const T snapped =
+                            std::abs(v - b.lo[a]) <= std::abs(v - b.hi[a]) ? b.lo[a] : b.hi[a];
+                        pc[a][l] = on ? snapped : v;
+                        nc3[a][l] = on ? T(1) : T(0);
+                    }
+            }
+        }
+        alignas(64) T vx[kLanes], vy[kLanes], vz[kLanes];
+        for (int l = 0; l < kLanes; ++l) {
+            const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
+            const bool away = nx[l] * dx + ny[l] * dy + nz[l] * dz > T(0);
+            nx[l] = away ? -nx[l] : nx[l];
+            ny[l] = away ? -ny[l] : ny[l];
+            nz[l] = away ? -nz[l] : nz[l];
+            vx[l] = prep_.orthographic ? prep_.view_dir.x : -dx;
+            vy[l] = prep_.orthographic ? prep_.view_dir.y : -dy;
+            vz[l] = prep_.orthographic ? prep_.view_dir.z : -dz;
+        }
+
+        const auto& mat = prep_.materials[size_t(prep_.object_material[object])];
+        alignas(64) T cr[kLanes], cg[kLanes], cb[kLanes];
+        for (int l = 0; l < kLanes; ++l)
+            cr[l] = mat.ambient_term.x, cg[l] = mat.ambient_term.y, cb[l] = mat.ambient_term.z;
+        for (size_t i = 0; i < prep_.lights.size(); ++i) {
+            const auto& light = prep_.lights[i];
+            alignas(64) T lx[kLanes], ly[kLanes], lz[kLanes], dist[kLanes], ndl[kLanes];
+            bool lit[kLanes], attached[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+                bool valid = true;
+                if (light.directional) {
+                    lx[l] = light.to_light.x, ly[l] = light.to_light.y, lz[l] = light.to_light.z;
+                    dist[l] = inf;
+                } else {
+                    const T tx = light.position.x - px[l], ty = light.position.y - py[l],
+                            tz = light.position.z - pz[l];
+                    const T d = std::sqrt(tx * tx + ty * ty + tz * tz);
+                    valid = d > T(0);  // else the light sits on the surface: no direction
+                    lx[l] = tx / d, ly[l] = ty / d, lz[l] = tz / d;
+                    dist[l] = d;
+                }
+                ndl[l] = nx[l] * lx[l] + ny[l] * ly[l] + nz[l] * lz[l];
+                attached[l] = valid & (ndl[l] <= T(0));  // no light reaches
+                lit[l] = valid & !(ndl[l] <= T(0));
+            }
+            const uint32_t bit = 1u << (i % 32);
+            for (int l = 0; l < n; ++l) {
+                uint32_t& word = bits[size_t(l) * size_t(nc) + i / 32];
+                if (attached[l] && light.shadows) word |= bit;
+                if (!lit[l] || !light.trace) continue;
+                ++shadow_rays;
+                const Ray<T> shadow{{px[l], py[l], pz[l]}, {lx[l], ly[l], lz[l]}};
+                if (prep_.occluded(shadow, dist[l], hits.hit(l), last[i])) {
+                    word |= bit;
+                    lit[l] = false;
+                }
+            }
+            // term = kd (N.L) C + ks W S, as shade() sums it.
+            alignas(64) T spec[kLanes];
+            if (mat.do_specular) {
+                alignas(64) T cosine[kLanes];
+                for (int l = 0; l < kLanes; ++l) {
+                    const V nv(nx[l], ny[l], nz[l]), lv(lx[l], ly[l], lz[l]);
+                    const V vv(vx[l], vy[l], vz[l]);
+                    if (mat.specular == SpecularModel::Phong) {
+                        cosine[l] = phong_cosine(nv, lv, vv, ndl[l]);
+                    } else {
+                        const V hv = light.constant_half ? light.half : half_vector(nv, lv, vv);
+                        cosine[l] = glm::dot(nv, hv);
+                    }
+                }
+                if (mat.int_shininess >= 0) {  // integer_power, the same squarings per lane
+                    alignas(64) T x[kLanes];
+                    for (int l = 0; l < kLanes; ++l) {
+                        x[l] = std::max(T(0), cosine[l]);
+                        spec[l] = T(1);
+                    }
+                    for (unsigned e = unsigned(mat.int_shininess); e;) {
+                        if (e & 1u)
+                            for (int l = 0; l < kLanes; ++l) spec[l] *= x[l];
+                        e >>= 1;
+                        if (e)
+                            for (int l = 0; l < kLanes; ++l) x[l] *= x[l];
+                    }
+                } else {
+                    for (int l = 0; l < kLanes; ++l)
+                        spec[l] = l < n ? specular_lobe(cosine[l], mat.shininess) : T(0);
+                }
+                for (int l = 0; l < kLanes; ++l) {
+                    const T weight = mat.do_fresnel ? fresnel(mat.fresnel, ndl[l], mat.ior) : T(1);
+                    spec[l] = mat.ks * weight * spec[l];
+                }
+            }
+            for (int l = 0; l < kLanes; ++l) {
+                V radiance = light.radiance;
+                if (light.inverse_square) radiance = radiance / (dist[l] * dist[l]);
+                V term = (mat.kd * ndl[l]) * mat.color;
+                if (mat.do_specular) term += V(spec[l]);
+                const V add = radiance * term;
+                cr[l] = lit[l] ? cr[l] + add.x : cr[l];
+                cg[l] = lit[l] ? cg[l] + add.y : cg[l];
+                cb[l] = lit[l] ? cb[l] + add.z : cb[l];
+            }
+        }
+        for (int l = 0; l < n; ++l) out[l] = dvec3(V(cr[l], cg[l], cb[l]));
+    }
+
+    // The radiance along a primary ray that met `hit` (or nothing).
+    dvec3 shade(const Ray<T>& ray, const Hit<T>& hit, SampleAux& aux, uint32_t* bits,
+                Occluder* last, uint64_t& shadow_rays) const {
         if (prep_.shadow_channels == 1)  // the common case, without a call to memset
             bits[0] = 0;
         else
             std::fill(bits, bits + prep_.shadow_channels, 0u);
-        const CameraRay w = camera_.eye_relative(x, y);
-        const Ray<T> ray{V(w.origin), V(w.dir)};
-        const Hit<T> hit = prep_.closest(ray, cand);
         aux.id = hit.object;
         aux.face = kNoObject;
         if (hit.kind == HitKind::None) return scene_.background;
@@ -612,7 +990,6 @@ class Tracer {
         return dvec3(color);
     }
 
-  private:
     const Scene& scene_;
     const Prepared<T>& prep_;
     CameraRays camera_;
@@ -652,15 +1029,20 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     };
 
     // What one worker keeps between pixels: shadow-bit scratch, the current span's
-    // candidate list, and its shadow cache (one Occluder per light).
-    constexpr int kSpan = 16;  // pixels of a row that share one candidate list
+    // candidate list, its shadow cache (one Occluder per light) and the lanes of a batch.
+    constexpr int kSpan = kLanes;  // pixels of a row that share one candidate list
     const PrimaryCull cull(scene, prep, skips.primary_culling);
+    const bool lanes = skips.ray_batches;
     struct Worker {
         std::vector<uint32_t> bits, centre_bits;
         std::vector<Occluder> last;
         Candidates cand;
         int span = -1;
         uint64_t shadow_rays = 0, primary_rays = 0, refined = 0;
+        std::vector<double> sx, sy;       // sample positions of one pixel's grid, centre first
+        std::vector<uint32_t> lane_bits;  // kLanes * shadow_channels
+        SampleAux lane_aux[kLanes];
+        dvec3 lane_rgb[kLanes];
     };
     auto candidates = [&](Worker& wk, int i, int j) -> const Candidates& {
         if (i / kSpan != wk.span) {
@@ -669,29 +1051,94 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         }
         return wk.cand;
     };
-    auto centre_sample = [&](Worker& wk, int i, int j, SampleAux& aux) {
-        return tracer.sample(i + 0.5, j + 0.5, candidates(wk, i, j), aux, wk.centre_bits.data(),
-                             wk.last.data(), wk.shadow_rays);
+    auto write_aux = [&](size_t pix, const SampleAux& aux, const uint32_t* b) {
+        out.id[pix] = aux.id;
+        out.face[pix] = aux.face;
+        std::copy(b, b + nc, out.shadow.begin() + std::ptrdiff_t(pix * size_t(nc)));
     };
 
-    // The k x k grid of one pixel: mean radiance, centre-sample aux, mixed flag.
+    // The centre samples of row j (k = 1, or adaptive pass 1), a span at a time.
+    auto centre_row = [&](Worker& wk, int j) {
+        for (int i0 = 0; i0 < w; i0 += kSpan) {
+            const int n = std::min(kSpan, w - i0);
+            const Candidates& cand = candidates(wk, i0, j);
+            const size_t row = size_t(j) * size_t(w);
+            if (!lanes) {
+                for (int i = i0; i < i0 + n; ++i) {
+                    SampleAux aux;
+                    store(row + size_t(i),
+                          tracer.sample(i + 0.5, j + 0.5, cand, aux, wk.centre_bits.data(),
+                                        wk.last.data(), wk.shadow_rays));
+                    write_aux(row + size_t(i), aux, wk.centre_bits.data());
+                }
+            } else {
+                double x[kLanes], y[kLanes];
+                for (int l = 0; l < n; ++l) {
+                    x[l] = (i0 + l) + 0.5;
+                    y[l] = j + 0.5;
+                }
+                tracer.sample_lanes(n, x, y, cand, wk.lane_aux, wk.lane_bits.data(), wk.last.data(),
+                                    wk.shadow_rays, wk.lane_rgb);
+                for (int l = 0; l < n; ++l) {
+                    store(row + size_t(i0 + l), wk.lane_rgb[l]);
+                    write_aux(row + size_t(i0 + l), wk.lane_aux[l],
+                              wk.lane_bits.data() + size_t(l) * size_t(nc));
+                }
+            }
+            wk.primary_rays += uint64_t(n);
+        }
+    };
+
+    // The k x k grid of one pixel: mean radiance, centre-sample aux, mixed flag. The centre
+    // sample first, so every other sample compares against it; the sum in that order.
     auto grid = [&](Worker& wk, int i, int j) {
         const Candidates& cand = candidates(wk, i, j);
         dvec3 acc(0.0);
         SampleAux centre_aux;
-        SampleAux aux;
         bool mixed = false;
-        // The centre sample first, so every other sample compares against it.
-        acc += tracer.sample(i + (centre + 0.5) / k, j + (centre + 0.5) / k, cand, centre_aux,
-                             wk.centre_bits.data(), wk.last.data(), wk.shadow_rays);
-        for (int t = 0; t < k; ++t)
-            for (int s = 0; s < k; ++s) {
-                if (s == centre && t == centre) continue;
-                acc += tracer.sample(i + (s + 0.5) / k, j + (t + 0.5) / k, cand, aux,
-                                     wk.bits.data(), wk.last.data(), wk.shadow_rays);
-                mixed = mixed || aux.id != centre_aux.id || aux.face != centre_aux.face ||
-                        !std::equal(wk.bits.begin(), wk.bits.end(), wk.centre_bits.begin());
+        auto add = [&](const dvec3& c, const SampleAux& aux, const uint32_t* b) {
+            acc += c;
+            mixed = mixed || aux.id != centre_aux.id || aux.face != centre_aux.face ||
+                    !std::equal(b, b + nc, wk.centre_bits.begin());
+        };
+        if (!lanes) {
+            SampleAux aux;
+            acc += tracer.sample(i + (centre + 0.5) / k, j + (centre + 0.5) / k, cand, centre_aux,
+                                 wk.centre_bits.data(), wk.last.data(), wk.shadow_rays);
+            for (int t = 0; t < k; ++t)
+                for (int s = 0; s < k; ++s) {
+                    if (s == centre && t == centre) continue;
+                    add(tracer.sample(i + (s + 0.5) / k, j + (t + 0.5) / k, cand, aux,
+                                      wk.bits.data(), wk.last.data(), wk.shadow_rays),
+                        aux, wk.bits.data());
+                }
+        } else {
+            int m = 0;
+            wk.sx[m] = i + (centre + 0.5) / k;
+            wk.sy[m++] = j + (centre + 0.5) / k;
+            for (int t = 0; t < k; ++t)
+                for (int s = 0; s < k; ++s) {
+                    if (s == centre && t == centre) continue;
+                    wk.sx[m] = i + (s + 0.5) / k;
+                    wk.sy[m++] = j + (t + 0.5) / k;
+                }
+            for (int c0 = 0; c0 < m; c0 += kLanes) {
+                const int n = std::min(kLanes, m - c0);
+                tracer.sample_lanes(n, &wk.sx[size_t(c0)], &wk.sy[size_t(c0)], cand, wk.lane_aux,
+                                    wk.lane_bits.data(), wk.last.data(), wk.shadow_rays,
+                                    wk.lane_rgb);
+                for (int l = 0; l < n; ++l) {
+                    const uint32_t* b = wk.lane_bits.data() + size_t(l) * size_t(nc);
+                    if (c0 + l == 0) {
+                        acc += wk.lane_rgb[0];
+                        centre_aux = wk.lane_aux[0];
+                        std::copy(b, b + nc, wk.centre_bits.begin());
+                    } else {
+                        add(wk.lane_rgb[l], wk.lane_aux[l], b);
+                    }
+                }
             }
+        }
         return std::make_tuple(acc / double(k * k), centre_aux, mixed);
     };
 
@@ -702,6 +1149,9 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             wk.bits.resize(size_t(nc));
             wk.centre_bits.resize(size_t(nc));
             wk.last.resize(prep.lights.size());
+            wk.sx.resize(size_t(k) * size_t(k));
+            wk.sy.resize(size_t(k) * size_t(k));
+            wk.lane_bits.resize(size_t(kLanes) * size_t(nc));
             for (int j = r.begin(); j < r.end(); ++j) {
                 wk.span = -1;
                 body(wk, j);
@@ -714,44 +1164,28 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         });
     };
 
-    auto write_aux = [&](size_t pix, const SampleAux& aux, const std::vector<uint32_t>& b) {
-        out.id[pix] = aux.id;
-        out.face[pix] = aux.face;
-        std::copy(b.begin(), b.end(), out.shadow.begin() + std::ptrdiff_t(pix * size_t(nc)));
-    };
-
     tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
     const auto loop_start = std::chrono::steady_clock::now();
     arena.execute([&] {
         if (!adaptive) {
+            if (k == 1) {
+                run_rows(centre_row);
+                return;
+            }
             run_rows([&](Worker& wk, int j) {
                 for (int i = 0; i < w; ++i) {
                     const size_t pix = size_t(j) * size_t(w) + size_t(i);
-                    if (k == 1) {
-                        SampleAux aux;
-                        store(pix, centre_sample(wk, i, j, aux));
-                        write_aux(pix, aux, wk.centre_bits);
-                    } else {
-                        auto [c, aux, mixed] = grid(wk, i, j);
-                        store(pix, c);
-                        write_aux(pix, aux, wk.centre_bits);
-                        out.mixed[pix] = mixed ? 1u : 0u;
-                    }
+                    auto [c, aux, mixed] = grid(wk, i, j);
+                    store(pix, c);
+                    write_aux(pix, aux, wk.centre_bits.data());
+                    out.mixed[pix] = mixed ? 1u : 0u;
                     wk.primary_rays += uint64_t(k) * uint64_t(k);
                 }
             });
             return;
         }
         // Adaptive, pass 1: the pixel centre only.
-        run_rows([&](Worker& wk, int j) {
-            for (int i = 0; i < w; ++i) {
-                const size_t pix = size_t(j) * size_t(w) + size_t(i);
-                SampleAux aux;
-                store(pix, centre_sample(wk, i, j, aux));
-                write_aux(pix, aux, wk.centre_bits);
-                ++wk.primary_rays;
-            }
-        });
+        run_rows(centre_row);
         // Which pixels need the grid: any aux difference or a value spread in the 3x3.
         refine.assign(npix, 0);
         const std::vector<float> centre_rgb = out.rgb;
@@ -784,7 +1218,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                 if (!refine[pix]) continue;
                 auto [c, aux, mixed] = grid(wk, i, j);
                 store(pix, c);
-                write_aux(pix, aux, wk.centre_bits);
+                write_aux(pix, aux, wk.centre_bits.data());
                 out.mixed[pix] = mixed ? 1u : 0u;
                 wk.primary_rays += uint64_t(k) * uint64_t(k);
                 ++wk.refined;

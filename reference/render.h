@@ -63,6 +63,14 @@ class CameraRays {
     // Origin relative to the eye (exactly 0 for perspective), as the renderer works.
     CameraRay eye_relative(double x, double y) const;
     CameraRay world(double x, double y) const;
+    // kMaxLanes rays at once, one per lane (structure of arrays, so that the compiler can
+    // compute several in one SIMD instruction): lane l is exactly eye_relative(x[l], y[l]).
+    static constexpr int kMaxLanes = 16;
+    struct Lanes {
+        alignas(64) double ox[kMaxLanes], oy[kMaxLanes], oz[kMaxLanes];
+        alignas(64) double dx[kMaxLanes], dy[kMaxLanes], dz[kMaxLanes];
+    };
+    void eye_relative(const double* x, const double* y, Lanes& out) const;
 
   private:
     dvec3 eye_, f_, r_, u_;

@@ -366,8 +366,9 @@ TEST(RenderPlanSkips, EachSkipAloneIsBitIdentical) {
     ASSERT_FALSE(on.build_bvh);
     for (const Scene& s :
          {lone, scene_from(mixed_scene(0.0)), scene_from(mixed_scene(1e5, "orthographic"))})
-        for (bool Skips::*member : {&Skips::shadow_rays, &Skips::constant_half,
-                                    &Skips::material_terms, &Skips::bvh, &Skips::primary_culling})
+        for (bool Skips::*member :
+             {&Skips::shadow_rays, &Skips::constant_half, &Skips::material_terms, &Skips::bvh,
+              &Skips::primary_culling, &Skips::ray_batches})
             for (Precision p : {Precision::Double, Precision::Float}) {
                 RenderOptions all, one;
                 all.precision = one.precision = p;
@@ -438,6 +439,87 @@ TEST(RenderPlanSkips, PrimaryCullingIsExactOnRandomScenes) {
                                              type, lens, objects),
                                  offset));
         expect_skips_bit_identical(s, fmt::format("trial {} ({}, offset {})", trial, type, offset));
+    }
+}
+
+// Rays in lanes (16 at a time, shaded in lanes where they all hit one object) must give
+// exactly what one ray at a time gives, on every path: each shape (with meshes flat and
+// smooth, lanes inside one mesh and across shapes), both cameras, directional and point
+// lights (inverse-square, without shadows, a light on the surface), Phong and Blinn, integer
+// and fractional exponents (pow), both Fresnel models, ks = 0, more than 32 lights (two
+// shadow words), image widths that are not multiples of 16, 1 spp, grids and adaptive.
+TEST(RenderLanes, BitIdenticalToOneRayAtATime) {
+    uint64_t state = 977;
+    auto uniform = [&](double lo, double hi) {
+        state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+        return lo + (hi - lo) * double(state >> 11) * 0x1.0p-53;
+    };
+    for (int trial = 0; trial < 10; ++trial) {
+        const double offset = trial % 3 == 0 ? 0.0 : (trial % 3 == 1 ? 1e3 : 1e5);
+        const bool ortho = trial % 2 == 1;
+        const int spp = trial % 4 == 0 ? 1 : (trial % 4 == 1 ? 4 : (trial % 4 == 2 ? 9 : 16));
+        std::string objects =
+            R"({"type": "plane", "point": [@, @-1.5, @], "normal": [0.05, 1, 0.02], "material": "m0"},
+               {"type": "sphere", "center": [@-1.2, @, @-0.5], "radius": 1.1, "material": "m1"},
+               {"type": "box", "min": [@+0.4, @-1.5, @-1], "max": [@+1.9, @+0.2, @+0.4], "material": "m2"},
+               {"type": "mesh", "smooth": true, "material": "m3",
+                "vertices": [[0, 0, 0], [1.2, 0, 0], [0, 1.2, 0], [0, 0, 1.2]],
+                "triangles": [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+                "transform": {"translate": [@-0.3, @-1.4, @+1.2], "rotate": [0, 35, 0]}},
+               {"type": "mesh", "material": "m4",
+                "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                "triangles": [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+                "transform": {"translate": [@+1.6, @+0.4, @+0.8], "rotate": [20, 10, 0]}})";
+        for (int i = 0; i < 6; ++i)
+            objects += fmt::format(
+                R"(, {{"type": "sphere", "center": [@{:+}, @{:+}, @{:+}], "radius": {}, "material": "m{}"}})",
+                uniform(-2.5, 2.5), uniform(-1, 1.5), uniform(-2, 1), uniform(0.05, 0.3), i % 5);
+        std::string materials;
+        const char* models[] = {"phong", "blinn"};
+        const char* fresnels[] = {"none", "schlick", "exact"};
+        for (int m = 0; m < 5; ++m) {
+            const double shininess = m == 2 ? 37.5 : (m == 3 ? 0.0 : double(1 + 30 * m));
+            materials += fmt::format(
+                R"({}"m{}": {{"color": [{}, {}, {}], "ka": 0.2, "kd": 0.6, "ks": {}, "shininess": {},
+                     "specular": "{}", "fresnel": "{}", "ior": 1.6}})",
+                m ? ", " : "", m, uniform(0, 1), uniform(0, 1), uniform(0, 1), m == 4 ? 0.0 : 0.7,
+                shininess, models[(m + trial) % 2], fresnels[(m + trial) % 3]);
+        }
+        std::string lights =
+            R"({"type": "directional", "direction": [-1, -2, -0.7], "color": [1, 0.9, 0.8]},
+               {"type": "point", "position": [@+3, @+4, @+3], "falloff": "inverse_square", "intensity": 30},
+               {"type": "point", "position": [@-3, @+2, @+2], "shadows": false, "intensity": 0.4},
+               {"type": "point", "position": [@-1.2, @+1.1, @-0.5], "intensity": 0.2})";  // on the
+                                                                                          // sphere
+        const int extra = trial == 4 ? 33 : 0;  // 37 lights: a second shadow word
+        for (int i = 0; i < extra; ++i)
+            lights += fmt::format(
+                R"(, {{"type": "point", "position": [@{:+}, @{:+}, @{:+}], "intensity": 0.02}})",
+                uniform(-4, 4), uniform(1, 5), uniform(-2, 4));
+        const std::string camera =
+            ortho
+                ? R"("type": "orthographic", "position": [@+0.4, @+1.8, @+7], "look_at": [@, @, @], "height": 6)"
+                : R"("type": "perspective", "position": [@+0.4, @+1.8, @+7], "look_at": [@, @, @], "fov_y": 50)";
+        const Scene s = scene_from(
+            at_offset(fmt::format(R"({{"format": "shadeval-scene/1", "name": "lanes",
+              "image": {{"width": {}, "height": 29, "samples_per_pixel": {}}},
+              "camera": {{{}}}, "ambient": [0.1, 0.1, 0.1],
+              "lights": [{}], "materials": {{{}}}, "objects": [{}]}})",
+                                  37 + 5 * trial, spp, camera, lights, materials, objects),
+                      offset));
+        for (Precision p : {Precision::Double, Precision::Float})
+            for (bool adaptive : {false, true}) {
+                RenderOptions lanes, one;
+                lanes.precision = one.precision = p;
+                lanes.adaptive = one.adaptive = adaptive;
+                one.skip.ray_batches = false;
+                const RenderResult a = render(s, lanes), b = render(s, one);
+                EXPECT_TRUE(same_output(a, b))
+                    << "trial " << trial << (p == Precision::Float ? " float" : " double")
+                    << (adaptive ? " adaptive" : "");
+                EXPECT_EQ(a.stats.shadow_rays, b.stats.shadow_rays) << "trial " << trial;
+                EXPECT_EQ(a.stats.primary_rays, b.stats.primary_rays) << "trial " << trial;
+            }
     }
 }
 
