@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <optional>
 
 namespace shadeval {
 
@@ -152,8 +153,8 @@ struct Builder {
 // Slab test against a node, conservative for rounding (pbrt's 1 + 2*gamma(3) on t_far),
 // so that a triangle is never lost to its box. NaNs (0 * inf) are ignored by the compares.
 template <typename T>
-bool hit_box(const vec3t<T>& lo, const vec3t<T>& hi, const vec3t<T>& origin,
-             const vec3t<T>& inv_dir, T t_max) {
+SHADEVAL_INLINE bool hit_box(const vec3t<T>& lo, const vec3t<T>& hi, const vec3t<T>& origin,
+                             const vec3t<T>& inv_dir, T t_max) {
     constexpr T eps = std::numeric_limits<T>::epsilon() * T(0.5);
     constexpr T widen = T(1) + T(2) * (T(3) * eps / (T(1) - T(3) * eps));
     T t0 = T(0), t1 = t_max;
@@ -193,18 +194,34 @@ Bvh<T>::Bvh(const std::vector<BvhTriangle<double>>& source) {
     for (const auto& it : items) triangles_.push_back(converted[it.source]);
 }
 
+// A triangle hit at t beats the best so far (t_max, triangle `index` if found): nearer, or
+// at the same t a lower object, then (within a mesh) a lower triangle index. The winner is
+// then the least (t, object, local) whatever the order the triangles are tried in.
+template <typename T>
+SHADEVAL_INLINE bool wins(T t, const BvhTriangle<T>& tri, bool found, T t_max, uint32_t index,
+                          const std::vector<BvhTriangle<T>>& triangles) {
+    if (t < t_max || !found) return t < t_max;
+    const auto& best = triangles[index];
+    return t == t_max &&
+           (tri.object < best.object || (tri.object == best.object && tri.local < best.local));
+}
+
+// Boxes and triangles are tested a little beyond t_max: their own rounding (of a box's
+// slab, of a triangle's scaled t) may put a triangle at exactly t_max just past it, and
+// that triangle can still win the tie. The exact comparison (wins) decides.
+template <typename T>
+constexpr T kBoxSlack = T(1) + T(8) * std::numeric_limits<T>::epsilon();
+
 template <typename T>
 bool Bvh<T>::closest(const Ray<T>& ray, T& t_max, uint32_t& index, T& b1, T& b2) const {
     if (nodes_.empty()) return false;
     const vec3t<T> inv(T(1) / ray.dir.x, T(1) / ray.dir.y, T(1) / ray.dir.z);
+    const TriangleRay<T> tri_ray(ray);
     uint32_t stack[128];
     int top = 0;
     uint32_t current = 0;
     bool found = false;
-    // Boxes and triangles are tested a little beyond t_max: their own rounding (of a box's
-    // slab, of a triangle's scaled t) may put a triangle at exactly t_max just past it, and
-    // that triangle can still win the tie. The exact comparison below decides.
-    constexpr T box_slack = T(1) + T(8) * std::numeric_limits<T>::epsilon();
+    constexpr T box_slack = kBoxSlack<T>;
     for (;;) {
         const Node& n = nodes_[current];
         if (hit_box(n.lo, n.hi, ray.origin, inv, t_max * box_slack)) {
@@ -214,11 +231,9 @@ bool Bvh<T>::closest(const Ray<T>& ray, T& t_max, uint32_t& index, T& b1, T& b2)
                     T t, u, v;
                     // Up to and including t_max, for the tie rule: on equal t the object
                     // listed first wins, then (within a mesh) the lower triangle index.
-                    if (intersect_triangle(ray, tri.p0, tri.p1, tri.p2, t_max * box_slack, t, u,
+                    if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max * box_slack, t, u,
                                            v) &&
-                        (t < t_max || (found && (tri.object < triangles_[index].object ||
-                                                 (tri.object == triangles_[index].object &&
-                                                  tri.local < triangles_[index].local))))) {
+                        wins(t, tri, found, t_max, index, triangles_)) {
                         t_max = t;
                         index = i;
                         b1 = u;
@@ -247,6 +262,7 @@ template <typename T>
 bool Bvh<T>::any(const Ray<T>& ray, T t_max, uint32_t skip) const {
     if (nodes_.empty()) return false;
     const vec3t<T> inv(T(1) / ray.dir.x, T(1) / ray.dir.y, T(1) / ray.dir.z);
+    const TriangleRay<T> tri_ray(ray);
     uint32_t stack[128];
     int top = 0;
     uint32_t current = 0;
@@ -258,7 +274,7 @@ bool Bvh<T>::any(const Ray<T>& ray, T t_max, uint32_t skip) const {
                     if (i == skip) continue;
                     const auto& tri = triangles_[i];
                     T t, u, v;
-                    if (intersect_triangle(ray, tri.p0, tri.p1, tri.p2, t_max, t, u, v))
+                    if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max, t, u, v))
                         return true;
                 }
                 if (top == 0) break;
@@ -273,6 +289,168 @@ bool Bvh<T>::any(const Ray<T>& ray, T t_max, uint32_t skip) const {
         }
     }
     return false;
+}
+
+// One slab of hit_box: the same operations.
+template <typename T>
+SHADEVAL_INLINE void slab(T lo, T hi, T o, T inv, T widen, T& t0, T& t1) {
+    const T n0 = (lo - o) * inv, f0 = (hi - o) * inv;
+    const T near = n0 > f0 ? f0 : n0;
+    const T far = (n0 > f0 ? n0 : f0) * widen;
+    t0 = near > t0 ? near : t0;
+    t1 = far < t1 ? far : t1;
+}
+
+// hit_box for every lane at once, with masks as integers of T's width so that the loop
+// vectorises: the same operations, so the same answer per lane (t0 only grows and t1 only
+// shrinks, so testing t0 > t1 once at the end is the early return's answer). `limit[l]`:
+// the lane's t_max; lanes with active[l] = 0 miss. True when any lane hits.
+template <typename T>
+SHADEVAL_INLINE bool hit_box_lanes(const vec3t<T>& lo, const vec3t<T>& hi, const T* ox, const T* oy,
+                                   const T* oz, const T* ix, const T* iy, const T* iz,
+                                   const T* limit, const LaneInt<T>* active, LaneInt<T>* hit) {
+    constexpr T eps = std::numeric_limits<T>::epsilon() * T(0.5);
+    constexpr T widen = T(1) + T(2) * (T(3) * eps / (T(1) - T(3) * eps));
+    const T lx = lo.x, ly = lo.y, lz = lo.z, hx = hi.x, hy = hi.y, hz = hi.z;
+    LaneInt<T> any = 0;
+    for (int l = 0; l < kRayLanes; ++l) {
+        T t0 = T(0), t1 = limit[l];
+        slab(lx, hx, ox[l], ix[l], widen, t0, t1);
+        slab(ly, hy, oy[l], iy[l], widen, t0, t1);
+        slab(lz, hz, oz[l], iz[l], widen, t0, t1);
+        hit[l] = t0 > t1 ? LaneInt<T>(0) : active[l];
+        any |= hit[l];
+    }
+    return any != 0;
+}
+
+// Each lane's TriangleRay, set up when the lane first reaches a leaf (many never do).
+template <typename T>
+class LazyTriangleRays {
+  public:
+    explicit LazyTriangleRays(const RayLanes<T>& rays) : rays_(rays) {}
+    const TriangleRay<T>& get(int l) {
+        if (!ray_[l]) ray_[l].emplace(rays_.ray(l));
+        return *ray_[l];
+    }
+
+  private:
+    const RayLanes<T>& rays_;
+    std::optional<TriangleRay<T>> ray_[kRayLanes];
+};
+
+template <typename T>
+void Bvh<T>::closest_lanes(const RayLanes<T>& rays, const bool* active, T* t_max, uint32_t* index,
+                           T* b1, T* b2, bool* found) const {
+    for (int l = 0; l < kRayLanes; ++l) found[l] = false;
+    if (nodes_.empty()) return;
+    alignas(64) T ix[kRayLanes], iy[kRayLanes], iz[kRayLanes], limit[kRayLanes];
+    for (int l = 0; l < kRayLanes; ++l) {
+        ix[l] = T(1) / rays.dx[l];
+        iy[l] = T(1) / rays.dy[l];
+        iz[l] = T(1) / rays.dz[l];
+        limit[l] = t_max[l] * kBoxSlack<T>;
+    }
+    int first = 0;  // the first active lane's direction orders the children
+    while (first < kRayLanes && !active[first]) ++first;
+    if (first == kRayLanes) return;
+    const T dir[3] = {rays.dx[first], rays.dy[first], rays.dz[first]};
+    alignas(64) LaneInt<T> mask[kRayLanes], hit[kRayLanes];
+    for (int l = 0; l < kRayLanes; ++l) mask[l] = active[l] ? 1 : 0;
+    LazyTriangleRays<T> lazy(rays);
+    uint32_t stack[128];
+    int top = 0;
+    uint32_t current = 0;
+    for (;;) {
+        const Node& n = nodes_[current];
+        if (hit_box_lanes(n.lo, n.hi, rays.ox, rays.oy, rays.oz, ix, iy, iz, limit, mask, hit)) {
+            if (n.count > 0) {
+                for (int l = 0; l < kRayLanes; ++l) {
+                    if (!hit[l]) continue;
+                    const TriangleRay<T>& tri_ray = lazy.get(l);
+                    for (uint32_t i = n.offset; i < n.offset + n.count; ++i) {
+                        const auto& tri = triangles_[i];
+                        T t, u, v;
+                        if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, limit[l], t, u,
+                                               v) &&
+                            wins(t, tri, found[l], t_max[l], index[l], triangles_)) {
+                            t_max[l] = t;
+                            limit[l] = t * kBoxSlack<T>;
+                            index[l] = i;
+                            b1[l] = u;
+                            b2[l] = v;
+                            found[l] = true;
+                        }
+                    }
+                }
+                if (top == 0) break;
+                current = stack[--top];
+            } else if (dir[n.axis] < T(0)) {
+                stack[top++] = current + 1;
+                current = n.offset;
+            } else {
+                stack[top++] = n.offset;
+                current = current + 1;
+            }
+        } else {
+            if (top == 0) break;
+            current = stack[--top];
+        }
+    }
+}
+
+template <typename T>
+void Bvh<T>::any_lanes(const RayLanes<T>& rays, const bool* pending, const T* t_max,
+                       const uint32_t* skip, bool* occluded) const {
+    if (nodes_.empty()) return;
+    alignas(64) T ix[kRayLanes], iy[kRayLanes], iz[kRayLanes], limit[kRayLanes];
+    alignas(64) LaneInt<T> left[kRayLanes], hit[kRayLanes];  // left: lanes still unoccluded
+    LazyTriangleRays<T> lazy(rays);
+    int count = 0;
+    for (int l = 0; l < kRayLanes; ++l) {
+        ix[l] = T(1) / rays.dx[l];
+        iy[l] = T(1) / rays.dy[l];
+        iz[l] = T(1) / rays.dz[l];
+        limit[l] = t_max[l];
+        left[l] = pending[l] ? 1 : 0;
+        count += pending[l] ? 1 : 0;
+    }
+    uint32_t stack[128];
+    int top = 0;
+    uint32_t current = 0;
+    while (count > 0) {
+        const Node& n = nodes_[current];
+        if (hit_box_lanes(n.lo, n.hi, rays.ox, rays.oy, rays.oz, ix, iy, iz, limit, left, hit)) {
+            if (n.count > 0) {
+                for (int l = 0; l < kRayLanes; ++l) {
+                    if (!hit[l]) continue;
+                    const TriangleRay<T>& tri_ray = lazy.get(l);
+                    for (uint32_t i = n.offset; i < n.offset + n.count; ++i) {
+                        if (i == skip[l]) continue;
+                        const auto& tri = triangles_[i];
+                        T t, u, v;
+                        if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max[l], t, u,
+                                               v)) {
+                            occluded[l] = true;
+                            left[l] = 0;
+                            --count;
+                            break;
+                        }
+                    }
+                }
+                if (top == 0) break;
+                current = stack[--top];
+            } else {
+                stack[top++] = n.offset;
+                current = current + 1;
+            }
+        } else {
+            if (top == 0) break;
+            current = stack[--top];
+        }
+    }
+    for (int l = 0; l < kRayLanes; ++l)
+        if (pending[l] && left[l]) occluded[l] = false;
 }
 
 template class Bvh<float>;

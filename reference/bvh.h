@@ -44,6 +44,16 @@ class Bvh {
     // Any hit with 0 < t < t_max other than triangle `skip` (BVH order index).
     bool any(const Ray<T>& ray, T t_max, uint32_t skip) const;
 
+    // closest() for the lanes with active[l], traversing the tree once for all of them (a
+    // node is entered when any lane's ray meets its box): lane l ends with exactly what
+    // closest(ray(l), t_max[l], index[l], b1[l], b2[l]) gives, found[l] its result.
+    void closest_lanes(const RayLanes<T>& rays, const bool* active, T* t_max, uint32_t* index,
+                       T* b1, T* b2, bool* found) const;
+    // any() for the lanes with pending[l]: occluded[l] is set to its result (other lanes are
+    // left alone).
+    void any_lanes(const RayLanes<T>& rays, const bool* pending, const T* t_max,
+                   const uint32_t* skip, bool* occluded) const;
+
   private:
     std::vector<Node> nodes_;
     std::vector<BvhTriangle<T>> triangles_;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <utility>
 
 #include "reference/shading.h"
@@ -19,6 +20,21 @@ template <typename T>
 struct Ray {
     vec3t<T> origin;
     vec3t<T> dir;  // unit
+};
+
+// Rays kRayLanes at a time, as structure of arrays, so that loops over lanes compile to SIMD
+// instructions (render.cpp, Bvh::closest_lanes).
+inline constexpr int kRayLanes = 16;
+// Lane masks and indices as integers of T's width, so that loops mixing them with T keep one
+// vector length.
+template <typename T>
+using LaneInt = std::conditional_t<sizeof(T) == sizeof(double), int64_t, int32_t>;
+
+template <typename T>
+struct RayLanes {
+    alignas(64) T ox[kRayLanes], oy[kRayLanes], oz[kRayLanes];
+    alignas(64) T dx[kRayLanes], dy[kRayLanes], dz[kRayLanes];
+    Ray<T> ray(int l) const { return {{ox[l], oy[l], oz[l]}, {dx[l], dy[l], dz[l]}}; }
 };
 
 // Both roots of |o + t d - c|^2 = r^2 (t0 <= t1), or false when the ray misses.
@@ -93,22 +109,38 @@ T difference_of_products(T a, T b, T c, T d) {
     return dop + err;
 }
 
+// The per-ray part of the watertight triangle test: the axis permutation (kz the largest
+// |dir| component) and the shear. A BVH computes it once per ray, not once per triangle; the
+// values are those intersect_triangle would compute itself.
+template <typename T>
+struct TriangleRay {
+    vec3t<T> origin;
+    int kx, ky, kz;
+    T sx, sy, sz;
+    explicit TriangleRay(const Ray<T>& ray) : origin(ray.origin) {
+        const vec3t<T> ad(std::abs(ray.dir.x), std::abs(ray.dir.y), std::abs(ray.dir.z));
+        kz = ad.x > ad.y ? (ad.x > ad.z ? 0 : 2) : (ad.y > ad.z ? 1 : 2);
+        kx = kz == 2 ? 0 : kz + 1;
+        ky = kx == 2 ? 0 : kx + 1;
+        const vec3t<T> d(ray.dir[kx], ray.dir[ky], ray.dir[kz]);
+        sx = -d.x / d.z;
+        sy = -d.y / d.z;
+        sz = T(1) / d.z;
+    }
+};
+
 // Watertight ray/triangle test (Woop, Benthin, Wald 2013, as in pbrt-v4): no ray slips
 // between two triangles that share an edge. Accepts 0 < t < t_max. (b1, b2) are the
 // barycentrics of p1 and p2, the spec's (u, v).
 template <typename T>
-bool intersect_triangle(const Ray<T>& ray, const vec3t<T>& p0, const vec3t<T>& p1,
-                        const vec3t<T>& p2, T t_max, T& t_hit, T& b1, T& b2) {
-    vec3t<T> a = p0 - ray.origin, b = p1 - ray.origin, c = p2 - ray.origin;
-    const vec3t<T> ad(std::abs(ray.dir.x), std::abs(ray.dir.y), std::abs(ray.dir.z));
-    const int kz = ad.x > ad.y ? (ad.x > ad.z ? 0 : 2) : (ad.y > ad.z ? 1 : 2);
-    const int kx = kz == 2 ? 0 : kz + 1;
-    const int ky = kx == 2 ? 0 : kx + 1;
-    const vec3t<T> d(ray.dir[kx], ray.dir[ky], ray.dir[kz]);
-    a = vec3t<T>(a[kx], a[ky], a[kz]);
-    b = vec3t<T>(b[kx], b[ky], b[kz]);
-    c = vec3t<T>(c[kx], c[ky], c[kz]);
-    const T sx = -d.x / d.z, sy = -d.y / d.z, sz = T(1) / d.z;
+SHADEVAL_INLINE bool intersect_triangle(const TriangleRay<T>& r, const vec3t<T>& p0,
+                                        const vec3t<T>& p1, const vec3t<T>& p2, T t_max, T& t_hit,
+                                        T& b1, T& b2) {
+    vec3t<T> a = p0 - r.origin, b = p1 - r.origin, c = p2 - r.origin;
+    a = vec3t<T>(a[r.kx], a[r.ky], a[r.kz]);
+    b = vec3t<T>(b[r.kx], b[r.ky], b[r.kz]);
+    c = vec3t<T>(c[r.kx], c[r.ky], c[r.kz]);
+    const T sx = r.sx, sy = r.sy, sz = r.sz;
     a.x += sx * a.z;
     a.y += sy * a.z;
     b.x += sx * b.z;
@@ -141,6 +173,12 @@ bool intersect_triangle(const Ray<T>& ray, const vec3t<T>& p0, const vec3t<T>& p
     b1 = e1 * inv_det;
     b2 = e2 * inv_det;
     return true;
+}
+
+template <typename T>
+bool intersect_triangle(const Ray<T>& ray, const vec3t<T>& p0, const vec3t<T>& p1,
+                        const vec3t<T>& p2, T t_max, T& t_hit, T& b1, T& b2) {
+    return intersect_triangle(TriangleRay<T>(ray), p0, p1, p2, t_max, t_hit, b1, b2);
 }
 
 }  // namespace shadeval

@@ -110,20 +110,14 @@ struct Candidates {
     bool bvh = true;
 };
 
-// Primary rays and their nearest hits, kLanes at a time (structure of arrays, so that loops
-// over lanes compile to SIMD instructions). Lane integers have T's width, which keeps the
-// loops that mix them with T uniform in vector length.
-constexpr int kLanes = CameraRays::kMaxLanes;
-
-template <typename T>
-struct RayLanes {
-    alignas(64) T ox[kLanes], oy[kLanes], oz[kLanes], dx[kLanes], dy[kLanes], dz[kLanes];
-    Ray<T> ray(int l) const { return {{ox[l], oy[l], oz[l]}, {dx[l], dy[l], dz[l]}}; }
-};
+// Primary rays' nearest hits, kLanes at a time (RayLanes, geometry.h). Lane integers have
+// T's width, which keeps the loops that mix them with T uniform in vector length.
+constexpr int kLanes = kRayLanes;
+static_assert(kLanes == CameraRays::kMaxLanes);
 
 template <typename T>
 struct HitLanes {
-    using I = std::conditional_t<sizeof(T) == sizeof(double), int64_t, int32_t>;
+    using I = LaneInt<T>;
     alignas(64) T t[kLanes], b1[kLanes], b2[kLanes];
     alignas(64) I object[kLanes], kind[kLanes], prim[kLanes], axis[kLanes];
     Hit<T> hit(int l) const {
@@ -340,7 +334,9 @@ struct Prepared {
     // for its ray (the same operations in the same order; -ffp-contract=off), with the
     // branches turned into selects so that the loops over lanes vectorise. The order in which
     // the primitives are tried does not matter: the winner is the least (t, object) pair.
-    void closest_lanes(const RayLanes<T>& rays, const Candidates& cand, HitLanes<T>& out) const {
+    // Lanes n and up repeat lane 0's ray (and get its hit).
+    void closest_lanes(int n, const RayLanes<T>& rays, const Candidates& cand,
+                       HitLanes<T>& out) const {
         using I = typename HitLanes<T>::I;
         constexpr T inf = std::numeric_limits<T>::infinity();
         for (int l = 0; l < kLanes; ++l) {
@@ -354,19 +350,26 @@ struct Prepared {
             return (t > T(0)) & (t < inf) &
                    ((t < out.t[l]) | ((t == out.t[l]) & (object < out.object[l])));
         };
-        if (cand.bvh)  // triangles one ray at a time, through the BVH
+        if (cand.bvh) {  // the lanes through the BVH together; unused lanes copy lane 0
+            bool active[kLanes], found[kLanes];
+            alignas(64) T t_max[kLanes], b1[kLanes], b2[kLanes];
+            uint32_t index[kLanes];
             for (int l = 0; l < kLanes; ++l) {
-                T t_max = inf, b1, b2;
-                uint32_t index;
-                if (bvh.closest(rays.ray(l), t_max, index, b1, b2)) {
-                    out.t[l] = t_max;
-                    out.object[l] = I(bvh.triangles()[index].object);
-                    out.kind[l] = I(HitKind::Triangle);
-                    out.prim[l] = I(index);
-                    out.b1[l] = b1;
-                    out.b2[l] = b2;
-                }
+                active[l] = l < n;
+                t_max[l] = inf;
             }
+            bvh.closest_lanes(rays, active, t_max, index, b1, b2, found);
+            for (int l = 0; l < kLanes; ++l) {
+                const int from = l < n ? l : 0;
+                if (!found[from]) continue;
+                out.t[l] = t_max[from];
+                out.object[l] = I(bvh.triangles()[index[from]].object);
+                out.kind[l] = I(HitKind::Triangle);
+                out.prim[l] = I(index[from]);
+                out.b1[l] = b1[from];
+                out.b2[l] = b2[from];
+            }
+        }
         for (const uint32_t i : cand.spheres) {
             const auto& s = spheres[i];
             const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
@@ -457,8 +460,10 @@ struct Prepared {
     // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P. `last` is
     // the occluder this thread found last for this light (POV-Ray's shadow cache): it is
     // tested first, since neighbouring shadow rays tend to meet the same occluder. Any
-    // order gives the same answer.
-    bool occluded(const Ray<T>& ray, T t_max, const Hit<T>& at, Occluder& last) const {
+    // order gives the same answer. with_triangles = false: the spheres, planes and boxes
+    // only (occluded_lanes asks the BVH itself, for all lanes at once).
+    bool occluded(const Ray<T>& ray, T t_max, const Hit<T>& at, Occluder& last,
+                  bool with_triangles = true) const {
         auto counts = [&](T t) { return t > T(0) && t < t_max; };
         auto sphere = [&](uint32_t i) {
             const auto& s = spheres[i];
@@ -502,7 +507,9 @@ struct Prepared {
             return false;
         };
         const Occluder cached = last;
-        if (cached.kind != HitKind::None && test(cached.kind, cached.index)) return true;
+        if (cached.kind != HitKind::None && (with_triangles || cached.kind != HitKind::Triangle) &&
+            test(cached.kind, cached.index))
+            return true;
         auto found = [&](HitKind kind, uint32_t i) {
             last = {kind, i};
             return true;
@@ -516,8 +523,30 @@ struct Prepared {
         for (uint32_t i = 0; i < boxes.size(); ++i)
             if (!(cached.kind == HitKind::Box && cached.index == i) && box(i))
                 return found(HitKind::Box, i);
-        if (cached.kind != HitKind::Triangle && triangles()) return found(HitKind::Triangle, 0);
+        if (with_triangles && cached.kind != HitKind::Triangle && triangles())
+            return found(HitKind::Triangle, 0);
         return false;
+    }
+
+    // occluded() for the lanes with pending[l]: the spheres, planes and boxes one lane at a
+    // time (in lane order, through the shadow cache), then the BVH once for all the lanes
+    // still unoccluded. out[l] is set for the pending lanes.
+    void occluded_lanes(const RayLanes<T>& rays, const T* t_max, const HitLanes<T>& at,
+                        const bool* pending, Occluder& last, bool* out) const {
+        bool left[kLanes];
+        uint32_t skip[kLanes];
+        bool any_left = false;
+        for (int l = 0; l < kLanes; ++l) {
+            left[l] = false;
+            if (!pending[l]) continue;
+            const Hit<T> h = at.hit(l);
+            out[l] = occluded(rays.ray(l), t_max[l], h, last, false);
+            left[l] = !out[l];
+            any_left = any_left || left[l];
+            skip[l] = h.kind == HitKind::Triangle ? h.prim : UINT32_MAX;
+        }
+        if (!any_left || bvh.empty()) return;
+        bvh.any_lanes(rays, left, t_max, skip, out);
     }
 
     // P from the primitive rather than from o + t d where that is more accurate: on a
@@ -752,7 +781,7 @@ class Tracer {
             rays.dz[l] = T(w.dz[l]);
         }
         HitLanes<T> hits;
-        prep_.closest_lanes(rays, cand, hits);
+        prep_.closest_lanes(n, rays, cand, hits);
         const int nc = prep_.shadow_channels;
         bool one_object = hits.object[0] != typename HitLanes<T>::I(kNoObject);
         for (int l = 1; l < n; ++l) one_object = one_object && hits.object[l] == hits.object[0];
@@ -862,16 +891,24 @@ class Tracer {
                 lit[l] = valid & !(ndl[l] <= T(0));
             }
             const uint32_t bit = 1u << (i % 32);
-            for (int l = 0; l < n; ++l) {
-                uint32_t& word = bits[size_t(l) * size_t(nc) + i / 32];
-                if (attached[l] && light.shadows) word |= bit;
-                if (!lit[l] || !light.trace) continue;
-                ++shadow_rays;
-                const Ray<T> shadow{{px[l], py[l], pz[l]}, {lx[l], ly[l], lz[l]}};
-                if (prep_.occluded(shadow, dist[l], hits.hit(l), last[i])) {
-                    word |= bit;
-                    lit[l] = false;
+            if (light.shadows)
+                for (int l = 0; l < n; ++l)
+                    if (attached[l]) bits[size_t(l) * size_t(nc) + i / 32] |= bit;
+            if (light.trace) {
+                RayLanes<T> shadow;
+                bool pending[kLanes], occluded[kLanes];
+                for (int l = 0; l < kLanes; ++l) {
+                    shadow.ox[l] = px[l], shadow.oy[l] = py[l], shadow.oz[l] = pz[l];
+                    shadow.dx[l] = lx[l], shadow.dy[l] = ly[l], shadow.dz[l] = lz[l];
+                    pending[l] = l < n && lit[l];
+                    shadow_rays += pending[l] ? 1 : 0;
                 }
+                prep_.occluded_lanes(shadow, dist, hits, pending, last[i], occluded);
+                for (int l = 0; l < n; ++l)
+                    if (pending[l] && occluded[l]) {
+                        bits[size_t(l) * size_t(nc) + i / 32] |= bit;
+                        lit[l] = false;
+                    }
             }
             // term = kd (N.L) C + ks W S, as shade() sums it.
             alignas(64) T spec[kLanes];
