@@ -12,9 +12,11 @@ target_link_libraries(shadeval_reference
   PUBLIC glm::glm nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO fmt::fmt
   PRIVATE TBB::tbb tinyobjloader::tinyobjloader_double shadeval_warnings)
 target_compile_definitions(shadeval_reference PUBLIC GLM_FORCE_XYZW_ONLY)
-# std::sqrt may then be one instruction in a vectorised loop (no errno to set for a negative
-# argument; nothing here reads errno after a math function).
-target_compile_options(shadeval_reference PRIVATE -fno-math-errno)
+# The renderer's loops over ray lanes (render.cpp, bvh.cpp) vectorise only if std::sqrt may be
+# one instruction (no errno to set for a negative argument; nothing here reads errno) and if
+# the compiler may evaluate both arms of a select (no trap to raise: nothing here enables
+# floating-point traps). Neither changes a value: IEEE results are the same.
+target_compile_options(shadeval_reference PRIVATE -fno-math-errno -fno-trapping-math)
 
 add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp cli_compare.cpp cli_validate.cpp
                cli_stress.cpp cli_bench.cpp bench_points.cpp)

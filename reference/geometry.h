@@ -100,6 +100,59 @@ T far_root_from_zero(T a, T b) {
     return std::abs(a) <= std::abs(b) ? b : a;
 }
 
+// The lane forms of sphere_roots and box_span, for loops over ray lanes: the same
+// operations in the same order, with the branches turned into selects so that the loops
+// vectorise; every lane gets exactly the scalar function's answer. They return whether the
+// scalar function would return true, except that sphere_roots_lane also returns false for
+// the double root at t = 0 (sphere_roots: true, t0 = t1 = 0), which no caller counts.
+template <typename T>
+SHADEVAL_INLINE bool sphere_roots_lane(T ox, T oy, T oz, T dx, T dy, T dz, T cx, T cy, T cz, T r2,
+                                       T& t0, T& t1) {
+    const T ocx = ox - cx, ocy = oy - cy, ocz = oz - cz;
+    const T b = ocx * dx + ocy * dy + ocz * dz;
+    const T c = (ocx * ocx + ocy * ocy + ocz * ocz) - r2;
+    const T fx = ocx - b * dx, fy = ocy - b * dy, fz = ocz - b * dz;
+    const T disc = r2 - (fx * fx + fy * fy + fz * fz);
+    const T q = -b - std::copysign(std::sqrt(disc), b);
+    const T r = c / q;
+    t0 = q > r ? r : q;
+    t1 = q > r ? q : r;
+    const bool behind = (c > T(0)) & (b > T(0));
+    const bool miss = disc < T(0);
+    const bool zero = q == T(0);
+    return !behind & !miss & !zero;
+}
+
+// One axis of box_span: `outside` when the ray runs parallel to the slab outside it.
+template <typename T, typename I>
+SHADEVAL_INLINE void box_slab_lane(T o, T d, T lo, T hi, I axis, T& t_near, T& t_far, I& axis_near,
+                                   I& axis_far, bool& outside) {
+    const bool zero = d == T(0);
+    const bool out = (o < lo) | (o > hi);
+    outside = outside | (zero & out);
+    const T ta = (lo - o) / d, tb = (hi - o) / d;
+    const T near = ta > tb ? tb : ta, far = ta > tb ? ta : tb;
+    const bool up_near = !zero & (near > t_near), up_far = !zero & (far < t_far);
+    t_near = up_near ? near : t_near;
+    axis_near = up_near ? axis : axis_near;
+    t_far = up_far ? far : t_far;
+    axis_far = up_far ? axis : axis_far;
+}
+
+template <typename T, typename I>
+SHADEVAL_INLINE bool box_span_lane(T ox, T oy, T oz, T dx, T dy, T dz, const vec3t<T>& lo,
+                                   const vec3t<T>& hi, T& t_near, T& t_far, I& axis_near,
+                                   I& axis_far) {
+    t_near = -std::numeric_limits<T>::infinity();
+    t_far = std::numeric_limits<T>::infinity();
+    axis_near = axis_far = 0;
+    bool outside = false;
+    box_slab_lane(ox, dx, lo.x, hi.x, I(0), t_near, t_far, axis_near, axis_far, outside);
+    box_slab_lane(oy, dy, lo.y, hi.y, I(1), t_near, t_far, axis_near, axis_far, outside);
+    box_slab_lane(oz, dz, lo.z, hi.z, I(2), t_near, t_far, axis_near, axis_far, outside);
+    return !outside & (t_near <= t_far);
+}
+
 template <typename T>
 T difference_of_products(T a, T b, T c, T d) {
     // a*b - c*d with one rounding of the error term (Kahan), as pbrt does.

@@ -375,18 +375,12 @@ struct Prepared {
             const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
             const I object = I(s.object);
             for (int l = 0; l < kLanes; ++l) {  // sphere_roots, then t0 > 0 ? t0 : t1
-                const T ox = rays.ox[l] - cx, oy = rays.oy[l] - cy, oz = rays.oz[l] - cz;
-                const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
-                const T b = ox * dx + oy * dy + oz * dz;
-                const T c = (ox * ox + oy * oy + oz * oz) - r2;
-                const T fx = ox - b * dx, fy = oy - b * dy, fz = oz - b * dz;
-                const T disc = r2 - (fx * fx + fy * fy + fz * fz);
-                const T q = -b - std::copysign(std::sqrt(disc), b);
-                const T t1 = c / q;
-                const T lo = q > t1 ? t1 : q, hi = q > t1 ? q : t1;
-                const T t = lo > T(0) ? lo : hi;
-                const bool hit = !((c > T(0)) & (b > T(0))) & !(disc < T(0)) & (q != T(0)) &
-                                 better_lane(t, object, l);
+                T t0, t1;
+                const bool roots =
+                    sphere_roots_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
+                                      rays.dz[l], cx, cy, cz, r2, t0, t1);
+                const T t = t0 > T(0) ? t0 : t1;
+                const bool hit = roots & better_lane(t, object, l);
                 out.t[l] = hit ? t : out.t[l];
                 out.object[l] = hit ? object : out.object[l];
                 out.kind[l] = hit ? I(HitKind::Sphere) : out.kind[l];
@@ -411,43 +405,18 @@ struct Prepared {
         }
         for (const uint32_t i : cand.boxes) {
             const auto& bx = boxes[i];
-            // box_bound_missed per lane; a box that every lane misses costs no division.
-            bool missed[kLanes];
-            bool all_missed = true;
-            const T r2 = bx.radius * bx.radius;
-            for (int l = 0; l < kLanes; ++l) {
-                const T ox = rays.ox[l] - bx.centre.x, oy = rays.oy[l] - bx.centre.y,
-                        oz = rays.oz[l] - bx.centre.z;
-                const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
-                const T along = ox * dx + oy * dy + oz * dz;
-                const T fx = ox - along * dx, fy = oy - along * dy, fz = oz - along * dz;
-                missed[l] = ((along > T(0)) & ((ox * ox + oy * oy + oz * oz) > r2)) |
-                            ((fx * fx + fy * fy + fz * fz) > r2);
-                all_missed &= missed[l];
-            }
-            if (all_missed) continue;
+            alignas(64) I missed[kLanes];
+            if (!box_bound_missed_lanes(rays, bx, missed)) continue;
             const I object = I(bx.object);
             for (int l = 0; l < kLanes; ++l) {  // box_span, then entering ? near : far
-                const T o[3] = {rays.ox[l], rays.oy[l], rays.oz[l]};
-                const T d[3] = {rays.dx[l], rays.dy[l], rays.dz[l]};
-                T tn = -inf, tf = inf;
-                I an = 0, af = 0;
-                bool outside = false;
-                for (int a = 0; a < 3; ++a) {
-                    const bool zero = d[a] == T(0);
-                    const T lo = bx.lo[a], hi = bx.hi[a];
-                    outside |= zero & ((o[a] < lo) | (o[a] > hi));
-                    const T ta = (lo - o[a]) / d[a], tb = (hi - o[a]) / d[a];
-                    const T near = ta > tb ? tb : ta, far = ta > tb ? ta : tb;
-                    const bool up_near = !zero & (near > tn), up_far = !zero & (far < tf);
-                    tn = up_near ? near : tn;
-                    an = up_near ? I(a) : an;
-                    tf = up_far ? far : tf;
-                    af = up_far ? I(a) : af;
-                }
+                T tn, tf;
+                I an, af;
+                const bool span =
+                    box_span_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
+                                  rays.dz[l], bx.lo, bx.hi, tn, tf, an, af);
                 const bool entering = tn > T(0);
                 const T t = entering ? tn : tf;
-                const bool hit = !missed[l] & !outside & (tn <= tf) & better_lane(t, object, l);
+                const bool hit = (missed[l] == 0) & span & better_lane(t, object, l);
                 out.t[l] = hit ? t : out.t[l];
                 out.object[l] = hit ? object : out.object[l];
                 out.kind[l] = hit ? I(HitKind::Box) : out.kind[l];
@@ -457,13 +426,30 @@ struct Prepared {
         }
     }
 
+    // box_bound_missed for each lane (missed[l] = 1 where it is true); false when every
+    // lane misses, so that the box costs its slab test's divisions only when needed.
+    static bool box_bound_missed_lanes(const RayLanes<T>& rays, const BoxP& b, LaneInt<T>* missed) {
+        const T r2 = b.radius * b.radius;
+        LaneInt<T> all = 1;
+        for (int l = 0; l < kLanes; ++l) {
+            const T ox = rays.ox[l] - b.centre.x, oy = rays.oy[l] - b.centre.y,
+                    oz = rays.oz[l] - b.centre.z;
+            const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
+            const T along = ox * dx + oy * dy + oz * dz;
+            const T fx = ox - along * dx, fy = oy - along * dy, fz = oz - along * dz;
+            const bool behind = (along > T(0)) & ((ox * ox + oy * oy + oz * oz) > r2);
+            const bool wide = (fx * fx + fy * fy + fz * fz) > r2;
+            missed[l] = (behind | wide) ? 1 : 0;
+            all &= missed[l];
+        }
+        return all == 0;
+    }
+
     // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P. `last` is
     // the occluder this thread found last for this light (POV-Ray's shadow cache): it is
     // tested first, since neighbouring shadow rays tend to meet the same occluder. Any
-    // order gives the same answer. with_triangles = false: the spheres, planes and boxes
-    // only (occluded_lanes asks the BVH itself, for all lanes at once).
-    bool occluded(const Ray<T>& ray, T t_max, const Hit<T>& at, Occluder& last,
-                  bool with_triangles = true) const {
+    // order gives the same answer.
+    bool occluded(const Ray<T>& ray, T t_max, const Hit<T>& at, Occluder& last) const {
         auto counts = [&](T t) { return t > T(0) && t < t_max; };
         auto sphere = [&](uint32_t i) {
             const auto& s = spheres[i];
@@ -507,9 +493,7 @@ struct Prepared {
             return false;
         };
         const Occluder cached = last;
-        if (cached.kind != HitKind::None && (with_triangles || cached.kind != HitKind::Triangle) &&
-            test(cached.kind, cached.index))
-            return true;
+        if (cached.kind != HitKind::None && test(cached.kind, cached.index)) return true;
         auto found = [&](HitKind kind, uint32_t i) {
             last = {kind, i};
             return true;
@@ -523,30 +507,116 @@ struct Prepared {
         for (uint32_t i = 0; i < boxes.size(); ++i)
             if (!(cached.kind == HitKind::Box && cached.index == i) && box(i))
                 return found(HitKind::Box, i);
-        if (with_triangles && cached.kind != HitKind::Triangle && triangles())
-            return found(HitKind::Triangle, 0);
+        if (cached.kind != HitKind::Triangle && triangles()) return found(HitKind::Triangle, 0);
         return false;
     }
 
-    // occluded() for the lanes with pending[l]: the spheres, planes and boxes one lane at a
-    // time (in lane order, through the shadow cache), then the BVH once for all the lanes
-    // still unoccluded. out[l] is set for the pending lanes.
+    // occluded() for the lanes with pending[l], whose shadow rays all start on one object
+    // (shade_lanes): each sphere, plane and box tested for all lanes at once (branch-free,
+    // the same operations as occluded()), the shadow cache's primitive first, until every
+    // lane is occluded; then the BVH once for the lanes left. out[l] is set for the
+    // pending lanes.
     void occluded_lanes(const RayLanes<T>& rays, const T* t_max, const HitLanes<T>& at,
                         const bool* pending, Occluder& last, bool* out) const {
-        bool left[kLanes];
-        uint32_t skip[kLanes];
-        bool any_left = false;
+        using I = LaneInt<T>;
+        const uint32_t self = uint32_t(at.object[0]);
+        alignas(64) I left[kLanes], occ[kLanes];
+        int count = 0;
         for (int l = 0; l < kLanes; ++l) {
-            left[l] = false;
-            if (!pending[l]) continue;
-            const Hit<T> h = at.hit(l);
-            out[l] = occluded(rays.ray(l), t_max[l], h, last, false);
-            left[l] = !out[l];
-            any_left = any_left || left[l];
-            skip[l] = h.kind == HitKind::Triangle ? h.prim : UINT32_MAX;
+            left[l] = pending[l] ? 1 : 0;
+            count += pending[l] ? 1 : 0;
+            if (pending[l]) out[l] = false;
         }
-        if (!any_left || bvh.empty()) return;
-        bvh.any_lanes(rays, left, t_max, skip, out);
+        auto counts = [&](T t, int l) { return (t > T(0)) & (t < t_max[l]); };
+        // The lanes newly occluded by `occ`; true when there were any.
+        auto settle = [&]() {
+            I any = 0;
+            for (int l = 0; l < kLanes; ++l) any |= occ[l];
+            if (any == 0) return false;
+            for (int l = 0; l < kLanes; ++l)
+                if (occ[l]) {
+                    out[l] = true;
+                    left[l] = 0;
+                    --count;
+                }
+            return true;
+        };
+        auto sphere = [&](uint32_t i) {
+            const auto& s = spheres[i];
+            const bool own = s.object == self, other = !own;
+            const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
+            for (int l = 0; l < kLanes; ++l) {
+                T t0, t1;
+                const bool roots =
+                    sphere_roots_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
+                                      rays.dz[l], cx, cy, cz, r2, t0, t1);
+                const bool blocks = (own & counts(far_root_from_zero(t0, t1), l)) |
+                                    (other & (counts(t0, l) | counts(t1, l)));
+                occ[l] = I(roots & blocks) & left[l];
+            }
+            return settle();
+        };
+        auto plane = [&](uint32_t i) {
+            const auto& p = planes[i];
+            if (p.object == self) return false;  // a plane's only crossing is at P
+            const T nx = p.normal.x, ny = p.normal.y, nz = p.normal.z;
+            for (int l = 0; l < kLanes; ++l) {
+                const T denom = rays.dx[l] * nx + rays.dy[l] * ny + rays.dz[l] * nz;
+                const T t = ((p.point.x - rays.ox[l]) * nx + (p.point.y - rays.oy[l]) * ny +
+                             (p.point.z - rays.oz[l]) * nz) /
+                            denom;
+                occ[l] = I((denom != T(0)) & counts(t, l)) & left[l];
+            }
+            return settle();
+        };
+        auto box = [&](uint32_t i) {
+            const auto& b = boxes[i];
+            alignas(64) I missed[kLanes];
+            if (!box_bound_missed_lanes(rays, b, missed)) return false;
+            const bool own = b.object == self, other = !own;
+            for (int l = 0; l < kLanes; ++l) {
+                T tn, tf;
+                I an, af;
+                const bool span = box_span_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l],
+                                                rays.dy[l], rays.dz[l], b.lo, b.hi, tn, tf, an, af);
+                const bool blocks = (own & counts(far_root_from_zero(tn, tf), l)) |
+                                    (other & (counts(tn, l) | counts(tf, l)));
+                occ[l] = I((missed[l] == 0) & span & blocks) & left[l];
+            }
+            return settle();
+        };
+        auto test = [&](HitKind kind, uint32_t i) {
+            switch (kind) {
+                case HitKind::Sphere:
+                    return sphere(i);
+                case HitKind::Plane:
+                    return plane(i);
+                case HitKind::Box:
+                    return box(i);
+                case HitKind::Triangle:
+                case HitKind::None:
+                    break;
+            }
+            return false;
+        };
+        const Occluder cached = last;
+        if (count == 0) return;
+        if (test(cached.kind, cached.index) && count == 0) return;
+        auto each = [&](HitKind kind, size_t n) {
+            for (uint32_t i = 0; i < n && count > 0; ++i)
+                if (!(cached.kind == kind && cached.index == i) && test(kind, i)) last = {kind, i};
+        };
+        each(HitKind::Sphere, spheres.size());
+        each(HitKind::Plane, planes.size());
+        each(HitKind::Box, boxes.size());
+        if (count == 0 || bvh.empty()) return;
+        bool unoccluded[kLanes];
+        uint32_t skip[kLanes];
+        for (int l = 0; l < kLanes; ++l) {
+            unoccluded[l] = left[l] != 0;
+            skip[l] = HitKind(at.kind[l]) == HitKind::Triangle ? uint32_t(at.prim[l]) : UINT32_MAX;
+        }
+        bvh.any_lanes(rays, unoccluded, t_max, skip, out);
     }
 
     // P from the primitive rather than from o + t d where that is more accurate: on a
@@ -872,23 +942,28 @@ class Tracer {
         for (size_t i = 0; i < prep_.lights.size(); ++i) {
             const auto& light = prep_.lights[i];
             alignas(64) T lx[kLanes], ly[kLanes], lz[kLanes], dist[kLanes], ndl[kLanes];
-            bool lit[kLanes], attached[kLanes];
-            for (int l = 0; l < kLanes; ++l) {
-                bool valid = true;
-                if (light.directional) {
+            alignas(64) LaneInt<T> valid[kLanes];
+            if (light.directional) {
+                for (int l = 0; l < kLanes; ++l) {
                     lx[l] = light.to_light.x, ly[l] = light.to_light.y, lz[l] = light.to_light.z;
                     dist[l] = inf;
-                } else {
-                    const T tx = light.position.x - px[l], ty = light.position.y - py[l],
-                            tz = light.position.z - pz[l];
+                    valid[l] = 1;
+                }
+            } else {
+                const V at = light.position;
+                for (int l = 0; l < kLanes; ++l) {
+                    const T tx = at.x - px[l], ty = at.y - py[l], tz = at.z - pz[l];
                     const T d = std::sqrt(tx * tx + ty * ty + tz * tz);
-                    valid = d > T(0);  // else the light sits on the surface: no direction
+                    valid[l] = d > T(0) ? 1 : 0;  // else the light sits on the surface
                     lx[l] = tx / d, ly[l] = ty / d, lz[l] = tz / d;
                     dist[l] = d;
                 }
+            }
+            bool lit[kLanes], attached[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
                 ndl[l] = nx[l] * lx[l] + ny[l] * ly[l] + nz[l] * lz[l];
-                attached[l] = valid & (ndl[l] <= T(0));  // no light reaches
-                lit[l] = valid & !(ndl[l] <= T(0));
+                attached[l] = valid[l] && ndl[l] <= T(0);  // no light reaches
+                lit[l] = valid[l] && !(ndl[l] <= T(0));
             }
             const uint32_t bit = 1u << (i % 32);
             if (light.shadows)
@@ -910,18 +985,30 @@ class Tracer {
                         lit[l] = false;
                     }
             }
-            // term = kd (N.L) C + ks W S, as shade() sums it.
+            // term = kd (N.L) C + ks W S, as shade() sums it. The branches that are the same
+            // for every lane (model, material, light) stay outside the loops, so that the
+            // loops vectorise.
             alignas(64) T spec[kLanes];
             if (mat.do_specular) {
                 alignas(64) T cosine[kLanes];
-                for (int l = 0; l < kLanes; ++l) {
-                    const V nv(nx[l], ny[l], nz[l]), lv(lx[l], ly[l], lz[l]);
-                    const V vv(vx[l], vy[l], vz[l]);
-                    if (mat.specular == SpecularModel::Phong) {
-                        cosine[l] = phong_cosine(nv, lv, vv, ndl[l]);
-                    } else {
-                        const V hv = light.constant_half ? light.half : half_vector(nv, lv, vv);
-                        cosine[l] = glm::dot(nv, hv);
+                if (mat.specular == SpecularModel::Phong) {
+                    for (int l = 0; l < kLanes; ++l)  // phong_cosine: R = 2 (N.L) N - L, R.V
+                        cosine[l] = phong_cosine(V(nx[l], ny[l], nz[l]), V(lx[l], ly[l], lz[l]),
+                                                 V(vx[l], vy[l], vz[l]), ndl[l]);
+                } else if (light.constant_half) {
+                    const V hv = light.half;
+                    for (int l = 0; l < kLanes; ++l)
+                        cosine[l] = nx[l] * hv.x + ny[l] * hv.y + nz[l] * hv.z;
+                } else {
+                    for (int l = 0; l < kLanes; ++l) {  // half_vector, then N.H
+                        const T sx = lx[l] + vx[l], sy = ly[l] + vy[l], sz = lz[l] + vz[l];
+                        const T len = std::sqrt(sx * sx + sy * sy + sz * sz);
+                        const bool ok = len > T(0);
+                        // Divided before the selects: a division in one arm only is not
+                        // vectorised (it might trap).
+                        const T qx = sx / len, qy = sy / len, qz = sz / len;
+                        const T hx = ok ? qx : nx[l], hy = ok ? qy : ny[l], hz = ok ? qz : nz[l];
+                        cosine[l] = nx[l] * hx + ny[l] * hy + nz[l] * hz;
                     }
                 }
                 if (mat.int_shininess >= 0) {  // integer_power, the same squarings per lane
@@ -941,20 +1028,35 @@ class Tracer {
                     for (int l = 0; l < kLanes; ++l)
                         spec[l] = l < n ? specular_lobe(cosine[l], mat.shininess) : T(0);
                 }
-                for (int l = 0; l < kLanes; ++l) {
-                    const T weight = mat.do_fresnel ? fresnel(mat.fresnel, ndl[l], mat.ior) : T(1);
-                    spec[l] = mat.ks * weight * spec[l];
-                }
+                const T ks = mat.ks, ior = mat.ior;
+                if (!mat.do_fresnel)
+                    for (int l = 0; l < kLanes; ++l) spec[l] = ks * T(1) * spec[l];
+                else if (mat.fresnel == FresnelModel::Schlick)
+                    for (int l = 0; l < kLanes; ++l)
+                        spec[l] = ks * fresnel_schlick(ndl[l], ior) * spec[l];
+                else if (mat.fresnel == FresnelModel::Exact)
+                    for (int l = 0; l < kLanes; ++l)
+                        spec[l] = ks * fresnel_exact(ndl[l], ior) * spec[l];
+                else
+                    for (int l = 0; l < kLanes; ++l) spec[l] = ks * T(1) * spec[l];
             }
+            const V rad = light.radiance, c = mat.color;
+            const T kd = mat.kd;
+            const bool inverse_square = light.inverse_square, specular = mat.do_specular;
             for (int l = 0; l < kLanes; ++l) {
-                V radiance = light.radiance;
-                if (light.inverse_square) radiance = radiance / (dist[l] * dist[l]);
-                V term = (mat.kd * ndl[l]) * mat.color;
-                if (mat.do_specular) term += V(spec[l]);
-                const V add = radiance * term;
-                cr[l] = lit[l] ? cr[l] + add.x : cr[l];
-                cg[l] = lit[l] ? cg[l] + add.y : cg[l];
-                cb[l] = lit[l] ? cb[l] + add.z : cb[l];
+                const T d2 = dist[l] * dist[l];
+                const T fr = rad.x / d2, fg = rad.y / d2, fb = rad.z / d2;  // (see half_vector)
+                const T rr = inverse_square ? fr : rad.x, rg = inverse_square ? fg : rad.y,
+                        rb = inverse_square ? fb : rad.z;
+                const T diffuse = kd * ndl[l];
+                T tr = diffuse * c.x, tg = diffuse * c.y, tb = diffuse * c.z;
+                const T sp = specular ? spec[l] : T(0);
+                tr = specular ? tr + sp : tr;
+                tg = specular ? tg + sp : tg;
+                tb = specular ? tb + sp : tb;
+                cr[l] = lit[l] ? cr[l] + rr * tr : cr[l];
+                cg[l] = lit[l] ? cg[l] + rg * tg : cg[l];
+                cb[l] = lit[l] ? cb[l] + rb * tb : cb[l];
             }
         }
         for (int l = 0; l < n; ++l) out[l] = dvec3(V(cr[l], cg[l], cb[l]));

@@ -60,6 +60,14 @@ int integer_exponent(double n) {
     return n >= 0.0 && n <= limit && n == double(int(n)) ? int(n) : -1;
 }
 
+// std::clamp(x, 0, 1) (NaN and -0 pass through likewise), as selects on values, so that
+// loops over ray lanes calling the Fresnel functions vectorise.
+template <typename T>
+T clamp01(T x) {
+    const T lo = x < T(0) ? T(0) : x;
+    return T(1) < lo ? T(1) : lo;
+}
+
 // F0 = ((ior - 1)/(ior + 1))^2.
 template <typename T>
 T fresnel_f0(T ior) {
@@ -70,7 +78,7 @@ T fresnel_f0(T ior) {
 // Schlick: W = F0 + (1 - F0)(1 - c)^5, c = clamp(N.L, 0, 1).
 template <typename T>
 T fresnel_schlick(T n_dot_l, T ior) {
-    const T c = std::clamp(n_dot_l, T(0), T(1));
+    const T c = clamp01(n_dot_l);
     const T f0 = fresnel_f0(ior);
     const T m = T(1) - c;
     const T m2 = m * m;
@@ -83,7 +91,7 @@ T fresnel_schlick(T n_dot_l, T ior) {
 // W in double, 150 in float, at ior = 1 + 1e-7 and 1 + 2.5e-4).
 template <typename T>
 T fresnel_exact(T n_dot_l, T ior) {
-    const T c = std::clamp(n_dot_l, T(0), T(1));
+    const T c = clamp01(n_dot_l);
     const T k = (ior - T(1)) * (ior + T(1));
     const T g = std::sqrt(k + c * c);
     const T g_minus_c = k / (g + c);
