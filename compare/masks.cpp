@@ -3,6 +3,8 @@
 #include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
 
+#include "reference/image_read.h"
+
 namespace shadeval {
 
 namespace {
@@ -63,8 +65,8 @@ std::string read_edge_masks(const std::filesystem::path& aux, EdgeMasks& out) {
             "values",
             aux.string(), w, h, n, kMaxAuxValues);
     std::vector<uint32_t> data(size_t(w) * size_t(h) * size_t(n));
-    if (!in->read_image(0, 0, 0, n, OIIO::TypeDesc::UINT, data.data()))
-        return fmt::format("{}: cannot read the pixels: {}", aux.string(), in->geterror());
+    if (auto e = read_pixels_as(*in, n, OIIO::TypeDesc::UINT, data.data()); !e.empty())
+        return fmt::format("{}: cannot read the pixels: {}", aux.string(), e);
     int id = -1, face = -1, mixed = -1;
     std::vector<int> shadow;
     for (int c = 0; c < n; ++c) {

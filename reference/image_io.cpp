@@ -11,6 +11,8 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include "reference/image_read.h"
+
 namespace shadeval {
 
 namespace fs = std::filesystem;
@@ -162,8 +164,8 @@ std::string read_rgb(const fs::path& path, RgbImage& out) {
     out.width = spec.width;
     out.height = spec.height;
     out.rgb.assign(size_t(spec.width) * size_t(spec.height) * 3, 0.0f);
-    if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, out.rgb.data()))
-        return fmt::format("{}: cannot read the pixels: {}", path.string(), in->geterror());
+    if (auto e = read_pixels_as(*in, 3, OIIO::TypeDesc::FLOAT, out.rgb.data()); !e.empty())
+        return fmt::format("{}: cannot read the pixels: {}", path.string(), e);
     return {};
 }
 
