@@ -67,7 +67,9 @@ TEST(FuzzRegressionObj, LoaderReportsTheObjError) {
 // made read_rgb allocate the whole float image (43 GB) up front: std::bad_alloc, i.e. a
 // crash of `shadeval compare`. Both readers now refuse sides over kMaxImageSide.
 TEST(FuzzRegressionImage, OversizedHeadersAreRefusedBeforeAllocating) {
-    const auto files = Inputs("image");
+    std::vector<fs::path> files;
+    for (const auto& f : Inputs("image"))
+        if (f.filename().string().find("-header.") != std::string::npos) files.push_back(f);
     ASSERT_EQ(files.size(), 2u);
     for (const auto& f : files) {
         RgbImage img;
@@ -79,6 +81,22 @@ TEST(FuzzRegressionImage, OversizedHeadersAreRefusedBeforeAllocating) {
         const std::string merr = read_edge_masks(f, m);
         EXPECT_NE(merr.find("expected 1 to 16384 pixels a side"), std::string::npos) << merr;
     }
+}
+
+// A 256-byte DDS volume texture (4 x 4 x 2, RGBA8; OpenImageIO tries its DDS reader on any
+// name): read_rgb sized its buffer for one 4 x 4 slice and OpenImageIO's read_image wrote
+// both, a heap overflow (under AddressSanitizer, fuzz_image died in the allocator). Found
+// by reading the code, not by the fuzzer. Both readers now refuse depths other than 1.
+TEST(FuzzRegressionImage, VolumeImagesAreRefused) {
+    const fs::path f = kFuzzDir / "regressions" / "image" / "dds-4x4x2-volume.dds";
+    ASSERT_TRUE(fs::is_regular_file(f));
+    RgbImage img;
+    const std::string err = read_rgb(f, img);
+    EXPECT_EQ(err, f.string() + ": cannot read the pixels: expected a 2D image, got a depth of 2");
+    EdgeMasks m;
+    const std::string merr = read_edge_masks(f, m);
+    EXPECT_EQ(merr, f.string() + ": cannot read the pixels: expected a 2D image, got a depth of 2");
+    EXPECT_TRUE(m.interior.empty());
 }
 
 // The same through the CLI: an input error (exit 2), not an abort.
