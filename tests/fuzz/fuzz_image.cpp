@@ -1,6 +1,6 @@
 // libFuzzer target: the image inputs of `shadeval compare` on any bytes, once as an EXR and
-// once as a PNG (OpenImageIO picks the reader from the extension, then checks the magic):
-// read_rgb for the two images and read_edge_masks for --mask, as cli_compare.cpp calls them.
+// once as a PNG (OpenImageIO picks the reader from the extension): read_rgb for the two
+// images and read_edge_masks for --mask, as cli_compare.cpp calls them.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -11,6 +11,7 @@
 #include "reference/image_io.h"
 #include "tests/fuzz/exr_screen.h"
 #include "tests/fuzz/fuzz_input_file.h"
+#include "tests/fuzz/png_screen.h"
 
 namespace {
 
@@ -49,20 +50,30 @@ bool declares_large_image(const std::filesystem::path& path) {
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
     // OpenImageIO's own worker threads only add nondeterminism to a single-image read.
     OIIO::attribute("threads", 1);
+    // Bytes go to the EXR and the PNG reader only. When the reader the name picks fails,
+    // OpenImageIO would otherwise try every reader it has (LibRaw, DCMTK, libheif, ...):
+    // under AddressSanitizer 41 ms per unreadable input, 97% of the run, and formats
+    // shadeval does not use (README.md, "Throughput").
+    OIIO::attribute("try_all_readers", 0);
     return 0;
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     static shadeval::fuzz::InputFile exr(".exr");
     static shadeval::fuzz::InputFile png(".png");
-    // OpenImageIO tries every reader when the named one fails, so this applies to both names.
-    if (shadeval::fuzz::exr_declares_oversized_attribute(data, size)) return -1;
-    // The mask once, by its usual name: with any other name OpenImageIO ends up trying the
-    // same readers (only in another order), and every read of a decodable image costs a
-    // 64 MiB conversion buffer that AddressSanitizer poisons (see README.md, "Throughput").
-    if (declares_large_image(exr.write(data, size))) return -1;
-    check_rgb(exr.path());
-    check_mask(exr.path());
-    check_rgb(png.write(data, size));
+    // Third-party allocations at a header's word (exr_screen.h, png_screen.h).
+    if (shadeval::fuzz::exr_declares_oversized_attribute(data, size) ||
+        shadeval::fuzz::exr_declares_large_data_window(data, size, kFuzzMaxPixels) ||
+        shadeval::fuzz::png_declares_oversized_chunk(data, size))
+        return -1;
+    // Each name reaches one reader (try_all_readers is off): the EXR reader, then the PNG
+    // reader, each for an image and for the --mask.
+    const auto& as_exr = exr.write(data, size);
+    const auto& as_png = png.write(data, size);
+    if (declares_large_image(as_exr) || declares_large_image(as_png)) return -1;
+    check_rgb(as_exr);
+    check_mask(as_exr);
+    check_rgb(as_png);
+    check_mask(as_png);
     return 0;
 }
