@@ -15,6 +15,7 @@ add_executable(shadeval_tests
   fault_test.cpp
   fuzz_regression_test.cpp
   image_read_test.cpp
+  fuzz_screen_test.cpp
   bench_test.cpp)
 target_link_libraries(shadeval_tests PRIVATE shadeval_reference shadeval_exporters shadeval_compare GTest::gtest_main TBB::tbb
                       OpenImageIO::OpenImageIO shadeval_warnings)
