@@ -165,6 +165,20 @@ struct Prepared {
         bool constant_half;  // Blinn H precomputed
         V half;
     };
+    // Where a directional light's shadow rays can meet each bounded primitive, in the
+    // light's frame (a, b across its direction d = L, in double): a rectangle in (a, b)
+    // and the primitive's far extent along d, widened by 1e-6 relative, far above the
+    // rounding of the shadow-ray tests (float or double). A span of shadow rays whose
+    // origins' rectangle misses the primitive's, or which all start beyond it along d,
+    // cannot meet it (the light-space counterpart of PrimaryCull; exact for the same reason).
+    struct ShadowBound {
+        double a0, a1, b0, b1, far;
+    };
+    struct LightCull {
+        bool enabled = false;
+        dvec3 a, b, d;
+        std::vector<ShadowBound> spheres, boxes;
+    };
     struct MaterialP {
         V color, ambient_term;  // C and ka * C * Ia
         T kd, ks, shininess, ior;
@@ -183,6 +197,7 @@ struct Prepared {
     std::vector<PlaneP> planes;
     std::vector<BoxP> boxes;
     std::vector<LightP> lights;
+    std::vector<LightCull> light_cull;  // by light
     std::vector<MaterialP> materials;
     std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
     std::vector<int> object_material;
@@ -252,6 +267,8 @@ struct Prepared {
                 }
             }
             lights.push_back(lp);
+            light_cull.push_back(lp.directional && lp.trace ? make_light_cull(dvec3(lp.to_light))
+                                                            : LightCull{});
         }
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
@@ -270,6 +287,40 @@ struct Prepared {
             materials.push_back(mp);
         }
     }
+
+    LightCull make_light_cull(const dvec3& to_light) const {
+        LightCull c;
+        c.enabled = true;
+        c.d = glm::normalize(to_light);
+        // Any unit vector across d, then the third: a right-handed frame (a, b, d).
+        const dvec3 helper = std::abs(c.d.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0);
+        c.a = glm::normalize(glm::cross(helper, c.d));
+        c.b = glm::cross(c.d, c.a);
+        for (const auto& sp : spheres) {
+            const dvec3 centre(sp.center);
+            const double r = double(sp.radius);
+            const double ca = glm::dot(centre, c.a), cb = glm::dot(centre, c.b);
+            const double m = r + 1e-6 * (glm::length(centre) + r);
+            c.spheres.push_back({ca - m, ca + m, cb - m, cb + m, glm::dot(centre, c.d) + m});
+        }
+        for (const auto& bx : boxes) {
+            ShadowBound sb{kHuge, -kHuge, kHuge, -kHuge, -kHuge};
+            const dvec3 lo(bx.lo), hi(bx.hi);
+            for (int i = 0; i < 8; ++i) {
+                const dvec3 p(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
+                const double pa = glm::dot(p, c.a), pb = glm::dot(p, c.b);
+                sb.a0 = std::min(sb.a0, pa);
+                sb.a1 = std::max(sb.a1, pa);
+                sb.b0 = std::min(sb.b0, pb);
+                sb.b1 = std::max(sb.b1, pb);
+                sb.far = std::max(sb.far, glm::dot(p, c.d));
+            }
+            const double m = 1e-6 * (glm::length(lo) + glm::length(hi) + 1.0);
+            c.boxes.push_back({sb.a0 - m, sb.a1 + m, sb.b0 - m, sb.b1 + m, sb.far + m});
+        }
+        return c;
+    }
+    static constexpr double kHuge = std::numeric_limits<double>::max();
 
     // True when the ray (t > 0) surely misses box b: a dozen multiplications instead of the
     // slab test's six divisions, for the many rays that pass far from a box.
@@ -516,10 +567,35 @@ struct Prepared {
     // the same operations as occluded()), the shadow cache's primitive first, until every
     // lane is occluded; then the BVH once for the lanes left. out[l] is set for the
     // pending lanes.
-    void occluded_lanes(const RayLanes<T>& rays, const T* t_max, const HitLanes<T>& at,
-                        const bool* pending, Occluder& last, bool* out) const {
+    void occluded_lanes(size_t light, const RayLanes<T>& rays, const T* t_max,
+                        const HitLanes<T>& at, const bool* pending, Occluder& last,
+                        bool* out) const {
         using I = LaneInt<T>;
         const uint32_t self = uint32_t(at.object[0]);
+        // The pending origins in the light's frame (LightCull), widened for their rounding.
+        const LightCull& cull = light_cull[light];
+        ShadowBound from{kHuge, -kHuge, kHuge, -kHuge, kHuge};
+        if (cull.enabled) {
+            double size = 0.0;
+            for (int l = 0; l < kLanes; ++l) {
+                if (!pending[l]) continue;
+                const dvec3 o(rays.ox[l], rays.oy[l], rays.oz[l]);
+                const double pa = glm::dot(o, cull.a), pb = glm::dot(o, cull.b);
+                from.a0 = std::min(from.a0, pa);
+                from.a1 = std::max(from.a1, pa);
+                from.b0 = std::min(from.b0, pb);
+                from.b1 = std::max(from.b1, pb);
+                from.far = std::min(from.far, glm::dot(o, cull.d));  // the nearest start
+                size = std::max(size, std::abs(o.x) + std::abs(o.y) + std::abs(o.z));
+            }
+            const double m = 1e-6 * size;
+            from = {from.a0 - m, from.a1 + m, from.b0 - m, from.b1 + m, from.far - m};
+        }
+        // False when no pending shadow ray can meet the primitive bounded by `b`.
+        auto reachable = [&](const ShadowBound& b) {
+            return b.a0 <= from.a1 && from.a0 <= b.a1 && b.b0 <= from.b1 && from.b0 <= b.b1 &&
+                   from.far <= b.far;
+        };
         alignas(64) I left[kLanes], occ[kLanes];
         int count = 0;
         for (int l = 0; l < kLanes; ++l) {
@@ -542,6 +618,7 @@ struct Prepared {
             return true;
         };
         auto sphere = [&](uint32_t i) {
+            if (cull.enabled && !reachable(cull.spheres[i])) return false;
             const auto& s = spheres[i];
             const bool own = s.object == self, other = !own;
             const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
@@ -570,6 +647,7 @@ struct Prepared {
             return settle();
         };
         auto box = [&](uint32_t i) {
+            if (cull.enabled && !reachable(cull.boxes[i])) return false;
             const auto& b = boxes[i];
             alignas(64) I missed[kLanes];
             if (!box_bound_missed_lanes(rays, b, missed)) return false;
@@ -978,7 +1056,7 @@ class Tracer {
                     pending[l] = l < n && lit[l];
                     shadow_rays += pending[l] ? 1 : 0;
                 }
-                prep_.occluded_lanes(shadow, dist, hits, pending, last[i], occluded);
+                prep_.occluded_lanes(i, shadow, dist, hits, pending, last[i], occluded);
                 for (int l = 0; l < n; ++l)
                     if (pending[l] && occluded[l]) {
                         bits[size_t(l) * size_t(nc) + i / 32] |= bit;
