@@ -907,8 +907,9 @@ class Tracer {
     }
 
     // sample() for up to kLanes positions at once: the primary rays and their hits in lanes,
-    // then each lane shaded in order (so the shadow cache sees the same sequence). Lane l's
-    // results are exactly sample(x[l], y[l]): out[l], aux[l] and bits + l * shadow_channels.
+    // then the shading in lanes too where they all hit one object (shade_lanes), else one
+    // lane at a time. Lane l's results are exactly sample(x[l], y[l]): out[l], aux[l] and
+    // bits + l * shadow_channels.
     void sample_lanes(int n, const double* x, const double* y, const Candidates& cand,
                       SampleAux* aux, uint32_t* bits, Occluder* last, uint64_t& shadow_rays,
                       dvec3* out) const {
@@ -945,7 +946,8 @@ class Tracer {
   private:
     // shade() for lanes 0..n-1 that all hit one object (so one material): every lane computes
     // exactly what shade() computes, in the same order, with its branches turned into selects
-    // where they vary by lane. Shadow rays and pow() stay one lane at a time.
+    // where they vary by lane. Shadow rays go through occluded_lanes; pow() (fractional
+    // exponents) and the triangles' P and N are computed one lane at a time.
     void shade_lanes(int n, const RayLanes<T>& rays, const HitLanes<T>& hits, SampleAux* aux,
                      uint32_t* bits, Occluder* last, uint64_t& shadow_rays, dvec3* out) const {
         constexpr T inf = std::numeric_limits<T>::infinity();
