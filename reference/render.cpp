@@ -178,6 +178,7 @@ struct Prepared {
         bool enabled = false;
         dvec3 a, b, d;
         std::vector<ShadowBound> spheres, boxes;
+        ShadowBound triangles{};  // the BVH's root box (when there are triangles)
     };
     struct MaterialP {
         V color, ambient_term;  // C and ka * C * Ia
@@ -303,22 +304,25 @@ struct Prepared {
             const double m = r + 1e-6 * (glm::length(centre) + r);
             c.spheres.push_back({ca - m, ca + m, cb - m, cb + m, glm::dot(centre, c.d) + m});
         }
-        for (const auto& bx : boxes) {
-            ShadowBound sb{kHuge, -kHuge, kHuge, -kHuge, -kHuge};
-            const dvec3 lo(bx.lo), hi(bx.hi);
-            for (int i = 0; i < 8; ++i) {
-                const dvec3 p(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
-                const double pa = glm::dot(p, c.a), pb = glm::dot(p, c.b);
-                sb.a0 = std::min(sb.a0, pa);
-                sb.a1 = std::max(sb.a1, pa);
-                sb.b0 = std::min(sb.b0, pb);
-                sb.b1 = std::max(sb.b1, pb);
-                sb.far = std::max(sb.far, glm::dot(p, c.d));
-            }
-            const double m = 1e-6 * (glm::length(lo) + glm::length(hi) + 1.0);
-            c.boxes.push_back({sb.a0 - m, sb.a1 + m, sb.b0 - m, sb.b1 + m, sb.far + m});
-        }
+        for (const auto& bx : boxes)
+            c.boxes.push_back(box_shadow_bound(c, dvec3(bx.lo), dvec3(bx.hi)));
+        if (!bvh.empty())
+            c.triangles = box_shadow_bound(c, dvec3(bvh.nodes()[0].lo), dvec3(bvh.nodes()[0].hi));
         return c;
+    }
+    static ShadowBound box_shadow_bound(const LightCull& c, const dvec3& lo, const dvec3& hi) {
+        ShadowBound sb{kHuge, -kHuge, kHuge, -kHuge, -kHuge};
+        for (int i = 0; i < 8; ++i) {
+            const dvec3 p(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
+            const double pa = glm::dot(p, c.a), pb = glm::dot(p, c.b);
+            sb.a0 = std::min(sb.a0, pa);
+            sb.a1 = std::max(sb.a1, pa);
+            sb.b0 = std::min(sb.b0, pb);
+            sb.b1 = std::max(sb.b1, pb);
+            sb.far = std::max(sb.far, glm::dot(p, c.d));
+        }
+        const double m = 1e-6 * (glm::length(lo) + glm::length(hi) + 1.0);
+        return {sb.a0 - m, sb.a1 + m, sb.b0 - m, sb.b1 + m, sb.far + m};
     }
     static constexpr double kHuge = std::numeric_limits<double>::max();
 
@@ -687,7 +691,7 @@ struct Prepared {
         each(HitKind::Sphere, spheres.size());
         each(HitKind::Plane, planes.size());
         each(HitKind::Box, boxes.size());
-        if (count == 0 || bvh.empty()) return;
+        if (count == 0 || bvh.empty() || (cull.enabled && !reachable(cull.triangles))) return;
         bool unoccluded[kLanes];
         uint32_t skip[kLanes];
         for (int l = 0; l < kLanes; ++l) {
