@@ -215,11 +215,23 @@ int main(int argc, char** argv) {
         }
         std::vector<double> pov, ref;
         std::string error;
-        for (int r = 0; r < a.runs && error.empty(); ++r) {
-            const PovTime t = pov_trace(scene, a, dir);
-            error = t.error;
-            pov.push_back(t.seconds);
-            ref.push_back(reference_loop(scene, a.threads));
+        // The condition is on the median: when it still falls short of --min-trace
+        // (the probe was a slow outlier), grow the image and measure again (twice at most).
+        for (int attempt = 0; attempt < 3 && error.empty(); ++attempt) {
+            pov.clear();
+            ref.clear();
+            for (int r = 0; r < a.runs && error.empty(); ++r) {
+                const PovTime t = pov_trace(scene, a, dir);
+                error = t.error;
+                pov.push_back(t.seconds);
+                ref.push_back(reference_loop(scene, a.threads));
+            }
+            const double mp = error.empty() ? median(pov) : 0.0;
+            if (!error.empty() || mp >= a.min_trace || attempt == 2) break;
+            const double f =
+                std::ceil(std::sqrt(1.3 * a.min_trace / std::max(mp, 1e-3)) * 8.0) / 8.0;
+            scene.image.width = int(std::ceil(scene.image.width * f));
+            scene.image.height = int(std::ceil(scene.image.height * f));
         }
         if (!error.empty()) {
             std::fprintf(stderr, "trace_ratio: %s: %s\n", scene.name.c_str(), error.c_str());
