@@ -208,8 +208,8 @@ std::vector<std::string> culling_applies(const Scene& scene, const Skips&) {
 
 std::vector<std::string> lanes_apply(const Scene&, const Skips&) {
     return {
-        "primary rays, their hits and (inside one object) their shading 16 at a time, in "
-        "SIMD lanes"};
+        "primary rays, their hits, (inside one object) their shading and shadow rays 16 at a "
+        "time, in SIMD lanes"};
 }
 
 const std::vector<SkipSwitch>& skip_switches() {

@@ -36,7 +36,7 @@ struct Skips {
     bool material_terms = true;   // no specular term where ks = 0, no Fresnel where none
     bool bvh = true;              // no BVH without meshes
     bool primary_culling = true;  // primary rays test only what their span can hit (render.cpp)
-    bool ray_batches = true;      // primary rays traced 16 at a time, in SIMD lanes (render.cpp)
+    bool ray_batches = true;      // rays 16 at a time in SIMD lanes: hits, shading, shadows
     static Skips none() { return {false, false, false, false, false, false}; }
 };
 
