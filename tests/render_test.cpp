@@ -397,16 +397,25 @@ TEST(RenderPlanSkips, ConstantHalfVectorSpecularAndFresnelSkips) {
     expect_skips_bit_identical(s, "ks = 0");
 }
 
+// Seeded uniform numbers in [lo, hi) (a 64-bit LCG), so random scenes are the same each run.
+class Uniform {
+  public:
+    explicit Uniform(uint64_t seed) : state_(seed) {}
+    double operator()(double lo, double hi) {
+        state_ = state_ * 6364136223846793005ULL + 1442695040888963407ULL;
+        return lo + (hi - lo) * double(state_ >> 11) * 0x1.0p-53;
+    }
+
+  private:
+    uint64_t state_;
+};
+
 // Primary-ray culling (part of the plan's skips) may drop a primitive only where no ray of
 // the span can hit it: random crowds of small spheres and boxes (many near span and
 // silhouette boundaries), both cameras, near and far from the origin, must render
 // bit-identically with and without it.
 TEST(RenderPlanSkips, PrimaryCullingIsExactOnRandomScenes) {
-    uint64_t state = 20261214;
-    auto uniform = [&](double lo, double hi) {
-        state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-        return lo + (hi - lo) * double(state >> 11) * 0x1.0p-53;
-    };
+    Uniform uniform(20261214);
     for (int trial = 0; trial < 12; ++trial) {
         const double offset = trial % 3 == 0 ? 0.0 : (trial % 3 == 1 ? 1e4 : 1e6);
         const char* type = trial % 2 ? "orthographic" : "perspective";
@@ -449,11 +458,7 @@ TEST(RenderPlanSkips, PrimaryCullingIsExactOnRandomScenes) {
 // and fractional exponents (pow), both Fresnel models, ks = 0, more than 32 lights (two
 // shadow words), image widths that are not multiples of 16, 1 spp, grids and adaptive.
 TEST(RenderLanes, BitIdenticalToOneRayAtATime) {
-    uint64_t state = 977;
-    auto uniform = [&](double lo, double hi) {
-        state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-        return lo + (hi - lo) * double(state >> 11) * 0x1.0p-53;
-    };
+    Uniform uniform(977);
     for (int trial = 0; trial < 10; ++trial) {
         const double offset = trial % 3 == 0 ? 0.0 : (trial % 3 == 1 ? 1e3 : 1e5);
         const bool ortho = trial % 2 == 1;
