@@ -110,26 +110,22 @@ fs::path write_case(const fs::path& dir, const Case& c, unsigned seed) {
     return ok ? path : fs::path();
 }
 
-// OpenImageIO's own conversion, as read_rgb and read_edge_masks did it.
-std::vector<unsigned char> oiio_read(const fs::path& path, int nchannels, TypeDesc type) {
-    auto in = OIIO::ImageInput::open(path.string());
-    EXPECT_TRUE(in) << OIIO::geterror();
-    if (!in) return {};
-    const OIIO::ImageSpec& spec = in->spec();
-    std::vector<unsigned char> v(size_t(spec.width) * size_t(spec.height) * size_t(nchannels) *
-                                 type.size());
-    EXPECT_TRUE(in->read_image(0, 0, 0, nchannels, type, v.data())) << in->geterror();
-    return v;
-}
+enum class Reader { Oiio, Ours };
 
-std::vector<unsigned char> ours(const fs::path& path, int nchannels, TypeDesc type) {
+// The first nchannels of `path` as `type`: through OpenImageIO's own conversion (as
+// read_rgb and read_edge_masks did it), or through read_pixels_as.
+std::vector<unsigned char> read_as(Reader reader, const fs::path& path, int nchannels,
+                                   TypeDesc type) {
     auto in = OIIO::ImageInput::open(path.string());
     EXPECT_TRUE(in) << OIIO::geterror();
     if (!in) return {};
     const OIIO::ImageSpec& spec = in->spec();
     std::vector<unsigned char> v(size_t(spec.width) * size_t(spec.height) * size_t(nchannels) *
                                  type.size());
-    EXPECT_EQ(read_pixels_as(*in, nchannels, type, v.data()), "");
+    if (reader == Reader::Oiio)
+        EXPECT_TRUE(in->read_image(0, 0, 0, nchannels, type, v.data())) << in->geterror();
+    else
+        EXPECT_EQ(read_pixels_as(*in, nchannels, type, v.data()), "");
     return v;
 }
 
@@ -180,8 +176,8 @@ TEST(ImageRead, BitIdenticalToOpenImageIOsConversion) {
         // read_rgb's request, read_edge_masks's, and every channel as float.
         for (auto [nch, type] : {std::pair{3, F}, std::pair{n, U32}, std::pair{n, F}}) {
             SCOPED_TRACE(std::to_string(nch) + " channels as " + type.c_str());
-            const auto expected = oiio_read(path, nch, type);
-            const auto got = ours(path, nch, type);
+            const auto expected = read_as(Reader::Oiio, path, nch, type);
+            const auto got = read_as(Reader::Ours, path, nch, type);
             ASSERT_EQ(got.size(), size_t(c.width) * size_t(c.height) * size_t(nch) * type.size());
             EXPECT_EQ(first_difference(expected, got), -1);
             // Not all zeros: the comparison saw real pixels.
@@ -189,7 +185,7 @@ TEST(ImageRead, BitIdenticalToOpenImageIOsConversion) {
         }
         RgbImage rgb;
         ASSERT_EQ(read_rgb(path, rgb), "");
-        const auto expected = oiio_read(path, 3, F);
+        const auto expected = read_as(Reader::Oiio, path, 3, F);
         ASSERT_EQ(rgb.rgb.size() * sizeof(float), expected.size());
         EXPECT_EQ(std::memcmp(rgb.rgb.data(), expected.data(), expected.size()), 0);
     }
