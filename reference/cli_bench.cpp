@@ -34,6 +34,7 @@
 #include "reference/loader.h"
 #include "reference/plan.h"
 #include "reference/render.h"
+#include "reference/shadow_grid.h"
 
 namespace shadeval {
 
@@ -212,6 +213,19 @@ std::vector<std::string> lanes_apply(const Scene&, const Skips&) {
         "time, in SIMD lanes"};
 }
 
+std::vector<std::string> grids_apply(const Scene& scene, const Skips&) {
+    size_t triangles = 0;
+    for (const auto& o : scene.objects)
+        if (const auto* m = std::get_if<Mesh>(&o.shape)) triangles += m->triangles.size();
+    const RenderPlan plan = make_plan(scene, Skips{});
+    const bool traced = std::any_of(plan.lights.begin(), plan.lights.end(),
+                                    [](const auto& l) { return l.trace_shadows; });
+    if (triangles < kShadowGridMinTriangles || !traced) return {};
+    return {
+        "shadow rays test the triangles of their cell in a per-light grid (shadow_grid.h) "
+        "instead of walking the BVH"};
+}
+
 const std::vector<SkipSwitch>& skip_switches() {
     static const std::vector<SkipSwitch> switches = {
         {"shadow rays skipped", &Skips::shadow_rays, plan_changes},
@@ -219,7 +233,8 @@ const std::vector<SkipSwitch>& skip_switches() {
         {"material terms skipped", &Skips::material_terms, plan_changes},
         {"no BVH", &Skips::bvh, plan_changes},
         {"primary-ray culling", &Skips::primary_culling, culling_applies},
-        {"rays in lanes", &Skips::ray_batches, lanes_apply}};
+        {"rays in lanes", &Skips::ray_batches, lanes_apply},
+        {"shadow grids", &Skips::shadow_grids, grids_apply}};
     return switches;
 }
 

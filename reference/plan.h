@@ -37,7 +37,9 @@ struct Skips {
     bool bvh = true;              // no BVH without meshes
     bool primary_culling = true;  // primary rays test only what their span can hit (render.cpp)
     bool ray_batches = true;      // rays 16 at a time in SIMD lanes: hits, shading, shadows
-    static Skips none() { return {false, false, false, false, false, false}; }
+    bool shadow_grids = true;     // shadow rays look up their light's grid of the triangles
+                                  // (shadow_grid.h) instead of walking the BVH
+    static Skips none() { return {false, false, false, false, false, false, false}; }
 };
 
 RenderPlan make_plan(const Scene& scene, const Skips& skips);

@@ -14,6 +14,7 @@
 #include "reference/bvh.h"
 #include "reference/geometry.h"
 #include "reference/shading.h"
+#include "reference/shadow_grid.h"
 
 namespace shadeval {
 
@@ -97,7 +98,7 @@ struct Hit {
 };
 
 // The last primitive that blocked a light, per thread (Prepared::occluded). Triangles are
-// cached as a whole: the BVH is then queried first.
+// cached as a whole: the light's grid or the BVH is then queried first.
 struct Occluder {
     HitKind kind = HitKind::None;
     uint32_t index = 0;
@@ -199,6 +200,8 @@ struct Prepared {
     std::vector<BoxP> boxes;
     std::vector<LightP> lights;
     std::vector<LightCull> light_cull;  // by light
+    // By light; empty where its shadow rays walk the BVH (kShadowGridMinTriangles).
+    std::vector<ShadowGrid<T>> shadow_grids;
     std::vector<MaterialP> materials;
     std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
     std::vector<int> object_material;
@@ -207,7 +210,7 @@ struct Prepared {
     bool orthographic = false;
     V view_dir;  // orthographic: V = -f
 
-    Prepared(const Scene& scene, const RenderPlan& plan) {
+    Prepared(const Scene& scene, const RenderPlan& plan, bool use_shadow_grids) {
         const dvec3 eye = scene.camera.position;
         auto rel = [&](const dvec3& p) { return V(p - eye); };
         orthographic = scene.camera.type == CameraType::Orthographic;
@@ -270,6 +273,7 @@ struct Prepared {
             lights.push_back(lp);
             light_cull.push_back(lp.directional && lp.trace ? make_light_cull(dvec3(lp.to_light))
                                                             : LightCull{});
+            shadow_grids.push_back(use_shadow_grids ? make_shadow_grid(lp) : ShadowGrid<T>{});
         }
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
@@ -287,6 +291,13 @@ struct Prepared {
             mp.do_fresnel = plan.materials[i].fresnel;
             materials.push_back(mp);
         }
+    }
+
+    // The light's grid, where its shadow rays meet enough triangles to gain from one.
+    ShadowGrid<T> make_shadow_grid(const LightP& lp) const {
+        if (!lp.trace || bvh.triangles().size() < kShadowGridMinTriangles) return {};
+        return lp.directional ? ShadowGrid<T>::directional(bvh, lp.to_light)
+                              : ShadowGrid<T>::point(bvh, lp.position);
     }
 
     LightCull make_light_cull(const dvec3& to_light) const {
@@ -504,7 +515,8 @@ struct Prepared {
     // the occluder this thread found last for this light (POV-Ray's shadow cache): it is
     // tested first, since neighbouring shadow rays tend to meet the same occluder. Any
     // order gives the same answer.
-    bool occluded(const Ray<T>& ray, T t_max, const Hit<T>& at, Occluder& last) const {
+    bool occluded(size_t light, const Ray<T>& ray, T t_max, const Hit<T>& at,
+                  Occluder& last) const {
         auto counts = [&](T t) { return t > T(0) && t < t_max; };
         auto sphere = [&](uint32_t i) {
             const auto& s = spheres[i];
@@ -530,7 +542,9 @@ struct Prepared {
             return counts(tn) || counts(tf);
         };
         auto triangles = [&] {
-            return bvh.any(ray, t_max, at.kind == HitKind::Triangle ? at.prim : UINT32_MAX);
+            const uint32_t skip = at.kind == HitKind::Triangle ? at.prim : UINT32_MAX;
+            const ShadowGrid<T>& grid = shadow_grids[light];
+            return grid.empty() ? bvh.any(ray, t_max, skip) : grid.any(bvh, ray, t_max, skip);
         };
         auto test = [&](HitKind kind, uint32_t i) {
             switch (kind) {
@@ -698,7 +712,11 @@ struct Prepared {
             unoccluded[l] = left[l] != 0;
             skip[l] = HitKind(at.kind[l]) == HitKind::Triangle ? uint32_t(at.prim[l]) : UINT32_MAX;
         }
-        bvh.any_lanes(rays, unoccluded, t_max, skip, out);
+        const ShadowGrid<T>& grid = shadow_grids[light];
+        if (grid.empty())
+            bvh.any_lanes(rays, unoccluded, t_max, skip, out);
+        else
+            grid.any_lanes(bvh, rays, unoccluded, t_max, skip, out);
     }
 
     // P from the primitive rather than from o + t d where that is more accurate: on a
@@ -1186,7 +1204,7 @@ class Tracer {
             }
             if (light.trace) {
                 ++shadow_rays;
-                if (prep_.occluded(Ray<T>{p, l}, dist, hit, last[i])) {
+                if (prep_.occluded(i, Ray<T>{p, l}, dist, hit, last[i])) {
                     bits[i / 32] |= bit;
                     continue;
                 }
@@ -1222,7 +1240,7 @@ template <typename T>
 RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const Skips skips = opt.skips ? opt.skip : Skips::none();
     const RenderPlan plan = make_plan(scene, skips);
-    const Prepared<T> prep(scene, plan);
+    const Prepared<T> prep(scene, plan, skips.shadow_grids);
     const Tracer<T> tracer(scene, prep);
 
     const int w = scene.image.width, h = scene.image.height;

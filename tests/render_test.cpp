@@ -368,7 +368,7 @@ TEST(RenderPlanSkips, EachSkipAloneIsBitIdentical) {
          {lone, scene_from(mixed_scene(0.0)), scene_from(mixed_scene(1e5, "orthographic"))})
         for (bool Skips::*member :
              {&Skips::shadow_rays, &Skips::constant_half, &Skips::material_terms, &Skips::bvh,
-              &Skips::primary_culling, &Skips::ray_batches})
+              &Skips::primary_culling, &Skips::ray_batches, &Skips::shadow_grids})
             for (Precision p : {Precision::Double, Precision::Float}) {
                 RenderOptions all, one;
                 all.precision = one.precision = p;
@@ -525,6 +525,64 @@ TEST(RenderLanes, BitIdenticalToOneRayAtATime) {
                 EXPECT_EQ(a.stats.shadow_rays, b.stats.shadow_rays) << "trial " << trial;
                 EXPECT_EQ(a.stats.primary_rays, b.stats.primary_rays) << "trial " << trial;
             }
+    }
+}
+
+// Shadow rays answered by their light's grid (shadow_grid.h) instead of the BVH: the same
+// image, aux and ray counts, with closed meshes shadowing themselves (smooth and flat), a
+// point light inside a torus' hole and one level with a mesh's vertices (triangles across
+// its cube's faces), a directional light, other shapes in between, near and far from the
+// origin, both precisions, one sample and a 3 x 3 grid.
+TEST(RenderShadowGrids, BitIdenticalToTheBvh) {
+    // A torus of 2 * 24 * 10 triangles around the y axis, as inline JSON.
+    std::string vertices, triangles;
+    const int nu = 24, nv = 10;
+    for (int i = 0; i < nu; ++i)
+        for (int j = 0; j < nv; ++j) {
+            const double a = 2 * M_PI * i / nu, b = 2 * M_PI * j / nv;
+            vertices += fmt::format("{}[{}, {}, {}]", vertices.empty() ? "" : ", ",
+                                    (1 + 0.4 * std::cos(b)) * std::cos(a), 0.4 * std::sin(b),
+                                    (1 + 0.4 * std::cos(b)) * std::sin(a));
+            const int p00 = i * nv + j, p10 = ((i + 1) % nu) * nv + j, p01 = i * nv + (j + 1) % nv,
+                      p11 = ((i + 1) % nu) * nv + (j + 1) % nv;
+            triangles += fmt::format("{}[{}, {}, {}], [{}, {}, {}]", triangles.empty() ? "" : ", ",
+                                     p00, p01, p11, p00, p11, p10);
+        }
+    for (int trial = 0; trial < 4; ++trial) {
+        const double offset = trial == 0 ? 0.0 : (trial == 1 ? 1e3 : (trial == 2 ? 1e5 : 0.0));
+        const int spp = trial == 3 ? 9 : 1;
+        const std::string mesh = fmt::format(
+            R"({{"type": "mesh", "smooth": {}, "material": "m", "vertices": [{}], "triangles": [{}],
+                 "transform": {{"rotate": [{}, 20, 0], "translate": [@{:+}, @+0.2, @]}}}})",
+            trial % 2 ? "false" : "true", vertices, triangles, 25 + 10 * trial, -0.3 * trial);
+        const Scene s =
+            scene_from(at_offset(fmt::format(R"({{"format": "shadeval-scene/1", "name": "grids",
+              "image": {{"width": 61, "height": 45, "samples_per_pixel": {}}},
+              "camera": {{"type": "perspective", "position": [@+0.5, @+2.5, @+4.5], "look_at": [@, @, @], "fov_y": 45}},
+              "ambient": [0.1, 0.1, 0.1],
+              "lights": [{{"type": "directional", "direction": [-0.6, -1, -0.5]}},
+                         {{"type": "point", "position": [@, @+0.2, @], "intensity": 0.5}},
+                         {{"type": "point", "position": [@-3, @+0.2, @+3], "falloff": "inverse_square", "intensity": 9}}],
+              "materials": {{"m": {{"color": [0.8, 0.6, 0.3], "kd": 0.7, "ks": 0.5, "shininess": 40}}}},
+              "objects": [{},
+                {{"type": "plane", "point": [@, @-0.9, @], "normal": [0, 1, 0], "material": "m"}},
+                {{"type": "sphere", "center": [@+1.4, @+0.9, @+0.3], "radius": 0.3, "material": "m"}}]}})",
+                                             spp, mesh),
+                                 offset));
+        for (Precision p : {Precision::Double, Precision::Float}) {
+            RenderOptions grids, bvh;
+            grids.precision = bvh.precision = p;
+            bvh.skip.shadow_grids = false;
+            const RenderResult a = render(s, grids), b = render(s, bvh);
+            const std::string what =
+                fmt::format("trial {} {}", trial, p == Precision::Float ? "float" : "double");
+            EXPECT_TRUE(same_output(a, b)) << what;
+            EXPECT_EQ(a.stats.shadow_rays, b.stats.shadow_rays) << what;
+            // Shadows of every kind are present: the torus on the floor and on itself.
+            size_t shadowed = 0;
+            for (uint32_t bits : a.shadow) shadowed += bits != 0 ? 1 : 0;
+            EXPECT_GT(shadowed, a.shadow.size() / 10) << what;
+        }
     }
 }
 

@@ -1,0 +1,89 @@
+// A light buffer (Haines and Greenberg, "The Light Buffer", 1986; POV-Ray 3.6 had one): for
+// one light, the BVH's triangles sorted into a grid of the directions in which shadow rays
+// travel to it, so that a shadow ray tests the few triangles of its cell instead of walking
+// the BVH.
+//
+// A directional light gets one grid across its direction d (the scene seen orthographically
+// from the light); a point light six, one per face of a cube around it (seen in perspective
+// from the light). Every point of a shadow ray projects where its origin P does, so a
+// triangle can stop the ray only if its projection covers P's and part of it lies between P
+// and the light (farther along d than P; nearer the light than P). Each cell keeps its
+// triangles in that order of depth, so a query stops at the first triangle that lies wholly
+// behind P.
+//
+// Exactness: any() returns Bvh::any's answer, because it runs the same triangle test on a
+// superset of the triangles that test can accept. Each triangle is widened, before it is
+// sorted into cells, by far more than the rounding of the test: 256 units in the last place
+// of T relative to the magnitudes involved (the triangle's, the light's, and those of origins
+// up to query_limit(); beyond it, any() asks the BVH). Rounding can therefore move a hit
+// across a cell boundary or past the depth at which a query stops, but never out of the
+// triangle's cells.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "reference/bvh.h"
+#include "reference/geometry.h"
+
+namespace shadeval {
+
+// Below this many triangles the BVH in lanes is the faster (render.cpp): a span's shadow
+// rays cross its few boxes together. Measured, interleaved A/B: flat-mesh's 20 triangles
+// x0.95 with grids; a 60-triangle torus x1.06, 3,200 x1.20, 51,200 x1.31.
+inline constexpr size_t kShadowGridMinTriangles = 32;
+
+template <typename T>
+class ShadowGrid {
+  public:
+    ShadowGrid() = default;
+    // `to_light` is the shadow rays' direction, exactly as they carry it (unit, in T).
+    static ShadowGrid directional(const Bvh<T>& bvh, const vec3t<T>& to_light);
+    // `position` as the renderer holds it (eye-relative, in T).
+    static ShadowGrid point(const Bvh<T>& bvh, const vec3t<T>& position);
+
+    bool empty() const { return faces_.empty(); }
+    // bvh.any(ray, t_max, skip) for a shadow ray toward this grid's light: ray.origin = P,
+    // ray.dir the unit direction to the light, t_max its distance (infinity: directional).
+    bool any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const;
+    // any() for the lanes with pending[l] (Bvh::any_lanes' contract): occluded[l] is set to
+    // its result; other lanes are left alone.
+    void any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* pending, const T* t_max,
+                   const uint32_t* skip, bool* occluded) const;
+
+    // Origins with |x| + |y| + |z| above this are answered by the BVH.
+    double query_limit() const { return query_limit_; }
+    size_t entries() const;  // triangle references over all cells (for tests and tuning)
+
+  private:
+    // `key` orders a cell's triangles: a query stops at the first key above its own.
+    struct Entry {
+        double key;
+        uint32_t triangle;
+    };
+    struct Face {
+        double u0 = 0, v0 = 0, su = 0, sv = 0;  // cell (floor((u - u0) su), floor((v - v0) sv))
+        double u1 = 0, v1 = 0;                  // the stored triangles' extent
+        int nu = 0, nv = 0;
+        std::vector<uint32_t> start;  // nu * nv + 1 offsets into entries, cell by cell
+        std::vector<Entry> entries;
+        std::vector<Entry> everywhere;  // point lights: triangles reaching the face's plane
+    };
+    struct Footprint;  // one triangle's widened projection, while building
+
+    void add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
+                  size_t triangles);
+    bool test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin, uint32_t end,
+              double key, const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
+
+    bool directional_ = true;
+    dvec3 a_{}, b_{}, d_{};  // directional: the frame across d (the direction to the light)
+    dvec3 light_{};          // point: the position
+    double query_limit_ = 0;
+    std::vector<Face> faces_;  // directional: 1; point: 6, indexed 2 * axis + (q[axis] < 0)
+};
+
+extern template class ShadowGrid<float>;
+extern template class ShadowGrid<double>;
+
+}  // namespace shadeval
