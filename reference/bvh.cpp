@@ -194,24 +194,6 @@ Bvh<T>::Bvh(const std::vector<BvhTriangle<double>>& source) {
     for (const auto& it : items) triangles_.push_back(converted[it.source]);
 }
 
-// A triangle hit at t beats the best so far (t_max, triangle `index` if found): nearer, or
-// at the same t a lower object, then (within a mesh) a lower triangle index. The winner is
-// then the least (t, object, local) whatever the order the triangles are tried in.
-template <typename T>
-SHADEVAL_INLINE bool wins(T t, const BvhTriangle<T>& tri, bool found, T t_max, uint32_t index,
-                          const std::vector<BvhTriangle<T>>& triangles) {
-    if (t < t_max || !found) return t < t_max;
-    const auto& best = triangles[index];
-    return t == t_max &&
-           (tri.object < best.object || (tri.object == best.object && tri.local < best.local));
-}
-
-// Boxes and triangles are tested a little beyond t_max: their own rounding (of a box's
-// slab, of a triangle's scaled t) may put a triangle at exactly t_max just past it, and
-// that triangle can still win the tie. The exact comparison (wins) decides.
-template <typename T>
-constexpr T kBoxSlack = T(1) + T(8) * std::numeric_limits<T>::epsilon();
-
 template <typename T>
 bool Bvh<T>::closest(const Ray<T>& ray, T& t_max, uint32_t& index, T& b1, T& b2) const {
     if (nodes_.empty()) return false;
@@ -233,7 +215,7 @@ bool Bvh<T>::closest(const Ray<T>& ray, T& t_max, uint32_t& index, T& b1, T& b2)
                     // listed first wins, then (within a mesh) the lower triangle index.
                     if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max * box_slack, t, u,
                                            v) &&
-                        wins(t, tri, found, t_max, index, triangles_)) {
+                        hit_wins(t, tri, found, t_max, index, triangles_)) {
                         t_max = t;
                         index = i;
                         b1 = u;
@@ -373,7 +355,7 @@ void Bvh<T>::closest_lanes(const RayLanes<T>& rays, const bool* active, T* t_max
                         T t, u, v;
                         if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, limit[l], t, u,
                                                v) &&
-                            wins(t, tri, found[l], t_max[l], index[l], triangles_)) {
+                            hit_wins(t, tri, found[l], t_max[l], index[l], triangles_)) {
                             t_max[l] = t;
                             limit[l] = t * kBoxSlack<T>;
                             index[l] = i;

@@ -16,6 +16,24 @@ struct BvhTriangle {
     uint32_t local;   // triangle index within its mesh
 };
 
+// A triangle hit at t beats the best so far (t_max, triangle `index` if found): nearer, or
+// at the same t a lower object, then (within a mesh) a lower triangle index. The winner is
+// then the least (t, object, local) whatever the order the triangles are tried in.
+template <typename T>
+SHADEVAL_INLINE bool hit_wins(T t, const BvhTriangle<T>& tri, bool found, T t_max, uint32_t index,
+                              const std::vector<BvhTriangle<T>>& triangles) {
+    if (t < t_max || !found) return t < t_max;
+    const auto& best = triangles[index];
+    return t == t_max &&
+           (tri.object < best.object || (tri.object == best.object && tri.local < best.local));
+}
+
+// Boxes and triangles are tested a little beyond t_max: their own rounding (of a box's
+// slab, of a triangle's scaled t) may put a triangle at exactly t_max just past it, and
+// that triangle can still win the tie. The exact comparison (hit_wins) decides.
+template <typename T>
+constexpr T kBoxSlack = T(1) + T(8) * std::numeric_limits<T>::epsilon();
+
 struct TriangleHit {
     uint32_t index = UINT32_MAX;  // into Bvh::triangles (BVH order)
     double t = 0.0, b1 = 0.0, b2 = 0.0;

@@ -202,6 +202,7 @@ struct Prepared {
     std::vector<LightCull> light_cull;  // by light
     // By light; empty where its shadow rays walk the BVH (kShadowGridMinTriangles).
     std::vector<ShadowGrid<T>> shadow_grids;
+    ShadowGrid<T> primary_grid;  // the camera's (empty: primary rays walk the BVH)
     std::vector<MaterialP> materials;
     std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
     std::vector<int> object_material;
@@ -250,6 +251,12 @@ struct Prepared {
             }
         }
         if (plan.build_bvh) bvh = Bvh<T>(triangles);
+        // The camera's grid: around the eye (perspective; eye-relative, so at 0) or along
+        // the view direction (orthographic: its rays carry f exactly).
+        if (use_shadow_grids && bvh.triangles().size() >= kShadowGridMinTriangles)
+            primary_grid = orthographic
+                               ? ShadowGrid<T>::directional(bvh, V(-scene.camera.forward()))
+                               : ShadowGrid<T>::point(bvh, V(0));
 
         for (size_t i = 0; i < scene.lights.size(); ++i) {
             const Light& l = scene.lights[i];
@@ -360,7 +367,8 @@ struct Prepared {
         if (cand.bvh) {
             T t_max = std::numeric_limits<T>::infinity(), b1, b2;
             uint32_t index;
-            if (bvh.closest(ray, t_max, index, b1, b2)) {
+            if (primary_grid.empty() ? bvh.closest(ray, t_max, index, b1, b2)
+                                     : primary_grid.closest(bvh, ray, t_max, index, b1, b2)) {
                 h.t = t_max;
                 h.object = bvh.triangles()[index].object;
                 h.kind = HitKind::Triangle;
@@ -424,7 +432,10 @@ struct Prepared {
                 active[l] = l < n;
                 t_max[l] = inf;
             }
-            bvh.closest_lanes(rays, active, t_max, index, b1, b2, found);
+            if (primary_grid.empty())
+                bvh.closest_lanes(rays, active, t_max, index, b1, b2, found);
+            else
+                primary_grid.closest_lanes(bvh, rays, active, t_max, index, b1, b2, found);
             for (int l = 0; l < kLanes; ++l) {
                 const int from = l < n ? l : 0;
                 if (!found[from]) continue;

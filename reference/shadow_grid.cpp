@@ -58,6 +58,7 @@ ShadowGrid<T> ShadowGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_l
     ShadowGrid g;
     if (bvh.empty()) return g;
     g.directional_ = true;
+    g.to_light_ = to_light;
     g.d_ = glm::normalize(dvec3(to_light));
     // Any unit vector across d, then the third: a right-handed frame (a, b, d).
     const dvec3 helper = std::abs(g.d_.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0);
@@ -240,6 +241,14 @@ bool ShadowGrid<T>::test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint
 }
 
 template <typename T>
+std::pair<uint32_t, uint32_t> ShadowGrid<T>::cell_range(const Face& f, double u, double v) const {
+    if (!(f.nu > 0 && u >= f.u0 && u <= f.u1 && v >= f.v0 && v <= f.v1)) return {0u, 0u};
+    const size_t c =
+        size_t(cell(v, f.v0, f.sv, f.nv)) * size_t(f.nu) + size_t(cell(u, f.u0, f.su, f.nu));
+    return {f.start[c], f.start[c + 1]};
+}
+
+template <typename T>
 bool ShadowGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
     const dvec3 p(ray.origin);
     if (faces_.empty() || !(l1(p) <= query_limit_)) return bvh.any(ray, t_max, skip);
@@ -261,13 +270,7 @@ bool ShadowGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t 
         v = q[(axis + 2) % 3] / z;
         key = z;
     }
-    uint32_t begin = 0, end = 0;
-    if (f->nu > 0 && u >= f->u0 && u <= f->u1 && v >= f->v0 && v <= f->v1) {
-        const size_t c = size_t(cell(v, f->v0, f->sv, f->nv)) * size_t(f->nu) +
-                         size_t(cell(u, f->u0, f->su, f->nu));
-        begin = f->start[c];
-        end = f->start[c + 1];
-    }
+    const auto [begin, end] = cell_range(*f, u, v);
     const auto& everywhere = f->everywhere;
     const bool in_cell = begin < end && f->entries[begin].key <= key;
     const bool in_everywhere = !everywhere.empty() && everywhere[0].key <= key;
@@ -283,6 +286,75 @@ void ShadowGrid<T>::any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const 
                               const T* t_max, const uint32_t* skip, bool* occluded) const {
     for (int l = 0; l < kRayLanes; ++l)
         if (pending[l]) occluded[l] = any(bvh, rays.ray(l), t_max[l], skip[l]);
+}
+
+template <typename T>
+bool ShadowGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint32_t& index, T& b1,
+                            T& b2) const {
+    const dvec3 o(ray.origin);
+    if (faces_.empty() || !(l1(o) <= query_limit_) ||
+        (directional_ ? ray.dir != -to_light_ : o != light_))
+        return bvh.closest(ray, t_max, index, b1, b2);
+    // The ray's point o + t dir lies at depth base + t scale along the face's axis (a
+    // triangle's key is its least depth there, less its widening).
+    const Face* f;
+    double u, v, base, scale;
+    if (directional_) {
+        f = &faces_[0];
+        u = glm::dot(o, a_);
+        v = glm::dot(o, b_);
+        base = -glm::dot(o, d_);
+        scale = 1.0;
+    } else {
+        const dvec3 q(ray.dir);
+        const dvec3 aq(std::abs(q.x), std::abs(q.y), std::abs(q.z));
+        const int axis = aq.x >= aq.y ? (aq.x >= aq.z ? 0 : 2) : (aq.y >= aq.z ? 1 : 2);
+        scale = aq[axis];
+        if (!(scale > 0.0)) return bvh.closest(ray, t_max, index, b1, b2);
+        f = &faces_[size_t(2 * axis + (q[axis] < 0.0 ? 1 : 0))];
+        u = q[(axis + 1) % 3] / scale;
+        v = q[(axis + 2) % 3] / scale;
+        base = 0.0;
+    }
+    // Keys above this cannot give a hit at t <= t_max: their triangles (widened) lie wholly
+    // deeper, by more than the rounding of the test's t.
+    auto limit_for = [&](T t) {
+        const double z = base + double(t * kBoxSlack<T>) * scale;
+        return z + kWiden<T> * (std::abs(z) + query_limit_);
+    };
+    double limit = limit_for(t_max);
+    bool found = false;
+    const TriangleRay<T> tri_ray(ray);
+    const auto& triangles = bvh.triangles();
+    auto scan = [&](const std::vector<Entry>& list, uint32_t begin, uint32_t end) {
+        for (uint32_t k = begin; k < end; ++k) {
+            const Entry& e = list[k];
+            if (e.key > limit) break;
+            const auto& tri = triangles[e.triangle];
+            T t, u1, u2;
+            if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max * kBoxSlack<T>, t, u1,
+                                   u2) &&
+                hit_wins(t, tri, found, t_max, index, triangles)) {
+                t_max = t;
+                index = e.triangle;
+                b1 = u1;
+                b2 = u2;
+                found = true;
+                limit = limit_for(t_max);
+            }
+        }
+    };
+    const auto [begin, end] = cell_range(*f, u, v);
+    scan(f->entries, begin, end);
+    scan(f->everywhere, 0, uint32_t(f->everywhere.size()));
+    return found;
+}
+
+template <typename T>
+void ShadowGrid<T>::closest_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* active,
+                                  T* t_max, uint32_t* index, T* b1, T* b2, bool* found) const {
+    for (int l = 0; l < kRayLanes; ++l)
+        found[l] = active[l] && closest(bvh, rays.ray(l), t_max[l], index[l], b1[l], b2[l]);
 }
 
 template <typename T>

@@ -21,6 +21,7 @@
 #pragma once
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "reference/bvh.h"
@@ -51,6 +52,16 @@ class ShadowGrid {
     void any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* pending, const T* t_max,
                    const uint32_t* skip, bool* occluded) const;
 
+    // Bvh::closest(ray, t_max, index, b1, b2) for a ray that leaves a point grid's point or
+    // runs against a directional grid's direction (ray.dir == -to_light): a camera's primary
+    // rays, perspective and orthographic. Each cell's triangles are tried nearest first,
+    // until the rest lie wholly beyond the best hit; other rays are answered by the BVH.
+    bool closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint32_t& index, T& b1,
+                 T& b2) const;
+    // closest() for the lanes with active[l] (Bvh::closest_lanes' contract).
+    void closest_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* active, T* t_max,
+                       uint32_t* index, T* b1, T* b2, bool* found) const;
+
     // Origins with |x| + |y| + |z| above this are answered by the BVH.
     double query_limit() const { return query_limit_; }
     size_t entries() const;  // triangle references over all cells (for tests and tuning)
@@ -76,8 +87,12 @@ class ShadowGrid {
     bool test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin, uint32_t end,
               double key, const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
 
+    // The cell of (u, v) in face f, as [begin, end) of f.entries ({0, 0} outside the grid).
+    std::pair<uint32_t, uint32_t> cell_range(const Face& f, double u, double v) const;
+
     bool directional_ = true;
     dvec3 a_{}, b_{}, d_{};  // directional: the frame across d (the direction to the light)
+    vec3t<T> to_light_{};    // directional: d as given
     dvec3 light_{};          // point: the position
     double query_limit_ = 0;
     std::vector<Face> faces_;  // directional: 1; point: 6, indexed 2 * axis + (q[axis] < 0)

@@ -528,11 +528,12 @@ TEST(RenderLanes, BitIdenticalToOneRayAtATime) {
     }
 }
 
-// Shadow rays answered by their light's grid (shadow_grid.h) instead of the BVH: the same
-// image, aux and ray counts, with closed meshes shadowing themselves (smooth and flat), a
-// point light inside a torus' hole and one level with a mesh's vertices (triangles across
-// its cube's faces), a directional light, other shapes in between, near and far from the
-// origin, both precisions, one sample and a 3 x 3 grid.
+// Primary and shadow rays answered by the camera's and the lights' grids (shadow_grid.h)
+// instead of the BVH: the same image, aux and ray counts, with closed meshes shadowing
+// themselves (smooth and flat), a point light inside a torus' hole and one level with a
+// mesh's vertices (triangles across its cube's faces), a directional light, other shapes in
+// between, near and far from the origin, both cameras, both precisions, one sample and a
+// 3 x 3 grid.
 TEST(RenderShadowGrids, BitIdenticalToTheBvh) {
     // A torus of 2 * 24 * 10 triangles around the y axis, as inline JSON.
     std::string vertices, triangles;
@@ -558,7 +559,7 @@ TEST(RenderShadowGrids, BitIdenticalToTheBvh) {
         const Scene s =
             scene_from(at_offset(fmt::format(R"({{"format": "shadeval-scene/1", "name": "grids",
               "image": {{"width": 61, "height": 45, "samples_per_pixel": {}}},
-              "camera": {{"type": "perspective", "position": [@+0.5, @+2.5, @+4.5], "look_at": [@, @, @], "fov_y": 45}},
+              "camera": {{"type": {}, "position": [@+0.5, @+2.5, @+4.5], "look_at": [@, @, @]}},
               "ambient": [0.1, 0.1, 0.1],
               "lights": [{{"type": "directional", "direction": [-0.6, -1, -0.5]}},
                          {{"type": "point", "position": [@, @+0.2, @], "intensity": 0.5}},
@@ -567,7 +568,10 @@ TEST(RenderShadowGrids, BitIdenticalToTheBvh) {
               "objects": [{},
                 {{"type": "plane", "point": [@, @-0.9, @], "normal": [0, 1, 0], "material": "m"}},
                 {{"type": "sphere", "center": [@+1.4, @+0.9, @+0.3], "radius": 0.3, "material": "m"}}]}})",
-                                             spp, mesh),
+                                             spp,
+                                             trial == 3 ? R"("orthographic", "height": 4)"
+                                                        : R"("perspective", "fov_y": 45)",
+                                             mesh),
                                  offset));
         for (Precision p : {Precision::Double, Precision::Float}) {
             RenderOptions grids, bvh;

@@ -208,6 +208,83 @@ TEST(ShadowGrid, GrazingRaysAgreeAtTheCornersInFloat) {
     graze<float>(42);
 }
 
+// Primary rays through the camera's grid (closest): the same nearest hit as the BVH, the
+// same triangle on ties (duplicated triangles of other objects at exactly the same t), the
+// same barycentrics, from the grid's point (perspective) or along its direction
+// (orthographic), through shared edges and vertices and past silhouettes.
+template <typename T>
+void nearest(uint64_t seed) {
+    using V = vec3t<T>;
+    Uniform uniform(seed);
+    for (int trial = 0; trial < 6; ++trial) {
+        dvec3 centre(uniform(-5, 5), uniform(-5, 5), uniform(-30, -8));
+        if (trial >= 4) centre = dvec3(0.2, -0.1, 1.5);  // the eye in the torus' tube
+        auto source = soup(uniform, centre, 24 + 8 * trial, 10 + 2 * trial, 60);
+        for (uint32_t k = 0; k < 40; ++k) {  // exact duplicates under other objects: ties
+            BvhTriangle<double> copy = source[size_t(uniform.index(source.size()))];
+            copy.object = k % 2 ? 0 : 2;
+            copy.local = 1000 + k;
+            source.push_back(copy);
+        }
+        const Bvh<T> bvh(source);
+        const auto& tris = bvh.triangles();
+        const bool ortho = trial % 2 == 1;
+        const V forward(glm::normalize(centre + dvec3(uniform(-1, 1), uniform(-1, 1), 0)));
+        const ShadowGrid<T> grid =
+            ortho ? ShadowGrid<T>::directional(bvh, -forward) : ShadowGrid<T>::point(bvh, V(0));
+        int queries = 0, hits = 0, mismatches = 0;
+        auto shoot = [&](const V& target, const char* what) {
+            Ray<T> ray;
+            if (ortho) {  // from the plane through 0 across forward, as the camera's origins
+                const V off = target - glm::dot(target, forward) * forward;
+                ray = {off, forward};
+            } else {
+                ray = {V(0), glm::normalize(target)};
+            }
+            T ta = std::numeric_limits<T>::infinity(), tb = ta, a1 = 0, a2 = 0, c1 = 0, c2 = 0;
+            uint32_t ia = UINT32_MAX, ib = UINT32_MAX;
+            const bool fa = bvh.closest(ray, ta, ia, a1, a2);
+            const bool fb = grid.closest(bvh, ray, tb, ib, c1, c2);
+            ++queries;
+            hits += fa ? 1 : 0;
+            if ((fa != fb || (fa && (ta != tb || ia != ib || a1 != c1 || a2 != c2))) &&
+                ++mismatches <= 5)
+                ADD_FAILURE() << what << ": BVH " << fa << " t " << double(ta) << " #" << ia
+                              << ", grid " << fb << " t " << double(tb) << " #" << ib;
+        };
+        for (int q = 0; q < 3000; ++q) {
+            const auto& t = tris[size_t(uniform.index(tris.size()))];
+            const T b1 = T(uniform(0, 1)), b2 = T(uniform(0, 1) * (1 - double(b1)));
+            shoot((T(1) - b1 - b2) * t.p0 + b1 * t.p1 + b2 * t.p2, "at a triangle");
+            shoot(t.p1, "at a vertex");
+            shoot(T(0.5) * (t.p0 + t.p2), "at an edge");
+            shoot(V(centre + dvec3(uniform(-5, 5), uniform(-4, 4), uniform(-5, 5))), "around");
+        }
+        // Away from the grid's point or against another direction: answered by the BVH.
+        for (int q = 0; q < 50; ++q) {
+            const Ray<T> off{V(dvec3(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1))),
+                             V(glm::normalize(centre))};
+            T ta = std::numeric_limits<T>::infinity(), tb = ta, a1, a2, c1, c2;
+            uint32_t ia = 0, ib = 0;
+            EXPECT_EQ(bvh.closest(off, ta, ia, a1, a2), grid.closest(bvh, off, tb, ib, c1, c2));
+            EXPECT_EQ(ta, tb);
+        }
+        EXPECT_EQ(mismatches, 0) << "trial " << trial << (ortho ? " orthographic" : " perspective");
+        EXPECT_GT(hits, queries / 2) << "trial " << trial;
+        if (trial < 4) {  // else the eye is enclosed
+            EXPECT_LT(hits, queries) << "trial " << trial;
+        }
+    }
+}
+
+TEST(ShadowGrid, NearestHitAgreesWithTheBvhInDouble) {
+    nearest<double>(51);
+}
+
+TEST(ShadowGrid, NearestHitAgreesWithTheBvhInFloat) {
+    nearest<float>(52);
+}
+
 // The grid does less work than the BVH would for the same answers only if cells stay small:
 // every triangle lands in a few cells, not in all of them.
 TEST(ShadowGrid, CellsStaySmall) {
