@@ -971,9 +971,18 @@ class Tracer {
             shade_lanes(n, rays, hits, aux, bits, last, shadow_rays, out);
             return;
         }
-        for (int l = 0; l < n; ++l)
-            out[l] = shade(rays.ray(l), hits.hit(l), aux[l], bits + size_t(l) * size_t(nc), last,
-                           shadow_rays);
+        // Across a silhouette: misses directly (what shade() gives them, without the call:
+        // most of an empty span's time), hits one at a time.
+        for (int l = 0; l < n; ++l) {
+            uint32_t* b = bits + size_t(l) * size_t(nc);
+            if (hits.object[l] == typename HitLanes<T>::I(kNoObject)) {
+                std::fill(b, b + nc, 0u);
+                aux[l] = SampleAux{};
+                out[l] = scene_.background;
+            } else {
+                out[l] = shade(rays.ray(l), hits.hit(l), aux[l], b, last, shadow_rays);
+            }
+        }
     }
 
   private:
