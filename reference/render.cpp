@@ -971,14 +971,18 @@ class Tracer {
             shade_lanes(n, rays, hits, aux, bits, last, shadow_rays, out);
             return;
         }
+        const dvec3 background = scene_.background;
         // Across a silhouette: misses directly (what shade() gives them, without the call:
         // most of an empty span's time), hits one at a time.
         for (int l = 0; l < n; ++l) {
             uint32_t* b = bits + size_t(l) * size_t(nc);
             if (hits.object[l] == typename HitLanes<T>::I(kNoObject)) {
-                std::fill(b, b + nc, 0u);
+                if (nc == 1)  // the common case, without a call to memset
+                    b[0] = 0;
+                else
+                    std::fill(b, b + nc, 0u);
                 aux[l] = SampleAux{};
-                out[l] = scene_.background;
+                out[l] = background;
             } else {
                 out[l] = shade(rays.ray(l), hits.hit(l), aux[l], b, last, shadow_rays);
             }
@@ -1285,8 +1289,14 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const int passes = adaptive ? 2 : 1;
     const int total_rows = h * passes;
 
-    auto store = [&](size_t pix, const dvec3& c) {
-        for (int ch = 0; ch < 3; ++ch) out.rgb[pix * 3 + size_t(ch)] = float(c[ch]);
+    // Through raw pointers (the arrays keep their size from here on), so that the stores of
+    // one pixel do not make the compiler reload the others' addresses.
+    float* const rgb_out = out.rgb.data();
+    uint32_t* const id_out = out.id.data();
+    uint32_t* const face_out = out.face.data();
+    uint32_t* const shadow_out = out.shadow.data();
+    auto store = [rgb_out](size_t pix, const dvec3& c) {
+        for (int ch = 0; ch < 3; ++ch) rgb_out[pix * 3 + size_t(ch)] = float(c[ch]);
     };
 
     // What one worker keeps between pixels: shadow-bit scratch, the current span's
@@ -1313,9 +1323,12 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         return wk.cand;
     };
     auto write_aux = [&](size_t pix, const SampleAux& aux, const uint32_t* b) {
-        out.id[pix] = aux.id;
-        out.face[pix] = aux.face;
-        std::copy(b, b + nc, out.shadow.begin() + std::ptrdiff_t(pix * size_t(nc)));
+        id_out[pix] = aux.id;
+        face_out[pix] = aux.face;
+        if (nc == 1)  // the common case, without a call to memmove
+            shadow_out[pix] = b[0];
+        else
+            std::copy(b, b + nc, shadow_out + pix * size_t(nc));
     };
 
     // The centre samples of row j (k = 1, or adaptive pass 1), a span at a time.
