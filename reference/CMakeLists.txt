@@ -2,7 +2,7 @@ add_library(shadeval_reference STATIC
   loader.cpp
   obj.cpp
   bvh.cpp
-  shadow_grid.cpp
+  triangle_grid.cpp
   plan.cpp
   render.cpp
   image_io.cpp

@@ -34,7 +34,7 @@
 #include "reference/loader.h"
 #include "reference/plan.h"
 #include "reference/render.h"
-#include "reference/shadow_grid.h"
+#include "reference/triangle_grid.h"
 
 namespace shadeval {
 
@@ -217,13 +217,10 @@ std::vector<std::string> grids_apply(const Scene& scene, const Skips&) {
     size_t triangles = 0;
     for (const auto& o : scene.objects)
         if (const auto* m = std::get_if<Mesh>(&o.shape)) triangles += m->triangles.size();
-    const RenderPlan plan = make_plan(scene, Skips{});
-    const bool traced = std::any_of(plan.lights.begin(), plan.lights.end(),
-                                    [](const auto& l) { return l.trace_shadows; });
-    if (triangles < kShadowGridMinTriangles || !traced) return {};
+    if (triangles < kTriangleGridMinTriangles) return {};
     return {
-        "shadow rays test the triangles of their cell in a per-light grid (shadow_grid.h) "
-        "instead of walking the BVH"};
+        "primary and shadow rays test the triangles of their cell in the camera's and each "
+        "light's grid (triangle_grid.h) instead of walking the BVH"};
 }
 
 const std::vector<SkipSwitch>& skip_switches() {
@@ -234,7 +231,7 @@ const std::vector<SkipSwitch>& skip_switches() {
         {"no BVH", &Skips::bvh, plan_changes},
         {"primary-ray culling", &Skips::primary_culling, culling_applies},
         {"rays in lanes", &Skips::ray_batches, lanes_apply},
-        {"shadow grids", &Skips::shadow_grids, grids_apply}};
+        {"triangle grids", &Skips::triangle_grids, grids_apply}};
     return switches;
 }
 

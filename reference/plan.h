@@ -37,8 +37,8 @@ struct Skips {
     bool bvh = true;              // no BVH without meshes
     bool primary_culling = true;  // primary rays test only what their span can hit (render.cpp)
     bool ray_batches = true;      // rays 16 at a time in SIMD lanes: hits, shading, shadows
-    bool shadow_grids = true;     // shadow rays look up their light's grid of the triangles
-                                  // (shadow_grid.h) instead of walking the BVH
+    bool triangle_grids = true;   // rays meet the meshes through the camera's and lights'
+                                  // grids of triangles (triangle_grid.h), not the BVH
     static Skips none() { return {false, false, false, false, false, false, false}; }
 };
 

@@ -14,7 +14,7 @@
 #include "reference/bvh.h"
 #include "reference/geometry.h"
 #include "reference/shading.h"
-#include "reference/shadow_grid.h"
+#include "reference/triangle_grid.h"
 
 namespace shadeval {
 
@@ -200,9 +200,9 @@ struct Prepared {
     std::vector<BoxP> boxes;
     std::vector<LightP> lights;
     std::vector<LightCull> light_cull;  // by light
-    // By light; empty where its shadow rays walk the BVH (kShadowGridMinTriangles).
-    std::vector<ShadowGrid<T>> shadow_grids;
-    ShadowGrid<T> primary_grid;  // the camera's (empty: primary rays walk the BVH)
+    // By light; empty where its shadow rays walk the BVH (kTriangleGridMinTriangles).
+    std::vector<TriangleGrid<T>> light_grids;
+    TriangleGrid<T> primary_grid;  // the camera's (empty: primary rays walk the BVH)
     std::vector<MaterialP> materials;
     std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
     std::vector<int> object_material;
@@ -211,7 +211,7 @@ struct Prepared {
     bool orthographic = false;
     V view_dir;  // orthographic: V = -f
 
-    Prepared(const Scene& scene, const RenderPlan& plan, bool use_shadow_grids) {
+    Prepared(const Scene& scene, const RenderPlan& plan, bool use_triangle_grids) {
         const dvec3 eye = scene.camera.position;
         auto rel = [&](const dvec3& p) { return V(p - eye); };
         orthographic = scene.camera.type == CameraType::Orthographic;
@@ -253,10 +253,10 @@ struct Prepared {
         if (plan.build_bvh) bvh = Bvh<T>(triangles);
         // The camera's grid: around the eye (perspective; eye-relative, so at 0) or along
         // the view direction (orthographic: its rays carry f exactly).
-        if (use_shadow_grids && bvh.triangles().size() >= kShadowGridMinTriangles)
+        if (use_triangle_grids && bvh.triangles().size() >= kTriangleGridMinTriangles)
             primary_grid = orthographic
-                               ? ShadowGrid<T>::directional(bvh, V(-scene.camera.forward()))
-                               : ShadowGrid<T>::point(bvh, V(0));
+                               ? TriangleGrid<T>::directional(bvh, V(-scene.camera.forward()))
+                               : TriangleGrid<T>::point(bvh, V(0));
 
         for (size_t i = 0; i < scene.lights.size(); ++i) {
             const Light& l = scene.lights[i];
@@ -280,7 +280,7 @@ struct Prepared {
             lights.push_back(lp);
             light_cull.push_back(lp.directional && lp.trace ? make_light_cull(dvec3(lp.to_light))
                                                             : LightCull{});
-            shadow_grids.push_back(use_shadow_grids ? make_shadow_grid(lp) : ShadowGrid<T>{});
+            light_grids.push_back(use_triangle_grids ? make_light_grid(lp) : TriangleGrid<T>{});
         }
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
@@ -301,10 +301,10 @@ struct Prepared {
     }
 
     // The light's grid, where its shadow rays meet enough triangles to gain from one.
-    ShadowGrid<T> make_shadow_grid(const LightP& lp) const {
-        if (!lp.trace || bvh.triangles().size() < kShadowGridMinTriangles) return {};
-        return lp.directional ? ShadowGrid<T>::directional(bvh, lp.to_light)
-                              : ShadowGrid<T>::point(bvh, lp.position);
+    TriangleGrid<T> make_light_grid(const LightP& lp) const {
+        if (!lp.trace || bvh.triangles().size() < kTriangleGridMinTriangles) return {};
+        return lp.directional ? TriangleGrid<T>::directional(bvh, lp.to_light)
+                              : TriangleGrid<T>::point(bvh, lp.position);
     }
 
     LightCull make_light_cull(const dvec3& to_light) const {
@@ -554,7 +554,7 @@ struct Prepared {
         };
         auto triangles = [&] {
             const uint32_t skip = at.kind == HitKind::Triangle ? at.prim : UINT32_MAX;
-            const ShadowGrid<T>& grid = shadow_grids[light];
+            const TriangleGrid<T>& grid = light_grids[light];
             return grid.empty() ? bvh.any(ray, t_max, skip) : grid.any(bvh, ray, t_max, skip);
         };
         auto test = [&](HitKind kind, uint32_t i) {
@@ -723,7 +723,7 @@ struct Prepared {
             unoccluded[l] = left[l] != 0;
             skip[l] = HitKind(at.kind[l]) == HitKind::Triangle ? uint32_t(at.prim[l]) : UINT32_MAX;
         }
-        const ShadowGrid<T>& grid = shadow_grids[light];
+        const TriangleGrid<T>& grid = light_grids[light];
         if (grid.empty())
             bvh.any_lanes(rays, unoccluded, t_max, skip, out);
         else
@@ -1264,7 +1264,7 @@ template <typename T>
 RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const Skips skips = opt.skips ? opt.skip : Skips::none();
     const RenderPlan plan = make_plan(scene, skips);
-    const Prepared<T> prep(scene, plan, skips.shadow_grids);
+    const Prepared<T> prep(scene, plan, skips.triangle_grids);
     const Tracer<T> tracer(scene, prep);
 
     const int w = scene.image.width, h = scene.image.height;

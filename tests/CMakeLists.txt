@@ -4,7 +4,7 @@ add_executable(shadeval_tests
   cli_test.cpp
   shading_test.cpp
   render_test.cpp
-  shadow_grid_test.cpp
+  triangle_grid_test.cpp
   suite_test.cpp
   process_test.cpp
   pov_test.cpp

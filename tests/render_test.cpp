@@ -368,7 +368,7 @@ TEST(RenderPlanSkips, EachSkipAloneIsBitIdentical) {
          {lone, scene_from(mixed_scene(0.0)), scene_from(mixed_scene(1e5, "orthographic"))})
         for (bool Skips::*member :
              {&Skips::shadow_rays, &Skips::constant_half, &Skips::material_terms, &Skips::bvh,
-              &Skips::primary_culling, &Skips::ray_batches, &Skips::shadow_grids})
+              &Skips::primary_culling, &Skips::ray_batches, &Skips::triangle_grids})
             for (Precision p : {Precision::Double, Precision::Float}) {
                 RenderOptions all, one;
                 all.precision = one.precision = p;
@@ -528,13 +528,13 @@ TEST(RenderLanes, BitIdenticalToOneRayAtATime) {
     }
 }
 
-// Primary and shadow rays answered by the camera's and the lights' grids (shadow_grid.h)
+// Primary and shadow rays answered by the camera's and the lights' grids (triangle_grid.h)
 // instead of the BVH: the same image, aux and ray counts, with closed meshes shadowing
 // themselves (smooth and flat), a point light inside a torus' hole and one level with a
 // mesh's vertices (triangles across its cube's faces), a directional light, other shapes in
 // between, near and far from the origin, both cameras, both precisions, one sample and a
 // 3 x 3 grid.
-TEST(RenderShadowGrids, BitIdenticalToTheBvh) {
+TEST(RenderTriangleGrids, BitIdenticalToTheBvh) {
     // A torus of 2 * 24 * 10 triangles around the y axis, as inline JSON.
     std::string vertices, triangles;
     const int nu = 24, nv = 10;
@@ -576,7 +576,7 @@ TEST(RenderShadowGrids, BitIdenticalToTheBvh) {
         for (Precision p : {Precision::Double, Precision::Float}) {
             RenderOptions grids, bvh;
             grids.precision = bvh.precision = p;
-            bvh.skip.shadow_grids = false;
+            bvh.skip.triangle_grids = false;
             const RenderResult a = render(s, grids), b = render(s, bvh);
             const std::string what =
                 fmt::format("trial {} {}", trial, p == Precision::Float ? "float" : "double");

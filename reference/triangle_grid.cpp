@@ -1,4 +1,4 @@
-#include "reference/shadow_grid.h"
+#include "reference/triangle_grid.h"
 
 #include <algorithm>
 #include <cmath>
@@ -48,14 +48,14 @@ int cell(double x, double x0, double scale, int n) {
 }  // namespace
 
 template <typename T>
-struct ShadowGrid<T>::Footprint {
+struct TriangleGrid<T>::Footprint {
     double u_lo, u_hi, v_lo, v_hi;
     Entry entry;
 };
 
 template <typename T>
-ShadowGrid<T> ShadowGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light) {
-    ShadowGrid g;
+TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light) {
+    TriangleGrid g;
     if (bvh.empty()) return g;
     g.directional_ = true;
     g.to_light_ = to_light;
@@ -97,8 +97,8 @@ ShadowGrid<T> ShadowGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_l
 }
 
 template <typename T>
-ShadowGrid<T> ShadowGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position) {
-    ShadowGrid g;
+TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position) {
+    TriangleGrid g;
     if (bvh.empty()) return g;
     g.directional_ = false;
     g.light_ = dvec3(position);
@@ -163,8 +163,8 @@ ShadowGrid<T> ShadowGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position) 
 }
 
 template <typename T>
-void ShadowGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
-                             size_t triangles) {
+void TriangleGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
+                               size_t triangles) {
     auto by_key = [](const Entry& x, const Entry& y) {
         return x.key < y.key || (x.key == y.key && x.triangle < y.triangle);
     };
@@ -225,9 +225,9 @@ void ShadowGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<Ent
 }
 
 template <typename T>
-bool ShadowGrid<T>::test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin,
-                         uint32_t end, double key, const TriangleRay<T>& tri_ray, T t_max,
-                         uint32_t skip) const {
+bool TriangleGrid<T>::test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin,
+                           uint32_t end, double key, const TriangleRay<T>& tri_ray, T t_max,
+                           uint32_t skip) const {
     const auto& triangles = bvh.triangles();
     for (uint32_t k = begin; k < end; ++k) {
         const Entry& e = list[k];
@@ -241,7 +241,7 @@ bool ShadowGrid<T>::test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint
 }
 
 template <typename T>
-std::pair<uint32_t, uint32_t> ShadowGrid<T>::cell_range(const Face& f, double u, double v) const {
+std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double u, double v) const {
     if (!(f.nu > 0 && u >= f.u0 && u <= f.u1 && v >= f.v0 && v <= f.v1)) return {0u, 0u};
     const size_t c =
         size_t(cell(v, f.v0, f.sv, f.nv)) * size_t(f.nu) + size_t(cell(u, f.u0, f.su, f.nu));
@@ -249,7 +249,7 @@ std::pair<uint32_t, uint32_t> ShadowGrid<T>::cell_range(const Face& f, double u,
 }
 
 template <typename T>
-bool ShadowGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
+bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
     const dvec3 p(ray.origin);
     if (faces_.empty() || !(l1(p) <= query_limit_)) return bvh.any(ray, t_max, skip);
     const Face* f;
@@ -282,15 +282,15 @@ bool ShadowGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t 
 }
 
 template <typename T>
-void ShadowGrid<T>::any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* pending,
-                              const T* t_max, const uint32_t* skip, bool* occluded) const {
+void TriangleGrid<T>::any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* pending,
+                                const T* t_max, const uint32_t* skip, bool* occluded) const {
     for (int l = 0; l < kRayLanes; ++l)
         if (pending[l]) occluded[l] = any(bvh, rays.ray(l), t_max[l], skip[l]);
 }
 
 template <typename T>
-bool ShadowGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint32_t& index, T& b1,
-                            T& b2) const {
+bool TriangleGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint32_t& index,
+                              T& b1, T& b2) const {
     const dvec3 o(ray.origin);
     if (faces_.empty() || !(l1(o) <= query_limit_) ||
         (directional_ ? ray.dir != -to_light_ : o != light_))
@@ -351,20 +351,20 @@ bool ShadowGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint
 }
 
 template <typename T>
-void ShadowGrid<T>::closest_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* active,
-                                  T* t_max, uint32_t* index, T* b1, T* b2, bool* found) const {
+void TriangleGrid<T>::closest_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* active,
+                                    T* t_max, uint32_t* index, T* b1, T* b2, bool* found) const {
     for (int l = 0; l < kRayLanes; ++l)
         found[l] = active[l] && closest(bvh, rays.ray(l), t_max[l], index[l], b1[l], b2[l]);
 }
 
 template <typename T>
-size_t ShadowGrid<T>::entries() const {
+size_t TriangleGrid<T>::entries() const {
     size_t n = 0;
     for (const auto& f : faces_) n += f.entries.size() + f.everywhere.size();
     return n;
 }
 
-template class ShadowGrid<float>;
-template class ShadowGrid<double>;
+template class TriangleGrid<float>;
+template class TriangleGrid<double>;
 
 }  // namespace shadeval

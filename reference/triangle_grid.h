@@ -1,23 +1,24 @@
-// A light buffer (Haines and Greenberg, "The Light Buffer", 1986; POV-Ray 3.6 had one): for
-// one light, the BVH's triangles sorted into a grid of the directions in which shadow rays
-// travel to it, so that a shadow ray tests the few triangles of its cell instead of walking
-// the BVH.
+// The BVH's triangles sorted into a grid of the directions rays travel in from one point or
+// along one direction, so that a ray tests the few triangles of its cell instead of walking
+// the BVH: a light buffer for shadow rays (Haines and Greenberg, "The Light Buffer", 1986),
+// and the same grid seen from the eye for primary rays (POV-Ray 3.6's vista buffer).
 //
-// A directional light gets one grid across its direction d (the scene seen orthographically
-// from the light); a point light six, one per face of a cube around it (seen in perspective
-// from the light). Every point of a shadow ray projects where its origin P does, so a
-// triangle can stop the ray only if its projection covers P's and part of it lies between P
-// and the light (farther along d than P; nearer the light than P). Each cell keeps its
-// triangles in that order of depth, so a query stops at the first triangle that lies wholly
-// behind P.
+// A directional light (or an orthographic camera) gets one grid across its direction d, the
+// scene seen orthographically; a point light (or a perspective eye) six, one per face of a
+// cube around it, seen in perspective. Every point of such a ray projects where its origin
+// does, so a triangle can meet the ray only if its projection covers that point. Each cell
+// keeps its triangles in order of depth: a shadow query stops at the first one that lies
+// wholly behind its origin P (farther from the light than P), a closest-hit query at the
+// first one that lies wholly beyond its best hit.
 //
-// Exactness: any() returns Bvh::any's answer, because it runs the same triangle test on a
-// superset of the triangles that test can accept. Each triangle is widened, before it is
-// sorted into cells, by far more than the rounding of the test: 256 units in the last place
-// of T relative to the magnitudes involved (the triangle's, the light's, and those of origins
-// up to query_limit(); beyond it, any() asks the BVH). Rounding can therefore move a hit
-// across a cell boundary or past the depth at which a query stops, but never out of the
-// triangle's cells.
+// Exactness: any() and closest() return Bvh::any's and Bvh::closest's answers, because they
+// run the same triangle test (and tie rule) on a superset of the triangles that test can
+// accept. Each triangle is widened, before it is sorted into cells, by far more than the
+// rounding of the test: 256 units in the last place of T relative to the magnitudes involved
+// (the triangle's, the light's, and those of origins up to query_limit(); beyond it, and for
+// rays that do not start at the grid's point or run along its direction, the BVH answers).
+// Rounding can therefore move a hit across a cell boundary or past the depth at which a
+// query stops, but never out of the triangle's cells.
 #pragma once
 
 #include <cstdint>
@@ -29,19 +30,19 @@
 
 namespace shadeval {
 
-// Below this many triangles the BVH in lanes is the faster (render.cpp): a span's shadow
-// rays cross its few boxes together. Measured, interleaved A/B: flat-mesh's 20 triangles
+// Below this many triangles the BVH in lanes is the faster (render.cpp): a span's rays cross
+// its few boxes together. Measured, interleaved A/B (light grids): flat-mesh's 20 triangles
 // x0.95 with grids; a 60-triangle torus x1.06, 3,200 x1.20, 51,200 x1.31.
-inline constexpr size_t kShadowGridMinTriangles = 32;
+inline constexpr size_t kTriangleGridMinTriangles = 32;
 
 template <typename T>
-class ShadowGrid {
+class TriangleGrid {
   public:
-    ShadowGrid() = default;
+    TriangleGrid() = default;
     // `to_light` is the shadow rays' direction, exactly as they carry it (unit, in T).
-    static ShadowGrid directional(const Bvh<T>& bvh, const vec3t<T>& to_light);
+    static TriangleGrid directional(const Bvh<T>& bvh, const vec3t<T>& to_light);
     // `position` as the renderer holds it (eye-relative, in T).
-    static ShadowGrid point(const Bvh<T>& bvh, const vec3t<T>& position);
+    static TriangleGrid point(const Bvh<T>& bvh, const vec3t<T>& position);
 
     bool empty() const { return faces_.empty(); }
     // bvh.any(ray, t_max, skip) for a shadow ray toward this grid's light: ray.origin = P,
@@ -98,7 +99,7 @@ class ShadowGrid {
     std::vector<Face> faces_;  // directional: 1; point: 6, indexed 2 * axis + (q[axis] < 0)
 };
 
-extern template class ShadowGrid<float>;
-extern template class ShadowGrid<double>;
+extern template class TriangleGrid<float>;
+extern template class TriangleGrid<double>;
 
 }  // namespace shadeval

@@ -1,4 +1,4 @@
-// The light buffer (reference/shadow_grid.h) must answer every shadow ray exactly as the BVH
+// The light buffer (reference/triangle_grid.h) must answer every shadow ray exactly as the BVH
 // does: the same triangle test on a superset of what that test accepts. Checked on random
 // triangle soups against random and adversarial shadow rays (through shared edges and
 // vertices, from points on triangles, from the light's own face planes), in both precisions.
@@ -11,7 +11,7 @@
 #include <glm/geometric.hpp>
 
 #include "reference/bvh.h"
-#include "reference/shadow_grid.h"
+#include "reference/triangle_grid.h"
 
 namespace shadeval {
 namespace {
@@ -64,8 +64,8 @@ struct Counts {
 };
 
 template <typename T>
-void check(const Bvh<T>& bvh, const ShadowGrid<T>& grid, const Ray<T>& ray, T t_max, uint32_t skip,
-           Counts<T>& c, const char* what) {
+void check(const Bvh<T>& bvh, const TriangleGrid<T>& grid, const Ray<T>& ray, T t_max,
+           uint32_t skip, Counts<T>& c, const char* what) {
     if (!(glm::length(ray.dir) > T(0.5))) return;  // a degenerate direction: not a shadow ray
     const bool expected = bvh.any(ray, t_max, skip), got = grid.any(bvh, ray, t_max, skip);
     ++c.queries;
@@ -94,8 +94,8 @@ void run(uint64_t seed) {
         if (trial == 4) position.x = double(tris[7].p0.x);
         const V light_pos(position);
         const V to_light(glm::normalize(dvec3(uniform(-1, 1), uniform(0.3, 1), uniform(-1, 1))));
-        const ShadowGrid<T> grid = directional ? ShadowGrid<T>::directional(bvh, to_light)
-                                               : ShadowGrid<T>::point(bvh, light_pos);
+        const TriangleGrid<T> grid = directional ? TriangleGrid<T>::directional(bvh, to_light)
+                                                 : TriangleGrid<T>::point(bvh, light_pos);
         ASSERT_FALSE(grid.empty());
         Counts<T> c;
         auto shoot = [&](const V& origin, uint32_t skip, const char* what) {
@@ -139,11 +139,11 @@ void run(uint64_t seed) {
     }
 }
 
-TEST(ShadowGrid, AgreesWithTheBvhInDouble) {
+TEST(TriangleGrid, AgreesWithTheBvhInDouble) {
     run<double>(31);
 }
 
-TEST(ShadowGrid, AgreesWithTheBvhInFloat) {
+TEST(TriangleGrid, AgreesWithTheBvhInFloat) {
     run<float>(32);
 }
 
@@ -167,8 +167,8 @@ void graze(uint64_t seed) {
         const bool directional = trial % 2 == 0;
         const V to_light(glm::normalize(dvec3(uniform(-1, 1), uniform(-1, 1), 1.0)));
         const V light(c + dvec3(uniform(-2, 2), uniform(-2, 2), 8.0));
-        const ShadowGrid<T> grid = directional ? ShadowGrid<T>::directional(bvh, to_light)
-                                               : ShadowGrid<T>::point(bvh, light);
+        const TriangleGrid<T> grid = directional ? TriangleGrid<T>::directional(bvh, to_light)
+                                                 : TriangleGrid<T>::point(bvh, light);
         int mismatches = 0;
         for (const V& corner : {t.p0, t.p1, t.p2})
             for (int q = 0; q < 400; ++q) {
@@ -200,11 +200,11 @@ void graze(uint64_t seed) {
     EXPECT_GT(accepted_outside, 1000);  // the corners are hit often: the check has teeth
 }
 
-TEST(ShadowGrid, GrazingRaysAgreeAtTheCornersInDouble) {
+TEST(TriangleGrid, GrazingRaysAgreeAtTheCornersInDouble) {
     graze<double>(41);
 }
 
-TEST(ShadowGrid, GrazingRaysAgreeAtTheCornersInFloat) {
+TEST(TriangleGrid, GrazingRaysAgreeAtTheCornersInFloat) {
     graze<float>(42);
 }
 
@@ -230,8 +230,8 @@ void nearest(uint64_t seed) {
         const auto& tris = bvh.triangles();
         const bool ortho = trial % 2 == 1;
         const V forward(glm::normalize(centre + dvec3(uniform(-1, 1), uniform(-1, 1), 0)));
-        const ShadowGrid<T> grid =
-            ortho ? ShadowGrid<T>::directional(bvh, -forward) : ShadowGrid<T>::point(bvh, V(0));
+        const TriangleGrid<T> grid =
+            ortho ? TriangleGrid<T>::directional(bvh, -forward) : TriangleGrid<T>::point(bvh, V(0));
         int queries = 0, hits = 0, mismatches = 0;
         auto shoot = [&](const V& target, const char* what) {
             Ray<T> ray;
@@ -277,23 +277,23 @@ void nearest(uint64_t seed) {
     }
 }
 
-TEST(ShadowGrid, NearestHitAgreesWithTheBvhInDouble) {
+TEST(TriangleGrid, NearestHitAgreesWithTheBvhInDouble) {
     nearest<double>(51);
 }
 
-TEST(ShadowGrid, NearestHitAgreesWithTheBvhInFloat) {
+TEST(TriangleGrid, NearestHitAgreesWithTheBvhInFloat) {
     nearest<float>(52);
 }
 
 // The grid does less work than the BVH would for the same answers only if cells stay small:
 // every triangle lands in a few cells, not in all of them.
-TEST(ShadowGrid, CellsStaySmall) {
+TEST(TriangleGrid, CellsStaySmall) {
     Uniform uniform(5);
     const Bvh<double> bvh(soup(uniform, dvec3(0, 0, -10), 64, 24, 0));
-    const auto directional = ShadowGrid<double>::directional(bvh, dvec3(0, 1, 0));
+    const auto directional = TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0));
     EXPECT_LT(directional.entries(), 24 * bvh.triangles().size());
     EXPECT_GE(directional.entries(), bvh.triangles().size());
-    const auto point = ShadowGrid<double>::point(bvh, dvec3(0, 5, -10));
+    const auto point = TriangleGrid<double>::point(bvh, dvec3(0, 5, -10));
     EXPECT_LT(point.entries(), 24 * bvh.triangles().size());
     EXPECT_GE(point.entries(), bvh.triangles().size());
 }
