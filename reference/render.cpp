@@ -203,6 +203,7 @@ struct Prepared {
     // By light; empty where its shadow rays walk the BVH (kTriangleGridMinTriangles).
     std::vector<TriangleGrid<T>> light_grids;
     TriangleGrid<T> primary_grid;  // the camera's (empty: primary rays walk the BVH)
+    size_t grid_budget = kTriangleGridMaxReferences;  // references left for more grids
     std::vector<MaterialP> materials;
     std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
     std::vector<int> object_material;
@@ -253,10 +254,12 @@ struct Prepared {
         if (plan.build_bvh) bvh = Bvh<T>(triangles);
         // The camera's grid: around the eye (perspective; eye-relative, so at 0) or along
         // the view direction (orthographic: its rays carry f exactly).
-        if (use_triangle_grids && bvh.triangles().size() >= kTriangleGridMinTriangles)
-            primary_grid = orthographic
-                               ? TriangleGrid<T>::directional(bvh, V(-scene.camera.forward()))
-                               : TriangleGrid<T>::point(bvh, V(0));
+        if (use_triangle_grids && bvh.triangles().size() >= kTriangleGridMinTriangles) {
+            primary_grid = orthographic ? TriangleGrid<T>::directional(
+                                              bvh, V(-scene.camera.forward()), grid_budget)
+                                        : TriangleGrid<T>::point(bvh, V(0), grid_budget);
+            grid_budget -= primary_grid.entries();
+        }
 
         for (size_t i = 0; i < scene.lights.size(); ++i) {
             const Light& l = scene.lights[i];
@@ -281,6 +284,7 @@ struct Prepared {
             light_cull.push_back(lp.directional && lp.trace ? make_light_cull(dvec3(lp.to_light))
                                                             : LightCull{});
             light_grids.push_back(use_triangle_grids ? make_light_grid(lp) : TriangleGrid<T>{});
+            grid_budget -= light_grids.back().entries();
         }
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
@@ -303,8 +307,8 @@ struct Prepared {
     // The light's grid, where its shadow rays meet enough triangles to gain from one.
     TriangleGrid<T> make_light_grid(const LightP& lp) const {
         if (!lp.trace || bvh.triangles().size() < kTriangleGridMinTriangles) return {};
-        return lp.directional ? TriangleGrid<T>::directional(bvh, lp.to_light)
-                              : TriangleGrid<T>::point(bvh, lp.position);
+        return lp.directional ? TriangleGrid<T>::directional(bvh, lp.to_light, grid_budget)
+                              : TriangleGrid<T>::point(bvh, lp.position, grid_budget);
     }
 
     LightCull make_light_cull(const dvec3& to_light) const {

@@ -42,7 +42,7 @@ double origin_limit(const Bvh<T>& bvh, double light) {
 
 int cell(double x, double x0, double scale, int n) {
     const double c = std::floor((x - x0) * scale);
-    return c < 0.0 ? 0 : (c >= double(n - 1) ? n - 1 : int(c));
+    return !(c > 0.0) ? 0 : (c >= double(n - 1) ? n - 1 : int(c));  // NaN: cell 0
 }
 
 }  // namespace
@@ -54,7 +54,8 @@ struct TriangleGrid<T>::Footprint {
 };
 
 template <typename T>
-TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light) {
+TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
+                                             size_t max_references) {
     TriangleGrid g;
     if (bvh.empty()) return g;
     g.directional_ = true;
@@ -92,12 +93,13 @@ TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& 
         f.entry.key = -(far + widen);
         footprints.push_back(f);
     }
-    g.add_face(footprints, {}, triangles.size());
+    if (!g.add_face(footprints, {}, triangles.size(), max_references)) return {};
     return g;
 }
 
 template <typename T>
-TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position) {
+TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position,
+                                       size_t max_references) {
     TriangleGrid g;
     if (bvh.empty()) return g;
     g.directional_ = false;
@@ -157,18 +159,21 @@ TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& positi
                 f.v_lo = std::max(f.v_lo, -1.0), f.v_hi = std::min(f.v_hi, 1.0);
                 footprints.push_back(f);
             }
-            g.add_face(footprints, std::move(everywhere), triangles.size());
+            if (!g.add_face(footprints, std::move(everywhere), triangles.size(), max_references))
+                return {};
         }
     return g;
 }
 
 template <typename T>
-void TriangleGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
-                               size_t triangles) {
+bool TriangleGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
+                               size_t triangles, size_t& budget) {
     auto by_key = [](const Entry& x, const Entry& y) {
         return x.key < y.key || (x.key == y.key && x.triangle < y.triangle);
     };
     Face f;
+    if (everywhere.size() > budget) return false;
+    budget -= everywhere.size();
     std::sort(everywhere.begin(), everywhere.end(), by_key);
     f.everywhere = std::move(everywhere);
     if (!footprints.empty()) {
@@ -189,11 +194,12 @@ void TriangleGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<E
         f.nu = axis_cells(std::sqrt(cells * aspect));
         f.nv = axis_cells(std::sqrt(cells / aspect));
         std::vector<uint32_t> count;
+        size_t total = 0;
         for (;;) {  // coarser until the references fit
             f.su = wu > 0.0 ? double(f.nu) / wu : 0.0;
             f.sv = wv > 0.0 ? double(f.nv) / wv : 0.0;
             count.assign(size_t(f.nu) * size_t(f.nv), 0u);
-            size_t total = 0;
+            total = 0;
             for (const auto& p : footprints) {
                 const int i0 = cell(p.u_lo, f.u0, f.su, f.nu), i1 = cell(p.u_hi, f.u0, f.su, f.nu);
                 const int j0 = cell(p.v_lo, f.v0, f.sv, f.nv), j1 = cell(p.v_hi, f.v0, f.sv, f.nv);
@@ -206,6 +212,8 @@ void TriangleGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<E
             f.nu = std::max(1, f.nu / 2);
             f.nv = std::max(1, f.nv / 2);
         }
+        if (total > budget) return false;
+        budget -= total;
         f.start.assign(count.size() + 1, 0u);
         for (size_t c = 0; c < count.size(); ++c) f.start[c + 1] = f.start[c] + count[c];
         f.entries.resize(f.start.back());
@@ -222,6 +230,7 @@ void TriangleGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<E
                       f.entries.begin() + std::ptrdiff_t(f.start[c + 1]), by_key);
     }
     faces_.push_back(std::move(f));
+    return true;
 }
 
 template <typename T>

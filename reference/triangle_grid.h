@@ -34,15 +34,21 @@ namespace shadeval {
 // its few boxes together. Measured, interleaved A/B (light grids): flat-mesh's 20 triangles
 // x0.95 with grids; a 60-triangle torus x1.06, 3,200 x1.20, 51,200 x1.31.
 inline constexpr size_t kTriangleGridMinTriangles = 32;
+// All the grids of one render together hold at most this many triangle references (16 bytes
+// each: 1 GiB); a grid that would not fit is not built, and its rays walk the BVH.
+inline constexpr size_t kTriangleGridMaxReferences = size_t(1) << 26;
 
 template <typename T>
 class TriangleGrid {
   public:
     TriangleGrid() = default;
     // `to_light` is the shadow rays' direction, exactly as they carry it (unit, in T).
-    static TriangleGrid directional(const Bvh<T>& bvh, const vec3t<T>& to_light);
+    // Empty (not built) when it would hold more than max_references triangle references.
+    static TriangleGrid directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
+                                    size_t max_references = kTriangleGridMaxReferences);
     // `position` as the renderer holds it (eye-relative, in T).
-    static TriangleGrid point(const Bvh<T>& bvh, const vec3t<T>& position);
+    static TriangleGrid point(const Bvh<T>& bvh, const vec3t<T>& position,
+                              size_t max_references = kTriangleGridMaxReferences);
 
     bool empty() const { return faces_.empty(); }
     // bvh.any(ray, t_max, skip) for a shadow ray toward this grid's light: ray.origin = P,
@@ -83,8 +89,10 @@ class TriangleGrid {
     };
     struct Footprint;  // one triangle's widened projection, while building
 
-    void add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
-                  size_t triangles);
+    // False, with nothing added, when the face would need more than `budget` references;
+    // else the face is added and `budget` reduced by its references.
+    bool add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
+                  size_t triangles, size_t& budget);
     bool test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin, uint32_t end,
               double key, const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
 

@@ -286,8 +286,8 @@ TEST(TriangleGrid, NearestHitAgreesWithTheBvhInFloat) {
 }
 
 // The grid does less work than the BVH would for the same answers only if cells stay small:
-// every triangle lands in a few cells, not in all of them.
-TEST(TriangleGrid, CellsStaySmall) {
+// every triangle lands in a few cells, not in all of them. And grids keep to a memory budget.
+TEST(TriangleGrid, CellsStaySmallWithinABudget) {
     Uniform uniform(5);
     const Bvh<double> bvh(soup(uniform, dvec3(0, 0, -10), 64, 24, 0));
     const auto directional = TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0));
@@ -296,6 +296,13 @@ TEST(TriangleGrid, CellsStaySmall) {
     const auto point = TriangleGrid<double>::point(bvh, dvec3(0, 5, -10));
     EXPECT_LT(point.entries(), 24 * bvh.triangles().size());
     EXPECT_GE(point.entries(), bvh.triangles().size());
+    // Within a budget of references or not at all (then the BVH answers every ray).
+    EXPECT_FALSE(
+        TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0), directional.entries()).empty());
+    EXPECT_TRUE(
+        TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0), directional.entries() - 1).empty());
+    EXPECT_FALSE(TriangleGrid<double>::point(bvh, dvec3(0, 5, -10), point.entries()).empty());
+    EXPECT_TRUE(TriangleGrid<double>::point(bvh, dvec3(0, 5, -10), point.entries() - 1).empty());
 }
 
 }  // namespace
