@@ -981,10 +981,7 @@ class Tracer {
         for (int l = 0; l < n; ++l) {
             uint32_t* b = bits + size_t(l) * size_t(nc);
             if (hits.object[l] == typename HitLanes<T>::I(kNoObject)) {
-                if (nc == 1)  // the common case, without a call to memset
-                    b[0] = 0;
-                else
-                    std::fill(b, b + nc, 0u);
+                clear_bits(b);
                 aux[l] = SampleAux{};
                 out[l] = background;
             } else {
@@ -994,6 +991,14 @@ class Tracer {
     }
 
   private:
+    // One sample's shadow words to 0.
+    void clear_bits(uint32_t* bits) const {
+        if (prep_.shadow_channels == 1)  // the common case, without a call to memset
+            bits[0] = 0;
+        else
+            std::fill(bits, bits + prep_.shadow_channels, 0u);
+    }
+
     // shade() for lanes 0..n-1 that all hit one object (so one material): every lane computes
     // exactly what shade() computes, in the same order, with its branches turned into selects
     // where they vary by lane. Shadow rays go through occluded_lanes; pow() (fractional
@@ -1195,10 +1200,7 @@ class Tracer {
     // The radiance along a primary ray that met `hit` (or nothing).
     dvec3 shade(const Ray<T>& ray, const Hit<T>& hit, SampleAux& aux, uint32_t* bits,
                 Occluder* last, uint64_t& shadow_rays) const {
-        if (prep_.shadow_channels == 1)  // the common case, without a call to memset
-            bits[0] = 0;
-        else
-            std::fill(bits, bits + prep_.shadow_channels, 0u);
+        clear_bits(bits);
         aux.id = hit.object;
         aux.face = kNoObject;
         if (hit.kind == HitKind::None) return scene_.background;

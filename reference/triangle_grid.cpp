@@ -260,7 +260,8 @@ std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double 
 template <typename T>
 bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
     const dvec3 p(ray.origin);
-    if (faces_.empty() || !(l1(p) <= query_limit_)) return bvh.any(ray, t_max, skip);
+    if (faces_.empty() || !(l1(p) <= query_limit_) || (directional_ && ray.dir != to_light_))
+        return bvh.any(ray, t_max, skip);
     const Face* f;
     double u, v, key;
     if (directional_) {

@@ -52,7 +52,8 @@ class TriangleGrid {
 
     bool empty() const { return faces_.empty(); }
     // bvh.any(ray, t_max, skip) for a shadow ray toward this grid's light: ray.origin = P,
-    // ray.dir the unit direction to the light, t_max its distance (infinity: directional).
+    // ray.dir the unit direction to the light (directional: to_light itself, else the BVH
+    // answers), t_max its distance (infinity: directional).
     bool any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const;
     // any() for the lanes with pending[l] (Bvh::any_lanes' contract): occluded[l] is set to
     // its result; other lanes are left alone.
