@@ -49,9 +49,30 @@ int cell(double x, double x0, double scale, int n) {
 
 template <typename T>
 struct TriangleGrid<T>::Footprint {
-    double u_lo, u_hi, v_lo, v_hi;
+    double u_lo = std::numeric_limits<double>::max(), u_hi = std::numeric_limits<double>::lowest();
+    double v_lo = std::numeric_limits<double>::max(), v_hi = std::numeric_limits<double>::lowest();
     Entry entry;
+    void extend(double u, double v) {
+        u_lo = std::min(u_lo, u);
+        u_hi = std::max(u_hi, u);
+        v_lo = std::min(v_lo, v);
+        v_hi = std::max(v_hi, v);
+    }
 };
+
+template <typename T>
+SHADEVAL_INLINE const typename TriangleGrid<T>::Face* TriangleGrid<T>::cube_face(const dvec3& q,
+                                                                                 double& u,
+                                                                                 double& v,
+                                                                                 double& z) const {
+    const dvec3 aq(std::abs(q.x), std::abs(q.y), std::abs(q.z));
+    const int axis = aq.x >= aq.y ? (aq.x >= aq.z ? 0 : 2) : (aq.y >= aq.z ? 1 : 2);
+    z = aq[axis];
+    if (!(z > 0.0)) return nullptr;
+    u = q[(axis + 1) % 3] / z;
+    v = q[(axis + 2) % 3] / z;
+    return &faces_[size_t(2 * axis + (q[axis] < 0.0 ? 1 : 0))];
+}
 
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
@@ -74,18 +95,11 @@ TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& 
         const auto& t = triangles[i];
         const double widen = kWiden<T> * (magnitude(t) + g.query_limit_);
         const dvec3 p[3] = {dvec3(t.p0), dvec3(t.p1), dvec3(t.p2)};
-        Footprint f{std::numeric_limits<double>::max(),
-                    std::numeric_limits<double>::lowest(),
-                    std::numeric_limits<double>::max(),
-                    std::numeric_limits<double>::lowest(),
-                    {0.0, i}};
+        Footprint f;
+        f.entry = {0.0, i};
         double far = std::numeric_limits<double>::lowest();
         for (const dvec3& v : p) {
-            const double u = glm::dot(v, g.a_), w = glm::dot(v, g.b_);
-            f.u_lo = std::min(f.u_lo, u);
-            f.u_hi = std::max(f.u_hi, u);
-            f.v_lo = std::min(f.v_lo, w);
-            f.v_hi = std::max(f.v_hi, w);
+            f.extend(glm::dot(v, g.a_), glm::dot(v, g.b_));
             far = std::max(far, glm::dot(v, g.d_));
         }
         f.u_lo -= widen, f.u_hi += widen, f.v_lo -= widen, f.v_hi += widen;
@@ -132,17 +146,12 @@ TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& positi
                     everywhere.push_back(entry);
                     continue;
                 }
-                Footprint f{std::numeric_limits<double>::max(),
-                            std::numeric_limits<double>::lowest(),
-                            std::numeric_limits<double>::max(),
-                            std::numeric_limits<double>::lowest(), entry};
+                Footprint f;
+                f.entry = entry;
                 double extent = 0.0;
                 for (const dvec3& v : q) {
                     const double z = sign * v[axis], u = v[ia] / z, w = v[ib] / z;
-                    f.u_lo = std::min(f.u_lo, u);
-                    f.u_hi = std::max(f.u_hi, u);
-                    f.v_lo = std::min(f.v_lo, w);
-                    f.v_hi = std::max(f.v_hi, w);
+                    f.extend(u, w);
                     extent = std::max({extent, std::abs(u), std::abs(w)});
                 }
                 // A point at depth z >= z_lo moved by up to `widen` in each coordinate moves
@@ -270,15 +279,8 @@ bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_
         v = glm::dot(p, b_);
         key = -glm::dot(p, d_);
     } else {
-        const dvec3 q = p - light_;
-        const dvec3 aq(std::abs(q.x), std::abs(q.y), std::abs(q.z));
-        const int axis = aq.x >= aq.y ? (aq.x >= aq.z ? 0 : 2) : (aq.y >= aq.z ? 1 : 2);
-        const double z = aq[axis];
-        if (!(z > 0.0)) return bvh.any(ray, t_max, skip);  // P at the light
-        f = &faces_[size_t(2 * axis + (q[axis] < 0.0 ? 1 : 0))];
-        u = q[(axis + 1) % 3] / z;
-        v = q[(axis + 2) % 3] / z;
-        key = z;
+        f = cube_face(p - light_, u, v, key);                // key: P's depth toward the light
+        if (f == nullptr) return bvh.any(ray, t_max, skip);  // P at the light
     }
     const auto [begin, end] = cell_range(*f, u, v);
     const auto& everywhere = f->everywhere;
@@ -316,14 +318,8 @@ bool TriangleGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, ui
         base = -glm::dot(o, d_);
         scale = 1.0;
     } else {
-        const dvec3 q(ray.dir);
-        const dvec3 aq(std::abs(q.x), std::abs(q.y), std::abs(q.z));
-        const int axis = aq.x >= aq.y ? (aq.x >= aq.z ? 0 : 2) : (aq.y >= aq.z ? 1 : 2);
-        scale = aq[axis];
-        if (!(scale > 0.0)) return bvh.closest(ray, t_max, index, b1, b2);
-        f = &faces_[size_t(2 * axis + (q[axis] < 0.0 ? 1 : 0))];
-        u = q[(axis + 1) % 3] / scale;
-        v = q[(axis + 2) % 3] / scale;
+        f = cube_face(dvec3(ray.dir), u, v, scale);
+        if (f == nullptr) return bvh.closest(ray, t_max, index, b1, b2);
         base = 0.0;
     }
     // Keys above this cannot give a hit at t <= t_max: their triangles (widened) lie wholly

@@ -97,6 +97,9 @@ class TriangleGrid {
     bool test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin, uint32_t end,
               double key, const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
 
+    // A point grid's face for the direction q from its point, with q's coordinates (u, v) on
+    // it and its depth z along the face's axis; null for q = 0.
+    const Face* cube_face(const dvec3& q, double& u, double& v, double& z) const;
     // The cell of (u, v) in face f, as [begin, end) of f.entries ({0, 0} outside the grid).
     std::pair<uint32_t, uint32_t> cell_range(const Face& f, double u, double v) const;
 
