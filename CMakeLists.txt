@@ -88,6 +88,7 @@ find_package(fmt CONFIG REQUIRED)
 add_subdirectory(reference)
 add_subdirectory(exporters)
 add_subdirectory(compare)
+add_subdirectory(validate)
 
 if(SHADEVAL_BUILD_TESTS)
   enable_testing()

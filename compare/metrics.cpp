@@ -35,6 +35,14 @@ PointwiseStats pointwise(const RgbImage& a, const RgbImage& b, const Mask* mask,
         if (!selected(mask, p)) continue;
         ++s.pixels;
         bool fail = false;
+        const float* pa = &a.rgb[p * 3];
+        const float* pb = &b.rgb[p * 3];
+        if (!(std::isfinite(pa[0]) && std::isfinite(pa[1]) && std::isfinite(pa[2]) &&
+              std::isfinite(pb[0]) && std::isfinite(pb[1]) && std::isfinite(pb[2]))) {
+            ++s.nonfinite;
+            ++failed;
+            continue;
+        }
         for (int c = 0; c < 3; ++c) {
             const double va = a.rgb[p * 3 + size_t(c)], vb = b.rgb[p * 3 + size_t(c)];
             const double d = std::abs(va - vb);
@@ -50,12 +58,13 @@ PointwiseStats pointwise(const RgbImage& a, const RgbImage& b, const Mask* mask,
         }
         if (fail) ++failed;
     }
-    if (s.pixels == 0) return s;
-    const double n = double(s.pixels) * 3.0;
+    s.fail_fraction = s.pixels ? double(failed) / double(s.pixels) : 0.0;
+    const size_t finite = s.pixels - s.nonfinite;
+    if (finite == 0) return s;
+    const double n = double(finite) * 3.0;
     s.mean_abs = sum_abs / n;
     s.rmse = std::sqrt(sum_sq / n);
     if (s.rmse > 0.0) s.psnr = 20.0 * std::log10(maxval / s.rmse);
-    s.fail_fraction = double(failed) / double(s.pixels);
     return s;
 }
 
@@ -153,6 +162,16 @@ double masked_mean(const std::vector<float>& map, const Mask* mask) {
     return n ? sum / double(n) : 0.0;
 }
 
+size_t zero_nonfinite(RgbImage& image) {
+    size_t n = 0;
+    for (float& v : image.rgb)
+        if (!std::isfinite(v)) {
+            v = 0.0f;
+            ++n;
+        }
+    return n;
+}
+
 std::vector<float> abs_diff_map(const RgbImage& a, const RgbImage& b) {
     check_sizes(a, b, nullptr);
     const size_t npix = size_t(a.width) * size_t(a.height);
@@ -166,6 +185,10 @@ std::vector<float> abs_diff_map(const RgbImage& a, const RgbImage& b) {
 
 std::string write_heatmap(const std::filesystem::path& png, const RgbImage& a, const RgbImage& b,
                           double scale) {
+    return write_png_preview(png, heatmap_image(a, b, scale));
+}
+
+RgbImage heatmap_image(const RgbImage& a, const RgbImage& b, double scale) {
     const std::vector<float> d = abs_diff_map(a, b);
     // A fixed log scale by default, so maps are comparable: 1e-6 (or less) black, the
     // 1e-4 gate purple-orange, 0.1 (or more) yellow.
@@ -184,7 +207,30 @@ std::string write_heatmap(const std::filesystem::path& png, const RgbImage& a, c
             heat.rgb[p * 3 + size_t(c)] = float(v * v);
         }
     }
-    return write_png_preview(png, heat);
+    return heat;
+}
+
+std::string write_region_overlay(const std::filesystem::path& png, RgbImage base,
+                                 const std::vector<RegionLayer>& layers) {
+    const int w = base.width, h = base.height;
+    for (const auto& layer : layers) {
+        const Mask& m = *layer.region;
+        // Linear values: the PNG writer sRGB-encodes them.
+        const float tint[3] = {layer.bounded ? 0.0f : 0.8f, layer.bounded ? 0.6f : 0.0f, 0.8f};
+        auto in = [&](int x, int y) {
+            return x >= 0 && y >= 0 && x < w && y < h && m[size_t(y) * size_t(w) + size_t(x)];
+        };
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                if (!in(x, y)) continue;
+                const bool outline =
+                    !in(x - 1, y) || !in(x + 1, y) || !in(x, y - 1) || !in(x, y + 1);
+                const float a = outline ? 1.0f : 0.35f;
+                float* px = &base.rgb[(size_t(y) * size_t(w) + size_t(x)) * 3];
+                for (int c = 0; c < 3; ++c) px[c] = (1.0f - a) * px[c] + a * tint[c];
+            }
+    }
+    return write_png_preview(png, base);
 }
 
 }  // namespace shadeval

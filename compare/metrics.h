@@ -27,6 +27,9 @@ struct PointwiseStats {
     std::array<int, 3> max_at{-1, -1, -1};  // x, y, channel of max_abs (-1: none)
     double max_rel = 0.0;                   // max |a - b| / max(1, |a|), a = the reference
     double fail_fraction = 0.0;             // pixels with any channel |a - b| > fail_threshold
+    // Pixels with a NaN or Inf value in either image: they count as failing pixels (in
+    // fail_fraction) and are left out of the other statistics, which stay finite.
+    size_t nonfinite = 0;
 };
 
 // a is the reference. Throws std::invalid_argument on a size mismatch.
@@ -43,6 +46,10 @@ double ssim(const RgbImage& a, const RgbImage& b, const Mask* mask = nullptr);
 // mask is null or empty); 0 when none is selected.
 double masked_mean(const std::vector<float>& map, const Mask* mask);
 
+// Sets every NaN or Inf value to 0, so that spatial metrics (SSIM, FLIP, heat maps) stay
+// finite once pointwise() has counted those pixels as failing. Returns how many values.
+size_t zero_nonfinite(RgbImage& image);
+
 // Per-pixel max over channels of |a - b| (for heat maps and fail counts).
 std::vector<float> abs_diff_map(const RgbImage& a, const RgbImage& b);
 
@@ -50,5 +57,16 @@ std::vector<float> abs_diff_map(const RgbImage& a, const RgbImage& b);
 // scale <= 0: 0.1); written atomically.
 std::string write_heatmap(const std::filesystem::path& png, const RgbImage& a, const RgbImage& b,
                           double scale = 0.0);
+RgbImage heatmap_image(const RgbImage& a, const RgbImage& b, double scale = 0.0);
+
+// Regions drawn over an image (e.g. a heat map): each region's pixels tinted, cyan for a
+// bounded region, magenta for an unbounded one, its outline at full colour; written as an
+// sRGB PNG, atomically.
+struct RegionLayer {
+    const Mask* region = nullptr;
+    bool bounded = true;
+};
+std::string write_region_overlay(const std::filesystem::path& png, RgbImage base,
+                                 const std::vector<RegionLayer>& layers);
 
 }  // namespace shadeval

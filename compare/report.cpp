@@ -30,7 +30,7 @@ json result_json(const RendererResult& r) {
     json j = {{"renderer", r.renderer}, {"status", r.status},   {"reason", r.reason},
               {"time_s", r.time_s},     {"cached", r.cached},   {"log", r.log},
               {"image", r.image},       {"heatmap", r.heatmap}, {"exr", r.exr},
-              {"profile", r.profile}};
+              {"profile", r.profile},   {"regions", r.regions}};
     if (r.metrics) {
         json m = metrics_json(r.metrics->interior);  // the gate: interior pixels
         m["edge"] = metrics_json(r.metrics->edge);
@@ -40,8 +40,17 @@ json result_json(const RendererResult& r) {
         j["metrics"] = nullptr;
     }
     j["differences"] = json::array();
-    for (const auto& d : r.differences)
-        j["differences"].push_back({{"id", d.id}, {"detail", d.detail}});
+    for (const auto& d : r.differences) {
+        json jd = {{"id", d.id}, {"detail", d.detail}, {"scope", d.scope}};
+        if (d.scope != "measurement") {
+            jd["pixels"] = d.pixels;
+            jd["explained"] = d.explained;
+            jd["max_error"] = d.max_error;
+            jd["mean_error"] = d.mean_error;
+            jd["predicted"] = d.predicted ? json(*d.predicted) : json("unbounded");
+        }
+        j["differences"].push_back(jd);
+    }
     return j;
 }
 
@@ -49,8 +58,9 @@ int severity(const std::string& status) {
     return status == "fail"         ? 0
            : status == "error"      ? 1
            : status == "difference" ? 2
-           : status == "skipped"    ? 3
-                                    : 4;
+           : status == "new"        ? 3
+           : status == "skipped"    ? 4
+                                    : 5;
 }
 
 std::string fmt_num(double v) {
@@ -83,9 +93,10 @@ std::string metrics_cell(const RendererResult& r) {
 
 }  // namespace
 
-json report_json(const std::vector<SceneReport>& scenes) {
+json report_json(const std::vector<SceneReport>& scenes, const json& provenance) {
     json out;
     out["format"] = "shadeval-report/1";
+    if (!provenance.is_null()) out["provenance"] = provenance;
     out["scenes"] = json::array();
     std::map<std::string, std::map<std::string, int>> by_renderer;
     std::map<std::string, int> by_status;
@@ -107,14 +118,45 @@ json report_json(const std::vector<SceneReport>& scenes) {
     return out;
 }
 
-std::string report_html(const std::vector<SceneReport>& scenes, const json& summary) {
+// The differences that took part, with their sizes, for the summary's why column.
+std::string why_differences(const RendererResult& r) {
+    std::string out;
+    for (const auto& d : r.differences) {
+        if (d.scope == "measurement") continue;
+        out += fmt::format("{}{} ({} px, max {}, predicted {})", out.empty() ? "" : "; ", d.id,
+                           d.pixels, fmt_num(d.max_error),
+                           d.predicted ? "<= " + fmt_num(*d.predicted) : "unbounded");
+    }
+    return out.empty() ? "" : "<br><span class=small>" + html_escape(out) + "</span>";
+}
+
+std::string difference_text(const NamedDifference& d) {
+    if (d.scope == "measurement") return d.detail;
+    return fmt::format("{}; {} interior px{}, max |error| {} (mean {}) inside, predicted {}{}",
+                       d.detail, d.pixels, d.scope == "global" ? " (every pixel)" : "",
+                       fmt_num(d.max_error), fmt_num(d.mean_error),
+                       d.predicted ? "<= " + fmt_num(*d.predicted) : std::string("unbounded"),
+                       d.explained ? fmt::format(", explains {} px", d.explained) : "");
+}
+
+std::string provenance_html(const json& p) {
+    if (!p.is_object()) return "";
+    std::string h = "<details><summary>provenance</summary><table class=m>";
+    for (const auto& [k, v] : p.items())
+        h += "<tr><td>" + html_escape(k) + "</td><td>" +
+             html_escape(v.is_string() ? v.get<std::string>() : v.dump()) + "</td></tr>";
+    return h + "</table></details>";
+}
+
+std::string report_html(const std::vector<SceneReport>& scenes, const json& summary,
+                        const json& provenance) {
     std::string h;
     h += R"(<!doctype html><html lang=en><head><meta charset=utf-8><title>shadeval report</title>
 <style>
 body{font:14px/1.4 sans-serif;margin:1.5em;color:#222;background:#fafafa}
 h1{font-size:1.6em}h2{font-size:1.2em;margin-top:2em;border-top:1px solid #ccc;padding-top:.8em}
 table{border-collapse:collapse}td,th{padding:3px 8px;border:1px solid #ddd;text-align:left;vertical-align:top}
-.pass{background:#d8f5d0}.fail{background:#f9c9c4}.error{background:#f7b267}.difference{background:#fbe9a8}.skipped{background:#e4e4e4}
+.pass{background:#d8f5d0}.fail{background:#f9c9c4}.error{background:#f7b267}.difference{background:#fbe9a8}.skipped{background:#e4e4e4}.new{background:#cfe3f7}
 .small{font-size:12px;color:#555}table.m td,table.m th{font-size:12px;padding:1px 5px}
 .renders{display:flex;flex-wrap:wrap;gap:14px}.card{background:#fff;border:1px solid #ddd;padding:8px}
 .card img{image-rendering:pixelated;max-width:360px;display:block}
@@ -123,9 +165,12 @@ table{border-collapse:collapse}td,th{padding:3px 8px;border:1px solid #ddd;text-
 <h1>shadeval validation report</h1>
 <p>Every renderer is compared against the reference renderer (double precision, the spec's
 formulas) on <b>interior</b> pixels, as the spec defines them; edge pixels are reported, never
-gated. <b>difference</b> means the renderer cannot represent the scene exactly and the gap is a
-named model difference. Hover over a render to see the reference in its place.</p>
+gated. <b>difference</b> means the renderer cannot represent the scene exactly: every interior
+pixel outside the named differences' regions passes, and inside them the gap stays within each
+difference's predicted size (or the difference is unbounded); anything else is <b>fail</b>.
+Hover over a render to see the reference in its place.</p>
 )";
+    h += provenance_html(provenance);
     h += "<h2>Summary</h2><p>";
     if (summary.contains("by_renderer"))
         for (const auto& [renderer, counts] : summary["by_renderer"].items()) {
@@ -160,7 +205,7 @@ named model difference. Hover over a render to see the reference in its place.</
             html_escape(r.status), r.metrics ? fmt_num(r.metrics->interior.pointwise.max_abs) : "",
             r.metrics ? fmt_num(r.metrics->interior.pointwise.max_rel) : "",
             r.metrics ? fmt_num(r.metrics->interior.flip) : "", r.time_s,
-            r.cached ? " (cached)" : "", html_escape(r.reason));
+            r.cached ? " (cached)" : "", html_escape(r.reason) + why_differences(r));
     }
     h += "</table>\n";
     for (const auto& s : scenes) {
@@ -186,6 +231,11 @@ named model difference. Hover over a render to see the reference in its place.</
                     "0.1</div><img src=\"{}\" "
                     "alt=\"heat map\">",
                     html_escape(r.heatmap));
+            if (!r.regions.empty())
+                h += fmt::format(
+                    "<div class=small>regions of the named differences over the heat map: "
+                    "cyan bounded, magenta unbounded</div><img src=\"{}\" alt=\"regions\">",
+                    html_escape(r.regions));
             if (!r.profile.empty())
                 h += fmt::format(
                     "<div class=small>intensity profile across the highlight</div>"
@@ -196,7 +246,8 @@ named model difference. Hover over a render to see the reference in its place.</
             if (!r.differences.empty()) {
                 h += "<ul class=small>";
                 for (const auto& d : r.differences)
-                    h += "<li><b>" + html_escape(d.id) + "</b>: " + html_escape(d.detail) + "</li>";
+                    h += "<li><b>" + html_escape(d.id) +
+                         "</b>: " + html_escape(difference_text(d)) + "</li>";
                 h += "</ul>";
             }
             if (!r.log.empty()) h += "<pre class=small>" + html_escape(r.log) + "</pre>";

@@ -24,8 +24,15 @@ struct RegionMetrics {
     MetricSet interior, edge, all;
 };
 
+// A model difference as the gate used it (validate/differences.h): where it acts and by how
+// much, and what it explained in this render.
 struct NamedDifference {
     std::string id, detail;
+    std::string scope = "region";  // region | global (every pixel) | measurement
+    size_t pixels = 0;             // interior pixels in its region
+    size_t explained = 0;          // ... over the tolerance that it accounts for
+    double max_error = 0.0, mean_error = 0.0;  // |render - reference| inside its region
+    std::optional<double> predicted;           // its predicted size; none: unbounded
 };
 
 struct RendererResult {
@@ -39,6 +46,7 @@ struct RendererResult {
     std::string log;             // an excerpt of the renderer's log (errors)
     std::string image, heatmap;  // relative paths to PNG previews
     std::string profile;         // physical mode: an SVG intensity profile across the highlight
+    std::string regions;         // the differences' regions drawn over the heat map (PNG)
     std::string exr;             // relative path of the render
 };
 
@@ -49,10 +57,14 @@ struct SceneReport {
 };
 
 nlohmann::json metrics_json(const MetricSet& m);
-nlohmann::json report_json(const std::vector<SceneReport>& scenes);
+// `provenance`: what produced the report (version, commit, renderer versions, command line,
+// date, gates); stored as given.
+nlohmann::json report_json(const std::vector<SceneReport>& scenes,
+                           const nlohmann::json& provenance = nullptr);
 
 // index.html: a summary table (failures first), then per scene the reference, each renderer,
 // its heat map and metrics; hover a renderer's image to see the reference in its place.
-std::string report_html(const std::vector<SceneReport>& scenes, const nlohmann::json& summary);
+std::string report_html(const std::vector<SceneReport>& scenes, const nlohmann::json& summary,
+                        const nlohmann::json& provenance = nullptr);
 
 }  // namespace shadeval

@@ -14,9 +14,19 @@ namespace shadeval {
 
 // Something the external renderer cannot represent exactly, named so that reports can show
 // it (machine-readable `id`, e.g. "fresnel-highlights"; readable `detail`).
+// Where it acts and by how much is computed by the validation from the scene and the
+// reference (validate/differences.h), except for a difference that acts on every pixel by a
+// bound the exporter knows (16-bit quantisation): `global_bound`, a bound on |delta| of each
+// value.
 struct ModelDifference {
     std::string id;
     std::string detail;
+    std::optional<double> global_bound;
+
+    ModelDifference() = default;
+    ModelDifference(std::string id_, std::string detail_,
+                    std::optional<double> global_bound_ = std::nullopt)
+        : id(std::move(id_)), detail(std::move(detail_)), global_bound(global_bound_) {}
 };
 
 struct ExternalOptions {

@@ -35,10 +35,26 @@ bool is_float_file(const std::string& path) {
     return in && in->spec().format.is_floating_point() && in->spec().format.size() >= 2;
 }
 
+// An aux image (OUT.aux.exr: UINT id, face, shadow channels) is not an RGB render.
+std::string refuse_aux_image(const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) return "";  // read_rgb reports it
+    const OIIO::ImageSpec& spec = in->spec();
+    for (int c = 0; c < std::min(3, spec.nchannels); ++c)
+        if (spec.channelformat(c).basetype == OIIO::TypeDesc::UINT32 ||
+            spec.channelformat(c).basetype == OIIO::TypeDesc::INT32)
+            return fmt::format(
+                "{}: channel '{}' holds 32-bit integers: this is an aux image (id, face, "
+                "shadow bits; pass it with --mask), not an RGB render",
+                path, spec.channel_name(c));
+    return "";
+}
+
 int run_compare(const CompareArgs& args) {
     RgbImage a, b;
     for (auto [path, img] : {std::pair{&args.a, &a}, std::pair{&args.b, &b}})
-        if (auto err = read_rgb(*path, *img); !err.empty()) {
+        if (auto err = refuse_aux_image(*path);
+            !err.empty() || !(err = read_rgb(*path, *img)).empty()) {
             std::fprintf(stderr, "shadeval compare: %s\n", err.c_str());
             return kExitUsageOrInput;
         }
@@ -63,12 +79,15 @@ int run_compare(const CompareArgs& args) {
     }
     const Mask* mp = mask.empty() ? nullptr : &mask;
     const PointwiseStats s = pointwise(a, b, mp, args.fail);
+    zero_nonfinite(a);  // counted above; SSIM, FLIP and the heat map see them as 0
+    zero_nonfinite(b);
     const double ss = ssim(a, b, mp);
     const bool hdr = is_float_file(args.a) || is_float_file(args.b);
     const FlipResult f = hdr ? flip_hdr(a, b) : flip_ldr(a, b);
     // FLIP is spatial, so it is computed on the whole image, then averaged over the mask.
     const double flip_mean = mp ? masked_mean(f.error_map, mp) : f.mean;
-    const bool pass = s.fail_fraction * 100.0 <= args.failpercent;
+    // A NaN or Inf pixel is never a pass, whatever --failpercent allows.
+    const bool pass = s.nonfinite == 0 && s.fail_fraction * 100.0 <= args.failpercent;
 
     if (!args.heatmap.empty())
         if (auto err = write_heatmap(args.heatmap, a, b); !err.empty()) {
@@ -92,6 +111,7 @@ int run_compare(const CompareArgs& args) {
         j["fail_fraction"] = s.fail_fraction;
         j["fail_threshold"] = args.fail;
         j["pixels"] = s.pixels;
+        j["nonfinite_pixels"] = s.nonfinite;
         j["pass"] = pass;
         std::printf("%s\n", j.dump(2).c_str());
     } else {
@@ -107,6 +127,11 @@ int run_compare(const CompareArgs& args) {
         std::printf("  SSIM          %.6g\n", ss);
         std::printf("  FLIP (%s)    %.6g\n", hdr ? "HDR" : "LDR", flip_mean);
         std::printf("  over %.3g     %.4g %%\n", args.fail, s.fail_fraction * 100.0);
+        if (s.nonfinite > 0)
+            std::printf(
+                "  %zu NaN/Inf pixel%s (in A or B): failing, left out of the "
+                "statistics above\n",
+                s.nonfinite, s.nonfinite == 1 ? "" : "s");
         std::printf("%s\n", pass ? "PASS" : "FAIL");
     }
     return pass ? kExitOk : kExitComparisonFailed;

@@ -3,8 +3,11 @@
 // write DIR/report.json and DIR/index.html.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -28,6 +31,9 @@
 #include "reference/image_io.h"
 #include "reference/loader.h"
 #include "reference/render.h"
+#include "scene/validation_settings.h"
+#include "validate/differences.h"
+#include "validate/gate.h"
 
 namespace shadeval {
 
@@ -111,26 +117,20 @@ std::string scene_hash(const fs::path& file) {
 
 // --- gates -------------------------------------------------------------------------------
 
-struct Gate {
-    double tolerance;     // per-value bound on interior pixels
-    bool relative;        // relative to max(1, |ref|) (POV-Ray) or absolute (Blender)
-    double fail_percent;  // share of interior pixels allowed over it
-};
-
-// Defaults from the issue; a scene's "validation" may override: {"tolerance": t} for every
-// renderer, or {"povray": {"tolerance": t, "fail_percent": p}} for one.
+// Defaults: POV-Ray max |delta| <= 1e-4 x max(1, |ref|) on every interior pixel; Blender
+// <= 1e-4 with at most 0.1 % of interior pixels over. A scene's `validation` object (checked
+// by the loader, scene/validation_settings.h) may override them, for every renderer or one.
 Gate gate_for(const Scene& scene, const std::string& renderer) {
     Gate g = renderer == "povray" ? Gate{1e-4, true, 0.0} : Gate{1e-4, false, 0.1};
-    const json& v = scene.validation;
-    if (v.is_object()) {
-        if (v.contains("tolerance") && v["tolerance"].is_number()) g.tolerance = v["tolerance"];
-        if (v.contains(renderer) && v[renderer].is_object()) {
-            const json& r = v[renderer];
-            if (r.contains("tolerance") && r["tolerance"].is_number()) g.tolerance = r["tolerance"];
-            if (r.contains("fail_percent") && r["fail_percent"].is_number())
-                g.fail_percent = r["fail_percent"];
-        }
-    }
+    ValidationSettings v;
+    std::string error;
+    if (!parse_validation_settings(scene.validation, v, error)) return g;  // loader-checked
+    auto apply = [&](const GateOverride& o) {
+        if (o.tolerance) g.tolerance = *o.tolerance;
+        if (o.fail_percent) g.fail_percent = *o.fail_percent;
+    };
+    apply(v.all);
+    if (auto it = v.renderer.find(renderer); it != v.renderer.end()) apply(it->second);
     return g;
 }
 
@@ -141,23 +141,6 @@ MetricSet measure(const RgbImage& ref, const RgbImage& img, const Mask* mask, do
     m.ssim = ssim(ref, img, mask);
     m.flip = masked_mean(flip.error_map, mask);
     return m;
-}
-
-// Relative gate: count interior values over tolerance * max(1, |ref|).
-double relative_fail_fraction(const RgbImage& ref, const RgbImage& img, const Mask& mask,
-                              double tol) {
-    size_t over = 0, n = 0;
-    for (size_t p = 0; p < mask.size(); ++p) {
-        if (!mask[p]) continue;
-        ++n;
-        bool fail = false;
-        for (size_t c = 0; c < 3; ++c) {
-            const double a = ref.rgb[p * 3 + c], b = img.rgb[p * 3 + c];
-            fail = fail || std::abs(a - b) > tol * std::max(1.0, std::abs(a));
-        }
-        over += fail;
-    }
-    return n ? double(over) / double(n) : 0.0;
 }
 
 // An SVG plot of luminance along the image row through the reference's brightest interior
@@ -233,7 +216,50 @@ class Validator {
     fs::path cache_dir(const std::string& renderer, const std::string& key) const {
         return out_ / "cache" / (renderer + "-" + key);
     }
+    void judge_into(RendererResult& r, const Scene& scene, const RgbImage& ref, const RgbImage& img,
+                    const Mask& interior, const std::vector<ModelDifference>& named);
 };
+
+// Scopes the named differences (their regions and sizes), judges the render by the gate and
+// records, per difference, what it covered and explained; draws the regions over the heat map.
+void Validator::judge_into(RendererResult& r, const Scene& scene, const RgbImage& ref,
+                           const RgbImage& img, const Mask& interior,
+                           const std::vector<ModelDifference>& named) {
+    ScopeInputs in;
+    in.scene = &scene;
+    in.renderer = r.renderer;
+    in.reference = &ref;
+    std::vector<ScopedDifference> scoped = scope_differences(in, named);
+    const Gate g = gate_for(scene, r.renderer);
+    const Verdict v = judge(ref, img, interior, g, scoped);
+    const auto& m = r.metrics->interior.pointwise;
+    r.status = v.status;
+    r.reason =
+        v.reason + fmt::format("; max abs {:.3g} at ({}, {})", m.max_abs, m.max_at[0], m.max_at[1]);
+    r.differences.clear();
+    std::vector<RegionLayer> layers;
+    for (const auto& d : scoped) {
+        NamedDifference nd;
+        nd.id = d.id;
+        nd.detail = d.detail;
+        nd.scope = d.kind == ScopedDifference::Kind::Region   ? "region"
+                   : d.kind == ScopedDifference::Kind::Global ? "global"
+                                                              : "measurement";
+        nd.pixels = d.pixels;
+        nd.explained = d.explained;
+        nd.max_error = d.max_error;
+        nd.mean_error = d.mean_error;
+        if (d.bounded()) nd.predicted = double(d.predicted);
+        r.differences.push_back(nd);
+        if (d.kind == ScopedDifference::Kind::Region) layers.push_back({&d.region, d.bounded()});
+    }
+    if (!layers.empty()) {
+        r.regions = fmt::format("img/{}-{}-regions.png", scene.name, r.renderer);
+        RgbImage shown = img;
+        zero_nonfinite(shown);
+        write_region_overlay(out_ / r.regions, heatmap_image(ref, shown), layers);
+    }
+}
 
 // A cached render is reused only when its recorded size and hash still match.
 bool cache_valid(const fs::path& dir) {
@@ -321,6 +347,17 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     EdgeMasks masks;
     read_rgb(ref_dir / "image.exr", ref);
     read_edge_masks(ref_dir / "image.aux.exr", masks);
+    if (const size_t bad = zero_nonfinite(ref); bad > 0) {
+        // Radiance beyond float32 (the loader refuses what it can bound): nothing to compare.
+        ref_result.status = "error";
+        ref_result.reason = fmt::format(
+            "the reference render has {} NaN/Inf values: the scene's radiance overflows "
+            "float32 output",
+            bad);
+        rep.results.push_back(ref_result);
+        exit_code = worst_exit(exit_code, kExitUsageOrInput);
+        return rep;
+    }
     rep.reference_image = fmt::format("img/{}-reference.png", scene.name);
     write_png_preview(out_ / rep.reference_image, ref);
     ref_result.image = rep.reference_image;
@@ -355,9 +392,17 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             const std::string err = write_rgb_exr(base, ref);
             r.status = err.empty() ? "pass" : "error";
             r.reason = err.empty() ? "baseline updated: " + base.string() : err;
+            if (!err.empty()) exit_code = worst_exit(exit_code, kExitUsageOrInput);
+        } else if (!fs::exists(base)) {
+            // A scene without a baseline yet is new, not broken: say how to add it.
+            r.status = "new";
+            r.reason = fmt::format(
+                "no baseline {} yet; add it with: shadeval validate {} --renderers reference "
+                "--baseline {} --update-baseline --out DIR",
+                base.string(), rep.file, args_.baseline);
         } else if (auto err = read_rgb(base, b); !err.empty()) {
             r.status = "error";
-            r.reason = "no baseline: " + err + " (run with --update-baseline)";
+            r.reason = "cannot read the baseline: " + err;
             exit_code = worst_exit(exit_code, kExitUsageOrInput);
         } else if (b.width != ref.width || b.height != ref.height) {
             r.status = "fail";
@@ -365,15 +410,18 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                                    ref.width, ref.height);
             exit_code = worst_exit(exit_code, kExitComparisonFailed);
         } else {
+            const size_t bad = zero_nonfinite(b);  // values; the gate below refuses any
             compare_into(r, b, "baseline");
             const auto& all = r.metrics->all.pointwise;
-            // Baselines gate every pixel: the same renderer must reproduce its own image.
-            const bool ok = all.max_abs <= args_.baseline_tolerance;
+            // Baselines gate every pixel: the same renderer must reproduce its own image, and
+            // a NaN or Inf on either side is never a match.
+            const bool ok = bad == 0 && all.max_abs <= args_.baseline_tolerance;
             r.status = ok ? "pass" : "fail";
             r.reason = fmt::format(
                 "max abs {:.3g} over all pixels at ({}, {}) vs baseline "
                 "tolerance {:.3g}; mean abs {:.3g}",
                 all.max_abs, all.max_at[0], all.max_at[1], args_.baseline_tolerance, all.mean_abs);
+            if (bad) r.reason = fmt::format("{} NaN/Inf values in the baseline; ", bad) + r.reason;
             if (!ok) exit_code = worst_exit(exit_code, kExitComparisonFailed);
         }
         progress(fmt::format("[{}/{}] {} baseline: {} {}", index, total, scene.name, r.status,
@@ -395,6 +443,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         k.add(executable_identity(name == "povray" ? args_.povray : args_.blender));
         const fs::path dir = cache_dir(name, k.hex());
         RgbImage img;
+        std::vector<ModelDifference> named;  // as the exporter named them
         const auto start = std::chrono::steady_clock::now();
         if (cache_valid(dir)) {
             r.cached = true;
@@ -402,14 +451,24 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             std::ifstream in(dir / "meta.json");
             const json meta = json::parse(in, nullptr, false);
             if (meta.is_object() && meta.contains("differences"))
-                for (const auto& d : meta["differences"])
-                    r.differences.push_back({d.value("id", ""), d.value("detail", "")});
+                for (const auto& d : meta["differences"]) {
+                    ModelDifference md{d.value("id", ""), d.value("detail", ""), std::nullopt};
+                    if (d.contains("global_bound") && d["global_bound"].is_number())
+                        md.global_bound = d["global_bound"].get<double>();
+                    named.push_back(md);
+                }
         } else {
             const ExternalRender er = name == "povray"
                                           ? render_povray(scene, opt)
                                           : render_blender(scene, opt, name == "blender-physical");
-            for (const auto& d : er.differences) r.differences.push_back({d.id, d.detail});
+            named = er.differences;
             if (er.exit_code != kExitOk) {
+                for (const auto& d : er.differences) {
+                    NamedDifference nd;
+                    nd.id = d.id;
+                    nd.detail = d.detail;
+                    r.differences.push_back(nd);
+                }
                 r.status = "error";
                 r.reason = er.error.substr(0, er.error.find('\n'));
                 r.log = er.error;
@@ -425,8 +484,11 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             std::error_code ec;
             fs::create_directories(dir, ec);
             json diffs = json::array();
-            for (const auto& d : er.differences)
-                diffs.push_back({{"id", d.id}, {"detail", d.detail}});
+            for (const auto& d : er.differences) {
+                json jd = {{"id", d.id}, {"detail", d.detail}};
+                if (d.global_bound) jd["global_bound"] = *d.global_bound;
+                diffs.push_back(jd);
+            }
             std::string err = write_rgb_exr(dir / "image.exr", img);
             if (err.empty())
                 err = write_cache_meta(dir, {"image.exr"},
@@ -445,28 +507,11 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             rep.results.push_back(r);
             continue;
         }
-        compare_into(r, img, name);
-        const Gate g = gate_for(scene, name);
-        const double over =
-            g.relative
-                ? relative_fail_fraction(ref, img, masks.interior, g.tolerance)
-                : measure(ref, img, &masks.interior, g.tolerance, {}).pointwise.fail_fraction;
-        const bool ok = over * 100.0 <= g.fail_percent;
-        const auto& in = r.metrics->interior.pointwise;
-        r.reason = fmt::format(
-            "{:.4g} % of interior pixels over {:.3g}{} (allowed {:.3g} %); max "
-            "abs {:.3g} at ({}, {})",
-            over * 100.0, g.tolerance, g.relative ? " x max(1, |ref|)" : "", g.fail_percent,
-            in.max_abs, in.max_at[0], in.max_at[1]);
-        if (ok) {
-            r.status = "pass";
-        } else if (!r.differences.empty()) {
-            r.status = "difference";
-            r.reason += "; explained by the named model differences";
-        } else {
-            r.status = "fail";
-            exit_code = worst_exit(exit_code, kExitComparisonFailed);
-        }
+        RgbImage shown = img;
+        zero_nonfinite(shown);  // the gate counts them; metrics and pictures see 0
+        compare_into(r, shown, name);
+        judge_into(r, scene, ref, img, masks.interior, named);
+        if (r.status == "fail") exit_code = worst_exit(exit_code, kExitComparisonFailed);
         progress(fmt::format("[{}/{}] {} {}: {} ({:.2f} s{}) {}", index, total, scene.name, name,
                              r.status, r.time_s, r.cached ? ", cached" : "", r.reason));
         rep.results.push_back(r);
@@ -498,7 +543,103 @@ std::string embed_bench(const fs::path& dir, const fs::path& out, std::string& h
     return {};
 }
 
+// Two scenes with one `name` would write each other's images and baselines: refuse the run
+// before rendering, naming both files. Files that do not parse are reported by their rows.
+std::string duplicate_names(const std::vector<fs::path>& files) {
+    std::map<std::string, fs::path> seen;
+    for (const auto& f : files) {
+        std::ifstream in(f);
+        const json j = json::parse(in, nullptr, false);
+        if (!j.is_object() || !j.contains("name") || !j["name"].is_string()) continue;
+        const std::string name = j["name"].get<std::string>();
+        auto [it, fresh] = seen.emplace(name, f);
+        if (!fresh)
+            return fmt::format(
+                "{} and {} both have the name '{}' (their images and baselines "
+                "would overwrite each other): rename one",
+                it->second.string(), f.string(), name);
+    }
+    return {};
+}
+
+// The first line of `program --version` that names it, or "unknown (...)".
+std::string renderer_version(const std::string& program, const std::string& word) {
+    std::error_code ec;
+    std::string dir_pattern = (fs::temp_directory_path(ec) / "shadeval-version-XXXXXX").string();
+    if (::mkdtemp(dir_pattern.data()) == nullptr) return "unknown (no temporary folder)";
+    const fs::path dir = dir_pattern;
+    const ProcessResult p = run_process({program, "--version"}, dir, dir / "log", 60.0, 40);
+    std::string version = "unknown (" + p.describe(program) + ")";
+    if (p.not_found) version = "not found";
+    std::istringstream lines(p.log_tail);
+    for (std::string line; std::getline(lines, line);)
+        if (line.find(word) != std::string::npos) {
+            version = line;
+            break;
+        }
+    fs::remove_all(dir, ec);
+    return version;
+}
+
+// What produced the report: enough to reproduce it or to tell two reports apart.
+json provenance(const ValidateArgs& args, const std::vector<std::string>& renderers) {
+    json p;
+    p["shadeval"] = SHADEVAL_VERSION;
+    p["commit"] = SHADEVAL_GIT_COMMIT;
+    {
+        std::ifstream in("/proc/self/cmdline", std::ios::binary);
+        std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        std::string cmd;
+        for (char c : all) cmd += c == '\0' ? ' ' : c;
+        while (!cmd.empty() && cmd.back() == ' ') cmd.pop_back();
+        p["command"] = cmd;
+    }
+    const std::time_t now = std::time(nullptr);
+    char date[64];
+    std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+    p["date"] = date;
+    auto uses = [&](const std::string& r) {
+        return std::find(renderers.begin(), renderers.end(), r) != renderers.end();
+    };
+    if (uses("povray")) p["povray"] = renderer_version(args.povray, "POV-Ray");
+    if (uses("blender") || uses("blender-physical"))
+        p["blender"] = renderer_version(args.blender, "Blender");
+    p["gates"] = {
+        {"povray", "max |delta| <= 1e-4 x max(1, |ref|) on every interior pixel"},
+        {"blender", "max |delta| <= 1e-4 on all but 0.1 % of interior pixels"},
+        {"blender-physical", "max |delta| <= 1e-4 on all but 0.1 % of interior pixels"},
+        {"scoping",
+         "pixels over the gate pass only inside a named difference's region, by at "
+         "most its predicted size (unbounded: any amount)"},
+        {"baseline", fmt::format("max |delta| <= {:.3g} on every pixel", args.baseline_tolerance)},
+        {"overrides", "a scene's validation object, per scene"}};
+    return p;
+}
+
 int run_validate(const ValidateArgs& args) {
+    if (args.update_baseline && args.baseline.empty()) {
+        std::fprintf(stderr,
+                     "shadeval validate: --update-baseline needs --baseline DIR (the folder "
+                     "of the baselines to write)\n");
+        return kExitUsageOrInput;
+    }
+    if (!std::isfinite(args.baseline_tolerance) || args.baseline_tolerance < 0.0) {
+        std::fprintf(stderr,
+                     "shadeval validate: --baseline-tolerance must be a finite number >= 0, "
+                     "got %g\n",
+                     args.baseline_tolerance);
+        return kExitUsageOrInput;
+    }
+    if (!args.bench.empty())
+        for (const char* f : {"bench-section.html", "bench.svg"})
+            if (std::ifstream probe(fs::path(args.bench) / f); !probe) {
+                std::fprintf(stderr,
+                             "shadeval validate: --bench %s: cannot read %s (run shadeval "
+                             "bench --out %s first)\n",
+                             args.bench.c_str(), (fs::path(args.bench) / f).c_str(),
+                             args.bench.c_str());
+                return kExitUsageOrInput;
+            }
     std::vector<std::string> renderers;
     {
         std::stringstream ss(args.renderers);
@@ -522,7 +663,12 @@ int run_validate(const ValidateArgs& args) {
         std::fprintf(stderr, "shadeval validate: %s\n", error.c_str());
         return kExitUsageOrInput;
     }
+    if (auto e = duplicate_names(files); !e.empty()) {
+        std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
+        return kExitUsageOrInput;
+    }
     fs::create_directories(args.out);
+    const json prov = provenance(args, renderers);
 
     Validator v(args, renderers);
     std::vector<SceneReport> reports(files.size());
@@ -540,13 +686,13 @@ int run_validate(const ValidateArgs& args) {
     int exit_code = kExitOk;
     for (int c : codes) exit_code = worst_exit(exit_code, c);
 
-    const json report = report_json(reports);
+    const json report = report_json(reports, prov);
     const fs::path out(args.out);
     if (auto e = write_text_atomically(out / "report.json", report.dump(2) + "\n"); !e.empty()) {
         std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
         return kExitUsageOrInput;
     }
-    std::string html = report_html(reports, report["summary"]);
+    std::string html = report_html(reports, report["summary"], prov);
     if (!args.bench.empty()) {
         if (auto e = embed_bench(args.bench, out, html); !e.empty()) {
             std::fprintf(stderr, "shadeval validate: --bench: %s\n", e.c_str());

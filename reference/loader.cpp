@@ -14,6 +14,7 @@
 #include <glm/matrix.hpp>
 
 #include "reference/obj.h"
+#include "scene/validation_settings.h"
 
 namespace shadeval {
 
@@ -237,6 +238,13 @@ Scene Loader::load(const json& root) {
 
     if (auto* j = find(root, "validation")) {
         expect_object(*j, "validation");
+        // Checked here, like every other key, so that a typo is an error for every command.
+        ValidationSettings settings;
+        std::string error;
+        if (!parse_validation_settings(*j, settings, error)) {
+            const size_t colon = error.find(": ");
+            fail(error.substr(0, colon), error.substr(colon + 2));
+        }
         scene.validation = *j;
     }
     return scene;

@@ -17,8 +17,9 @@ add_executable(shadeval_tests
   fuzz_regression_test.cpp
   image_read_test.cpp
   fuzz_screen_test.cpp
-  bench_test.cpp)
-target_link_libraries(shadeval_tests PRIVATE shadeval_reference shadeval_exporters shadeval_compare GTest::gtest_main TBB::tbb
+  bench_test.cpp
+  gate_test.cpp)
+target_link_libraries(shadeval_tests PRIVATE shadeval_validate shadeval_reference shadeval_exporters shadeval_compare GTest::gtest_main TBB::tbb
                       OpenImageIO::OpenImageIO shadeval_warnings)
 target_compile_definitions(shadeval_tests PRIVATE
   SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -262,6 +262,17 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
             continue;
         }
         r.image = box_average(sum, scene.image.width, scene.image.height, k);
+        // Each pass rounds every value to 1/65535 of its scale; the rounding errors add up
+        // over the passes at most (the box average does not grow them).
+        const double q =
+            0.5 / 65535.0 * (double(ps.size()) * bound + (separate ? background_bound : 0.0));
+        r.differences.push_back(
+            {"png16-quantisation",
+             fmt::format("POV-Ray's linear 16-bit PNG rounds each value to 1/65535 of the "
+                         "render's scale ({:.4g}, {} pass{}): |error| <= {:.3g}",
+                         bound, ps.size() + (separate ? 1 : 0),
+                         ps.size() + (separate ? 1 : 0) == 1 ? "" : "es", q),
+             q});
         break;
     }
     r.wall_seconds =

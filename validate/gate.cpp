@@ -1,0 +1,112 @@
+#include "validate/gate.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+namespace shadeval {
+
+Verdict judge(const RgbImage& ref, const RgbImage& img, const Mask& interior, const Gate& gate,
+              std::vector<ScopedDifference>& diffs) {
+    Verdict v;
+    const size_t n = size_t(ref.width) * size_t(ref.height);
+    for (auto& d : diffs) {
+        d.pixels = d.explained = 0;
+        d.max_error = d.mean_error = 0.0;
+    }
+    std::vector<double> sums(diffs.size(), 0.0);
+    for (size_t p = 0; p < n; ++p) {
+        const float* a = &ref.rgb[p * 3];
+        const float* b = &img.rgb[p * 3];
+        const bool finite = std::isfinite(b[0]) && std::isfinite(b[1]) && std::isfinite(b[2]);
+        v.nonfinite += !finite;
+        if (!interior[p]) continue;
+        ++v.interior;
+        double err[3], tol[3], worst = 0.0;
+        bool over = !finite;
+        for (int c = 0; c < 3; ++c) {
+            err[c] = std::abs(double(a[c]) - double(b[c]));
+            tol[c] = gate.tolerance * (gate.relative ? std::max(1.0, std::abs(double(a[c]))) : 1.0);
+            over = over || err[c] > tol[c];
+            worst = std::max(worst, err[c]);
+        }
+        // Which differences hold this pixel, and how much they allow together.
+        bool excused = false;
+        double allowed = 0.0;
+        for (size_t i = 0; i < diffs.size(); ++i) {
+            auto& d = diffs[i];
+            if (d.kind == ScopedDifference::Kind::Measurement) continue;
+            if (d.kind == ScopedDifference::Kind::Region && !d.region[p]) continue;
+            ++d.pixels;
+            if (finite) {
+                sums[i] += worst;
+                d.max_error = std::max(d.max_error, worst);
+            }
+            if (d.bound[p] == kUnbounded)
+                excused = true;
+            else
+                allowed += d.bound[p];
+        }
+        if (!over) continue;
+        ++v.over;
+        bool explained = finite && excused;
+        if (finite && !excused) {
+            explained = true;
+            for (int c = 0; c < 3; ++c) explained = explained && err[c] <= tol[c] + allowed;
+        }
+        if (!explained) {
+            ++v.unexplained;
+            continue;
+        }
+        // Credit the differences that did the excusing: every unbounded one holding the
+        // pixel, else the bounded one that allows the most here.
+        ScopedDifference* largest = nullptr;
+        for (auto& d : diffs) {
+            if (d.kind == ScopedDifference::Kind::Measurement) continue;
+            if (d.kind == ScopedDifference::Kind::Region && !d.region[p]) continue;
+            if (excused) {
+                if (d.bound[p] == kUnbounded) ++d.explained;
+            } else if (!largest || d.bound[p] > largest->bound[p]) {
+                largest = &d;
+            }
+        }
+        if (largest) ++largest->explained;
+    }
+    for (size_t i = 0; i < diffs.size(); ++i)
+        if (diffs[i].pixels) diffs[i].mean_error = sums[i] / double(diffs[i].pixels);
+
+    const double allowed_pixels = gate.fail_percent / 100.0 * double(v.interior);
+    const auto pct = [&](size_t k) {
+        return v.interior ? 100.0 * double(k) / double(v.interior) : 0.0;
+    };
+    v.reason =
+        fmt::format("{:.4g} % of interior pixels over {:.3g}{} (allowed {:.3g} %)", pct(v.over),
+                    gate.tolerance, gate.relative ? " x max(1, |ref|)" : "", gate.fail_percent);
+    if (v.nonfinite > 0) {
+        v.status = "fail";
+        v.reason = fmt::format("{} pixel{} with NaN or Inf in the render; ", v.nonfinite,
+                               v.nonfinite == 1 ? "" : "s") +
+                   v.reason;
+    } else if (double(v.over) <= allowed_pixels) {
+        v.status = "pass";
+    } else if (double(v.unexplained) <= allowed_pixels) {
+        v.status = "difference";
+        std::string names;
+        for (const auto& d : diffs)
+            if (d.explained > 0)
+                names += fmt::format(
+                    "{}{} ({} px, max {:.3g}, predicted {})", names.empty() ? "" : ", ", d.id,
+                    d.explained, d.max_error,
+                    d.bounded() ? fmt::format("<= {:.3g}", d.predicted) : std::string("unbounded"));
+        v.reason +=
+            fmt::format("; {:.4g} % unexplained: explained by {}", pct(v.unexplained), names);
+    } else {
+        v.status = "fail";
+        v.reason +=
+            fmt::format("; {:.4g} % not explained by any scoped difference", pct(v.unexplained));
+    }
+    return v;
+}
+
+}  // namespace shadeval
