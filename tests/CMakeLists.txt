@@ -18,7 +18,8 @@ add_executable(shadeval_tests
   image_read_test.cpp
   fuzz_screen_test.cpp
   bench_test.cpp
-  gate_test.cpp)
+  gate_test.cpp
+  verdict_cli_test.cpp)
 target_link_libraries(shadeval_tests PRIVATE shadeval_validate shadeval_reference shadeval_exporters shadeval_compare GTest::gtest_main TBB::tbb
                       OpenImageIO::OpenImageIO shadeval_warnings)
 target_compile_definitions(shadeval_tests PRIVATE
