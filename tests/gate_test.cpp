@@ -1,8 +1,14 @@
 // The verdict: scoped model differences (validate/differences.h) and the gate that uses them
 // (validate/gate.h), called as a library. Each verdict (pass, difference, fail) is reached
 // here by a render built to reach it, and each wrong render is seen to fail.
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
+#include <regex>
+#include <set>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -389,6 +395,34 @@ TEST(ValidationSettings, TheLoaderRejectsABadValidationObject) {
     EXPECT_EQ(r.error,
               "v.json: validation.povray.tolerence: unknown key (expected tolerance or "
               "fail_percent)");
+}
+
+}  // namespace
+}  // namespace shadeval
+
+namespace shadeval {
+namespace {
+
+// Every id an exporter can name is one the validation knows how to scope: a new difference
+// must get a region and a size (validate/differences.cpp), or it would excuse nothing.
+TEST(GeometricScope, EveryExporterDifferenceIdIsScoped) {
+    namespace fs = std::filesystem;
+    const std::regex named(R"re(push_back\(\s*\{\s*"([a-z0-9-]+)")re");
+    std::set<std::string> ids;
+    for (const auto& e :
+         fs::recursive_directory_iterator(std::string(SHADEVAL_SOURCE_DIR) + "/exporters")) {
+        if (e.path().extension() != ".cpp") continue;
+        std::ifstream in(e.path());
+        const std::string text((std::istreambuf_iterator<char>(in)),
+                               std::istreambuf_iterator<char>());
+        for (std::sregex_iterator it(text.begin(), text.end(), named), end; it != end; ++it)
+            ids.insert((*it)[1]);
+    }
+    EXPECT_GE(ids.size(), 10u);  // the scan finds the exporters' ids at all
+    const auto& known = scoped_difference_ids();
+    for (const auto& id : ids)
+        EXPECT_NE(std::find(known.begin(), known.end(), id), known.end())
+            << id << " is named by an exporter but not scoped";
 }
 
 }  // namespace
