@@ -161,6 +161,12 @@ class Loader {
         const double m = std::max(std::abs(v.x), std::max(std::abs(v.y), std::abs(v.z)));
         return glm::normalize(v / m);
     }
+    // unit(v), or zero for a zero (or non-finite) v.
+    static dvec3 unit_or_zero(const dvec3& v) {
+        if (v == dvec3(0.0)) return v;
+        const dvec3 u = unit(v);
+        return std::isfinite(u.x) && std::isfinite(u.y) && std::isfinite(u.z) ? u : dvec3(0.0);
+    }
     dvec3 colour(const json& j, const std::string& path) const {
         const dvec3 c = vec3(j, path);
         for (int i = 0; i < 3; ++i)
@@ -179,6 +185,7 @@ class Loader {
                   const std::map<std::string, int>& material_index) const;
     Mesh mesh(const json& j, const std::string& path) const;
     MeshTransform transform(const json& j, const std::string& path) const;
+    void check_radiance_bound(const Scene& scene) const;
 };
 
 Scene Loader::load(const json& root) {
@@ -239,7 +246,42 @@ Scene Loader::load(const json& root) {
         expect_object(*j, "validation");
         scene.validation = *j;
     }
+    check_radiance_bound(scene);
     return scene;
+}
+
+// No pixel may exceed kMaxRadiance: per object and channel, the bound with every cosine,
+// Fresnel weight and highlight at 1 and 1/d^2 <= 1 (inverse_square lights at d >= 1).
+void Loader::check_radiance_bound(const Scene& scene) const {
+    for (int c = 0; c < 3; ++c)
+        if (!(scene.background[c] <= kMaxRadiance))
+            fail(item("background", size_t(c)),
+                 fmt::format("{:.3g} is over the limit of {:.3g} (FLT_MAX/16) for float32 "
+                             "output; expected a smaller value",
+                             scene.background[c], kMaxRadiance));
+    for (size_t o = 0; o < scene.objects.size(); ++o) {
+        const Material& m = scene.materials[size_t(scene.objects[o].material)];
+        for (int c = 0; c < 3; ++c) {
+            const double ambient = m.ka * m.color[c] * scene.ambient[c];
+            double total = ambient, largest = ambient;
+            std::string culprit = "ambient";
+            for (size_t i = 0; i < scene.lights.size(); ++i) {
+                const double term = scene.lights[i].radiance()[c] * (m.kd * m.color[c] + m.ks);
+                total += term;
+                if (!(term <= largest)) {
+                    largest = term;
+                    culprit = item("lights", i);
+                }
+            }
+            if (!(total <= kMaxRadiance))
+                fail(culprit,
+                     fmt::format("on objects[{}] (material \"{}\") the radiance can reach {:.3g} "
+                                 "in channel {}, over the limit of {:.3g} (FLT_MAX/16) for "
+                                 "float32 output; expected a smaller intensity, color or "
+                                 "coefficient",
+                                 o, m.name, total, "RGB"[c], kMaxRadiance));
+        }
+    }
 }
 
 ImageSettings Loader::image(const json& j, const std::string& path) const {
@@ -449,6 +491,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     if (!file && !vertices)
         fail(path, "a mesh needs \"file\" (an OBJ path) or \"vertices\" and \"triangles\"");
 
+    std::string obj_file;                          // the OBJ's path, for messages
     std::vector<dvec3> obj_normals;                // OBJ vn (object space)
     std::vector<std::array<int64_t, 3>> obj_nidx;  // per corner, -1 when absent
 
@@ -473,6 +516,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
         }
         ObjResult r = read_obj(full);
         if (!r.mesh) fail(fp, fmt::format("cannot load OBJ file {}: {}", full.string(), r.error));
+        obj_file = full.string();
         m.positions = std::move(r.mesh->positions);
         m.triangles = std::move(r.mesh->triangles);
         obj_normals = std::move(r.mesh->normals);
@@ -490,6 +534,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
             fail(tp, "expected an array of [i, j, k], got " + describe(*triangles));
         if (int64_t(triangles->size()) > kMaxTriangles)
             fail(tp, fmt::format("more than {} triangles", kMaxTriangles));
+        if (triangles->empty()) fail(tp, "expected at least one triangle [i, j, k], got []");
         const auto n = int64_t(m.positions.size());
         for (size_t i = 0; i < triangles->size(); ++i) {
             const json& t = (*triangles)[i];
@@ -518,6 +563,22 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     // Object -> world.
     const glm::dmat3 lin = linear_part(xf);
     for (auto& p : m.positions) p = lin * p + xf.translate;
+    // Zero-area triangles are never hit: a mesh of nothing else would render nothing.
+    bool any_area = false;
+    for (const auto& t : m.triangles) {
+        const dvec3 c = glm::cross(m.positions[t[1]] - m.positions[t[0]],
+                                   m.positions[t[2]] - m.positions[t[0]]);
+        if (c != dvec3(0.0)) {
+            any_area = true;
+            break;
+        }
+    }
+    if (!any_area)
+        fail(file ? child(path, "file") : child(path, "triangles"),
+             fmt::format("all {} triangle{} of the mesh{} have zero area (in world space); "
+                         "expected at least one triangle with non-zero area",
+                         m.triangles.size(), m.triangles.size() == 1 ? "" : "s",
+                         file ? " in OBJ file " + obj_file : std::string()));
     if (!m.smooth) return m;
 
     const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(lin));
@@ -554,15 +615,26 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
                 world_normal(inline_normals[i], item(child(path, "normals"), i), "the normal"));
         m.normal_indices = m.triangles;
     } else {
-        // Per vertex, the sum of the unnormalised world-space facet cross products, used as
-        // is: the spec normalises given normals only, and N_s after interpolation.
-        m.normals.assign(m.positions.size(), dvec3(0.0));
-        for (const auto& t : m.triangles) {
-            const dvec3 n = glm::cross(m.positions[t[1]] - m.positions[t[0]],
-                                       m.positions[t[2]] - m.positions[t[0]]);
-            for (auto v : t) m.normals[v] += n;
+        // Per vertex, the normalised sum of the world-space facet cross products (larger
+        // triangles weigh more). A vertex whose sum is zero takes, at each corner, the unit
+        // facet normal of that triangle (spec, "Meshes"), so every corner normal is unit.
+        std::vector<dvec3> sums(m.positions.size(), dvec3(0.0));
+        std::vector<dvec3> facets(m.triangles.size());
+        for (size_t t = 0; t < m.triangles.size(); ++t) {
+            const auto& tri = m.triangles[t];
+            facets[t] = glm::cross(m.positions[tri[1]] - m.positions[tri[0]],
+                                   m.positions[tri[2]] - m.positions[tri[0]]);
+            for (auto v : tri) sums[v] += facets[t];
         }
+        m.normals.resize(sums.size());
+        for (size_t v = 0; v < sums.size(); ++v) m.normals[v] = unit_or_zero(sums[v]);
         m.normal_indices = m.triangles;
+        for (size_t t = 0; t < m.triangles.size(); ++t)
+            for (size_t c = 0; c < 3; ++c)
+                if (sums[m.triangles[t][c]] == dvec3(0.0)) {
+                    m.normal_indices[t][c] = uint32_t(m.normals.size());
+                    m.normals.push_back(unit_or_zero(facets[t]));
+                }
     }
     return m;
 }
@@ -583,6 +655,7 @@ class PathTrackingSax {
     bool string(std::string& v) { return value(dom_.string(v)); }
     bool binary(json::binary_t& v) { return value(dom_.binary(v)); }
     bool start_object(std::size_t n) {
+        if (too_deep()) return false;
         frames_.push_back({false, 0, {}});
         return dom_.start_object(n);
     }
@@ -595,6 +668,7 @@ class PathTrackingSax {
         return value(dom_.end_object());
     }
     bool start_array(std::size_t n) {
+        if (too_deep()) return false;
         frames_.push_back({true, 0, {}});
         return dom_.start_array(n);
     }
@@ -608,12 +682,11 @@ class PathTrackingSax {
         byte = position;
         message = e.what();
         overflow = e.id == 406;
-        for (const auto& f : frames_)
-            path += f.array ? fmt::format("[{}]", f.index) : (path.empty() ? f.key : "." + f.key);
+        path = current_path(frames_.size());
         return false;
     }
 
-    bool failed = false, overflow = false;
+    bool failed = false, overflow = false, deep = false;
     std::size_t byte = 0;
     std::string message, path;
 
@@ -626,6 +699,24 @@ class PathTrackingSax {
     bool value(bool ok) {
         if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
         return ok;
+    }
+    // The JSON path of the innermost `depth` frames' position ("a.b[2]").
+    std::string current_path(size_t depth) const {
+        std::string p;
+        for (size_t i = 0; i < depth && i < frames_.size(); ++i) {
+            const Frame& f = frames_[i];
+            p += f.array ? fmt::format("[{}]", f.index) : (p.empty() ? f.key : "." + f.key);
+        }
+        return p;
+    }
+    // Checked before a container opens, so nothing (the DOM, a message's dump()) ever
+    // recurses deeper than kMaxJsonDepth.
+    bool too_deep() {
+        if (frames_.size() < size_t(kMaxJsonDepth)) return false;
+        failed = deep = true;
+        path = current_path(4);
+        if (frames_.size() > 4) path += "...";
+        return true;
     }
     nlohmann::detail::json_sax_dom_parser<json> dom_;
     std::vector<Frame> frames_;
@@ -652,6 +743,12 @@ LoadResult load_scene_text(std::string_view text, const fs::path& path) {
     json root;
     PathTrackingSax sax(root);
     if (!json::sax_parse(text.begin(), text.end(), &sax) || sax.failed) {
+        if (sax.deep)
+            return {std::nullopt,
+                    fmt::format("{}: {}: arrays and objects nested more than {} deep; expected at "
+                                "most {} levels",
+                                name, sax.path.empty() ? "(root)" : sax.path, kMaxJsonDepth,
+                                kMaxJsonDepth)};
         // nlohmann reports the byte just past the problem.
         const auto [line, col] = line_column(text, sax.byte > 0 ? sax.byte - 1 : 0);
         std::string what = sax.message;

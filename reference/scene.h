@@ -1,4 +1,4 @@
-// The scene model: exactly what `shared/spec/scene-format.md` describes, after loading.
+// The scene model: exactly what docs/scene-format.md describes, after loading.
 // Everything here is in world space and double precision; the renderer derives its own
 // eye-relative, precision-specific copy in prepare().
 #pragma once
@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <variant>
 #include <vector>
@@ -90,8 +91,11 @@ struct Mesh {
     std::vector<std::array<uint32_t, 3>> triangles;  // indices into positions
     bool smooth = true;
     // Smooth meshes only: world-space corner normals and, per triangle, the index of each
-    // corner's normal in `normals`. Given normals (OBJ vn, inline) are unit; computed ones
-    // are the unnormalised per-vertex sums of facet cross products (spec, "Meshes").
+    // corner's normal in `normals`. All are unit (zero only at corners of zero-area
+    // triangles, which are never hit): given normals (OBJ vn, inline) through the inverse
+    // transpose, normalised; computed ones the normalised per-vertex sums of the facet cross
+    // products, or, where a vertex's sum is zero, the triangle's unit facet normal at that
+    // corner (docs/scene-format.md, "Meshes").
     std::vector<dvec3> normals;
     std::vector<std::array<uint32_t, 3>> normal_indices;
 };
@@ -128,5 +132,10 @@ inline constexpr int64_t kMaxLights = 256;                        // shadow bits
 inline constexpr int64_t kMaxTriangles = 10'000'000;              // per scene
 inline constexpr int64_t kMaxSceneFileBytes = int64_t(64) << 20;  // the JSON file
 inline constexpr int64_t kMaxObjFileBytes = int64_t(256) << 20;   // each OBJ file
+// Arrays and objects nested deeper in a scene file are an error (before anything recurses).
+inline constexpr int kMaxJsonDepth = 256;
+// The analytic bound on any pixel (ka C Ia + sum_i I_Li (kd C + ks), or the background)
+// must stay below this, so float32 output (and float arithmetic) has headroom: FLT_MAX / 16.
+inline constexpr double kMaxRadiance = double(std::numeric_limits<float>::max()) / 16.0;
 
 }  // namespace shadeval

@@ -192,8 +192,8 @@ void write_mesh(Buffer& b, const Scene& s, const Mesh& m) {
     for (const auto& p : m.positions) fmt::format_to(out, ",\n    {}", vec(rel(s, p)));
     fmt::format_to(out, "\n  }}\n");
     if (m.smooth) {
-        // Corner normals as the loader keeps them; POV-Ray normalises each on parse (the
-        // loader's computed sums are not unit: see model_differences).
+        // Corner normals as the loader keeps them: unit vectors (given ones normalised,
+        // computed ones the normalised facet sums), which POV-Ray normalises again on parse.
         fmt::format_to(out, "  normal_vectors {{\n    {}", m.normals.size());
         for (const auto& n : m.normals) fmt::format_to(out, ",\n    {}", vec(n));
         fmt::format_to(out, "\n  }}\n");
