@@ -36,15 +36,20 @@ std::vector<fs::path> Inputs(const std::string& target) {
 
 // fuzz_obj: tinyobj resolves a relative vn index that reaches before the first vn ("f 1//-5"
 // with one vn) to a negative value other than -1; read_obj passed it on as if the corner
-// had no normal. It must name the bad index instead.
+// had no normal. It must name the bad index instead. (The fuzzer's own input also has a
+// byte that is not UTF-8 on line 5, which the text check now reports first.)
+std::string ExpectedObjError(const fs::path& f) {
+    return f.filename().string().starts_with("crash-") ? "line 5: byte 0x92 is not UTF-8"
+                                                       : "normal index out of range";
+}
+
 TEST(FuzzRegressionObj, RelativeNormalIndexBeforeTheStartIsAnError) {
     const auto files = Inputs("obj");
     ASSERT_EQ(files.size(), 2u);
     for (const auto& f : files) {
         const ObjResult r = read_obj(f);
         EXPECT_FALSE(r.mesh.has_value()) << f;
-        EXPECT_NE(r.error.find("normal index out of range"), std::string::npos)
-            << f << ": " << r.error;
+        EXPECT_NE(r.error.find(ExpectedObjError(f)), std::string::npos) << f << ": " << r.error;
     }
 }
 
@@ -59,7 +64,7 @@ TEST(FuzzRegressionObj, LoaderReportsTheObjError) {
         const LoadResult r = load_scene_text(text, f.parent_path() / "scene.json");
         EXPECT_FALSE(r) << f;
         EXPECT_NE(r.error.find("objects[0].file"), std::string::npos) << r.error;
-        EXPECT_NE(r.error.find("normal index out of range"), std::string::npos) << r.error;
+        EXPECT_NE(r.error.find(ExpectedObjError(f)), std::string::npos) << r.error;
     }
 }
 
