@@ -1,4 +1,4 @@
-// Tests of the scene loader against shared/spec/scene-format.md: defaults, every rejection
+// Tests of the scene loader against docs/scene-format.md: defaults, every rejection
 // (each message must name the file, the exact JSON path and what was expected), comments,
 // OBJ reading, transforms and mesh normals.
 #include <gtest/gtest.h>
@@ -979,19 +979,21 @@ TEST_F(LoaderMesh, PartialVnAndNoInlineNormalsFallBackToFacetSums) {
     const Mesh& m = TheMesh(r);
     EXPECT_EQ(m.normal_indices, m.triangles);
     ASSERT_EQ(m.normals.size(), 5u);
-    ExpectVec(m.normals[0], {0, 2, 4});  // unnormalised sums, kept as they are
-    ExpectVec(m.normals[1], {0, 2, 2});
-    ExpectVec(m.normals[2], {0, 0, 4});
-    ExpectVec(m.normals[3], {0, 0, 2});
-    ExpectVec(m.normals[4], {0, 2, 0});
+    // The sums (0,2,4), (0,2,2), (0,0,4), (0,0,2), (0,2,0), normalised.
+    ExpectVec(m.normals[0], dvec3(0, 1, 2) / std::sqrt(5.0));
+    ExpectVec(m.normals[1], dvec3(0, 1, 1) / std::sqrt(2.0));
+    ExpectVec(m.normals[2], {0, 0, 1});
+    ExpectVec(m.normals[3], {0, 0, 1});
+    ExpectVec(m.normals[4], {0, 1, 0});
 }
 
-TEST(LoaderMeshInline, FacetSumsAreUnnormalisedWorldSpaceCrossProducts) {
+TEST(LoaderMeshInline, FacetSumsAreNormalisedWorldSpaceCrossProducts) {
     // Object space: v0 (0,0,0), v1 (1,0,0), v2 (0,1,0), v3 (0,0,1); triangles (0,1,2), (0,3,1).
     // World: scale 2, then Rz(90): (x, y, z) -> (-y, x, z), then translate (5, 6, 7):
     // v0 (5,6,7), v1 (5,8,7), v2 (3,6,7), v3 (5,6,9).
     // Crosses: (v1-v0)x(v2-v0) = (0,2,0)x(-2,0,0) = (0,0,4); (v3-v0)x(v1-v0) =
-    // (0,0,2)x(0,2,0) = (-4,0,0). Sums: v0 (-4,0,4), v1 (-4,0,4), v2 (0,0,4), v3 (-4,0,0).
+    // (0,0,2)x(0,2,0) = (-4,0,0). Sums: v0 (-4,0,4), v1 (-4,0,4), v2 (0,0,4), v3 (-4,0,0),
+    // normalised.
     json j = json::parse(MeshScene(json::parse(R"({
         "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
         "triangles": [[0, 1, 2], [0, 3, 1]],
@@ -1005,22 +1007,53 @@ TEST(LoaderMeshInline, FacetSumsAreUnnormalisedWorldSpaceCrossProducts) {
     ExpectVec(m.positions[3], {5, 6, 9});
     EXPECT_EQ(m.normal_indices, m.triangles);
     ASSERT_EQ(m.normals.size(), 4u);
-    ExpectVec(m.normals[0], {-4, 0, 4}, 1e-12);
-    ExpectVec(m.normals[1], {-4, 0, 4}, 1e-12);
-    ExpectVec(m.normals[2], {0, 0, 4}, 1e-12);
-    ExpectVec(m.normals[3], {-4, 0, 0}, 1e-12);
+    const double h = 1.0 / std::sqrt(2.0);
+    ExpectVec(m.normals[0], {-h, 0, h}, 1e-12);
+    ExpectVec(m.normals[1], {-h, 0, h}, 1e-12);
+    ExpectVec(m.normals[2], {0, 0, 1}, 1e-12);
+    ExpectVec(m.normals[3], {-1, 0, 0}, 1e-12);
 }
 
-TEST(LoaderMeshInline, ComputedNormalsMayBeZeroWithoutError) {
-    // v3 is used by no triangle; v0..v2 get two opposite facets that cancel.
+TEST(LoaderMeshInline, NonUniformScaleWeighsFacetsByWorldArea) {
+    // Scale [1, 2, 4]: world v0 (0,0,0), v1 (1,0,0), v2 (0,2,0), v3 (0,0,4). Facet crosses:
+    // A (0,1,2): (1,0,0)x(0,2,0) = (0,0,2); B (0,3,1): (0,0,4)x(1,0,0) = (0,4,0);
+    // C (0,2,3): (0,2,0)x(0,0,4) = (8,0,0). Sums: v0 A+B+C = (8,4,2), v1 A+B = (0,4,2),
+    // v2 A+C = (8,0,2), v3 B+C = (8,4,0); each normalised. (Unnormalised, as before, the
+    // sums' lengths 9.17, 4.47, 8.25, 8.94 would weight the interpolation: at A's centroid
+    // normalize((16,8,6)) = (0.848, 0.424, 0.318) instead of (0.753, 0.544, 0.371).)
     json j = json::parse(MeshScene(json::parse(R"({
-        "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [5, 5, 5]],
+        "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        "triangles": [[0, 1, 2], [0, 3, 1], [0, 2, 3]],
+        "transform": {"scale": [1, 2, 4]}})")));
+    const LoadResult r = Load(j);
+    ASSERT_TRUE(r) << r.error;
+    const Mesh& m = std::get<Mesh>(r.scene->objects[0].shape);
+    EXPECT_EQ(m.normal_indices, m.triangles);
+    ASSERT_EQ(m.normals.size(), 4u);
+    ExpectVec(m.normals[0], dvec3(8, 4, 2) / std::sqrt(84.0), 1e-15);
+    ExpectVec(m.normals[1], dvec3(0, 4, 2) / std::sqrt(20.0), 1e-15);
+    ExpectVec(m.normals[2], dvec3(8, 0, 2) / std::sqrt(68.0), 1e-15);
+    ExpectVec(m.normals[3], dvec3(8, 4, 0) / std::sqrt(80.0), 1e-15);
+    for (const dvec3& n : m.normals) EXPECT_NEAR(glm::length(n), 1.0, 1e-15);
+    // The interpolated shading normal at A's centroid, as the renderer forms it.
+    const dvec3 ns = glm::normalize(m.normals[0] + m.normals[1] + m.normals[2]);
+    ExpectVec(ns, {0.75289, 0.54367, 0.37092}, 1e-5);
+}
+
+TEST(LoaderMeshInline, ZeroSumVertexTakesEachTrianglesFacetNormal) {
+    // v0..v2 get two opposite facets that cancel: each corner takes its own triangle's unit
+    // facet normal, (0,0,1) for (0,1,2) and (0,0,-1) for (0,2,1). v3 is used by no triangle.
+    json j = json::parse(MeshScene(json::parse(R"({
+        "vertices": [[0, 0, 0], [2, 0, 0], [0, 3, 0], [5, 5, 5]],
         "triangles": [[0, 1, 2], [0, 2, 1]]})")));
     const LoadResult r = Load(j);
     ASSERT_TRUE(r) << r.error;
     const Mesh& m = std::get<Mesh>(r.scene->objects[0].shape);
-    ASSERT_EQ(m.normals.size(), 4u);
-    for (const dvec3& n : m.normals) ExpectVec(n, dvec3(0.0), 0.0);
+    ASSERT_EQ(m.normal_indices.size(), 2u);
+    for (size_t c = 0; c < 3; ++c) {
+        ExpectVec(m.normals.at(m.normal_indices[0][c]), {0, 0, 1}, 0.0);
+        ExpectVec(m.normals.at(m.normal_indices[1][c]), {0, 0, -1}, 0.0);
+    }
 }
 
 TEST(LoaderMeshInline, TransformIsTranslateRzRyRxScale) {
@@ -1162,6 +1195,191 @@ TEST_F(LoaderMesh, ParentPathIsRejectedEvenWhenTheFileExists) {
     const fs::path scene = dir_.write("sub/scene.json", MeshScene({{"file", "../tri.obj"}}));
     const LoadResult r = load_scene_file(scene);
     EXPECT_TRUE(IsLoadError(r, scene.string(), "objects[0].file", "leaves"));
+}
+
+// --------------------------------------------------------------------------------------
+// Strict inputs: empty and degenerate meshes, OBJ text and numbers, radiance, nesting
+// --------------------------------------------------------------------------------------
+
+TEST(LoaderStrict, InlineMeshWithNoTrianglesIsAnError) {
+    const LoadResult r = Load(json::parse(MeshScene(
+        {{"vertices", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}}, {"triangles", json::array()}})));
+    EXPECT_TRUE(IsLoadError(r, kSceneName.string(), "objects[0].triangles",
+                            "expected at least one triangle"));
+}
+
+TEST(LoaderStrict, InlineMeshOfZeroAreaTrianglesIsAnError) {
+    // Collinear corners, and a repeated vertex: neither can be hit.
+    const LoadResult r =
+        Load(json::parse(MeshScene({{"vertices", {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}, {0, 1, 0}}},
+                                    {"triangles", {{0, 1, 2}, {3, 3, 0}}},
+                                    {"transform", {{"scale", {1, 2, 3}}}}})));
+    EXPECT_TRUE(IsLoadError(r, kSceneName.string(), "objects[0].triangles",
+                            "all 2 triangles of the mesh have zero area"));
+}
+
+TEST(LoaderStrict, OneTriangleWithAreaIsEnough) {
+    const LoadResult r =
+        Load(json::parse(MeshScene({{"vertices", {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}, {0, 1, 0}}},
+                                    {"triangles", {{0, 1, 2}, {0, 1, 3}}}})));
+    ASSERT_TRUE(r) << r.error;
+    EXPECT_EQ(std::get<Mesh>(r.scene->objects[0].shape).triangles.size(), 2u);
+}
+
+// OBJ files that were silently read as nothing, as zeros or with triangles dropped.
+struct ObjCase {
+    std::string name, text, word;
+};
+void PrintTo(const ObjCase& c, std::ostream* os) {
+    *os << c.name;
+}
+class LoaderObjRejects : public ::testing::TestWithParam<ObjCase> {};
+
+TEST_P(LoaderObjRejects, NamingTheFileThePathAndTheLine) {
+    TempDir dir;
+    const ObjCase& c = GetParam();
+    dir.write("m.obj", c.text);
+    const fs::path scene = dir.write("scene.json", MeshScene({{"file", "m.obj"}}));
+    const LoadResult r = load_scene_file(scene);
+    EXPECT_TRUE(IsLoadError(r, scene.string(), "objects[0].file", c.word));
+    EXPECT_TRUE(ContainsText(r.error, "m.obj"));
+}
+
+const std::string kTri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+INSTANTIATE_TEST_SUITE_P(
+    LoaderStrict, LoaderObjRejects,
+    ::testing::Values(
+        ObjCase{"Empty", "", "no faces; expected at least one triangle"},
+        ObjCase{"OnlyComments", "# nothing\nv 0 0 0\n", "no faces"},
+        ObjCase{"TwoCornerFace", kTri + "f 1 2\n",
+                "line 4: a face with 2 corners; expected at least 3"},
+        ObjCase{"OneCornerFace", kTri + "f 1 2 3\nf 1\n", "line 5: a face with 1 corner;"},
+        ObjCase{"NanCoordinate", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n",
+                "line 2: nan is not finite"},
+        ObjCase{"InfCoordinate", "v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n",
+                "line 3: inf is not finite"},
+        ObjCase{"WordCoordinate", "v 0 0 0\nv 1 abc 0\nv 0 1 0\nf 1 2 3\n",
+                "line 2: \"abc\" is not a number"},
+        ObjCase{"HugeCoordinate", "v 0 0 0\nv 1e999 0 0\nv 0 1 0\nf 1 2 3\n",
+                "line 2: 1e999 is too large for a double"},
+        ObjCase{"TrailingJunk", "v 0 0 0\nv 1,5 0 0\nv 0 1 0\nf 1 2 3\n",
+                "line 2: \"1,5\" is not a number"},
+        ObjCase{"TwoCoordinates", "v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+                "line 1: v with 2 numbers; expected v x y z"},
+        ObjCase{"NanNormal", kTri + "vn 0 nan 1\nf 1//1 2//1 3//1\n", "line 4: nan is not finite"},
+        ObjCase{"ShortNormal", kTri + "vn 0 1\nf 1//1 2//1 3//1\n", "line 4: vn with 2 numbers"},
+        ObjCase{"BadCorner", kTri + "f 1 2 x\n", "line 4: face corner \"x\""},
+        ObjCase{"ZeroIndex", kTri + "f 1 2 0\n", "line 4: face corner \"0\""},
+        ObjCase{"Utf16WithBom",
+                std::string("\xFF\xFEv\0 \0"
+                            "0\0 \0"
+                            "0\0 \0"
+                            "0\0\n\0",
+                            18),
+                "the file is UTF-16"},
+        ObjCase{"Utf16WithoutBom",
+                std::string("v\0 \0"
+                            "0\0 \0"
+                            "0\0 \0"
+                            "0\0\n\0",
+                            16),
+                "line 1: a NUL byte"},
+        ObjCase{"NulByte", kTri + std::string("f 1 2 3\0\n", 9), "line 4: a NUL byte"},
+        ObjCase{"Latin1Comment", "# caf\xE9\n" + kTri + "f 1 2 3\n",
+                "line 1: byte 0xE9 is not UTF-8"},
+        ObjCase{"Utf8Bom", "\xEF\xBB\xBF" + kTri + "f 1 2 3\n", "UTF-8 byte-order mark"},
+        ObjCase{"OnlyZeroAreaFaces", kTri + "v 2 0 0\nf 1 2 4\nf 1 1 3\n",
+                "all 2 triangles of the mesh in OBJ file"}),
+    [](const ::testing::TestParamInfo<ObjCase>& case_info) { return case_info.param.name; });
+
+TEST_F(LoaderMesh, Utf8CommentsCrLfAndLoneCrAreText) {
+    // Line ends as tinyobjloader reads them; UTF-8 in a comment; + signs and exponents.
+    const LoadResult r =
+        LoadObj("# caf\xC3\xA9 \xE2\x9C\x93\r\nv 0 0 0\rv +1e0 0 0 # x\nv 0 1.0E+0 0\r\nf 1 2 3\n",
+                json::object());
+    ASSERT_TRUE(r) << r.error;
+    const Mesh& m = TheMesh(r);
+    ASSERT_EQ(m.positions.size(), 3u);
+    ExpectVec(m.positions[1], {1, 0, 0}, 0.0);
+    ExpectVec(m.positions[2], {0, 1, 0}, 0.0);
+    EXPECT_EQ(m.triangles.size(), 1u);
+}
+
+TEST_F(LoaderMesh, TinyNumbersUnderflowAndAreAccepted) {
+    const LoadResult r = LoadObj("v 0 0 1e-400\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", json::object());
+    ASSERT_TRUE(r) << r.error;
+    EXPECT_EQ(TheMesh(r).positions[0].z, 0.0);
+}
+
+TEST(LoaderStrict, RadianceOverflowingFloatNamesTheLightAndTheObject) {
+    json j = BaseScene();
+    j["lights"][1]["intensity"] = 1e308;
+    const LoadResult r = Load(j);
+    EXPECT_TRUE(IsLoadError(r, kSceneName.string(), "lights[1]", "on objects[0] (material \"m\")"));
+    EXPECT_TRUE(ContainsText(r.error, "FLT_MAX/16"));
+}
+
+TEST(LoaderStrict, RadianceBoundSumsTheLights) {
+    // Each light alone is 1.5e37 (kd 0.7 + ks 0.2 = 0.9, color 1): under FLT_MAX/16 = 2.13e37;
+    // the two together, 2.7e37, are over it. The message names the larger one.
+    json j = BaseScene();
+    j["lights"][0]["intensity"] = 1.6e37;
+    j["lights"][1]["intensity"] = 1.4e37;
+    EXPECT_TRUE(IsLoadError(Load(j), kSceneName.string(), "lights[0]", "can reach 2.7e+37"));
+    j["lights"][0]["intensity"] = 1.0e37;
+    j["lights"][1]["intensity"] = 1.0e37;  // 1.8e37 + ambient 0.01
+    EXPECT_TRUE(Load(j)) << Load(j).error;
+}
+
+TEST(LoaderStrict, AmbientAndBackgroundOverflowingFloatAreErrors) {
+    json j = BaseScene();
+    j["ambient"] = {1e300, 0, 0};
+    EXPECT_TRUE(IsLoadError(Load(j), kSceneName.string(), "ambient", "in channel R"));
+    j = BaseScene();
+    j["background"] = {0, 0, 1e38};
+    EXPECT_TRUE(IsLoadError(Load(j), kSceneName.string(), "background[2]", "FLT_MAX/16"));
+}
+
+// `depth` nested arrays around `inner`: "[[...inner...]]".
+std::string Nested(size_t depth, const std::string& inner = "1") {
+    return std::string(depth, '[') + inner + std::string(depth, ']');
+}
+
+TEST(LoaderStrict, DeepNestingIsAnErrorOnEveryField) {
+    // 10^5 levels used to overflow the stack when the message dumped the value.
+    const std::string deep = Nested(100000);
+    const std::string base = R"({"format": "shadeval-scene/1", "name": "deep",
+      "camera": {"type": "perspective", "position": [0, 0, 5], "look_at": [0, 0, 0], "fov_y": 40},
+      )";
+    struct Case {
+        std::string text, path;
+    };
+    const std::vector<Case> cases = {
+        {base + "\"description\": " + deep + "}", "description[0][0][0]..."},
+        {R"({"format": "shadeval-scene/1", "name": )" + deep + "}", "name[0][0][0]..."},
+        {base + "\"objects\": " + deep + "}", "objects[0][0][0]..."},
+        {base + "\"validation\": {\"x\": " + deep + "}}", "validation.x[0][0]..."},
+        {base + "\"image\": {\"width\": " + deep + "}}", "image.width[0][0]..."},
+        {base + "\"_comment\": " + deep + "}", "_comment[0][0][0]..."},
+        {deep, "[0][0][0][0]..."},
+    };
+    for (const auto& c : cases) {
+        const LoadResult r = load_scene_text(c.text, kSceneName);
+        EXPECT_TRUE(IsLoadError(r, kSceneName.string(), c.path, "nested more than 256 deep"));
+    }
+}
+
+TEST(LoaderStrict, NestingUpTo256LevelsIsAccepted) {
+    // The root object is level 1, "validation" 2, so 254 arrays inside reach level 256.
+    json j = MinimalScene();
+    const std::string ok =
+        j.dump().substr(0, j.dump().size() - 1) + ", \"validation\": {\"x\": " + Nested(254) + "}}";
+    const LoadResult r = load_scene_text(ok, kSceneName);
+    EXPECT_TRUE(r) << r.error;
+    const std::string over =
+        j.dump().substr(0, j.dump().size() - 1) + ", \"validation\": {\"x\": " + Nested(255) + "}}";
+    EXPECT_TRUE(IsLoadError(load_scene_text(over, kSceneName), kSceneName.string(),
+                            "validation.x[0][0]...", "nested more than 256 deep"));
 }
 
 }  // namespace
