@@ -461,13 +461,16 @@ Compared compare_with_reference(const Scene& s) {
     return c;
 }
 
-// The mesh2 mapping itself is exact: with the corner normals made unit (which is all that
-// mesh-normal-lengths is about), the torus agrees like every other scene.
+// The mesh2 mapping itself is exact, and the loader's corner normals are unit (computed
+// ones the normalised facet sums), as POV-Ray uses them: the torus agrees like every other
+// scene, with no mesh-normal-lengths difference.
 TEST(PovMesh, SmoothMeshWithUnitNormalsAgrees) {
-    Scene s = load_suite("smooth-mesh-obj");
-    for (auto& o : s.objects)
-        if (auto* m = std::get_if<Mesh>(&o.shape))
-            for (auto& n : m->normals) n = glm::normalize(n);
+    const Scene s = load_suite("smooth-mesh-obj");
+    for (const auto& o : s.objects) {
+        if (const auto* m = std::get_if<Mesh>(&o.shape)) {
+            for (const auto& n : m->normals) ASSERT_NEAR(glm::length(n), 1.0, 1e-15);
+        }
+    }
     EXPECT_FALSE(has_difference(pov::model_differences(s), "mesh-normal-lengths"));
     const Compared c = compare_with_reference(s);
     std::printf("[ pov      ] torus, unit normals: max interior error %.3g\n", c.agreement.max_rel);
@@ -529,8 +532,8 @@ TEST(PovDifferences, NamedWhereExpected) {
         has_difference(pov::model_differences(load_suite("fresnel")), "fresnel-highlights"));
     EXPECT_TRUE(has_difference(pov::model_differences(load_suite("point-falloff")),
                                "inverse-square-falloff"));
-    EXPECT_TRUE(has_difference(pov::model_differences(load_suite("smooth-mesh-obj")),
-                               "mesh-normal-lengths"));
+    EXPECT_FALSE(has_difference(pov::model_differences(load_suite("smooth-mesh-obj")),
+                                "mesh-normal-lengths"));
     EXPECT_FALSE(
         has_difference(pov::model_differences(load_suite("phong-lobe")), "contact-shadows"));
     EXPECT_TRUE(pov::model_differences(load_suite("blinn-lobe")).empty());
