@@ -431,4 +431,62 @@ TEST_F(Cli, ExplainWithOutputAlsoRenders) {
     EXPECT_EQ(Files(), (std::set<std::string>{"OUT.aux.exr", "OUT.exr", "scene.json"}));
 }
 
+// --- strict inputs ----------------------------------------------------------------------
+
+// 10^5 nested arrays used to overflow the stack while the error message quoted the value.
+TEST_F(Cli, DeeplyNestedJsonExitsTwoNamingThePath) {
+    std::string scene = kGoodScene;
+    scene.replace(scene.find("\"cli-good\""), 10,
+                  std::string(100000, '[') + "1" + std::string(100000, ']'));
+    Write("scene.json", scene);
+    const Outcome r = Shadeval("render scene.json -o OUT.exr");
+    EXPECT_EQ(r.code, 2) << Describe(r);
+    EXPECT_NE(r.err.find("scene.json: name[0][0][0]...: arrays and objects nested more than 256"),
+              std::string::npos)
+        << Describe(r);
+    EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
+}
+
+TEST_F(Cli, RadianceOverflowingFloatExitsTwoNamingTheLightAndObject) {
+    std::string scene = kGoodScene;
+    scene.replace(scene.find("\"direction\": [0, 0, -1]"), 23,
+                  "\"direction\": [0, 0, -1], \"intensity\": 1e308");
+    Write("scene.json", scene);
+    const Outcome r = Shadeval("render scene.json -o OUT.exr --png OUT.png");
+    EXPECT_EQ(r.code, 2) << Describe(r);
+    EXPECT_NE(r.err.find("scene.json: lights[0]: on objects[0] (material \"m\")"),
+              std::string::npos)
+        << Describe(r);
+    EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
+}
+
+TEST_F(Cli, EmptyAndBrokenObjFilesExitTwoNamingTheLine) {
+    std::string scene = kGoodScene;
+    const std::string sphere =
+        R"({"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"})";
+    scene.replace(scene.find(sphere), sphere.size(),
+                  R"({"type": "mesh", "file": "m.obj", "material": "m"})");
+    Write("scene.json", scene);
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"", "no faces"},
+        {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "line 4: a face with 2 corners"},
+        {"v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n", "line 3: nan is not finite"},
+        {"v 0 0 0\nv 1e999 0 0\nv 0 1 0\nf 1 2 3\n", "line 2: 1e999 is too large"},
+        {std::string("\xFF\xFEv\0 \0"
+                     "0\0\n\0",
+                     10),
+         "UTF-16"},
+    };
+    for (const auto& [obj, word] : cases) {
+        Write("m.obj", obj);
+        const Outcome r = Shadeval("render scene.json -o OUT.exr");
+        EXPECT_EQ(r.code, 2) << Describe(r);
+        EXPECT_NE(r.err.find("scene.json: objects[0].file: cannot load OBJ file"),
+                  std::string::npos)
+            << Describe(r);
+        EXPECT_NE(r.err.find(word), std::string::npos) << Describe(r);
+        EXPECT_EQ(Files(), (std::set<std::string>{"scene.json", "m.obj"}));
+    }
+}
+
 }  // namespace
