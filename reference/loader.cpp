@@ -1,12 +1,15 @@
 #include "reference/loader.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
 #include <map>
+#include <span>
 #include <sstream>
 #include <string_view>
+#include <type_traits>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -34,6 +37,45 @@ glm::dmat3 linear_part(const MeshTransform& t) {
 }
 
 namespace {
+
+// The keys each kind of thing accepts (accepted_keys() hands them to the docs test).
+constexpr std::array<std::string_view, 11> kRootKeys = {
+    "format",  "name",   "description", "image",   "camera",    "background",
+    "ambient", "lights", "materials",   "objects", "validation"};
+constexpr std::array<std::string_view, 3> kImageKeys = {"width", "height", "samples_per_pixel"};
+constexpr std::array<std::string_view, 5> kPerspectiveKeys = {"type", "position", "look_at", "up",
+                                                              "fov_y"};
+constexpr std::array<std::string_view, 5> kOrthographicKeys = {"type", "position", "look_at", "up",
+                                                               "height"};
+constexpr std::array<std::string_view, 5> kDirectionalKeys = {"type", "direction", "color",
+                                                              "intensity", "shadows"};
+constexpr std::array<std::string_view, 6> kPointKeys = {"type",      "position", "color",
+                                                        "intensity", "falloff",  "shadows"};
+constexpr std::array<std::string_view, 8> kMaterialKeys = {
+    "color", "ka", "kd", "ks", "shininess", "specular", "fresnel", "ior"};
+constexpr std::array<std::string_view, 4> kSphereKeys = {"type", "material", "center", "radius"};
+constexpr std::array<std::string_view, 4> kPlaneKeys = {"type", "material", "point", "normal"};
+constexpr std::array<std::string_view, 4> kBoxKeys = {"type", "material", "min", "max"};
+constexpr std::array<std::string_view, 8> kMeshKeys = {
+    "type", "material", "file", "vertices", "triangles", "normals", "smooth", "transform"};
+constexpr std::array<std::string_view, 3> kTransformKeys = {"scale", "rotate", "translate"};
+
+enum class Kind { Sphere, Plane, Box, Mesh };
+// The values of each choice.
+constexpr std::array<std::pair<std::string_view, CameraType>, 2> kCameraTypes = {
+    {{"perspective", CameraType::Perspective}, {"orthographic", CameraType::Orthographic}}};
+constexpr std::array<std::pair<std::string_view, LightType>, 2> kLightTypes = {
+    {{"directional", LightType::Directional}, {"point", LightType::Point}}};
+constexpr std::array<std::pair<std::string_view, Falloff>, 2> kFalloffs = {
+    {{"none", Falloff::None}, {"inverse_square", Falloff::InverseSquare}}};
+constexpr std::array<std::pair<std::string_view, SpecularModel>, 2> kSpeculars = {
+    {{"phong", SpecularModel::Phong}, {"blinn", SpecularModel::Blinn}}};
+constexpr std::array<std::pair<std::string_view, FresnelModel>, 3> kFresnels = {
+    {{"none", FresnelModel::None},
+     {"schlick", FresnelModel::Schlick},
+     {"exact", FresnelModel::Exact}}};
+constexpr std::array<std::pair<std::string_view, Kind>, 4> kObjectTypes = {
+    {{"sphere", Kind::Sphere}, {"plane", Kind::Plane}, {"box", Kind::Box}, {"mesh", Kind::Mesh}}};
 
 // Thrown inside the loader only; load_scene_* turn it into LoadResult::error.
 struct LoadFailure {
@@ -74,8 +116,7 @@ class Loader {
     }
     // Every key must be known for this kind of thing; "_"-keys are comments.
     void check_keys(const json& j, const std::string& path,
-                    std::initializer_list<std::string_view> allowed,
-                    std::string_view kind = {}) const {
+                    std::span<const std::string_view> allowed, std::string_view kind = {}) const {
         expect_object(j, path);
         for (const auto& [key, value] : j.items()) {
             if (!key.empty() && key[0] == '_') continue;
@@ -136,7 +177,7 @@ class Loader {
     }
     template <typename Enum>
     Enum choice(const json& j, const std::string& path,
-                std::initializer_list<std::pair<std::string_view, Enum>> options) const {
+                std::span<const std::pair<std::string_view, Enum>> options) const {
         std::string list;
         for (const auto& [name, value] : options)
             list += (list.empty() ? "" : ", ") + std::string(name);
@@ -189,9 +230,7 @@ class Loader {
 };
 
 Scene Loader::load(const json& root) {
-    check_keys(root, "",
-               {"format", "name", "description", "image", "camera", "background", "ambient",
-                "lights", "materials", "objects", "validation"});
+    check_keys(root, "", kRootKeys);
     Scene scene;
     const json& format = require(root, "", "format", "\"shadeval-scene/1\"");
     if (!format.is_string() || format.get<std::string>() != "shadeval-scene/1")
@@ -285,7 +324,7 @@ void Loader::check_radiance_bound(const Scene& scene) const {
 }
 
 ImageSettings Loader::image(const json& j, const std::string& path) const {
-    check_keys(j, path, {"width", "height", "samples_per_pixel"});
+    check_keys(j, path, kImageKeys);
     ImageSettings s;
     if (auto* v = find(j, "width"))
         s.width = int(integer(*v, child(path, "width"), 1, kMaxImageSide));
@@ -309,18 +348,16 @@ ImageSettings Loader::image(const json& j, const std::string& path) const {
 Camera Loader::camera(const json& j, const std::string& path) const {
     expect_object(j, path);
     Camera c;
-    c.type = choice<CameraType>(
-        require(j, path, "type", "\"perspective\" or \"orthographic\""), child(path, "type"),
-        {{"perspective", CameraType::Perspective}, {"orthographic", CameraType::Orthographic}});
+    c.type = choice<CameraType>(require(j, path, "type", "\"perspective\" or \"orthographic\""),
+                                child(path, "type"), kCameraTypes);
     if (c.type == CameraType::Perspective) {
-        check_keys(j, path, {"type", "position", "look_at", "up", "fov_y"}, "a perspective camera");
+        check_keys(j, path, kPerspectiveKeys, "a perspective camera");
         c.fov_y = number(require(j, path, "fov_y", "a number in (0, 180)"), child(path, "fov_y"));
         if (!(c.fov_y > 0.0 && c.fov_y < 180.0))
             fail(child(path, "fov_y"),
                  "expected a number in (0, 180), got " + describe(j["fov_y"]));
     } else {
-        check_keys(j, path, {"type", "position", "look_at", "up", "height"},
-                   "an orthographic camera");
+        check_keys(j, path, kOrthographicKeys, "an orthographic camera");
         c.height = positive(require(j, path, "height", "a number > 0"), child(path, "height"));
     }
     c.position = vec3(require(j, path, "position", "[x, y, z]"), child(path, "position"));
@@ -340,22 +377,17 @@ Camera Loader::camera(const json& j, const std::string& path) const {
 Light Loader::light(const json& j, const std::string& path) const {
     expect_object(j, path);
     Light l;
-    l.type = choice<LightType>(
-        require(j, path, "type", "\"directional\" or \"point\""), child(path, "type"),
-        {{"directional", LightType::Directional}, {"point", LightType::Point}});
+    l.type = choice<LightType>(require(j, path, "type", "\"directional\" or \"point\""),
+                               child(path, "type"), kLightTypes);
     if (l.type == LightType::Directional) {
-        check_keys(j, path, {"type", "direction", "color", "intensity", "shadows"},
-                   "a directional light");
+        check_keys(j, path, kDirectionalKeys, "a directional light");
         l.direction = unit(nonzero_vec3(require(j, path, "direction", "a non-zero [x, y, z]"),
                                         child(path, "direction")));
     } else {
-        check_keys(j, path, {"type", "position", "color", "intensity", "falloff", "shadows"},
-                   "a point light");
+        check_keys(j, path, kPointKeys, "a point light");
         l.position = vec3(require(j, path, "position", "[x, y, z]"), child(path, "position"));
         if (auto* v = find(j, "falloff"))
-            l.falloff = choice<Falloff>(
-                *v, child(path, "falloff"),
-                {{"none", Falloff::None}, {"inverse_square", Falloff::InverseSquare}});
+            l.falloff = choice<Falloff>(*v, child(path, "falloff"), kFalloffs);
     }
     if (auto* v = find(j, "color")) l.color = colour(*v, child(path, "color"));
     if (auto* v = find(j, "intensity"))
@@ -365,7 +397,7 @@ Light Loader::light(const json& j, const std::string& path) const {
 }
 
 Material Loader::material(const json& j, const std::string& path, const std::string& name) const {
-    check_keys(j, path, {"color", "ka", "kd", "ks", "shininess", "specular", "fresnel", "ior"});
+    check_keys(j, path, kMaterialKeys);
     Material m;
     m.name = name;
     if (auto* v = find(j, "color")) m.color = colour(*v, child(path, "color"));
@@ -375,14 +407,9 @@ Material Loader::material(const json& j, const std::string& path, const std::str
     if (auto* v = find(j, "shininess"))
         m.shininess = number_at_least_zero(*v, child(path, "shininess"));
     if (auto* v = find(j, "specular"))
-        m.specular = choice<SpecularModel>(
-            *v, child(path, "specular"),
-            {{"phong", SpecularModel::Phong}, {"blinn", SpecularModel::Blinn}});
+        m.specular = choice<SpecularModel>(*v, child(path, "specular"), kSpeculars);
     if (auto* v = find(j, "fresnel"))
-        m.fresnel = choice<FresnelModel>(*v, child(path, "fresnel"),
-                                         {{"none", FresnelModel::None},
-                                          {"schlick", FresnelModel::Schlick},
-                                          {"exact", FresnelModel::Exact}});
+        m.fresnel = choice<FresnelModel>(*v, child(path, "fresnel"), kFresnels);
     if (auto* v = find(j, "ior")) {
         m.ior = number(*v, child(path, "ior"));
         if (!(m.ior > 1.0)) fail(child(path, "ior"), "expected a number > 1, got " + describe(*v));
@@ -396,16 +423,11 @@ Object Loader::object(const json& j, const std::string& path,
     Object o;
     const json& type = require(j, path, "type", "\"sphere\", \"plane\", \"box\" or \"mesh\"");
     const std::string tp = child(path, "type");
-    enum class Kind { Sphere, Plane, Box, Mesh };
-    const Kind kind = choice<Kind>(type, tp,
-                                   {{"sphere", Kind::Sphere},
-                                    {"plane", Kind::Plane},
-                                    {"box", Kind::Box},
-                                    {"mesh", Kind::Mesh}});
+    const Kind kind = choice<Kind>(type, tp, kObjectTypes);
 
     switch (kind) {
         case Kind::Sphere: {
-            check_keys(j, path, {"type", "material", "center", "radius"}, "a sphere");
+            check_keys(j, path, kSphereKeys, "a sphere");
             Sphere s;
             s.center = vec3(require(j, path, "center", "[x, y, z]"), child(path, "center"));
             s.radius = positive(require(j, path, "radius", "a number > 0"), child(path, "radius"));
@@ -413,7 +435,7 @@ Object Loader::object(const json& j, const std::string& path,
             break;
         }
         case Kind::Plane: {
-            check_keys(j, path, {"type", "material", "point", "normal"}, "a plane");
+            check_keys(j, path, kPlaneKeys, "a plane");
             Plane p;
             p.point = vec3(require(j, path, "point", "[x, y, z]"), child(path, "point"));
             p.normal = unit(nonzero_vec3(require(j, path, "normal", "a non-zero [x, y, z]"),
@@ -422,7 +444,7 @@ Object Loader::object(const json& j, const std::string& path,
             break;
         }
         case Kind::Box: {
-            check_keys(j, path, {"type", "material", "min", "max"}, "a box");
+            check_keys(j, path, kBoxKeys, "a box");
             Box b;
             b.min = vec3(require(j, path, "min", "[x, y, z]"), child(path, "min"));
             b.max = vec3(require(j, path, "max", "[x, y, z]"), child(path, "max"));
@@ -436,10 +458,7 @@ Object Loader::object(const json& j, const std::string& path,
             break;
         }
         case Kind::Mesh:
-            check_keys(j, path,
-                       {"type", "material", "file", "vertices", "triangles", "normals", "smooth",
-                        "transform"},
-                       "a mesh");
+            check_keys(j, path, kMeshKeys, "a mesh");
             o.shape = mesh(j, path);
             break;
     }
@@ -455,7 +474,7 @@ Object Loader::object(const json& j, const std::string& path,
 }
 
 MeshTransform Loader::transform(const json& j, const std::string& path) const {
-    check_keys(j, path, {"scale", "rotate", "translate"});
+    check_keys(j, path, kTransformKeys);
     MeshTransform t;
     if (auto* v = find(j, "scale")) {
         const std::string p = child(path, "scale");
@@ -737,6 +756,40 @@ std::pair<size_t, size_t> line_column(std::string_view text, size_t byte) {
 }
 
 }  // namespace
+
+std::vector<KeyList> accepted_keys() {
+    std::vector<KeyList> out;
+    auto add = [&](std::string where, const auto& list) {
+        KeyList k{std::move(where), {}};
+        for (const auto& e : list) {
+            if constexpr (std::is_same_v<std::decay_t<decltype(e)>, std::string_view>) {
+                k.keys.emplace_back(e);
+            } else {
+                k.keys.emplace_back(e.first);
+            }
+        }
+        out.push_back(std::move(k));
+    };
+    add("scene keys", kRootKeys);
+    add("image keys", kImageKeys);
+    add("perspective camera keys", kPerspectiveKeys);
+    add("orthographic camera keys", kOrthographicKeys);
+    add("directional light keys", kDirectionalKeys);
+    add("point light keys", kPointKeys);
+    add("material keys", kMaterialKeys);
+    add("sphere keys", kSphereKeys);
+    add("plane keys", kPlaneKeys);
+    add("box keys", kBoxKeys);
+    add("mesh keys", kMeshKeys);
+    add("mesh transform keys", kTransformKeys);
+    add("camera.type values", kCameraTypes);
+    add("light type values", kLightTypes);
+    add("falloff values", kFalloffs);
+    add("specular values", kSpeculars);
+    add("fresnel values", kFresnels);
+    add("object type values", kObjectTypes);
+    return out;
+}
 
 LoadResult load_scene_text(std::string_view text, const fs::path& path) {
     const std::string name = path.empty() ? std::string("<scene>") : path.string();

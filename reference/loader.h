@@ -33,6 +33,15 @@ std::vector<std::filesystem::path> scene_files(const std::vector<std::string>& i
 // `path` names the file in messages and anchors relative OBJ paths.
 LoadResult load_scene_text(std::string_view text, const std::filesystem::path& path);
 
+// Every key the loader accepts, per kind of thing ("mesh keys": type, material, file, ...),
+// and every value of its choices ("falloff values": none, inverse_square), so a test can
+// check that docs/scene-format.md names each one.
+struct KeyList {
+    std::string where;
+    std::vector<std::string> keys;
+};
+std::vector<KeyList> accepted_keys();
+
 // world_from_object = T * Rz(rz) * Ry(ry) * Rx(rx) * S, angles in degrees (spec, "Meshes").
 struct MeshTransform {
     dvec3 scale{1.0};

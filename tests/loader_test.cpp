@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <optional>
 #include <ostream>
 #include <stdexcept>
@@ -1380,6 +1381,31 @@ TEST(LoaderStrict, NestingUpTo256LevelsIsAccepted) {
         j.dump().substr(0, j.dump().size() - 1) + ", \"validation\": {\"x\": " + Nested(255) + "}}";
     EXPECT_TRUE(IsLoadError(load_scene_text(over, kSceneName), kSceneName.string(),
                             "validation.x[0][0]...", "nested more than 256 deep"));
+}
+
+// --------------------------------------------------------------------------------------
+// docs/scene-format.md names every key and value the loader accepts
+// --------------------------------------------------------------------------------------
+
+TEST(LoaderDocs, SceneFormatDocNamesEveryAcceptedKeyAndValue) {
+    std::ifstream in(fs::path(SHADEVAL_SOURCE_DIR) / "docs" / "scene-format.md");
+    ASSERT_TRUE(in.good()) << "docs/scene-format.md is missing";
+    const std::string doc{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    const std::vector<KeyList> lists = accepted_keys();
+    size_t keys = 0;
+    for (const KeyList& l : lists) {
+        EXPECT_FALSE(l.keys.empty()) << l.where;
+        for (const std::string& k : l.keys) {
+            ++keys;
+            EXPECT_NE(doc.find("`" + k + "`"), std::string::npos)
+                << l.where << ": `" << k << "` is not in docs/scene-format.md";
+        }
+    }
+    // The tables the loader checks with: 12 kinds of keys and 6 choices, 81 names in all.
+    EXPECT_EQ(lists.size(), 18u);
+    EXPECT_EQ(keys, 81u);
+    // A key the loader does not accept must not be what makes this pass.
+    EXPECT_EQ(doc.find("`samples`"), std::string::npos);
 }
 
 }  // namespace
