@@ -482,6 +482,23 @@ void pool(FlipResult& r) {
 
 }  // namespace
 
+RgbImage flip_tool_decode_ldr(const RgbImage& file, int bits) {
+    if (bits != 8 && bits != 16)
+        throw std::invalid_argument(
+            "flip_tool_decode_ldr: expected 8 or 16 bits per channel, got " + std::to_string(bits));
+    const double scale = bits == 8 ? 255.0 : 65535.0;
+    RgbImage out{file.width, file.height, std::vector<float>(file.rgb.size())};
+    for (std::size_t i = 0; i < file.rgb.size(); ++i) {
+        const double v =
+            std::isfinite(file.rgb[i]) ? std::clamp(double(file.rgb[i]), 0.0, 1.0) : 0.0;
+        long code = std::lround(v * scale);
+        if (bits == 16) code >>= 8;  // stb_image's 16 -> 8 bit conversion keeps the high byte
+        const float s = static_cast<float>(code) / 255.0f;
+        out.rgb[i] = s <= 0.04045f ? s / 12.92f : std::pow((s + 0.055f) / 1.055f, 2.4f);
+    }
+    return out;
+}
+
 FlipResult flip_ldr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
     check_inputs(reference, test, "flip_ldr");
     // The input should be in [0, 1]; clamp as FLIP.h does for LDR.

@@ -8,8 +8,8 @@
 // Inputs are linear RGB (Rec. 709 primaries, D65), `RgbImage::rgb` interleaved floats.
 //  - flip_ldr clamps them to [0, 1] and evaluates them as they are. NVIDIA's tool reads an 8-bit
 //    sRGB PNG and decodes it to linear before this same step, so to reproduce the tool on a PNG,
-//    pass the PNG's sRGB-decoded values (code / 255 through the sRGB EOTF), which is what OIIO
-//    hands back for a PNG.
+//    pass the file's values through flip_tool_decode_ldr (code / 255 through the sRGB EOTF, in
+//    float); read_rgb alone gives the undecoded code / 255.
 //  - flip_hdr evaluates LDR-FLIP on a range of exposures (2^e * rgb, ACES tone mapped, clamped)
 //    and keeps the per-pixel maximum. The tool reads a linear EXR and does the same.
 //
@@ -64,6 +64,13 @@ struct FlipResult {
     double start_exposure = 0.0, stop_exposure = 0.0;
     int num_exposures = 0;
 };
+
+// What NVIDIA's tool (src/cpp/tool: stb_image, then sRGBToLinearRGB) feeds LDR-FLIP for an 8- or
+// 16-bit file whose values, as read_rgb gives them, are `file` = code / (2^bits - 1): stb_image
+// loads 8 bits per channel (a 16-bit code keeps its high byte, code >> 8), the tool divides by
+// 255 and applies the sRGB EOTF s <= 0.04045 ? s / 12.92 : ((s + 0.055) / 1.055)^2.4, in float.
+// `bits` must be 8 or 16 (else std::invalid_argument).
+RgbImage flip_tool_decode_ldr(const RgbImage& file, int bits);
 
 // LDR-FLIP on linear RGB clamped to [0, 1].
 FlipResult flip_ldr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p = {});

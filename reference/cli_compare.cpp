@@ -28,11 +28,16 @@ struct CompareArgs {
     double failpercent = 0.0;
 };
 
-// 8- and 16-bit files get LDR-FLIP (and are compared as decoded, like idiff); float files
-// get HDR-FLIP.
-bool is_float_file(const std::string& path) {
+// Float files (half or float) get HDR-FLIP on their values. 8- and 16-bit files keep their
+// values (code / max, as idiff compares them) for the pointwise metrics and SSIM, and get
+// LDR-FLIP on what NVIDIA's tool makes of them: sRGB-decoded to linear (flip_tool_decode_ldr).
+// Returns 8 or 16 for such a file, 0 for any other (float, half, 32-bit integers).
+int integer_bits(const std::string& path) {
     auto in = OIIO::ImageInput::open(path);
-    return in && in->spec().format.is_floating_point() && in->spec().format.size() >= 2;
+    if (!in) return 0;
+    const OIIO::TypeDesc f = in->spec().format;
+    if (f.is_floating_point()) return 0;
+    return f.size() == 1 ? 8 : f.size() == 2 ? 16 : 0;
 }
 
 int run_compare(const CompareArgs& args) {
@@ -64,8 +69,11 @@ int run_compare(const CompareArgs& args) {
     const Mask* mp = mask.empty() ? nullptr : &mask;
     const PointwiseStats s = pointwise(a, b, mp, args.fail);
     const double ss = ssim(a, b, mp);
-    const bool hdr = is_float_file(args.a) || is_float_file(args.b);
-    const FlipResult f = hdr ? flip_hdr(a, b) : flip_ldr(a, b);
+    const int bits_a = integer_bits(args.a), bits_b = integer_bits(args.b);
+    const bool hdr = bits_a == 0 || bits_b == 0;
+    const FlipResult f =
+        hdr ? flip_hdr(a, b)
+            : flip_ldr(flip_tool_decode_ldr(a, bits_a), flip_tool_decode_ldr(b, bits_b));
     // FLIP is spatial, so it is computed on the whole image, then averaged over the mask.
     const double flip_mean = mp ? masked_mean(f.error_map, mp) : f.mean;
     const bool pass = s.fail_fraction * 100.0 <= args.failpercent;

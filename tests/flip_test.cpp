@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
@@ -21,8 +22,12 @@
 #include <string>
 #include <vector>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "compare/flip.h"
 
@@ -284,6 +289,91 @@ TEST(FlipTool, HdrMatchesNvidia) {
         EXPECT_NEAR(r.stop_exposure, kToolHdr[i].stop_exposure, 5e-5);
         EXPECT_EQ(r.num_exposures, kToolHdr[i].num_exposures);
     }
+}
+
+// `shadeval compare` on the same pairs as PNG files: its LDR-FLIP must be the tool's (the file's
+// codes sRGB-decoded as the tool does), while its pointwise metrics stay on the file's values
+// (code / 255, as idiff). Before the decode, compare fed code / 255 to flip_ldr as if linear.
+struct CompareJson {
+    int code = -1;
+    nlohmann::json j;
+};
+CompareJson run_compare(const fs::path& a, const fs::path& b) {
+    const std::string cmd = std::string("'") + SHADEVAL_BINARY + "' compare '" + a.string() +
+                            "' '" + b.string() + "' --json --failpercent 100";
+    CompareJson r;
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (!p) return r;
+    std::string out;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+    const int status = ::pclose(p);
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.j = nlohmann::json::parse(out, nullptr, false);
+    return r;
+}
+
+void write_png(const fs::path& path, int w, int h, OIIO::TypeDesc type, const void* data) {
+    auto out = OIIO::ImageOutput::create(path.string());
+    ASSERT_TRUE(out) << path;
+    ASSERT_TRUE(out->open(path.string(), OIIO::ImageSpec(w, h, 3, type))) << path;
+    ASSERT_TRUE(out->write_image(type, data)) << path;
+    out->close();
+}
+
+TEST(FlipTool, CompareOnPngFilesMatchesNvidia) {
+    const fs::path dir =
+        fs::temp_directory_path() / ("shadeval-flip-compare-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const auto pairs = ldr_pairs();
+    ASSERT_EQ(pairs.size(), std::size(kToolLdr));
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+        const LdrPair& p = pairs[i];
+        SCOPED_TRACE(p.name);
+        const fs::path ra = dir / (std::string(p.name) + "_ref.png");
+        const fs::path tb = dir / (std::string(p.name) + "_test.png");
+        write_png(ra, kW, kH, OIIO::TypeDesc::UINT8, p.ref.code.data());
+        write_png(tb, kW, kH, OIIO::TypeDesc::UINT8, p.test.code.data());
+        const CompareJson r = run_compare(ra, tb);
+        ASSERT_EQ(r.code, 0);
+        ASSERT_TRUE(r.j.is_object());
+        EXPECT_EQ(r.j["flip_mode"], "ldr");
+        const double flip = r.j["flip"].get<double>();
+        EXPECT_NEAR(flip, kToolLdr[i].mean, 0.01 * kToolLdr[i].mean);  // the 1 %
+        EXPECT_NEAR(flip, kToolLdr[i].mean, kPrinted);                 // what we get
+        // Without the decode (code / 255 taken as linear) the value is far off.
+        RgbImage raw_a{kW, kH, {}}, raw_b{kW, kH, {}};
+        double sum_abs = 0.0;
+        for (std::size_t k = 0; k < p.ref.code.size(); ++k) {
+            raw_a.rgb.push_back(float(p.ref.code[k]) / 255.0f);
+            raw_b.rgb.push_back(float(p.test.code[k]) / 255.0f);
+            sum_abs += std::abs(double(raw_a.rgb.back()) - double(raw_b.rgb.back()));
+        }
+        const double undecoded = flip_ldr(raw_a, raw_b).mean;
+        std::printf("[ flip     ] %s: compare %.6f, NVIDIA %.6f, undecoded %.6f\n", p.name, flip,
+                    kToolLdr[i].mean, undecoded);
+        EXPECT_GT(std::abs(undecoded - flip), 0.05 * flip);
+        // Pointwise metrics on the file's values.
+        EXPECT_NEAR(r.j["mean_abs"].get<double>(), sum_abs / double(p.ref.code.size()), 1e-7);
+
+        // The same codes as 16-bit PNGs (high byte the code, low bytes that the tool drops):
+        // the tool keeps the high byte, so FLIP is unchanged; the pointwise metrics move.
+        std::vector<std::uint16_t> a16(p.ref.code.size()), b16(p.test.code.size());
+        for (std::size_t k = 0; k < a16.size(); ++k) {
+            a16[k] = std::uint16_t(p.ref.code[k] * 256 + k % 256);
+            b16[k] = std::uint16_t(p.test.code[k] * 257);
+        }
+        const fs::path ra16 = dir / (std::string(p.name) + "_ref16.png");
+        const fs::path tb16 = dir / (std::string(p.name) + "_test16.png");
+        write_png(ra16, kW, kH, OIIO::TypeDesc::UINT16, a16.data());
+        write_png(tb16, kW, kH, OIIO::TypeDesc::UINT16, b16.data());
+        const CompareJson r16 = run_compare(ra16, tb16);
+        ASSERT_EQ(r16.code, 0);
+        EXPECT_EQ(r16.j["flip_mode"], "ldr");
+        EXPECT_NEAR(r16.j["flip"].get<double>(), flip, 1e-12);
+        EXPECT_NE(r16.j["mean_abs"].get<double>(), r.j["mean_abs"].get<double>());
+    }
+    fs::remove_all(dir);
 }
 
 // `median` is the conventional median of the map (the tool prints only the weighted one).
