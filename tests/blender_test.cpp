@@ -195,7 +195,8 @@ TEST(BlenderRunner, MissingBlenderIsExit3WithTheHint) {
                       (fresh_dir("missing") / "o.exr").string() + " --blender /nonexistent",
                   out);
     EXPECT_EQ(code, 3);
-    EXPECT_NE(out.find("blender not found (install the Debian package blender)"), std::string::npos)
+    EXPECT_NE(out.find("blender not found at /nonexistent (no executable file there)"),
+              std::string::npos)
         << out;
 }
 

@@ -248,8 +248,8 @@ TEST_F(Cli, UnknownRendererExitsTwo) {
 }
 
 // External renderers through the CLI: POV-Ray renders into OUT.exr (three float channels,
-// the scene's size); a missing executable is exit 3 with the Debian package named, and
-// leaves nothing behind.
+// the scene's size); a missing executable is exit 3 naming the given path, and leaves
+// nothing behind.
 TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
     Write("scene.json", kGoodScene);
     const Outcome ok = Shadeval("render scene.json -o OUT.exr --renderer povray");
@@ -259,8 +259,7 @@ TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
     const Outcome missing =
         Shadeval("render scene.json -o OUT.exr --renderer povray --povray /nonexistent/povray");
     EXPECT_EQ(missing.code, 3) << Describe(missing);
-    EXPECT_NE(missing.err.find("povray not found (install the Debian package povray)"),
-              std::string::npos)
+    EXPECT_NE(missing.err.find("povray not found at /nonexistent/povray"), std::string::npos)
         << Describe(missing);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }

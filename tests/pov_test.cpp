@@ -301,7 +301,11 @@ TEST_F(PovRun, PovMissingExecutable) {
     opt.povray = "/nonexistent";
     const ExternalRender r = render_povray(load(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
-    EXPECT_EQ(r.error, "povray not found (install the Debian package povray)");
+    EXPECT_EQ(r.error, "povray not found at /nonexistent (no executable file there)");
+    opt.povray = "no-such-povray-shadeval";
+    EXPECT_EQ(render_povray(load(small_scene(kPerspective)), opt).error,
+              "povray not found: no executable \"no-such-povray-shadeval\" on PATH (install the "
+              "Debian package povray, or give --povray PATH)");
 
     // Through the CLI: exit 3, the message, no output file.
     const fs::path scene = dir_ / "small.json";
@@ -314,7 +318,7 @@ TEST_F(PovRun, PovMissingExecutable) {
     EXPECT_EQ(WEXITSTATUS(status), kExitRendererFailed);
     std::stringstream log;
     log << std::ifstream(dir_ / "log").rdbuf();
-    EXPECT_TRUE(contains(log.str(), "povray not found (install the Debian package povray)"))
+    EXPECT_TRUE(contains(log.str(), "povray not found at /nonexistent (no executable file there)"))
         << log.str();
     EXPECT_FALSE(fs::exists(dir_ / "out.exr"));
 }

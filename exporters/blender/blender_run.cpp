@@ -142,8 +142,13 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
         !e.empty())
         return fail(r, kExitUsageOrInput, e);
     if (find_executable(options.blender).empty())
-        return fail(r, kExitRendererFailed,
-                    "blender not found (install the Debian package blender)");
+        return fail(
+            r, kExitRendererFailed,
+            options.blender.find('/') != std::string::npos
+                ? fmt::format("blender not found at {} (no executable file there)", options.blender)
+                : fmt::format("blender not found: no executable \"{}\" on PATH (install "
+                              "the Debian package blender, or give --blender PATH)",
+                              options.blender));
     JobDir dir;
     if (auto err = make_job_dir(options, dir); !err.empty()) return fail(r, kExitUsageOrInput, err);
 

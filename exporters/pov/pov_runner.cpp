@@ -23,7 +23,15 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kNotFound = "povray not found (install the Debian package povray)";
+// Names the path when one was given (--povray PATH), else where it was looked for.
+std::string not_found(const std::string& program) {
+    if (program.find('/') != std::string::npos)
+        return fmt::format("povray not found at {} (no executable file there)", program);
+    return fmt::format(
+        "povray not found: no executable \"{}\" on PATH (install the Debian "
+        "package povray, or give --povray PATH)",
+        program);
+}
 
 std::string export_into(const Scene& scene, const fs::path& dir, int k) {
     std::error_code ec;
@@ -138,7 +146,7 @@ PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::pa
     if (opt.threads > 0) argv.push_back(fmt::format("+WT{}", opt.threads));
     const ProcessResult p = run_process(argv, dir, log, opt.timeout_seconds, 15);
     if (p.not_found) {
-        r.error = kNotFound;
+        r.error = not_found(opt.povray);
         return r;
     }
     if (!p.ok()) {
@@ -214,7 +222,8 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
     const int k = options.grid_k.value_or(scene.image.k);
     if (auto e = check_external_size(scene, k, "povray"); !e.empty())
         return fail(kExitUsageOrInput, e);
-    if (find_executable(options.povray).empty()) return fail(kExitRendererFailed, kNotFound);
+    if (find_executable(options.povray).empty())
+        return fail(kExitRendererFailed, not_found(options.povray));
 
     TempDir dir;
     if (!options.keep_dir.empty()) {
