@@ -55,7 +55,7 @@ std::vector<BenchPoint> bench_points(const BenchSettings& s) {
             out.push_back({"povray",
                            fmt::format("+AM2 +A{:g} +R{}", threshold, depth),
                            {"--renderer", "povray", "--spp", "1", "--pov-aa",
-                            fmt::format("{:.17g},{}", threshold, depth)},
+                            fmt::format("{:.17g}:{}", threshold, depth)},
                            {{"spp", 1},
                             {"antialias", "adaptive"},
                             {"threshold", threshold},

@@ -2,9 +2,11 @@
 // the function that runs it (after parsing), giving an exit code from exit_codes.h.
 #pragma once
 
+#include <cstdlib>
 #include <functional>
 #include <string>
 
+#include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
 namespace shadeval {
@@ -12,15 +14,65 @@ namespace shadeval {
 using Command = std::function<int()>;
 
 // --povray, --blender and --timeout, the same on every command that runs an external renderer.
+// With `readable_checks`, the command checks --timeout itself (check_timeout, a message a
+// person can read); without, CLI11 does (validate).
 inline void add_external_renderer_options(CLI::App* cmd, std::string& povray, std::string& blender,
-                                          double& timeout) {
+                                          double& timeout, bool readable_checks = false) {
     cmd->add_option("--povray", povray, "POV-Ray executable (name on PATH, or a path)")
         ->capture_default_str();
     cmd->add_option("--blender", blender, "Blender executable (name on PATH, or a path)")
         ->capture_default_str();
-    cmd->add_option("--timeout", timeout, "Seconds before an external renderer is killed")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
+    CLI::Option* t =
+        cmd->add_option("--timeout", timeout, "Seconds before an external renderer is killed (> 0)")
+            ->capture_default_str();
+    if (!readable_checks) t->check(CLI::PositiveNumber);
+}
+
+// Whether the user gave option `name` (e.g. "--keep") on `cmd`'s command line.
+inline bool given(const CLI::App* cmd, const std::string& name) {
+    const CLI::Option* o = cmd->get_option_no_throw(name);
+    return o != nullptr && o->count() > 0;
+}
+
+// Range checks with messages a person can read (CLI11's own print "Value 0 not in range
+// 0.000000 to 17976931348623157..."). Each returns "" or "--name must be ..., got V".
+inline std::string check_threads(int threads) {
+    return threads >= 0 ? std::string()
+                        : "--threads must be >= 0 (0: all cores), got " + std::to_string(threads);
+}
+inline std::string check_timeout(double seconds) {
+    return seconds > 0.0 && seconds <= 1e9
+               ? std::string()
+               : fmt::format("--timeout must be a number of seconds > 0, got {:g}", seconds);
+}
+// --spp as a render option: a square k*k with 1 <= k <= max_k.
+inline std::string check_spp(int spp, int max_k) {
+    int k = 1;
+    while (k * k < spp && k <= max_k) ++k;
+    if (spp >= 1 && k * k == spp && k <= max_k) return {};
+    return fmt::format("--spp must be a square k*k >= 1, got {} (1, 4, 9, ..., {}: k <= {})", spp,
+                       max_k * max_k, max_k);
+}
+
+// --pov-aa THRESHOLD:DEPTH (POV-Ray's +AM2 +A<threshold> +R<depth>): the one form shadeval
+// takes, in render and (as a comma-separated list) in bench. Threshold 0..3, depth 1..9.
+// Returns "" and sets threshold, depth; or the message. "0.3,2" gets a hint.
+inline std::string parse_pov_aa(const std::string& s, double& threshold, int& depth) {
+    const std::string expected =
+        "--pov-aa takes THRESHOLD:DEPTH with a threshold in 0..3 and an integer depth in 1..9 "
+        "(e.g. 0.3:2), got \"" +
+        s + "\"";
+    const auto colon = s.find(':');
+    if (colon == std::string::npos)
+        return s.find(',') != std::string::npos ? expected + " (write 0.3:2, not 0.3,2)" : expected;
+    const std::string t = s.substr(0, colon), d = s.substr(colon + 1);
+    char* end = nullptr;
+    threshold = std::strtod(t.c_str(), &end);
+    if (t.empty() || *end != '\0' || !(threshold >= 0.0 && threshold <= 3.0)) return expected;
+    const long dl = std::strtol(d.c_str(), &end, 10);
+    if (d.empty() || *end != '\0' || dl < 1 || dl > 9) return expected;
+    depth = int(dl);
+    return {};
 }
 
 Command add_render_command(CLI::App& app);

@@ -58,6 +58,7 @@ struct BenchArgs {
     bool replot = false;
     std::string povray = "povray", blender = "blender";
     double timeout = 600.0;
+    const CLI::App* cmd = nullptr;  // to ask which options were given
 };
 
 std::vector<std::string> split(const std::string& s, char sep) {
@@ -361,11 +362,18 @@ class Bench {
     fs::path tmp_, self_;
     bool povray_found_, blender_found_;
 
-    std::vector<std::string> common_args() const {
-        return {"--threads", std::to_string(threads_),
-                "--povray",  args_.povray,
-                "--blender", args_.blender,
-                "--timeout", fmt::format("{}", args_.timeout)};
+    // What every point's render gets: the threads, and for an external renderer its
+    // executable and timeout (render refuses options that do not apply to the renderer).
+    std::vector<std::string> common_args(const std::string& renderer) const {
+        std::vector<std::string> a = {"--threads", std::to_string(threads_)};
+        if (renderer == "reference") return a;
+        if (renderer == "povray") {
+            a.insert(a.end(), {"--povray", args_.povray});
+        } else {
+            a.insert(a.end(), {"--blender", args_.blender});
+        }
+        a.insert(a.end(), {"--timeout", fmt::format("{}", args_.timeout)});
+        return a;
     }
 };
 
@@ -445,7 +453,7 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
             if (!pr.error.empty()) continue;
             const fs::path exr = tmp_ / fmt::format("point{}.exr", i);
             std::vector<std::string> a = points[i].render_args;
-            for (const auto& c : common_args()) a.push_back(c);
+            for (const auto& c : common_args(points[i].renderer)) a.push_back(c);
             const TimedRun t = time_render_process(self_, file, exr, a, args_.timeout + 60.0);
             if (!t.error.empty()) {
                 pr.error = t.error;
@@ -723,6 +731,16 @@ int replot(const fs::path& out) {
 }
 
 int run_bench(const BenchArgs& a) {
+    for (const std::string& e :
+         {check_threads(a.threads), check_timeout(a.timeout),
+          a.runs >= 1 ? std::string() : fmt::format("--runs must be >= 1, got {}", a.runs),
+          a.truth_spp >= 1
+              ? std::string()
+              : fmt::format("--truth-spp must be a square k*k >= 1, got {}", a.truth_spp)})
+        if (!e.empty()) {
+            std::fprintf(stderr, "shadeval bench: %s\n", e.c_str());
+            return kExitUsageOrInput;
+        }
     if (a.replot) return replot(a.out);
     BenchSettings s;
     s.renderers = split(a.renderers, ',');
@@ -735,6 +753,29 @@ int run_bench(const BenchArgs& a) {
                          r.c_str());
             return kExitUsageOrInput;
         }
+    {
+        const auto has = [&](const char* r) {
+            return std::find(s.renderers.begin(), s.renderers.end(), r) != s.renderers.end();
+        };
+        const bool blender = has("blender") || has("blender-physical");
+        std::string e;
+        if (given(a.cmd, "--povray") && !has("povray"))
+            e = "--povray does not apply: povray is not in --renderers";
+        else if (given(a.cmd, "--pov-aa") && !has("povray"))
+            e = "--pov-aa does not apply: povray is not in --renderers";
+        else if (given(a.cmd, "--blender") && !blender)
+            e = "--blender does not apply: neither blender nor blender-physical is in --renderers";
+        else if (given(a.cmd, "--samples") && !has("blender-physical"))
+            e = "--samples does not apply: blender-physical is not in --renderers";
+        else if (given(a.cmd, "--timeout") && !has("povray") && !blender)
+            e = "--timeout does not apply: no external renderer in --renderers";
+        else if (given(a.cmd, "--precisions") && !has("reference"))
+            e = "--precisions does not apply: reference is not in --renderers";
+        if (!e.empty()) {
+            std::fprintf(stderr, "shadeval bench: %s\n", e.c_str());
+            return kExitUsageOrInput;
+        }
+    }
     s.precisions = split(a.precisions, ',');
     for (const auto& p : s.precisions)
         if (p != "float" && p != "double") {
@@ -761,18 +802,14 @@ int run_bench(const BenchArgs& a) {
                      a.truth_spp);
     s.spp.erase(at_truth, s.spp.end());
     for (const auto& pa : split(a.pov_aa, ',')) {
-        const auto parts = split(pa, ':');
-        char* end1 = nullptr;
-        char* end2 = nullptr;
-        const double t = parts.size() == 2 ? std::strtod(parts[0].c_str(), &end1) : -1.0;
-        const long d = parts.size() == 2 ? std::strtol(parts[1].c_str(), &end2, 10) : 0;
-        if (parts.size() != 2 || *end1 != '\0' || *end2 != '\0' || t < 0 || d < 1 || d > 9) {
-            std::fprintf(stderr,
-                         "shadeval bench: --pov-aa: '%s' is not THRESHOLD:DEPTH (depth 1..9)\n",
-                         pa.c_str());
+        double t = 0.0;
+        int d = 0;
+        if (auto e = parse_pov_aa(pa, t, d); !e.empty()) {
+            std::fprintf(stderr, "shadeval bench: %s (a comma-separated list of them)\n",
+                         e.c_str());
             return kExitUsageOrInput;
         }
-        s.pov_aa.emplace_back(t, int(d));
+        s.pov_aa.emplace_back(t, d);
     }
     std::string error;
     const std::vector<fs::path> files = collect(a.inputs, error);
@@ -837,14 +874,11 @@ Command add_bench_command(CLI::App& app) {
     cmd->add_option("--renderers", args->renderers, "Comma-separated renderers")
         ->capture_default_str();
     cmd->add_option("--runs", args->runs, "Timed runs per point (median, min, max)")
-        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     cmd->add_option("--threads", args->threads, "Threads for every renderer (0: all cores)")
-        ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     cmd->add_option("--truth-spp", args->truth_spp,
                     "Samples per pixel of the double-precision ground truth (a square)")
-        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     cmd->add_option("--spp", args->spp,
                     "Samples per pixel of the reference points (POV-Ray -A and Blender matched: "
@@ -859,7 +893,9 @@ Command add_bench_command(CLI::App& app) {
         ->capture_default_str();
     cmd->add_flag("!--no-optimisations", args->optimisations,
                   "Skip timing the plan skips and adaptive AA against their absence");
-    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
+    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout,
+                                  /*readable_checks=*/true);
+    args->cmd = cmd;
     return [args] { return run_bench(*args); };
 }
 

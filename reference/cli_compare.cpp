@@ -41,6 +41,16 @@ int integer_bits(const std::string& path) {
 }
 
 int run_compare(const CompareArgs& args) {
+    std::string bad;
+    if (!(args.fail >= 0.0) || !std::isfinite(args.fail))
+        bad = fmt::format("--fail must be a number >= 0, got {:g}", args.fail);
+    else if (!(args.failpercent >= 0.0 && args.failpercent <= 100.0))
+        bad =
+            fmt::format("--failpercent must be a percentage in 0..100, got {:g}", args.failpercent);
+    if (!bad.empty()) {
+        std::fprintf(stderr, "shadeval compare: %s\n", bad.c_str());
+        return kExitUsageOrInput;
+    }
     RgbImage a, b;
     for (auto [path, img] : {std::pair{&args.a, &a}, std::pair{&args.b, &b}})
         if (auto err = read_rgb(*path, *img); !err.empty()) {
@@ -134,12 +144,10 @@ Command add_compare_command(CLI::App& app) {
     cmd->add_option("--heatmap", args->heatmap, "Write a heat map of |A - B| to this PNG");
     cmd->add_option("--mask", args->mask,
                     "The reference's OUT.aux.exr: compare interior pixels only");
-    cmd->add_option("--fail", args->fail, "A pixel fails when any channel differs by more")
-        ->check(CLI::NonNegativeNumber)
+    cmd->add_option("--fail", args->fail, "A pixel fails when any channel differs by more (>= 0)")
         ->capture_default_str();
     cmd->add_option("--failpercent", args->failpercent,
-                    "Pass while at most this percentage of pixels fails")
-        ->check(CLI::Range(0.0, 100.0))
+                    "Pass while at most this percentage of pixels fails (0..100)")
         ->capture_default_str();
     return [args] {
         try {

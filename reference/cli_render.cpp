@@ -37,9 +37,63 @@ struct RenderArgs {
     std::string blender = "blender";
     double timeout = 600.0;
     std::string keep;
-    std::vector<double> pov_aa;  // THRESHOLD, DEPTH
+    std::string pov_aa;  // THRESHOLD:DEPTH
+    double pov_aa_threshold = 0.0;
+    int pov_aa_depth = 0;
     int samples = 0;
+    const CLI::App* cmd = nullptr;  // to ask which options were given
 };
+
+// Options that do not apply to the chosen renderer or mode, and values out of range, are
+// usage errors: "" when all is well, else the message.
+std::string check_options(RenderArgs& a) {
+    const bool reference = a.renderer == "reference";
+    const auto was = [&](const char* name) { return given(a.cmd, name); };
+    if (auto e = check_threads(a.threads); !e.empty()) return e;
+    if (was("--spp"))
+        if (auto e = check_spp(a.spp, kMaxGridK); !e.empty()) return e;
+    if (auto e = check_timeout(a.timeout); !e.empty()) return e;
+    if (!(a.adaptive_threshold >= 0.0))
+        return fmt::format("--adaptive-threshold must be >= 0, got {:g}", a.adaptive_threshold);
+    if (was("--samples") && a.samples < 1)
+        return fmt::format("--samples must be >= 1, got {}", a.samples);
+    if (reference) {
+        for (const char* o :
+             {"--keep", "--povray", "--blender", "--timeout", "--samples", "--pov-aa"})
+            if (was(o))
+                return fmt::format(
+                    "{} does not apply to the reference renderer (it is for "
+                    "--renderer povray, blender or blender-physical)",
+                    o);
+    } else {
+        if (a.adaptive)
+            return "--adaptive applies to the reference renderer only; " + a.renderer +
+                   " renders the full k x k grid (for POV-Ray's adaptive anti-aliasing use "
+                   "--pov-aa)";
+        if (was("--precision"))
+            return "--precision applies to the reference renderer only (" + a.renderer +
+                   " computes in its own precision)";
+        if (a.explain)
+            return "--explain prints the reference renderer's plan; it does not apply to " +
+                   a.renderer;
+        if (a.renderer == "povray" && was("--blender"))
+            return "--blender does not apply to --renderer povray";
+        if (a.renderer != "povray" && was("--povray"))
+            return "--povray does not apply to --renderer " + a.renderer;
+        if (a.renderer != "povray" && was("--pov-aa"))
+            return "--pov-aa applies to --renderer povray only";
+        if (a.renderer != "blender-physical" && was("--samples"))
+            return "--samples applies to --renderer blender-physical only (Cycles samples)";
+    }
+    if (was("--adaptive-threshold") && !a.adaptive)
+        return "--adaptive-threshold applies only with --adaptive";
+    if (!a.png.empty() && a.out.empty())
+        return "--png needs -o OUT.exr: with --explain alone nothing is rendered";
+    if (was("--pov-aa"))
+        if (auto e = parse_pov_aa(a.pov_aa, a.pov_aa_threshold, a.pov_aa_depth); !e.empty())
+            return e;
+    return {};
+}
 
 // Progress on stderr when it is a terminal: a percentage, redrawn at most every 1 %.
 class Progress {
@@ -71,9 +125,9 @@ int run_external(const RenderArgs& a, const Scene& scene, std::optional<int> gri
     opt.threads = a.threads;
     opt.grid_k = grid_k;
     opt.keep_dir = a.keep;
-    if (a.pov_aa.size() == 2) {
-        opt.pov_aa_threshold = a.pov_aa[0];
-        opt.pov_aa_depth = int(a.pov_aa[1]);
+    if (a.pov_aa_depth > 0) {
+        opt.pov_aa_threshold = a.pov_aa_threshold;
+        opt.pov_aa_depth = a.pov_aa_depth;
     }
     if (a.samples > 0) opt.samples = a.samples;
     const ExternalRender r = a.renderer == "povray"
@@ -100,9 +154,13 @@ int run_external(const RenderArgs& a, const Scene& scene, std::optional<int> gri
     return kExitOk;
 }
 
-int run_render(const RenderArgs& a) {
+int run_render(RenderArgs& a) {
     if (a.out.empty() && !a.explain) {
         std::fprintf(stderr, "shadeval render: -o OUT.exr is required\n");
+        return kExitUsageOrInput;
+    }
+    if (auto e = check_options(a); !e.empty()) {
+        std::fprintf(stderr, "shadeval render: %s\n", e.c_str());
         return kExitUsageOrInput;
     }
     LoadResult loaded = load_scene_file(a.scene);
@@ -117,27 +175,13 @@ int run_render(const RenderArgs& a) {
     opt.threads = a.threads;
     opt.adaptive = a.adaptive;
     opt.adaptive_threshold = a.adaptive_threshold;
-    if (a.spp > 0) {
-        const int k = int(std::lround(std::sqrt(double(a.spp))));
-        if (k * k != a.spp || k > kMaxGridK) {
-            std::fprintf(stderr,
-                         "shadeval render: --spp must be a square number k*k with k <= %d, got "
-                         "%d\n",
-                         kMaxGridK, a.spp);
-            return kExitUsageOrInput;
-        }
-        opt.grid_k = k;
+    if (given(a.cmd, "--spp")) {
+        opt.grid_k = int(std::lround(std::sqrt(double(a.spp))));  // a square (check_options)
     } else if (a.adaptive) {
         opt.grid_k = std::max(scene.image.k, 4);  // adaptive needs a grid to refine into
     }
 
-    if (a.renderer != "reference") {
-        if (a.out.empty()) {
-            std::fprintf(stderr, "shadeval render: -o OUT.exr is required\n");
-            return kExitUsageOrInput;
-        }
-        return run_external(a, scene, opt.grid_k);
-    }
+    if (a.renderer != "reference") return run_external(a, scene, opt.grid_k);
 
     if (a.explain) {
         std::fputs(make_plan(scene).explain(scene).c_str(), stdout);
@@ -191,10 +235,8 @@ Command add_render_command(CLI::App& app) {
         ->check(CLI::IsMember({"double", "float"}))
         ->capture_default_str();
     cmd->add_option("--spp", args->spp,
-                    "Samples per pixel, a square k*k (overrides image.samples_per_pixel)")
-        ->check(CLI::PositiveNumber);
+                    "Samples per pixel, a square k*k (overrides image.samples_per_pixel)");
     cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")
-        ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     cmd->add_option("--png", args->png, "Also write an sRGB PNG preview here");
     cmd->add_flag("--explain", args->explain,
@@ -205,22 +247,19 @@ Command add_render_command(CLI::App& app) {
                   "pixel's 3x3 neighbourhood differs in object, triangle or shadows, or spreads "
                   "by more than --adaptive-threshold; elsewhere the pixel centre");
     cmd->add_option("--adaptive-threshold", args->adaptive_threshold,
-                    "Value spread that triggers refinement in --adaptive")
-        ->check(CLI::NonNegativeNumber)
+                    "Value spread that triggers refinement in --adaptive (>= 0)")
         ->capture_default_str();
-    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
+    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout,
+                                  /*readable_checks=*/true);
     cmd->add_option("--pov-aa", args->pov_aa,
-                    "POV-Ray: adaptive anti-aliasing THRESHOLD,DEPTH (+AM2 +A<t> +R<d>) in place "
-                    "of -A")
-        ->delimiter(',')
-        ->expected(2)
-        ->check(CLI::NonNegativeNumber);
+                    "POV-Ray: adaptive anti-aliasing THRESHOLD:DEPTH (+AM2 +A<t> +R<d>, threshold "
+                    "0..3, depth 1..9) in place of -A");
     cmd->add_option("--samples", args->samples,
                     "Blender physical mode: Cycles samples per rendered pixel (default: about "
-                    "128 per output pixel)")
-        ->check(CLI::PositiveNumber);
+                    "128 per output pixel)");
     cmd->add_option("--keep", args->keep,
                     "Keep the exported files and the renderer's log in this folder");
+    args->cmd = cmd;
     return [args] { return run_render(*args); };
 }
 

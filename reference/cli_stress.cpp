@@ -2,6 +2,7 @@
 // given scene files too, plus the adversarial subset rendered by POV-Ray and Blender.
 // Writes DIR/stress.json and DIR/index.html; exit 0 when every stated bound holds, 1 when
 // one fails (named on stderr), 3 when an external renderer is missing or failed, 2 on usage.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -39,6 +40,7 @@ struct StressArgs {
     std::string blender = "blender";
     double timeout = 600.0;
     int threads = 0;
+    const CLI::App* cmd = nullptr;  // to ask which options were given
 };
 
 // The suite's interior tolerance (validate): beyond it, the renderer "breaks" on the scene.
@@ -156,6 +158,23 @@ int run_stress_command(const StressArgs& a) {
                 renderers.push_back(r);
             }
     }
+    {
+        const auto has = [&](const char* r) {
+            return std::find(renderers.begin(), renderers.end(), r) != renderers.end();
+        };
+        std::string e = check_threads(a.threads);
+        if (e.empty()) e = check_timeout(a.timeout);
+        if (e.empty() && given(a.cmd, "--povray") && !has("povray"))
+            e = "--povray does not apply: povray is not in --renderers";
+        if (e.empty() && given(a.cmd, "--blender") && !has("blender"))
+            e = "--blender does not apply: blender is not in --renderers";
+        if (e.empty() && given(a.cmd, "--timeout") && !has("povray") && !has("blender"))
+            e = "--timeout does not apply: no external renderer in --renderers";
+        if (!e.empty()) {
+            std::fprintf(stderr, "shadeval stress: %s\n", e.c_str());
+            return kExitUsageOrInput;
+        }
+    }
     if (!(a.scale > 0) || !std::isfinite(a.scale)) {
         std::fprintf(stderr, "shadeval stress: --scale must be > 0, got %g\n", a.scale);
         return kExitUsageOrInput;
@@ -244,10 +263,11 @@ Command add_stress_command(CLI::App& app) {
     cmd->add_option("--renderers", args->renderers,
                     "Comma-separated: reference (always run), povray, blender")
         ->capture_default_str();
-    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
+    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout,
+                                  /*readable_checks=*/true);
     cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")
-        ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
+    args->cmd = cmd;
     return [args] { return run_stress_command(*args); };
 }
 

@@ -488,4 +488,95 @@ TEST_F(Cli, EmptyAndBrokenObjFilesExitTwoNamingTheLine) {
     }
 }
 
+// --- options that do not apply, and readable ranges ---------------------------------------
+
+struct UsageCase {
+    std::string args, message;
+};
+
+// Each is exit 2 with the message, before anything is rendered or written.
+TEST_F(Cli, OptionsThatDoNotApplyAreUsageErrors) {
+    Write("scene.json", kGoodScene);
+    const std::vector<UsageCase> cases = {
+        {"render scene.json -o OUT.exr --renderer povray --adaptive",
+         "--adaptive applies to the reference renderer only"},
+        {"render scene.json -o OUT.exr --renderer blender --adaptive",
+         "--adaptive applies to the reference renderer only"},
+        {"render scene.json -o OUT.exr --keep kept", "--keep does not apply to the reference"},
+        {"render scene.json -o OUT.exr --povray povray",
+         "--povray does not apply to the reference"},
+        {"render scene.json -o OUT.exr --timeout 5", "--timeout does not apply to the reference"},
+        {"render scene.json -o OUT.exr --samples 16", "--samples does not apply to the reference"},
+        {"render scene.json -o OUT.exr --pov-aa 0.3:2", "--pov-aa does not apply to the reference"},
+        {"render scene.json -o OUT.exr --renderer povray --precision float",
+         "--precision applies to the reference renderer only"},
+        {"render scene.json -o OUT.exr --renderer blender --precision float",
+         "--precision applies to the reference renderer only"},
+        {"render scene.json -o OUT.exr --adaptive-threshold 0.01",
+         "--adaptive-threshold applies only with --adaptive"},
+        {"render scene.json --explain --png OUT.png", "--png needs -o OUT.exr"},
+        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3:0",
+         "--pov-aa takes THRESHOLD:DEPTH"},
+        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3:2.5",
+         "--pov-aa takes THRESHOLD:DEPTH"},
+        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3,2",
+         "(write 0.3:2, not 0.3,2)"},
+        {"render scene.json -o OUT.exr --renderer povray --pov-aa 5:2",
+         "--pov-aa takes THRESHOLD:DEPTH"},
+        {"render scene.json -o OUT.exr --renderer blender --pov-aa 0.3:2",
+         "--pov-aa applies to --renderer povray only"},
+        {"render scene.json -o OUT.exr --renderer blender --samples 16",
+         "--samples applies to --renderer blender-physical only"},
+        {"render scene.json -o OUT.exr --renderer povray --blender blender",
+         "--blender does not apply to --renderer povray"},
+        {"render scene.json -o OUT.exr --renderer povray --explain",
+         "--explain prints the reference renderer's plan"},
+        {"render scene.json -o OUT.exr --spp 0", "--spp must be a square k*k >= 1, got 0"},
+        {"render scene.json -o OUT.exr --spp 8", "--spp must be a square k*k >= 1, got 8"},
+        {"render scene.json -o OUT.exr --threads -1",
+         "--threads must be >= 0 (0: all cores), got -1"},
+        {"render scene.json -o OUT.exr --renderer povray --timeout 0",
+         "--timeout must be a number of seconds > 0, got 0"},
+        {"compare a.exr b.exr --fail -1", "--fail must be a number >= 0, got -1"},
+        {"compare a.exr b.exr --failpercent 101",
+         "--failpercent must be a percentage in 0..100, got 101"},
+        {"bench scene.json --out out --threads -1", "--threads must be >= 0"},
+        {"bench scene.json --out out --timeout 0", "--timeout must be a number of seconds > 0"},
+        {"bench scene.json --out out --runs 0", "--runs must be >= 1, got 0"},
+        {"bench scene.json --out out --renderers reference --povray povray",
+         "--povray does not apply: povray is not in --renderers"},
+        {"bench scene.json --out out --renderers reference --pov-aa 0.3:2",
+         "--pov-aa does not apply"},
+        {"bench scene.json --out out --renderers reference,povray --samples 16",
+         "--samples does not apply"},
+        {"bench scene.json --out out --renderers povray --pov-aa 0.3,2",
+         "--pov-aa takes THRESHOLD:DEPTH"},
+        {"stress --out out --renderers reference --povray povray",
+         "--povray does not apply: povray is not in --renderers"},
+        {"stress --out out --renderers reference --timeout 5", "--timeout does not apply"},
+        {"stress --out out --threads -2", "--threads must be >= 0 (0: all cores), got -2"},
+    };
+    for (const auto& c : cases) {
+        const Outcome r = Shadeval(c.args);
+        EXPECT_EQ(r.code, 2) << c.args << "\n" << Describe(r);
+        EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << "\n" << Describe(r);
+        EXPECT_EQ(r.err.find("not in range"), std::string::npos) << Describe(r);
+        EXPECT_EQ(Files(), std::set<std::string>{"scene.json"}) << c.args;
+    }
+}
+
+// The forms that do apply still work: --pov-aa T:D with POV-Ray, --adaptive-threshold with
+// --adaptive, --explain with -o and --png.
+TEST_F(Cli, OptionsThatApplyAreAccepted) {
+    Write("scene.json", kGoodScene);
+    Outcome r = Shadeval("render scene.json -o A.exr --adaptive --adaptive-threshold 0.01");
+    EXPECT_EQ(r.code, 0) << Describe(r);
+    r = Shadeval("render scene.json -o B.exr --explain --png B.png");
+    EXPECT_EQ(r.code, 0) << Describe(r);
+    r = Shadeval("render scene.json -o C.exr --renderer povray --pov-aa 0.3:2 --timeout 60");
+    EXPECT_EQ(r.code, 0) << Describe(r);
+    EXPECT_EQ(Files(), (std::set<std::string>{"scene.json", "A.exr", "A.aux.exr", "B.exr",
+                                              "B.aux.exr", "B.png", "C.exr"}));
+}
+
 }  // namespace
