@@ -28,11 +28,16 @@ struct CompareArgs {
     double failpercent = 0.0;
 };
 
-// 8- and 16-bit files get LDR-FLIP (and are compared as decoded, like idiff); float files
-// get HDR-FLIP.
-bool is_float_file(const std::string& path) {
+// Float files (half or float) get HDR-FLIP on their values. 8- and 16-bit files keep their
+// values (code / max, as idiff compares them) for the pointwise metrics and SSIM, and get
+// LDR-FLIP on what NVIDIA's tool makes of them: sRGB-decoded to linear (flip_tool_decode_ldr).
+// Returns 8 or 16 for such a file, 0 for any other (float, half, 32-bit integers).
+int integer_bits(const std::string& path) {
     auto in = OIIO::ImageInput::open(path);
-    return in && in->spec().format.is_floating_point() && in->spec().format.size() >= 2;
+    if (!in) return 0;
+    const OIIO::TypeDesc f = in->spec().format;
+    if (f.is_floating_point()) return 0;
+    return f.size() == 1 ? 8 : f.size() == 2 ? 16 : 0;
 }
 
 // An aux image (OUT.aux.exr: UINT id, face, shadow channels) is not an RGB render.
@@ -51,6 +56,16 @@ std::string refuse_aux_image(const std::string& path) {
 }
 
 int run_compare(const CompareArgs& args) {
+    std::string bad;
+    if (!(args.fail >= 0.0) || !std::isfinite(args.fail))
+        bad = fmt::format("--fail must be a number >= 0, got {:g}", args.fail);
+    else if (!(args.failpercent >= 0.0 && args.failpercent <= 100.0))
+        bad =
+            fmt::format("--failpercent must be a percentage in 0..100, got {:g}", args.failpercent);
+    if (!bad.empty()) {
+        std::fprintf(stderr, "shadeval compare: %s\n", bad.c_str());
+        return kExitUsageOrInput;
+    }
     RgbImage a, b;
     for (auto [path, img] : {std::pair{&args.a, &a}, std::pair{&args.b, &b}})
         if (auto err = refuse_aux_image(*path);
@@ -82,8 +97,11 @@ int run_compare(const CompareArgs& args) {
     zero_nonfinite(a);  // counted above; SSIM, FLIP and the heat map see them as 0
     zero_nonfinite(b);
     const double ss = ssim(a, b, mp);
-    const bool hdr = is_float_file(args.a) || is_float_file(args.b);
-    const FlipResult f = hdr ? flip_hdr(a, b) : flip_ldr(a, b);
+    const int bits_a = integer_bits(args.a), bits_b = integer_bits(args.b);
+    const bool hdr = bits_a == 0 || bits_b == 0;
+    const FlipResult f =
+        hdr ? flip_hdr(a, b)
+            : flip_ldr(flip_tool_decode_ldr(a, bits_a), flip_tool_decode_ldr(b, bits_b));
     // FLIP is spatial, so it is computed on the whole image, then averaged over the mask.
     const double flip_mean = mp ? masked_mean(f.error_map, mp) : f.mean;
     // A NaN or Inf pixel is never a pass, whatever --failpercent allows.
@@ -151,12 +169,10 @@ Command add_compare_command(CLI::App& app) {
     cmd->add_option("--heatmap", args->heatmap, "Write a heat map of |A - B| to this PNG");
     cmd->add_option("--mask", args->mask,
                     "The reference's OUT.aux.exr: compare interior pixels only");
-    cmd->add_option("--fail", args->fail, "A pixel fails when any channel differs by more")
-        ->check(CLI::NonNegativeNumber)
+    cmd->add_option("--fail", args->fail, "A pixel fails when any channel differs by more (>= 0)")
         ->capture_default_str();
     cmd->add_option("--failpercent", args->failpercent,
-                    "Pass while at most this percentage of pixels fails")
-        ->check(CLI::Range(0.0, 100.0))
+                    "Pass while at most this percentage of pixels fails (0..100)")
         ->capture_default_str();
     return [args] {
         try {

@@ -1,12 +1,15 @@
 #include "reference/loader.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
 #include <map>
+#include <span>
 #include <sstream>
 #include <string_view>
+#include <type_traits>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -35,6 +38,45 @@ glm::dmat3 linear_part(const MeshTransform& t) {
 }
 
 namespace {
+
+// The keys each kind of thing accepts (accepted_keys() hands them to the docs test).
+constexpr std::array<std::string_view, 11> kRootKeys = {
+    "format",  "name",   "description", "image",   "camera",    "background",
+    "ambient", "lights", "materials",   "objects", "validation"};
+constexpr std::array<std::string_view, 3> kImageKeys = {"width", "height", "samples_per_pixel"};
+constexpr std::array<std::string_view, 5> kPerspectiveKeys = {"type", "position", "look_at", "up",
+                                                              "fov_y"};
+constexpr std::array<std::string_view, 5> kOrthographicKeys = {"type", "position", "look_at", "up",
+                                                               "height"};
+constexpr std::array<std::string_view, 5> kDirectionalKeys = {"type", "direction", "color",
+                                                              "intensity", "shadows"};
+constexpr std::array<std::string_view, 6> kPointKeys = {"type",      "position", "color",
+                                                        "intensity", "falloff",  "shadows"};
+constexpr std::array<std::string_view, 8> kMaterialKeys = {
+    "color", "ka", "kd", "ks", "shininess", "specular", "fresnel", "ior"};
+constexpr std::array<std::string_view, 4> kSphereKeys = {"type", "material", "center", "radius"};
+constexpr std::array<std::string_view, 4> kPlaneKeys = {"type", "material", "point", "normal"};
+constexpr std::array<std::string_view, 4> kBoxKeys = {"type", "material", "min", "max"};
+constexpr std::array<std::string_view, 8> kMeshKeys = {
+    "type", "material", "file", "vertices", "triangles", "normals", "smooth", "transform"};
+constexpr std::array<std::string_view, 3> kTransformKeys = {"scale", "rotate", "translate"};
+
+enum class Kind { Sphere, Plane, Box, Mesh };
+// The values of each choice.
+constexpr std::array<std::pair<std::string_view, CameraType>, 2> kCameraTypes = {
+    {{"perspective", CameraType::Perspective}, {"orthographic", CameraType::Orthographic}}};
+constexpr std::array<std::pair<std::string_view, LightType>, 2> kLightTypes = {
+    {{"directional", LightType::Directional}, {"point", LightType::Point}}};
+constexpr std::array<std::pair<std::string_view, Falloff>, 2> kFalloffs = {
+    {{"none", Falloff::None}, {"inverse_square", Falloff::InverseSquare}}};
+constexpr std::array<std::pair<std::string_view, SpecularModel>, 2> kSpeculars = {
+    {{"phong", SpecularModel::Phong}, {"blinn", SpecularModel::Blinn}}};
+constexpr std::array<std::pair<std::string_view, FresnelModel>, 3> kFresnels = {
+    {{"none", FresnelModel::None},
+     {"schlick", FresnelModel::Schlick},
+     {"exact", FresnelModel::Exact}}};
+constexpr std::array<std::pair<std::string_view, Kind>, 4> kObjectTypes = {
+    {{"sphere", Kind::Sphere}, {"plane", Kind::Plane}, {"box", Kind::Box}, {"mesh", Kind::Mesh}}};
 
 // Thrown inside the loader only; load_scene_* turn it into LoadResult::error.
 struct LoadFailure {
@@ -75,8 +117,7 @@ class Loader {
     }
     // Every key must be known for this kind of thing; "_"-keys are comments.
     void check_keys(const json& j, const std::string& path,
-                    std::initializer_list<std::string_view> allowed,
-                    std::string_view kind = {}) const {
+                    std::span<const std::string_view> allowed, std::string_view kind = {}) const {
         expect_object(j, path);
         for (const auto& [key, value] : j.items()) {
             if (!key.empty() && key[0] == '_') continue;
@@ -137,7 +178,7 @@ class Loader {
     }
     template <typename Enum>
     Enum choice(const json& j, const std::string& path,
-                std::initializer_list<std::pair<std::string_view, Enum>> options) const {
+                std::span<const std::pair<std::string_view, Enum>> options) const {
         std::string list;
         for (const auto& [name, value] : options)
             list += (list.empty() ? "" : ", ") + std::string(name);
@@ -162,6 +203,12 @@ class Loader {
         const double m = std::max(std::abs(v.x), std::max(std::abs(v.y), std::abs(v.z)));
         return glm::normalize(v / m);
     }
+    // unit(v), or zero for a zero (or non-finite) v.
+    static dvec3 unit_or_zero(const dvec3& v) {
+        if (v == dvec3(0.0)) return v;
+        const dvec3 u = unit(v);
+        return std::isfinite(u.x) && std::isfinite(u.y) && std::isfinite(u.z) ? u : dvec3(0.0);
+    }
     dvec3 colour(const json& j, const std::string& path) const {
         const dvec3 c = vec3(j, path);
         for (int i = 0; i < 3; ++i)
@@ -180,12 +227,11 @@ class Loader {
                   const std::map<std::string, int>& material_index) const;
     Mesh mesh(const json& j, const std::string& path) const;
     MeshTransform transform(const json& j, const std::string& path) const;
+    void check_radiance_bound(const Scene& scene) const;
 };
 
 Scene Loader::load(const json& root) {
-    check_keys(root, "",
-               {"format", "name", "description", "image", "camera", "background", "ambient",
-                "lights", "materials", "objects", "validation"});
+    check_keys(root, "", kRootKeys);
     Scene scene;
     const json& format = require(root, "", "format", "\"shadeval-scene/1\"");
     if (!format.is_string() || format.get<std::string>() != "shadeval-scene/1")
@@ -247,11 +293,46 @@ Scene Loader::load(const json& root) {
         }
         scene.validation = *j;
     }
+    check_radiance_bound(scene);
     return scene;
 }
 
+// No pixel may exceed kMaxRadiance: per object and channel, the bound with every cosine,
+// Fresnel weight and highlight at 1 and 1/d^2 <= 1 (inverse_square lights at d >= 1).
+void Loader::check_radiance_bound(const Scene& scene) const {
+    for (int c = 0; c < 3; ++c)
+        if (!(scene.background[c] <= kMaxRadiance))
+            fail(item("background", size_t(c)),
+                 fmt::format("{:.3g} is over the limit of {:.3g} (FLT_MAX/16) for float32 "
+                             "output; expected a smaller value",
+                             scene.background[c], kMaxRadiance));
+    for (size_t o = 0; o < scene.objects.size(); ++o) {
+        const Material& m = scene.materials[size_t(scene.objects[o].material)];
+        for (int c = 0; c < 3; ++c) {
+            const double ambient = m.ka * m.color[c] * scene.ambient[c];
+            double total = ambient, largest = ambient;
+            std::string culprit = "ambient";
+            for (size_t i = 0; i < scene.lights.size(); ++i) {
+                const double term = scene.lights[i].radiance()[c] * (m.kd * m.color[c] + m.ks);
+                total += term;
+                if (!(term <= largest)) {
+                    largest = term;
+                    culprit = item("lights", i);
+                }
+            }
+            if (!(total <= kMaxRadiance))
+                fail(culprit,
+                     fmt::format("on objects[{}] (material \"{}\") the radiance can reach {:.3g} "
+                                 "in channel {}, over the limit of {:.3g} (FLT_MAX/16) for "
+                                 "float32 output; expected a smaller intensity, color or "
+                                 "coefficient",
+                                 o, m.name, total, "RGB"[c], kMaxRadiance));
+        }
+    }
+}
+
 ImageSettings Loader::image(const json& j, const std::string& path) const {
-    check_keys(j, path, {"width", "height", "samples_per_pixel"});
+    check_keys(j, path, kImageKeys);
     ImageSettings s;
     if (auto* v = find(j, "width"))
         s.width = int(integer(*v, child(path, "width"), 1, kMaxImageSide));
@@ -275,18 +356,16 @@ ImageSettings Loader::image(const json& j, const std::string& path) const {
 Camera Loader::camera(const json& j, const std::string& path) const {
     expect_object(j, path);
     Camera c;
-    c.type = choice<CameraType>(
-        require(j, path, "type", "\"perspective\" or \"orthographic\""), child(path, "type"),
-        {{"perspective", CameraType::Perspective}, {"orthographic", CameraType::Orthographic}});
+    c.type = choice<CameraType>(require(j, path, "type", "\"perspective\" or \"orthographic\""),
+                                child(path, "type"), kCameraTypes);
     if (c.type == CameraType::Perspective) {
-        check_keys(j, path, {"type", "position", "look_at", "up", "fov_y"}, "a perspective camera");
+        check_keys(j, path, kPerspectiveKeys, "a perspective camera");
         c.fov_y = number(require(j, path, "fov_y", "a number in (0, 180)"), child(path, "fov_y"));
         if (!(c.fov_y > 0.0 && c.fov_y < 180.0))
             fail(child(path, "fov_y"),
                  "expected a number in (0, 180), got " + describe(j["fov_y"]));
     } else {
-        check_keys(j, path, {"type", "position", "look_at", "up", "height"},
-                   "an orthographic camera");
+        check_keys(j, path, kOrthographicKeys, "an orthographic camera");
         c.height = positive(require(j, path, "height", "a number > 0"), child(path, "height"));
     }
     c.position = vec3(require(j, path, "position", "[x, y, z]"), child(path, "position"));
@@ -306,22 +385,17 @@ Camera Loader::camera(const json& j, const std::string& path) const {
 Light Loader::light(const json& j, const std::string& path) const {
     expect_object(j, path);
     Light l;
-    l.type = choice<LightType>(
-        require(j, path, "type", "\"directional\" or \"point\""), child(path, "type"),
-        {{"directional", LightType::Directional}, {"point", LightType::Point}});
+    l.type = choice<LightType>(require(j, path, "type", "\"directional\" or \"point\""),
+                               child(path, "type"), kLightTypes);
     if (l.type == LightType::Directional) {
-        check_keys(j, path, {"type", "direction", "color", "intensity", "shadows"},
-                   "a directional light");
+        check_keys(j, path, kDirectionalKeys, "a directional light");
         l.direction = unit(nonzero_vec3(require(j, path, "direction", "a non-zero [x, y, z]"),
                                         child(path, "direction")));
     } else {
-        check_keys(j, path, {"type", "position", "color", "intensity", "falloff", "shadows"},
-                   "a point light");
+        check_keys(j, path, kPointKeys, "a point light");
         l.position = vec3(require(j, path, "position", "[x, y, z]"), child(path, "position"));
         if (auto* v = find(j, "falloff"))
-            l.falloff = choice<Falloff>(
-                *v, child(path, "falloff"),
-                {{"none", Falloff::None}, {"inverse_square", Falloff::InverseSquare}});
+            l.falloff = choice<Falloff>(*v, child(path, "falloff"), kFalloffs);
     }
     if (auto* v = find(j, "color")) l.color = colour(*v, child(path, "color"));
     if (auto* v = find(j, "intensity"))
@@ -331,7 +405,7 @@ Light Loader::light(const json& j, const std::string& path) const {
 }
 
 Material Loader::material(const json& j, const std::string& path, const std::string& name) const {
-    check_keys(j, path, {"color", "ka", "kd", "ks", "shininess", "specular", "fresnel", "ior"});
+    check_keys(j, path, kMaterialKeys);
     Material m;
     m.name = name;
     if (auto* v = find(j, "color")) m.color = colour(*v, child(path, "color"));
@@ -341,14 +415,9 @@ Material Loader::material(const json& j, const std::string& path, const std::str
     if (auto* v = find(j, "shininess"))
         m.shininess = number_at_least_zero(*v, child(path, "shininess"));
     if (auto* v = find(j, "specular"))
-        m.specular = choice<SpecularModel>(
-            *v, child(path, "specular"),
-            {{"phong", SpecularModel::Phong}, {"blinn", SpecularModel::Blinn}});
+        m.specular = choice<SpecularModel>(*v, child(path, "specular"), kSpeculars);
     if (auto* v = find(j, "fresnel"))
-        m.fresnel = choice<FresnelModel>(*v, child(path, "fresnel"),
-                                         {{"none", FresnelModel::None},
-                                          {"schlick", FresnelModel::Schlick},
-                                          {"exact", FresnelModel::Exact}});
+        m.fresnel = choice<FresnelModel>(*v, child(path, "fresnel"), kFresnels);
     if (auto* v = find(j, "ior")) {
         m.ior = number(*v, child(path, "ior"));
         if (!(m.ior > 1.0)) fail(child(path, "ior"), "expected a number > 1, got " + describe(*v));
@@ -362,16 +431,11 @@ Object Loader::object(const json& j, const std::string& path,
     Object o;
     const json& type = require(j, path, "type", "\"sphere\", \"plane\", \"box\" or \"mesh\"");
     const std::string tp = child(path, "type");
-    enum class Kind { Sphere, Plane, Box, Mesh };
-    const Kind kind = choice<Kind>(type, tp,
-                                   {{"sphere", Kind::Sphere},
-                                    {"plane", Kind::Plane},
-                                    {"box", Kind::Box},
-                                    {"mesh", Kind::Mesh}});
+    const Kind kind = choice<Kind>(type, tp, kObjectTypes);
 
     switch (kind) {
         case Kind::Sphere: {
-            check_keys(j, path, {"type", "material", "center", "radius"}, "a sphere");
+            check_keys(j, path, kSphereKeys, "a sphere");
             Sphere s;
             s.center = vec3(require(j, path, "center", "[x, y, z]"), child(path, "center"));
             s.radius = positive(require(j, path, "radius", "a number > 0"), child(path, "radius"));
@@ -379,7 +443,7 @@ Object Loader::object(const json& j, const std::string& path,
             break;
         }
         case Kind::Plane: {
-            check_keys(j, path, {"type", "material", "point", "normal"}, "a plane");
+            check_keys(j, path, kPlaneKeys, "a plane");
             Plane p;
             p.point = vec3(require(j, path, "point", "[x, y, z]"), child(path, "point"));
             p.normal = unit(nonzero_vec3(require(j, path, "normal", "a non-zero [x, y, z]"),
@@ -388,7 +452,7 @@ Object Loader::object(const json& j, const std::string& path,
             break;
         }
         case Kind::Box: {
-            check_keys(j, path, {"type", "material", "min", "max"}, "a box");
+            check_keys(j, path, kBoxKeys, "a box");
             Box b;
             b.min = vec3(require(j, path, "min", "[x, y, z]"), child(path, "min"));
             b.max = vec3(require(j, path, "max", "[x, y, z]"), child(path, "max"));
@@ -402,10 +466,7 @@ Object Loader::object(const json& j, const std::string& path,
             break;
         }
         case Kind::Mesh:
-            check_keys(j, path,
-                       {"type", "material", "file", "vertices", "triangles", "normals", "smooth",
-                        "transform"},
-                       "a mesh");
+            check_keys(j, path, kMeshKeys, "a mesh");
             o.shape = mesh(j, path);
             break;
     }
@@ -421,7 +482,7 @@ Object Loader::object(const json& j, const std::string& path,
 }
 
 MeshTransform Loader::transform(const json& j, const std::string& path) const {
-    check_keys(j, path, {"scale", "rotate", "translate"});
+    check_keys(j, path, kTransformKeys);
     MeshTransform t;
     if (auto* v = find(j, "scale")) {
         const std::string p = child(path, "scale");
@@ -457,6 +518,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     if (!file && !vertices)
         fail(path, "a mesh needs \"file\" (an OBJ path) or \"vertices\" and \"triangles\"");
 
+    std::string obj_file;                          // the OBJ's path, for messages
     std::vector<dvec3> obj_normals;                // OBJ vn (object space)
     std::vector<std::array<int64_t, 3>> obj_nidx;  // per corner, -1 when absent
 
@@ -481,6 +543,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
         }
         ObjResult r = read_obj(full);
         if (!r.mesh) fail(fp, fmt::format("cannot load OBJ file {}: {}", full.string(), r.error));
+        obj_file = full.string();
         m.positions = std::move(r.mesh->positions);
         m.triangles = std::move(r.mesh->triangles);
         obj_normals = std::move(r.mesh->normals);
@@ -498,6 +561,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
             fail(tp, "expected an array of [i, j, k], got " + describe(*triangles));
         if (int64_t(triangles->size()) > kMaxTriangles)
             fail(tp, fmt::format("more than {} triangles", kMaxTriangles));
+        if (triangles->empty()) fail(tp, "expected at least one triangle [i, j, k], got []");
         const auto n = int64_t(m.positions.size());
         for (size_t i = 0; i < triangles->size(); ++i) {
             const json& t = (*triangles)[i];
@@ -526,6 +590,22 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     // Object -> world.
     const glm::dmat3 lin = linear_part(xf);
     for (auto& p : m.positions) p = lin * p + xf.translate;
+    // Zero-area triangles are never hit: a mesh of nothing else would render nothing.
+    bool any_area = false;
+    for (const auto& t : m.triangles) {
+        const dvec3 c = glm::cross(m.positions[t[1]] - m.positions[t[0]],
+                                   m.positions[t[2]] - m.positions[t[0]]);
+        if (c != dvec3(0.0)) {
+            any_area = true;
+            break;
+        }
+    }
+    if (!any_area)
+        fail(file ? child(path, "file") : child(path, "triangles"),
+             fmt::format("all {} triangle{} of the mesh{} have zero area (in world space); "
+                         "expected at least one triangle with non-zero area",
+                         m.triangles.size(), m.triangles.size() == 1 ? "" : "s",
+                         file ? " in OBJ file " + obj_file : std::string()));
     if (!m.smooth) return m;
 
     const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(lin));
@@ -562,15 +642,26 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
                 world_normal(inline_normals[i], item(child(path, "normals"), i), "the normal"));
         m.normal_indices = m.triangles;
     } else {
-        // Per vertex, the sum of the unnormalised world-space facet cross products, used as
-        // is: the spec normalises given normals only, and N_s after interpolation.
-        m.normals.assign(m.positions.size(), dvec3(0.0));
-        for (const auto& t : m.triangles) {
-            const dvec3 n = glm::cross(m.positions[t[1]] - m.positions[t[0]],
-                                       m.positions[t[2]] - m.positions[t[0]]);
-            for (auto v : t) m.normals[v] += n;
+        // Per vertex, the normalised sum of the world-space facet cross products (larger
+        // triangles weigh more). A vertex whose sum is zero takes, at each corner, the unit
+        // facet normal of that triangle (spec, "Meshes"), so every corner normal is unit.
+        std::vector<dvec3> sums(m.positions.size(), dvec3(0.0));
+        std::vector<dvec3> facets(m.triangles.size());
+        for (size_t t = 0; t < m.triangles.size(); ++t) {
+            const auto& tri = m.triangles[t];
+            facets[t] = glm::cross(m.positions[tri[1]] - m.positions[tri[0]],
+                                   m.positions[tri[2]] - m.positions[tri[0]]);
+            for (auto v : tri) sums[v] += facets[t];
         }
+        m.normals.resize(sums.size());
+        for (size_t v = 0; v < sums.size(); ++v) m.normals[v] = unit_or_zero(sums[v]);
         m.normal_indices = m.triangles;
+        for (size_t t = 0; t < m.triangles.size(); ++t)
+            for (size_t c = 0; c < 3; ++c)
+                if (sums[m.triangles[t][c]] == dvec3(0.0)) {
+                    m.normal_indices[t][c] = uint32_t(m.normals.size());
+                    m.normals.push_back(unit_or_zero(facets[t]));
+                }
     }
     return m;
 }
@@ -591,6 +682,7 @@ class PathTrackingSax {
     bool string(std::string& v) { return value(dom_.string(v)); }
     bool binary(json::binary_t& v) { return value(dom_.binary(v)); }
     bool start_object(std::size_t n) {
+        if (too_deep()) return false;
         frames_.push_back({false, 0, {}});
         return dom_.start_object(n);
     }
@@ -603,6 +695,7 @@ class PathTrackingSax {
         return value(dom_.end_object());
     }
     bool start_array(std::size_t n) {
+        if (too_deep()) return false;
         frames_.push_back({true, 0, {}});
         return dom_.start_array(n);
     }
@@ -616,12 +709,11 @@ class PathTrackingSax {
         byte = position;
         message = e.what();
         overflow = e.id == 406;
-        for (const auto& f : frames_)
-            path += f.array ? fmt::format("[{}]", f.index) : (path.empty() ? f.key : "." + f.key);
+        path = current_path(frames_.size());
         return false;
     }
 
-    bool failed = false, overflow = false;
+    bool failed = false, overflow = false, deep = false;
     std::size_t byte = 0;
     std::string message, path;
 
@@ -634,6 +726,24 @@ class PathTrackingSax {
     bool value(bool ok) {
         if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
         return ok;
+    }
+    // The JSON path of the innermost `depth` frames' position ("a.b[2]").
+    std::string current_path(size_t depth) const {
+        std::string p;
+        for (size_t i = 0; i < depth && i < frames_.size(); ++i) {
+            const Frame& f = frames_[i];
+            p += f.array ? fmt::format("[{}]", f.index) : (p.empty() ? f.key : "." + f.key);
+        }
+        return p;
+    }
+    // Checked before a container opens, so nothing (the DOM, a message's dump()) ever
+    // recurses deeper than kMaxJsonDepth.
+    bool too_deep() {
+        if (frames_.size() < size_t(kMaxJsonDepth)) return false;
+        failed = deep = true;
+        path = current_path(4);
+        if (frames_.size() > 4) path += "...";
+        return true;
     }
     nlohmann::detail::json_sax_dom_parser<json> dom_;
     std::vector<Frame> frames_;
@@ -655,11 +765,51 @@ std::pair<size_t, size_t> line_column(std::string_view text, size_t byte) {
 
 }  // namespace
 
+std::vector<KeyList> accepted_keys() {
+    std::vector<KeyList> out;
+    auto add = [&](std::string where, const auto& list) {
+        KeyList k{std::move(where), {}};
+        for (const auto& e : list) {
+            if constexpr (std::is_same_v<std::decay_t<decltype(e)>, std::string_view>) {
+                k.keys.emplace_back(e);
+            } else {
+                k.keys.emplace_back(e.first);
+            }
+        }
+        out.push_back(std::move(k));
+    };
+    add("scene keys", kRootKeys);
+    add("image keys", kImageKeys);
+    add("perspective camera keys", kPerspectiveKeys);
+    add("orthographic camera keys", kOrthographicKeys);
+    add("directional light keys", kDirectionalKeys);
+    add("point light keys", kPointKeys);
+    add("material keys", kMaterialKeys);
+    add("sphere keys", kSphereKeys);
+    add("plane keys", kPlaneKeys);
+    add("box keys", kBoxKeys);
+    add("mesh keys", kMeshKeys);
+    add("mesh transform keys", kTransformKeys);
+    add("camera.type values", kCameraTypes);
+    add("light type values", kLightTypes);
+    add("falloff values", kFalloffs);
+    add("specular values", kSpeculars);
+    add("fresnel values", kFresnels);
+    add("object type values", kObjectTypes);
+    return out;
+}
+
 LoadResult load_scene_text(std::string_view text, const fs::path& path) {
     const std::string name = path.empty() ? std::string("<scene>") : path.string();
     json root;
     PathTrackingSax sax(root);
     if (!json::sax_parse(text.begin(), text.end(), &sax) || sax.failed) {
+        if (sax.deep)
+            return {std::nullopt,
+                    fmt::format("{}: {}: arrays and objects nested more than {} deep; expected at "
+                                "most {} levels",
+                                name, sax.path.empty() ? "(root)" : sax.path, kMaxJsonDepth,
+                                kMaxJsonDepth)};
         // nlohmann reports the byte just past the problem.
         const auto [line, col] = line_column(text, sax.byte > 0 ? sax.byte - 1 : 0);
         std::string what = sax.message;

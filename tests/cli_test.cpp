@@ -248,8 +248,8 @@ TEST_F(Cli, UnknownRendererExitsTwo) {
 }
 
 // External renderers through the CLI: POV-Ray renders into OUT.exr (three float channels,
-// the scene's size); a missing executable is exit 3 with the Debian package named, and
-// leaves nothing behind.
+// the scene's size); a missing executable is exit 3 naming the given path, and leaves
+// nothing behind.
 TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
     Write("scene.json", kGoodScene);
     const Outcome ok = Shadeval("render scene.json -o OUT.exr --renderer povray");
@@ -259,8 +259,7 @@ TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
     const Outcome missing =
         Shadeval("render scene.json -o OUT.exr --renderer povray --povray /nonexistent/povray");
     EXPECT_EQ(missing.code, 3) << Describe(missing);
-    EXPECT_NE(missing.err.find("povray not found (install the Debian package povray)"),
-              std::string::npos)
+    EXPECT_NE(missing.err.find("povray not found at /nonexistent/povray"), std::string::npos)
         << Describe(missing);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
@@ -429,6 +428,155 @@ TEST_F(Cli, ExplainWithOutputAlsoRenders) {
     EXPECT_EQ(r.code, 0) << Describe(r);
     EXPECT_NE(r.out.find("shadow rays"), std::string::npos) << Describe(r);
     EXPECT_EQ(Files(), (std::set<std::string>{"OUT.aux.exr", "OUT.exr", "scene.json"}));
+}
+
+// --- strict inputs ----------------------------------------------------------------------
+
+// 10^5 nested arrays used to overflow the stack while the error message quoted the value.
+TEST_F(Cli, DeeplyNestedJsonExitsTwoNamingThePath) {
+    std::string scene = kGoodScene;
+    scene.replace(scene.find("\"cli-good\""), 10,
+                  std::string(100000, '[') + "1" + std::string(100000, ']'));
+    Write("scene.json", scene);
+    const Outcome r = Shadeval("render scene.json -o OUT.exr");
+    EXPECT_EQ(r.code, 2) << Describe(r);
+    EXPECT_NE(r.err.find("scene.json: name[0][0][0]...: arrays and objects nested more than 256"),
+              std::string::npos)
+        << Describe(r);
+    EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
+}
+
+TEST_F(Cli, RadianceOverflowingFloatExitsTwoNamingTheLightAndObject) {
+    std::string scene = kGoodScene;
+    scene.replace(scene.find("\"direction\": [0, 0, -1]"), 23,
+                  "\"direction\": [0, 0, -1], \"intensity\": 1e308");
+    Write("scene.json", scene);
+    const Outcome r = Shadeval("render scene.json -o OUT.exr --png OUT.png");
+    EXPECT_EQ(r.code, 2) << Describe(r);
+    EXPECT_NE(r.err.find("scene.json: lights[0]: on objects[0] (material \"m\")"),
+              std::string::npos)
+        << Describe(r);
+    EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
+}
+
+TEST_F(Cli, EmptyAndBrokenObjFilesExitTwoNamingTheLine) {
+    std::string scene = kGoodScene;
+    const std::string sphere =
+        R"({"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"})";
+    scene.replace(scene.find(sphere), sphere.size(),
+                  R"({"type": "mesh", "file": "m.obj", "material": "m"})");
+    Write("scene.json", scene);
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"", "no faces"},
+        {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "line 4: a face with 2 corners"},
+        {"v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n", "line 3: nan is not finite"},
+        {"v 0 0 0\nv 1e999 0 0\nv 0 1 0\nf 1 2 3\n", "line 2: 1e999 is too large"},
+        {std::string("\xFF\xFEv\0 \0"
+                     "0\0\n\0",
+                     10),
+         "UTF-16"},
+    };
+    for (const auto& [obj, word] : cases) {
+        Write("m.obj", obj);
+        const Outcome r = Shadeval("render scene.json -o OUT.exr");
+        EXPECT_EQ(r.code, 2) << Describe(r);
+        EXPECT_NE(r.err.find("scene.json: objects[0].file: cannot load OBJ file"),
+                  std::string::npos)
+            << Describe(r);
+        EXPECT_NE(r.err.find(word), std::string::npos) << Describe(r);
+        EXPECT_EQ(Files(), (std::set<std::string>{"scene.json", "m.obj"}));
+    }
+}
+
+// --- options that do not apply, and readable ranges ---------------------------------------
+
+struct UsageCase {
+    std::string args, message;
+};
+
+// Each is exit 2 with the message, before anything is rendered or written.
+TEST_F(Cli, OptionsThatDoNotApplyAreUsageErrors) {
+    Write("scene.json", kGoodScene);
+    const std::vector<UsageCase> cases = {
+        {"render scene.json -o OUT.exr --renderer povray --adaptive",
+         "--adaptive applies to the reference renderer only"},
+        {"render scene.json -o OUT.exr --renderer blender --adaptive",
+         "--adaptive applies to the reference renderer only"},
+        {"render scene.json -o OUT.exr --keep kept", "--keep does not apply to the reference"},
+        {"render scene.json -o OUT.exr --povray povray",
+         "--povray does not apply to the reference"},
+        {"render scene.json -o OUT.exr --timeout 5", "--timeout does not apply to the reference"},
+        {"render scene.json -o OUT.exr --samples 16", "--samples does not apply to the reference"},
+        {"render scene.json -o OUT.exr --pov-aa 0.3:2", "--pov-aa does not apply to the reference"},
+        {"render scene.json -o OUT.exr --renderer povray --precision float",
+         "--precision applies to the reference renderer only"},
+        {"render scene.json -o OUT.exr --renderer blender --precision float",
+         "--precision applies to the reference renderer only"},
+        {"render scene.json -o OUT.exr --adaptive-threshold 0.01",
+         "--adaptive-threshold applies only with --adaptive"},
+        {"render scene.json --explain --png OUT.png", "--png needs -o OUT.exr"},
+        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3:0",
+         "--pov-aa takes THRESHOLD:DEPTH"},
+        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3:2.5",
+         "--pov-aa takes THRESHOLD:DEPTH"},
+        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3,2",
+         "(write 0.3:2, not 0.3,2)"},
+        {"render scene.json -o OUT.exr --renderer povray --pov-aa 5:2",
+         "--pov-aa takes THRESHOLD:DEPTH"},
+        {"render scene.json -o OUT.exr --renderer blender --pov-aa 0.3:2",
+         "--pov-aa applies to --renderer povray only"},
+        {"render scene.json -o OUT.exr --renderer blender --samples 16",
+         "--samples applies to --renderer blender-physical only"},
+        {"render scene.json -o OUT.exr --renderer povray --blender blender",
+         "--blender does not apply to --renderer povray"},
+        {"render scene.json -o OUT.exr --renderer povray --explain",
+         "--explain prints the reference renderer's plan"},
+        {"render scene.json -o OUT.exr --spp 0", "--spp must be a square k*k >= 1, got 0"},
+        {"render scene.json -o OUT.exr --spp 8", "--spp must be a square k*k >= 1, got 8"},
+        {"render scene.json -o OUT.exr --threads -1",
+         "--threads must be >= 0 (0: all cores), got -1"},
+        {"render scene.json -o OUT.exr --renderer povray --timeout 0",
+         "--timeout must be a number of seconds > 0, got 0"},
+        {"compare a.exr b.exr --fail -1", "--fail must be a number >= 0, got -1"},
+        {"compare a.exr b.exr --failpercent 101",
+         "--failpercent must be a percentage in 0..100, got 101"},
+        {"bench scene.json --out out --threads -1", "--threads must be >= 0"},
+        {"bench scene.json --out out --timeout 0", "--timeout must be a number of seconds > 0"},
+        {"bench scene.json --out out --runs 0", "--runs must be >= 1, got 0"},
+        {"bench scene.json --out out --renderers reference --povray povray",
+         "--povray does not apply: povray is not in --renderers"},
+        {"bench scene.json --out out --renderers reference --pov-aa 0.3:2",
+         "--pov-aa does not apply"},
+        {"bench scene.json --out out --renderers reference,povray --samples 16",
+         "--samples does not apply"},
+        {"bench scene.json --out out --renderers povray --pov-aa 0.3,2",
+         "--pov-aa takes THRESHOLD:DEPTH"},
+        {"stress --out out --renderers reference --povray povray",
+         "--povray does not apply: povray is not in --renderers"},
+        {"stress --out out --renderers reference --timeout 5", "--timeout does not apply"},
+        {"stress --out out --threads -2", "--threads must be >= 0 (0: all cores), got -2"},
+    };
+    for (const auto& c : cases) {
+        const Outcome r = Shadeval(c.args);
+        EXPECT_EQ(r.code, 2) << c.args << "\n" << Describe(r);
+        EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << "\n" << Describe(r);
+        EXPECT_EQ(r.err.find("not in range"), std::string::npos) << Describe(r);
+        EXPECT_EQ(Files(), std::set<std::string>{"scene.json"}) << c.args;
+    }
+}
+
+// The forms that do apply still work: --pov-aa T:D with POV-Ray, --adaptive-threshold with
+// --adaptive, --explain with -o and --png.
+TEST_F(Cli, OptionsThatApplyAreAccepted) {
+    Write("scene.json", kGoodScene);
+    Outcome r = Shadeval("render scene.json -o A.exr --adaptive --adaptive-threshold 0.01");
+    EXPECT_EQ(r.code, 0) << Describe(r);
+    r = Shadeval("render scene.json -o B.exr --explain --png B.png");
+    EXPECT_EQ(r.code, 0) << Describe(r);
+    r = Shadeval("render scene.json -o C.exr --renderer povray --pov-aa 0.3:2 --timeout 60");
+    EXPECT_EQ(r.code, 0) << Describe(r);
+    EXPECT_EQ(Files(), (std::set<std::string>{"scene.json", "A.exr", "A.aux.exr", "B.exr",
+                                              "B.aux.exr", "B.png", "C.exr"}));
 }
 
 }  // namespace

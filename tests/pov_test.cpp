@@ -301,7 +301,11 @@ TEST_F(PovRun, PovMissingExecutable) {
     opt.povray = "/nonexistent";
     const ExternalRender r = render_povray(load(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
-    EXPECT_EQ(r.error, "povray not found (install the Debian package povray)");
+    EXPECT_EQ(r.error, "povray not found at /nonexistent (no executable file there)");
+    opt.povray = "no-such-povray-shadeval";
+    EXPECT_EQ(render_povray(load(small_scene(kPerspective)), opt).error,
+              "povray not found: no executable \"no-such-povray-shadeval\" on PATH (install the "
+              "Debian package povray, or give --povray PATH)");
 
     // Through the CLI: exit 3, the message, no output file.
     const fs::path scene = dir_ / "small.json";
@@ -314,7 +318,7 @@ TEST_F(PovRun, PovMissingExecutable) {
     EXPECT_EQ(WEXITSTATUS(status), kExitRendererFailed);
     std::stringstream log;
     log << std::ifstream(dir_ / "log").rdbuf();
-    EXPECT_TRUE(contains(log.str(), "povray not found (install the Debian package povray)"))
+    EXPECT_TRUE(contains(log.str(), "povray not found at /nonexistent (no executable file there)"))
         << log.str();
     EXPECT_FALSE(fs::exists(dir_ / "out.exr"));
 }
@@ -461,13 +465,16 @@ Compared compare_with_reference(const Scene& s) {
     return c;
 }
 
-// The mesh2 mapping itself is exact: with the corner normals made unit (which is all that
-// mesh-normal-lengths is about), the torus agrees like every other scene.
+// The mesh2 mapping itself is exact, and the loader's corner normals are unit (computed
+// ones the normalised facet sums), as POV-Ray uses them: the torus agrees like every other
+// scene, with no mesh-normal-lengths difference.
 TEST(PovMesh, SmoothMeshWithUnitNormalsAgrees) {
-    Scene s = load_suite("smooth-mesh-obj");
-    for (auto& o : s.objects)
-        if (auto* m = std::get_if<Mesh>(&o.shape))
-            for (auto& n : m->normals) n = glm::normalize(n);
+    const Scene s = load_suite("smooth-mesh-obj");
+    for (const auto& o : s.objects) {
+        if (const auto* m = std::get_if<Mesh>(&o.shape)) {
+            for (const auto& n : m->normals) ASSERT_NEAR(glm::length(n), 1.0, 1e-15);
+        }
+    }
     EXPECT_FALSE(has_difference(pov::model_differences(s), "mesh-normal-lengths"));
     const Compared c = compare_with_reference(s);
     std::printf("[ pov      ] torus, unit normals: max interior error %.3g\n", c.agreement.max_rel);
@@ -529,8 +536,8 @@ TEST(PovDifferences, NamedWhereExpected) {
         has_difference(pov::model_differences(load_suite("fresnel")), "fresnel-highlights"));
     EXPECT_TRUE(has_difference(pov::model_differences(load_suite("point-falloff")),
                                "inverse-square-falloff"));
-    EXPECT_TRUE(has_difference(pov::model_differences(load_suite("smooth-mesh-obj")),
-                               "mesh-normal-lengths"));
+    EXPECT_FALSE(has_difference(pov::model_differences(load_suite("smooth-mesh-obj")),
+                                "mesh-normal-lengths"));
     EXPECT_FALSE(
         has_difference(pov::model_differences(load_suite("phong-lobe")), "contact-shadows"));
     EXPECT_TRUE(pov::model_differences(load_suite("blinn-lobe")).empty());
