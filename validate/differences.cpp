@@ -35,7 +35,6 @@ enum PixelFlag : uint8_t {
     kSpecularLit = 4,   // on a material with ks > 0, some light has N.L > 0
     kPhongLit = 8,      // ... and the material is Phong
     kFresnelLit = 16,   // ... and the material has Fresnel
-    kSmoothMesh = 32,   // a sample hits a smooth mesh
     kAnyLightLit = 64,  // some light has N.L > 0
 };
 enum LightFlag : uint8_t {
@@ -77,7 +76,6 @@ Probed probe(const Scene& scene, int threads) {
         if (f.t < kPovMinHit * (1.0 + kWiden)) pf |= kNearHit;
         if (f.t > kPovMaxHit * (1.0 - kWiden)) pf |= kFarHit;
         const Object& o = scene.objects[f.object];
-        if (const auto* m = std::get_if<Mesh>(&o.shape); m && m->smooth) pf |= kSmoothMesh;
         const Material& mat = scene.materials[size_t(o.material)];
         for (size_t i = 0; i < nl; ++i) {
             const LightFacts& lf = f.lights[i];
@@ -291,7 +289,7 @@ const std::vector<std::string>& scoped_difference_ids() {
     static const std::vector<std::string> ids = {
         // POV-Ray
         "fresnel-highlights", "inverse-square-falloff", "shininess-zero", "light-cutoff",
-        "contact-shadows", "far-geometry", "near-geometry", "mesh-normal-lengths",
+        "contact-shadows", "far-geometry", "near-geometry",
         "png16-quantisation",
         // Blender matched
         "blender-float32",
@@ -352,8 +350,6 @@ std::vector<ScopedDifference> scope_differences(const ScopeInputs& in,
             s = sc.unbounded_where(d, kNearHit);
         } else if (d.id == "far-geometry") {
             s = sc.unbounded_where(d, kFarHit);
-        } else if (d.id == "mesh-normal-lengths") {
-            s = sc.unbounded_where(d, kSmoothMesh);
         } else if (d.id == "png16-quantisation") {
             s = sc.everywhere(d, false);
         } else if (d.id == "blender-float32") {

@@ -191,23 +191,6 @@ std::string near_geometry(const Scene& s) {
     return {};
 }
 
-// POV-Ray normalises mesh2 normals on parse, then interpolates; the spec interpolates the
-// loader's corner normals as they are, and its computed ones are unnormalised sums.
-std::string unnormalised_normals(const Scene& s) {
-    for (size_t i = 0; i < s.objects.size(); ++i) {
-        const auto* m = std::get_if<Mesh>(&s.objects[i].shape);
-        if (!m || !m->smooth) continue;
-        for (const auto& t : m->normal_indices) {
-            const double a = glm::length(m->normals[t[0]]);
-            const double b = glm::length(m->normals[t[1]]);
-            const double c = glm::length(m->normals[t[2]]);
-            if (std::max({a, b, c}) > std::min({a, b, c}) * (1.0 + 1e-12))
-                return fmt::format("object {}", i);
-        }
-    }
-    return {};
-}
-
 }  // namespace
 
 std::vector<ModelDifference> model_differences(const Scene& s) {
@@ -255,11 +238,6 @@ std::vector<ModelDifference> model_differences(const Scene& s) {
     if (auto w = near_geometry(s); !w.empty())
         out.push_back(
             {"near-geometry", "POV-Ray's camera rays ignore hits nearer than 1e-4: " + w});
-    if (auto w = unnormalised_normals(s); !w.empty())
-        out.push_back({"mesh-normal-lengths",
-                       "POV-Ray normalises mesh2 normals before interpolating, the spec "
-                       "interpolates the computed (unnormalised) vertex normal sums: " +
-                           w});
     return out;
 }
 
