@@ -1,4 +1,4 @@
-// The lecture notes' claims (shared/seed/phong-notes.md), for N.L > 0 and N.V > 0 with
+// The lecture notes' claims (documented in docs/stress.md), for N.L > 0 and N.V > 0 with
 // angles from atan2(|a x b|, a.b): angle(N, H) = phi/2 when N, L, V are coplanar, and
 // >= phi/2 otherwise (phi = angle(R, V)); and the rule of thumb that Blinn with exponent 4n
 // looks like Phong with n.

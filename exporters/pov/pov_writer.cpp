@@ -1,5 +1,5 @@
 // The .pov text. Every mapping below is checked against the Debian binary in tests/pov_test.cpp;
-// the POV-Ray facts it relies on are in shared/notes/povray-3.7.md.
+// the POV-Ray facts it relies on, and the mapping, are in docs/povray.md.
 #include "exporters/pov/pov_writer.h"
 
 #include <algorithm>
