@@ -720,19 +720,34 @@ Command add_validate_command(CLI::App& app) {
     cmd->add_option("--out", args->out, "Report folder")->required();
     cmd->add_option("--renderers", args->renderers, "Comma-separated renderers")
         ->capture_default_str();
-    cmd->add_option("--jobs", args->jobs, "Scenes validated at once")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
+    cmd->add_option("--jobs", args->jobs, "Scenes validated at once (>= 1)")->capture_default_str();
     cmd->add_option("--baseline", args->baseline,
                     "Also compare the reference renders with DIR/<scene>.exr (regression gate)");
     cmd->add_flag("--update-baseline", args->update_baseline, "Write the baselines instead");
     cmd->add_option("--baseline-tolerance", args->baseline_tolerance,
                     "Max abs difference allowed against a baseline, on every pixel")
         ->capture_default_str();
-    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
+    add_external_renderer_options(cmd, args->povray, args->blender, args->timeout, true);
     cmd->add_option("--bench", args->bench,
                     "Embed the plot and tables of a `shadeval bench --out DIR` in index.html");
-    return [args] { return run_validate(*args); };
+    return [args, cmd]() -> int {
+        std::string bad = args->jobs >= 1 ? check_timeout(args->timeout)
+                                          : fmt::format("--jobs must be >= 1, got {}", args->jobs);
+        const std::string& r = args->renderers;
+        const bool pov = r.find("povray") != std::string::npos;
+        const bool blender = r.find("blender") != std::string::npos;
+        if (bad.empty() && given(cmd, "--povray") && !pov)
+            bad = "--povray applies only when --renderers includes povray";
+        if (bad.empty() && given(cmd, "--blender") && !blender)
+            bad = "--blender applies only when --renderers includes blender or blender-physical";
+        if (bad.empty() && given(cmd, "--timeout") && !pov && !blender)
+            bad = "--timeout applies only to the external renderers (povray, blender)";
+        if (!bad.empty()) {
+            std::fprintf(stderr, "shadeval validate: %s\n", bad.c_str());
+            return kExitUsageOrInput;
+        }
+        return run_validate(*args);
+    };
 }
 
 }  // namespace shadeval

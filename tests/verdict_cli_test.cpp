@@ -114,13 +114,32 @@ TEST_F(ValidateVerdict, ABadValidationObjectIsAnInputError) {
 
 TEST_F(ValidateVerdict, UpdateBaselineWithoutBaselineIsAUsageError) {
     write("s.json", small_scene("s"));
-    const CliResult r = shadeval("validate s.json --renderers reference --out rep --update-baseline");
+    const CliResult r =
+        shadeval("validate s.json --renderers reference --out rep --update-baseline");
     EXPECT_EQ(r.code, 2);
     EXPECT_NE(r.err.find("--update-baseline needs --baseline"), std::string::npos) << r.err;
     EXPECT_EQ(shadeval("validate s.json --renderers reference --out rep --baseline b "
                        "--baseline-tolerance -1")
                   .code,
               2);
+}
+
+TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
+    write("s.json", small_scene("s"));
+    const std::pair<const char*, const char*> cases[] = {
+        {"--jobs 0", "--jobs must be >= 1, got 0"},
+        {"--timeout nan", "--timeout must be a number of seconds > 0, got nan"},
+        {"--timeout 0", "--timeout must be a number of seconds > 0, got 0"},
+        {"--povray /x", "--povray applies only when --renderers includes povray"},
+        {"--blender /x", "--blender applies only when --renderers includes blender"},
+        {"--timeout 5", "--timeout applies only to the external renderers"}};
+    for (const auto& [option, message] : cases) {
+        const CliResult r =
+            shadeval(std::string("validate s.json --renderers reference --out rep ") + option);
+        EXPECT_EQ(r.code, 2) << option;
+        EXPECT_NE(r.err.find(message), std::string::npos) << option << ": " << r.err;
+        EXPECT_FALSE(fs::exists(dir_ / "rep")) << option;
+    }
 }
 
 TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
@@ -188,13 +207,14 @@ TEST_F(PovVerdict, OnePercentTooBrightFailsTheRealOnePasses) {
     const std::string scenes = suite("phong-lobe") + " " + suite("fresnel") + " " +
                                suite("point-falloff") + " " + suite("boxes-and-samples");
     const CliResult bright = shadeval("validate " + scenes +
-                                " --renderers reference,povray --povray ./povray-bright "
-                                "--out bright");
+                                      " --renderers reference,povray --povray ./povray-bright "
+                                      "--out bright");
     EXPECT_EQ(bright.code, 1) << bright.err;
     EXPECT_EQ(statuses(report("bright"), "povray"),
               (std::vector<std::string>{"fail", "fail", "fail", "fail"}))
         << bright.err;
-    const CliResult real = shadeval("validate " + scenes + " --renderers reference,povray --out real");
+    const CliResult real =
+        shadeval("validate " + scenes + " --renderers reference,povray --out real");
     EXPECT_EQ(real.code, 0) << real.err;
     EXPECT_EQ(statuses(report("real"), "povray"),
               (std::vector<std::string>{"pass", "difference", "pass", "pass"}))
@@ -205,12 +225,13 @@ TEST_F(BlenderVerdict, OnePercentTooBrightFailsTheRealOnePasses) {
     write("blender-bright", kBlenderBright, true);
     const std::string scenes = suite("phong-lobe") + " " + suite("plane-shadows");
     const CliResult bright = shadeval("validate " + scenes +
-                                " --renderers reference,blender --blender ./blender-bright "
-                                "--out bright");
+                                      " --renderers reference,blender --blender ./blender-bright "
+                                      "--out bright");
     EXPECT_EQ(bright.code, 1) << bright.err;
     EXPECT_EQ(statuses(report("bright"), "blender"), (std::vector<std::string>{"fail", "fail"}))
         << bright.err;
-    const CliResult real = shadeval("validate " + scenes + " --renderers reference,blender --out real");
+    const CliResult real =
+        shadeval("validate " + scenes + " --renderers reference,blender --out real");
     EXPECT_EQ(real.code, 0) << real.err;
     EXPECT_EQ(statuses(report("real"), "blender"), (std::vector<std::string>{"pass", "pass"}));
 }

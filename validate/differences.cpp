@@ -289,8 +289,7 @@ const std::vector<std::string>& scoped_difference_ids() {
     static const std::vector<std::string> ids = {
         // POV-Ray
         "fresnel-highlights", "inverse-square-falloff", "shininess-zero", "light-cutoff",
-        "contact-shadows", "far-geometry", "near-geometry",
-        "png16-quantisation",
+        "contact-shadows", "far-geometry", "near-geometry", "png16-quantisation",
         // Blender matched
         "blender-float32",
         // Blender physical
