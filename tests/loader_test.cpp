@@ -1359,7 +1359,7 @@ TEST(LoaderStrict, DeepNestingIsAnErrorOnEveryField) {
         {base + "\"description\": " + deep + "}", "description[0][0][0]..."},
         {R"({"format": "shadeval-scene/1", "name": )" + deep + "}", "name[0][0][0]..."},
         {base + "\"objects\": " + deep + "}", "objects[0][0][0]..."},
-        {base + "\"validation\": {\"x\": " + deep + "}}", "validation.x[0][0]..."},
+        {base + "\"validation\": {\"_x\": " + deep + "}}", "validation._x[0][0]..."},
         {base + "\"image\": {\"width\": " + deep + "}}", "image.width[0][0]..."},
         {base + "\"_comment\": " + deep + "}", "_comment[0][0][0]..."},
         {deep, "[0][0][0][0]..."},
@@ -1371,16 +1371,17 @@ TEST(LoaderStrict, DeepNestingIsAnErrorOnEveryField) {
 }
 
 TEST(LoaderStrict, NestingUpTo256LevelsIsAccepted) {
-    // The root object is level 1, "validation" 2, so 254 arrays inside reach level 256.
+    // The root object is level 1, "validation" 2, so 254 arrays inside reach level 256 (in
+    // a `_` comment key, the one place of a validation object that takes any value).
     json j = MinimalScene();
-    const std::string ok =
-        j.dump().substr(0, j.dump().size() - 1) + ", \"validation\": {\"x\": " + Nested(254) + "}}";
+    const std::string ok = j.dump().substr(0, j.dump().size() - 1) +
+                           ", \"validation\": {\"_x\": " + Nested(254) + "}}";
     const LoadResult r = load_scene_text(ok, kSceneName);
     EXPECT_TRUE(r) << r.error;
-    const std::string over =
-        j.dump().substr(0, j.dump().size() - 1) + ", \"validation\": {\"x\": " + Nested(255) + "}}";
+    const std::string over = j.dump().substr(0, j.dump().size() - 1) +
+                             ", \"validation\": {\"_x\": " + Nested(255) + "}}";
     EXPECT_TRUE(IsLoadError(load_scene_text(over, kSceneName), kSceneName.string(),
-                            "validation.x[0][0]...", "nested more than 256 deep"));
+                            "validation._x[0][0]...", "nested more than 256 deep"));
 }
 
 // --------------------------------------------------------------------------------------
