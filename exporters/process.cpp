@@ -8,13 +8,20 @@
 #include <thread>
 #include <vector>
 
+#include <cerrno>
+#include <cstring>
+
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <linux/close_range.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#include "reference/cleanup.h"
 
 extern char** environ;
 
@@ -25,6 +32,7 @@ namespace fs = std::filesystem;
 std::string ProcessResult::describe(const std::string& name) const {
     std::string s;
     if (not_found) return fmt::format("{} not found", name);
+    if (!start_error.empty()) return fmt::format("{}: {}", name, start_error);
     if (timed_out)
         s = fmt::format("{} timed out and was killed", name);
     else if (signal != 0)
@@ -73,9 +81,13 @@ namespace {
 
 // Only the log's last 64 KiB are read and each line is cut at 300 characters as it is read,
 // so a renderer that prints megabytes without a newline (or binary garbage) costs no memory.
+// '\r' ends a line as '\n' does (progress counters). A last line with no end (the renderer
+// was killed mid-line, or the whole window is one line) shows its last 2 KiB instead: the
+// end of a progress line or of a long message is what says where it stopped.
 std::string tail_of(const fs::path& log, int lines) {
     constexpr std::streamoff kWindow = 64 * 1024;
     constexpr size_t kLineChars = 300;
+    constexpr size_t kPartialChars = 2048;
     std::ifstream in(log, std::ios::binary);
     if (!in) return {};
     in.seekg(0, std::ios::end);
@@ -83,39 +95,114 @@ std::string tail_of(const fs::path& log, int lines) {
     const bool cut = size > kWindow;
     in.seekg(cut ? size - kWindow : 0);
     std::deque<std::string> last;
-    std::string clean;
-    bool first = true;  // after a cut, the first (partial) line is dropped
-    auto finish_line = [&] {
-        if (!clean.empty() && !(first && cut)) {
-            last.push_back(clean);
-            if (int(last.size()) > lines) last.pop_front();
-        }
-        first = false;
-        clean.clear();
+    std::string head;   // the line's first kLineChars characters, cleaned
+    std::string end;    // its last kPartialChars (at most twice that before a trim), cleaned
+    bool first = true;  // after a cut, the first (partial) line is dropped once it ends
+    auto push = [&](const std::string& line) {
+        if (line.empty()) return;
+        last.push_back(line);
+        if (int(last.size()) > lines) last.pop_front();
     };
     std::vector<char> buf(8192);
     while (in) {
         in.read(buf.data(), std::streamsize(buf.size()));
         for (std::streamsize i = 0; i < in.gcount(); ++i) {
             const char c = buf[size_t(i)];
-            if (c == '\n') {
-                finish_line();
+            if (c == '\n' || c == '\r') {
+                if (!(first && cut)) push(head);
+                first = false;
+                head.clear();
+                end.clear();
                 continue;
             }
             // Printable ASCII only: no control sequences, and no bytes that could be invalid
             // UTF-8 (report.json must stay valid JSON whatever the renderer printed).
             const auto u = static_cast<unsigned char>(c);
-            if (clean.size() >= kLineChars || (u < 32 && c != '\t') || u == 127) continue;
-            clean += u < 128 ? c : '?';
+            if ((u < 32 && c != '\t') || u == 127) continue;
+            const char shown = u < 128 ? c : '?';
+            if (head.size() < kLineChars) head += shown;
+            end += shown;
+            if (end.size() >= 2 * kPartialChars) end.erase(0, end.size() - kPartialChars);
         }
     }
-    finish_line();
+    if (end.size() > kPartialChars) end.erase(0, end.size() - kPartialChars);
+    push(end);
     std::string out;
     for (const auto& l : last) out += (out.empty() ? "" : "\n") + l;
     return out;
 }
 
+// What the child reports through the pipe when it cannot exec: which step, and errno.
+struct StartFailure {
+    int step = 0;  // 1: opening the log, 2: changing into the folder, 3: exec
+    int error = 0;
+};
+
+// The first line of a script, "#!/x/y", for a "bad interpreter" message ("" otherwise).
+std::string shebang(const fs::path& exe) {
+    std::ifstream in(exe, std::ios::binary);
+    std::string line(128, '\0');
+    in.read(line.data(), std::streamsize(line.size()));
+    line.resize(size_t(in.gcount()));
+    line = line.substr(0, line.find('\n'));
+    if (line.rfind("#!", 0) != 0) return {};
+    for (char& ch : line)
+        if (static_cast<unsigned char>(ch) < 32 || static_cast<unsigned char>(ch) > 126) ch = '?';
+    return line;
+}
+
+std::string start_failure_text(const StartFailure& f, const fs::path& exe, const fs::path& cwd,
+                               const fs::path& log) {
+    const std::string reason = std::strerror(f.error);
+    if (f.step == 1) return fmt::format("cannot open the log {}: {}", log.string(), reason);
+    if (f.step == 2)
+        return fmt::format("cannot change into the folder {}: {}", cwd.string(), reason);
+    const std::string line = shebang(exe);
+    if ((f.error == ENOENT || f.error == EACCES || f.error == ELIBBAD) && !line.empty())
+        return fmt::format("exec failed: bad interpreter: {}: {}", line, reason);
+    if (f.error == ENOEXEC)
+        return fmt::format("exec failed: not a program or script with a #! line: {}", reason);
+    if (f.error == EACCES) return "exec failed: permission denied";
+    return "exec failed: " + reason;
+}
+
 }  // namespace
+
+std::string executable_problem(const std::string& option, const std::string& program,
+                               const std::string& debian_package) {
+    if (program.find('/') == std::string::npos) {
+        if (!find_executable(program).empty()) return {};
+        return fmt::format("{} not found on PATH (install the Debian package {}, or give {} PATH)",
+                           program, debian_package, option);
+    }
+    struct stat st {};
+    if (::stat(program.c_str(), &st) != 0) {
+        const int e = errno;
+        return fmt::format("{} {}: {}({})", option, program, e == ENOENT ? "not found " : "",
+                           std::strerror(e));
+    }
+    if (S_ISDIR(st.st_mode)) return fmt::format("{} {}: is a directory", option, program);
+    if (!S_ISREG(st.st_mode)) return fmt::format("{} {}: not a regular file", option, program);
+    if (::access(program.c_str(), X_OK) != 0)
+        return fmt::format("{} {}: permission denied (not executable)", option, program);
+    return {};
+}
+
+std::string prepare_keep_dir(const fs::path& dir) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec)
+        return fmt::format("--keep {}: cannot create the folder: {}", dir.string(), ec.message());
+    if (!fs::is_directory(dir, ec)) return fmt::format("--keep {}: not a folder", dir.string());
+    auto it = fs::directory_iterator(dir, ec);
+    if (ec) return fmt::format("--keep {}: cannot list the folder: {}", dir.string(), ec.message());
+    if (it != fs::directory_iterator())
+        return fmt::format(
+            "--keep {}: the folder is not empty (it holds {}); give a new or empty folder, so "
+            "that no earlier run's files can be taken for this run's",
+            dir.string(), it->path().filename().string());
+    return {};
+}
 
 ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
                           const fs::path& log, double timeout_seconds, int tail_lines) {
@@ -128,36 +215,86 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
         r.not_found = true;
         return r;
     }
-    posix_spawn_file_actions_t actions;
-    posix_spawnattr_t attr;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawnattr_init(&attr);
-    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
-    posix_spawnattr_setpgroup(&attr, 0);  // its own group, so a timeout kills its children too
-    sigset_t defaults;
-    sigemptyset(&defaults);
-    sigaddset(&defaults, SIGPIPE);
-    posix_spawnattr_setsigdefault(&attr, &defaults);
-    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGDEF);
-
+    // Everything the child needs is ready before the fork: after it, in the child of a
+    // threaded process, only system calls (async-signal-safe) are allowed.
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
+    const std::string exe_s = exe.string(), log_s = log.string(), cwd_s = cwd.string();
+    int pipe_fds[2];
+    if (::pipe2(pipe_fds, O_CLOEXEC) != 0) {
+        r.start_error = fmt::format("cannot create a pipe: {}", std::strerror(errno));
+        return r;
+    }
+    cleanup::become_subreaper();
+    const pid_t parent = ::getpid();
     pid_t pid = -1;
-    const int err = posix_spawn(&pid, exe.c_str(), &actions, &attr, args.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    posix_spawnattr_destroy(&attr);
-    if (err != 0) {
-        r.not_found = true;
+    {
+        // Registered under the lock, so no orphan scan sees it unregistered.
+        auto lock = cleanup::child_lock();
+        pid = ::fork();
+        if (pid == 0) {
+            StartFailure f;
+            ::setpgid(0, 0);  // its own group, so a timeout kills its children too
+            // Dies with shadeval; if shadeval died before this line, do not run at all.
+            ::prctl(PR_SET_PDEATHSIG, SIGKILL, 0, 0, 0);
+            if (::getppid() != parent) ::_exit(127);
+            sigset_t none;
+            sigemptyset(&none);
+            ::sigprocmask(SIG_SETMASK, &none, nullptr);
+            struct sigaction dfl {};
+            dfl.sa_handler = SIG_DFL;
+            for (int sig : {SIGPIPE, SIGXFSZ, SIGINT, SIGTERM, SIGHUP, SIGQUIT})
+                ::sigaction(sig, &dfl, nullptr);
+            // No descriptor of shadeval's but 0, 1, 2 reaches the renderer.
+            ::syscall(SYS_close_range, 3u, ~0u, CLOSE_RANGE_CLOEXEC);
+            const int null_fd = ::open("/dev/null", O_RDONLY);
+            if (null_fd >= 0) ::dup2(null_fd, 0);
+            const int log_fd = ::open(log_s.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+            if (log_fd < 0) {
+                f = {1, errno};
+            } else {
+                ::dup2(log_fd, 1);
+                ::dup2(log_fd, 2);
+                if (!cwd_s.empty() && ::chdir(cwd_s.c_str()) != 0) {
+                    f = {2, errno};
+                } else {
+                    ::execve(exe_s.c_str(), args.data(), environ);
+                    f = {3, errno};
+                }
+            }
+            const ssize_t n = ::write(pipe_fds[1], &f, sizeof f);
+            (void)n;
+            ::_exit(127);
+        }
+        if (pid > 0) {
+            ::setpgid(pid, pid);  // as the child does: whichever runs first
+            cleanup::register_child_locked(pid);
+        }
+    }
+    ::close(pipe_fds[1]);
+    if (pid < 0) {
+        ::close(pipe_fds[0]);
+        r.start_error = fmt::format("cannot start a process: {}", std::strerror(errno));
+        return r;
+    }
+    // The pipe closes on exec (nothing read) or carries the reason the child could not exec.
+    StartFailure f;
+    ssize_t n = 0;
+    do {
+        n = ::read(pipe_fds[0], &f, sizeof f);
+    } while (n < 0 && errno == EINTR);
+    ::close(pipe_fds[0]);
+    int status = 0;
+    if (n == ssize_t(sizeof f)) {
+        ::waitpid(pid, &status, 0);
+        cleanup::unregister_child(pid);
+        r.start_error = start_failure_text(f, exe, cwd, log);
         return r;
     }
 
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
-    int status = 0;
     for (;;) {
         const pid_t w = ::waitpid(pid, &status, WNOHANG);
         if (w == pid) break;
@@ -173,8 +310,11 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
-    // Whatever the group left running (a renderer's own children) goes with it.
+    // Whatever it left running goes with it: its group, and descendants that left the group
+    // (setsid) and were reparented to us when their parent died.
     ::kill(-pid, SIGKILL);
+    cleanup::unregister_child(pid);
+    cleanup::kill_orphans();
     if (!r.timed_out) {
         if (WIFEXITED(status))
             r.exit_code = WEXITSTATUS(status);

@@ -7,6 +7,7 @@ add_library(shadeval_reference STATIC
   render.cpp
   image_io.cpp
   image_read.cpp
+  cleanup.cpp
   stress.cpp stress_formulas.cpp stress_claims.cpp stress_geometry.cpp stress_scenes.cpp
   stress_page.cpp)
 target_include_directories(shadeval_reference PUBLIC ${PROJECT_SOURCE_DIR})

@@ -422,15 +422,14 @@ SceneBench Bench::run(const fs::path& file, int& exit_code) {
         const std::string& r = points[i].renderer;
         if (r == "povray" && !povray_found_)
             res[i] = {{},
-                      fmt::format("{} not found (install the Debian package povray)", args_.povray),
+                      executable_problem("--povray", args_.povray, "povray"),
                       kExitRendererFailed,
                       {}};
         if ((r == "blender" || r == "blender-physical") && !blender_found_)
-            res[i] = {
-                {},
-                fmt::format("{} not found (install the Debian package blender)", args_.blender),
-                kExitRendererFailed,
-                {}};
+            res[i] = {{},
+                      executable_problem("--blender", args_.blender, "blender"),
+                      kExitRendererFailed,
+                      {}};
     }
     for (size_t i = 0; i < points.size(); ++i)
         if (!res[i].error.empty()) {

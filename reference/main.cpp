@@ -2,14 +2,18 @@
 // stderr; exit codes are documented in reference/exit_codes.h and the README.
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
+#include "reference/cleanup.h"
 #include "reference/cli.h"
 #include "reference/exit_codes.h"
 
 int main(int argc, char** argv) {
+    // Before any thread starts: signals, SIGXFSZ and the subreaper (reference/cleanup.h).
+    shadeval::cleanup::install();
     CLI::App app{
         "shadeval: cross-validation of Phong/Blinn local illumination between a reference "
         "renderer, POV-Ray and Blender.\nExit codes: 0 ok, 1 comparison failed, 2 usage or "
@@ -35,6 +39,10 @@ int main(int argc, char** argv) {
     try {
         for (auto& [sub, run] : commands)
             if (sub->parsed()) return run();
+    } catch (const std::filesystem::filesystem_error& e) {
+        // Names the operation, the reason and the path(s): an input or environment problem.
+        std::fprintf(stderr, "shadeval: %s\n", e.what());
+        return shadeval::kExitUsageOrInput;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "shadeval: internal error: %s\n", e.what());
         return shadeval::kExitUsageOrInput;

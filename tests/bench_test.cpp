@@ -211,7 +211,7 @@ TEST_F(BenchCli, MissingRendererIsAnErrorEntryAndExit3) {
     for (const auto& r : b["runs"]) {
         if (r["renderer"] == "povray") {
             ASSERT_TRUE(r.contains("error"));
-            EXPECT_NE(r["error"].get<std::string>().find("/nonexistent/povray not found"),
+            EXPECT_NE(r["error"].get<std::string>().find("--povray /nonexistent/povray: not found"),
                       std::string::npos);
             EXPECT_TRUE(r["time_s"].is_null());
             ++errors;

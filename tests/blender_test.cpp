@@ -195,8 +195,11 @@ TEST(BlenderRunner, MissingBlenderIsExit3WithTheHint) {
                       (fresh_dir("missing") / "o.exr").string() + " --blender /nonexistent",
                   out);
     EXPECT_EQ(code, 3);
-    EXPECT_NE(out.find("blender not found (install the Debian package blender)"), std::string::npos)
+    // An explicit path: the path and the reason, not the package hint.
+    EXPECT_NE(out.find("--blender /nonexistent: not found (No such file or directory)"),
+              std::string::npos)
         << out;
+    EXPECT_EQ(out.find("Debian package"), std::string::npos) << out;
 }
 
 TEST(BlenderRunner, FailingBlenderIsExit3WithTheLogTail) {

@@ -259,9 +259,11 @@ TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
     const Outcome missing =
         Shadeval("render scene.json -o OUT.exr --renderer povray --povray /nonexistent/povray");
     EXPECT_EQ(missing.code, 3) << Describe(missing);
-    EXPECT_NE(missing.err.find("povray not found (install the Debian package povray)"),
-              std::string::npos)
+    EXPECT_NE(
+        missing.err.find("--povray /nonexistent/povray: not found (No such file or directory)"),
+        std::string::npos)
         << Describe(missing);
+    EXPECT_EQ(missing.err.find("Debian package"), std::string::npos) << Describe(missing);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 

@@ -301,7 +301,7 @@ TEST_F(PovRun, PovMissingExecutable) {
     opt.povray = "/nonexistent";
     const ExternalRender r = render_povray(load(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
-    EXPECT_EQ(r.error, "povray not found (install the Debian package povray)");
+    EXPECT_EQ(r.error, "--povray /nonexistent: not found (No such file or directory)");
 
     // Through the CLI: exit 3, the message, no output file.
     const fs::path scene = dir_ / "small.json";
@@ -314,7 +314,7 @@ TEST_F(PovRun, PovMissingExecutable) {
     EXPECT_EQ(WEXITSTATUS(status), kExitRendererFailed);
     std::stringstream log;
     log << std::ifstream(dir_ / "log").rdbuf();
-    EXPECT_TRUE(contains(log.str(), "povray not found (install the Debian package povray)"))
+    EXPECT_TRUE(contains(log.str(), "--povray /nonexistent: not found (No such file or directory)"))
         << log.str();
     EXPECT_FALSE(fs::exists(dir_ / "out.exr"));
 }

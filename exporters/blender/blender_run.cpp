@@ -14,6 +14,7 @@
 #include "exporters/external.h"
 #include "exporters/process.h"
 #include "exporters/readback.h"
+#include "reference/cleanup.h"
 #include "reference/exit_codes.h"
 #include "reference/image_io.h"
 #include "reference/render.h"
@@ -83,23 +84,25 @@ struct JobDir {
     bool remove = false;
     ~JobDir() {
         std::error_code ec;
-        if (remove) fs::remove_all(path, ec);
+        if (remove) {
+            fs::remove_all(path, ec);
+            cleanup::remove_temp(path);
+        }
     }
 };
 
 std::string make_job_dir(const ExternalOptions& options, JobDir& dir) {
     std::error_code ec;
     if (!options.keep_dir.empty()) {
+        if (auto e = prepare_keep_dir(options.keep_dir); !e.empty()) return e;
         // Absolute: Blender runs in this folder and is given paths inside it.
         dir.path = fs::absolute(options.keep_dir, ec);
-        fs::create_directories(dir.path, ec);
-        return ec ? dir.path.string() + ": " + ec.message() : "";
+        return ec ? fmt::format("--keep {}: {}", options.keep_dir.string(), ec.message()) : "";
     }
-    std::string pattern = (fs::temp_directory_path(ec) / "shadeval-blender-XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) return "cannot create a temporary folder";
-    dir.path = pattern;
-    dir.remove = true;
-    return "";
+    std::string e;
+    dir.path = cleanup::make_temp_dir("shadeval-blender", e);
+    dir.remove = !dir.path.empty();
+    return e;
 }
 
 // The script prints "shadeval: NAME MODE: render X s, total Y s".
@@ -141,9 +144,8 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
     if (auto e = check_external_size(scene, k, physical ? "blender-physical" : "blender");
         !e.empty())
         return fail(r, kExitUsageOrInput, e);
-    if (find_executable(options.blender).empty())
-        return fail(r, kExitRendererFailed,
-                    "blender not found (install the Debian package blender)");
+    if (auto e = executable_problem("--blender", options.blender, "blender"); !e.empty())
+        return fail(r, kExitRendererFailed, e);
     JobDir dir;
     if (auto err = make_job_dir(options, dir); !err.empty()) return fail(r, kExitUsageOrInput, err);
 
@@ -165,6 +167,9 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
     }
     const fs::path log = dir.path / (scene.name + ".blender.log");
     const ProcessResult run = run_process(argv, dir.path, log, options.timeout_seconds);
+    if (!run.start_error.empty())
+        return fail(r, kExitRendererFailed,
+                    fmt::format("--blender {}: {}", options.blender, run.start_error));
     if (!run.ok()) return fail(r, kExitRendererFailed, run.describe("blender"));
 
     // Exit 0 proves nothing: the image must be there, whole, of the scene's size and finite.

@@ -13,6 +13,7 @@
 #include "exporters/pov/pov_writer.h"
 #include "exporters/process.h"
 #include "exporters/readback.h"
+#include "reference/cleanup.h"
 #include "reference/exit_codes.h"
 #include "reference/image_io.h"
 #include "reference/render.h"
@@ -23,7 +24,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kNotFound = "povray not found (install the Debian package povray)";
+// Why `opt.povray` cannot run ("" when it can), naming the option and the path.
+std::string povray_problem(const ExternalOptions& opt) {
+    return executable_problem("--povray", opt.povray, "povray");
+}
 
 std::string export_into(const Scene& scene, const fs::path& dir, int k) {
     std::error_code ec;
@@ -93,7 +97,10 @@ struct TempDir {
     bool remove = false;
     ~TempDir() {
         std::error_code ec;
-        if (remove && !path.empty()) fs::remove_all(path, ec);
+        if (remove && !path.empty()) {
+            fs::remove_all(path, ec);
+            cleanup::remove_temp(path);
+        }
     }
 };
 
@@ -112,8 +119,16 @@ PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::pa
     PassResult r;
     const std::string tag = bound > 0 ? fmt::format("pass{}", pass) : "background";
     const fs::path log = dir / (tag + ".log");
+    // Neither the log nor the image of an earlier attempt (the clipping retry reruns the
+    // same pass) may be taken for this run's.
     std::error_code ec;
     fs::remove(log, ec);
+    fs::remove(dir / (tag + ".png"), ec);
+    if (fs::exists(dir / (tag + ".png"), ec)) {
+        r.error =
+            fmt::format("{}: cannot remove the earlier image", (dir / (tag + ".png")).string());
+        return r;
+    }
     std::vector<std::string> argv = {
         opt.povray,
         "-D",
@@ -138,7 +153,12 @@ PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::pa
     if (opt.threads > 0) argv.push_back(fmt::format("+WT{}", opt.threads));
     const ProcessResult p = run_process(argv, dir, log, opt.timeout_seconds, 15);
     if (p.not_found) {
-        r.error = kNotFound;
+        r.error = povray_problem(opt);
+        if (r.error.empty()) r.error = "povray not found";
+        return r;
+    }
+    if (!p.start_error.empty()) {
+        r.error = fmt::format("--povray {}: {}", opt.povray, p.start_error);
         return r;
     }
     if (!p.ok()) {
@@ -188,12 +208,6 @@ RgbImage box_average(const std::vector<double>& sum, int width, int height, int 
     return out;
 }
 
-fs::path make_temp_dir() {
-    std::string tmpl = (fs::temp_directory_path() / "shadeval-povray-XXXXXX").string();
-    if (::mkdtemp(tmpl.data()) == nullptr) return {};
-    return tmpl;
-}
-
 }  // namespace
 
 std::string export_povray(const Scene& scene, const fs::path& dir) {
@@ -214,15 +228,18 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
     const int k = options.grid_k.value_or(scene.image.k);
     if (auto e = check_external_size(scene, k, "povray"); !e.empty())
         return fail(kExitUsageOrInput, e);
-    if (find_executable(options.povray).empty()) return fail(kExitRendererFailed, kNotFound);
+    if (auto e = povray_problem(options); !e.empty()) return fail(kExitRendererFailed, e);
 
     TempDir dir;
     if (!options.keep_dir.empty()) {
+        if (auto e = prepare_keep_dir(options.keep_dir); !e.empty())
+            return fail(kExitUsageOrInput, e);
         dir.path = options.keep_dir;
     } else {
-        dir.path = make_temp_dir();
+        std::string e;
+        dir.path = cleanup::make_temp_dir("shadeval-povray", e);
         dir.remove = true;
-        if (dir.path.empty()) return fail(kExitRendererFailed, "cannot create a temporary folder");
+        if (dir.path.empty()) return fail(kExitUsageOrInput, e);
     }
     if (auto e = export_into(scene, dir.path, k); !e.empty()) return fail(kExitUsageOrInput, e);
 
