@@ -50,6 +50,11 @@ int run_compare(const CompareArgs& args) {
     Mask mask;
     if (!args.mask.empty()) {
         EdgeMasks m;
+        // Checked here too: the mask reader would block on a FIFO or hang on a device.
+        if (auto err = check_image_file(args.mask); !err.empty()) {
+            std::fprintf(stderr, "shadeval compare: %s\n", err.c_str());
+            return kExitUsageOrInput;
+        }
         if (auto err = read_edge_masks(args.mask, m); !err.empty()) {
             std::fprintf(stderr, "shadeval compare: %s\n", err.c_str());
             return kExitUsageOrInput;

@@ -1,17 +1,23 @@
 #include "reference/image_io.h"
 
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <system_error>
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include "reference/cleanup.h"
 #include "reference/image_read.h"
+#include "reference/scene.h"
 
 namespace shadeval {
 
@@ -34,6 +40,25 @@ fs::path temp_name(const fs::path& target) {
                              target.extension().string());
 }
 
+// The system's reason when a write failed for one of the reasons a user can act on (OpenEXR's
+// and libpng's messages do not carry errno); "" otherwise.
+std::string system_reason(int e) {
+    switch (e) {
+        case EFBIG:
+        case ENOSPC:
+        case EDQUOT:
+        case EIO:
+        case EACCES:
+        case EPERM:
+        case EROFS:
+        case ENOENT:
+        case ENOTDIR:
+            return std::string(" (") + std::strerror(e) + ")";
+        default:
+            return {};
+    }
+}
+
 // Writes to `tmp`; errors name `shown`, the file the caller asked for.
 std::string write_pixels(const fs::path& tmp, const fs::path& shown, const OIIO::ImageSpec& spec,
                          const void* data) {
@@ -41,31 +66,93 @@ std::string write_pixels(const fs::path& tmp, const fs::path& shown, const OIIO:
     if (!out)
         return fmt::format("{}: cannot create an image writer: {}", shown.string(),
                            OIIO::geterror());
+    errno = 0;
     if (!out->open(tmp.string(), spec) || !out->write_image(spec.format, data) || !out->close()) {
+        const int saved = errno;
         std::string e = out->geterror();
-        return fmt::format("{}: cannot write the image: {}", shown.string(), e);
+        return fmt::format("{}: cannot write the image{}: {}", shown.string(), system_reason(saved),
+                           e);
     }
     return {};
 }
 
-// Writes every (temp, final) pair, then renames them all; cleans up on any failure.
+// Writes every (temp, final) pair, then moves them all into place; cleans up on any failure.
+//
+// The commit renames the files in the reverse order of add(): the first file added (OUT.exr,
+// the one callers look for) is moved last, so once it is new, every other file of the batch
+// (OUT.aux.exr, the preview) is new too. A final name that is a folder is refused before
+// anything moves. A file that replaces an old one is swapped with it
+// (renameat2(RENAME_EXCHANGE)), so the old file sits at the temporary name until the end:
+// if a later rename fails, the earlier ones are swapped back (or, for a file that had no old
+// version, moved away again) and no old file is left replaced. The renames run under
+// cleanup::commit_lock(), so SIGINT/SIGTERM cannot stop the process between two of them.
+// Only SIGKILL or a crash in that window (a few system calls) can leave a half commit, and
+// then the one file that is new is never OUT.exr alone. Filesystems without RENAME_EXCHANGE
+// fall back to a plain rename, which cannot be undone.
 class AtomicBatch {
   public:
     ~AtomicBatch() {
         std::error_code ec;
-        for (auto& [tmp, final] : files_) fs::remove(tmp, ec);
+        for (auto& [tmp, final] : files_) {
+            fs::remove(tmp, ec);
+            cleanup::remove_temp(tmp);
+        }
     }
     fs::path add(const fs::path& final) {
         files_.emplace_back(temp_name(final), final);
+        cleanup::add_temp(files_.back().first);
         return files_.back().first;
     }
     std::string commit() {
+        auto lock = cleanup::commit_lock();
         for (auto& [tmp, final] : files_) {
-            std::error_code ec;
-            fs::rename(tmp, final, ec);
-            if (ec)
+            struct stat st {};
+            if (::stat(final.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+                return fmt::format("{}: is a folder; cannot replace it with the file",
+                                   final.string());
+        }
+        struct Moved {
+            const fs::path* tmp;
+            const fs::path* final;
+            bool swapped;  // the old file is now at *tmp
+        };
+        std::vector<Moved> moved;
+        auto undo = [&] {
+            for (auto it = moved.rbegin(); it != moved.rend(); ++it) {
+                if (it->swapped)
+                    ::renameat2(AT_FDCWD, it->tmp->c_str(), AT_FDCWD, it->final->c_str(),
+                                RENAME_EXCHANGE);
+                else
+                    ::rename(it->final->c_str(), it->tmp->c_str());
+            }
+        };
+        for (auto it = files_.rbegin(); it != files_.rend(); ++it) {
+            const fs::path& tmp = it->first;
+            const fs::path& final = it->second;
+            struct stat st {};
+            bool swapped = false;
+            int rc = -1;
+            if (::lstat(final.c_str(), &st) == 0) {
+                rc = ::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, final.c_str(), RENAME_EXCHANGE);
+                swapped = rc == 0;
+                if (rc != 0 && (errno == EINVAL || errno == ENOSYS || errno == EOPNOTSUPP))
+                    rc = ::rename(tmp.c_str(), final.c_str());
+            } else {
+                rc = ::rename(tmp.c_str(), final.c_str());
+            }
+            if (rc != 0) {
+                const int e = errno;
+                undo();
                 return fmt::format("{}: cannot move the finished file into place: {}",
-                                   final.string(), ec.message());
+                                   final.string(), std::strerror(e));
+            }
+            moved.push_back({&tmp, &final, swapped});
+        }
+        // Committed: what the temporary names hold now is the old files (or nothing).
+        std::error_code ec;
+        for (auto& [tmp, final] : files_) {
+            fs::remove(tmp, ec);
+            cleanup::remove_temp(tmp);
         }
         files_.clear();
         return {};
@@ -139,17 +226,61 @@ std::string write_png_preview(const fs::path& path, const RgbImage& image) {
     return batch.commit();
 }
 
-std::string write_text_atomically(const fs::path& path, const std::string& text) {
-    AtomicBatch batch;
-    {
-        std::ofstream out(batch.add(path), std::ios::binary);
-        out << text;
-        if (!out.flush()) return fmt::format("{}: cannot write the file", path.string());
+namespace {
+
+// `text` into a new file `tmp`; errors name `shown` and the system's reason.
+std::string write_new_file(const fs::path& tmp, const fs::path& shown, const std::string& text) {
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd < 0)
+        return fmt::format("{}: cannot create the file {}: {}", shown.string(), tmp.string(),
+                           std::strerror(errno));
+    size_t done = 0;
+    while (done < text.size()) {
+        const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) {
+            const int e = n < 0 ? errno : EIO;
+            ::close(fd);
+            return fmt::format("{}: cannot write the file: {}", shown.string(), std::strerror(e));
+        }
+        done += size_t(n);
     }
+    if (::close(fd) != 0)
+        return fmt::format("{}: cannot write the file: {}", shown.string(), std::strerror(errno));
+    return {};
+}
+
+}  // namespace
+
+std::string write_text_atomically(const fs::path& path, const std::string& text) {
+    return write_texts_atomically({{path, text}});
+}
+
+std::string write_texts_atomically(
+    const std::vector<std::pair<std::filesystem::path, std::string>>& files) {
+    AtomicBatch batch;
+    for (const auto& [path, text] : files)
+        if (auto e = write_new_file(batch.add(path), path, text); !e.empty()) return e;
     return batch.commit();
 }
 
+std::string check_image_file(const fs::path& path) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0)
+        return fmt::format("{}: cannot read the image: {}", path.string(), std::strerror(errno));
+    if (S_ISREG(st.st_mode)) return {};
+    const char* what = S_ISDIR(st.st_mode)    ? "a folder"
+                       : S_ISFIFO(st.st_mode) ? "a FIFO"
+                       : S_ISCHR(st.st_mode)  ? "a character device"
+                       : S_ISBLK(st.st_mode)  ? "a block device"
+                       : S_ISSOCK(st.st_mode) ? "a socket"
+                                              : "not a regular file";
+    return fmt::format("{}: cannot read the image: it is {}; expected a regular file",
+                       path.string(), what);
+}
+
 std::string read_rgb(const fs::path& path, RgbImage& out) {
+    if (auto e = check_image_file(path); !e.empty()) return e;
     auto in = OIIO::ImageInput::open(path.string());
     if (!in) return fmt::format("{}: cannot read the image: {}", path.string(), OIIO::geterror());
     const OIIO::ImageSpec& spec = in->spec();
@@ -161,6 +292,11 @@ std::string read_rgb(const fs::path& path, RgbImage& out) {
         spec.height > kMaxImageSide)
         return fmt::format("{}: the image is {}x{}; expected 1 to {} pixels a side", path.string(),
                            spec.width, spec.height, kMaxImageSide);
+    if (int64_t(spec.width) * spec.height > kMaxPixels)
+        return fmt::format(
+            "{}: the image is {} x {} = {} pixels, over the limit of {} (e.g. 4096 "
+            "x 4096)",
+            path.string(), spec.width, spec.height, int64_t(spec.width) * spec.height, kMaxPixels);
     out.width = spec.width;
     out.height = spec.height;
     out.rgb.assign(size_t(spec.width) * size_t(spec.height) * 3, 0.0f);

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "reference/render.h"
@@ -30,11 +31,22 @@ struct RgbImage {
     int width = 0, height = 0;
     std::vector<float> rgb;
 };
+// Image inputs must be regular files: "" or "PATH: cannot read the image: it is a FIFO;
+// expected a regular file" (a FIFO, a device or a folder would block or hang the readers).
+std::string check_image_file(const std::filesystem::path& path);
+// Refuses, from the header and before allocating, images over kMaxPixels (width x height)
+// and non-regular files (check_image_file).
 std::string read_rgb(const std::filesystem::path& path, RgbImage& out);
 std::string write_rgb_exr(const std::filesystem::path& path, const RgbImage& image);
 std::string write_png_preview(const std::filesystem::path& path, const RgbImage& image);
 
 // Text files (reports, cache records) by the same temporary-name-and-rename rule.
+// Errors name the file and the system's reason ("... cannot write the file: File too large").
 std::string write_text_atomically(const std::filesystem::path& path, const std::string& text);
+// Several text files committed together (AtomicBatch in image_io.cpp): all written to
+// temporary names first, then moved into place with the first one of the list moved last;
+// on a failure no old file is left replaced.
+std::string write_texts_atomically(
+    const std::vector<std::pair<std::filesystem::path, std::string>>& files);
 
 }  // namespace shadeval

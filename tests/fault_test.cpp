@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -17,8 +18,10 @@
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imageio.h>
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -184,6 +187,8 @@ class FaultTest : public ::testing::Test {
             body = "sleep " + sleep_ + " &\necho 'FAKE-LOG: about to crash'\nkill -SEGV $$";
         else if (mode == "hang")
             body = "sleep " + sleep_ + " &\necho 'FAKE-LOG: hanging'\nsleep " + sleep_;
+        else if (mode == "exechang")  // the renderer process itself hangs (no grandchild)
+            body = "exec sleep " + sleep_;
         else if (mode == "nofile")
             body = "echo 'FAKE-LOG: all done'\nexit 0";
         else if (mode == "truncated")
@@ -217,6 +222,53 @@ class FaultTest : public ::testing::Test {
         EXPECT_EQ(live_processes_with((work_ / "fakes").string()), std::vector<std::string>{})
             << what;
         EXPECT_EQ(listing(work_ / "tmp"), std::set<std::string>{}) << what;
+    }
+
+    // Starts shadeval in work_ (TMPDIR=work_/tmp, stderr to work_/stderr.txt) without
+    // waiting for it.
+    pid_t start_shadeval(const std::vector<std::string>& args) const {
+        std::vector<std::string> env_s;
+        for (char** e = environ; *e != nullptr; ++e)
+            if (std::string(*e).rfind("TMPDIR=", 0) != 0) env_s.emplace_back(*e);
+        env_s.push_back("TMPDIR=" + (work_ / "tmp").string());
+        std::vector<std::string> argv_s = {SHADEVAL_BINARY};
+        argv_s.insert(argv_s.end(), args.begin(), args.end());
+        std::vector<char*> argv, envp;
+        for (auto& a : argv_s) argv.push_back(a.data());
+        argv.push_back(nullptr);
+        for (auto& e : env_s) envp.push_back(e.data());
+        envp.push_back(nullptr);
+        const std::string dir = work_.string(), err = (work_ / "stderr.txt").string();
+        const pid_t pid = ::fork();
+        if (pid == 0) {
+            const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+            const int null_fd = ::open("/dev/null", O_RDWR);
+            if (fd < 0 || null_fd < 0 || ::chdir(dir.c_str()) != 0) ::_exit(126);
+            ::dup2(null_fd, 0);
+            ::dup2(null_fd, 1);
+            ::dup2(fd, 2);
+            ::execve(argv[0], argv.data(), envp.data());
+            ::_exit(127);
+        }
+        return pid;
+    }
+    static int wait_for(pid_t pid) {
+        int status = 0;
+        ::waitpid(pid, &status, 0);
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    // Waits (up to 30 s) until a stand-in's sleep is running.
+    bool stand_in_running() const {
+        for (int i = 0; i < 600; ++i) {
+            for (const auto& e : fs::directory_iterator("/proc")) {
+                std::string cmd = read_text(e.path() / "cmdline");
+                for (char& c : cmd)
+                    if (c == '\0') c = ' ';
+                if (contains(cmd, "sleep " + sleep_)) return true;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+        return false;
     }
 
     fs::path work_;
@@ -345,6 +397,143 @@ TEST_F(FaultTest, ValidateReportsEveryFailureAsErrorAndGoesOn) {
         }
         expect_no_leftovers(tag);
     }
+}
+
+// ---- interrupted runs: nothing outlives shadeval -----------------------------------------
+
+struct SignalCase {
+    std::string command;  // "render" or "validate"
+    std::string renderer;
+    int sig;
+};
+
+class FaultSignal : public FaultTest, public ::testing::WithParamInterface<SignalCase> {};
+
+// SIGTERM or SIGINT while a renderer hangs (with a grandchild of its own): shadeval kills
+// both, removes its temporary folder and exits 128 + the signal; nothing is left running.
+TEST_P(FaultSignal, KillsTheRendererRemovesTempAndExits128PlusSignal) {
+    const SignalCase& c = GetParam();
+    const std::string program = c.renderer == "povray" ? "povray" : "blender";
+    const fs::path stand_in = fake(program, "hang");
+    scene_file("scene.json", small_scene("sig"));
+    std::vector<std::string> args;
+    if (c.command == "render")
+        args = {"render",       "scene.json",      "--renderer", c.renderer,
+                "--" + program, stand_in.string(), "-o",         "out/o.exr"};
+    else
+        args = {"validate",     "scene.json",
+                "--renderers",  "reference," + c.renderer,
+                "--" + program, stand_in.string(),
+                "--out",        "out/rep",
+                "--jobs",       "2"};
+    const pid_t pid = start_shadeval(args);
+    ASSERT_TRUE(stand_in_running()) << read_text(work_ / "stderr.txt");
+    EXPECT_NE(listing(work_ / "tmp"), std::set<std::string>{}) << "the run's temp folder";
+    ::kill(pid, c.sig);
+    const int code = wait_for(pid);
+    const std::string err = read_text(work_ / "stderr.txt");
+    EXPECT_EQ(code, 128 + c.sig) << err;
+    EXPECT_TRUE(contains(err, c.sig == SIGINT ? "stopped by SIGINT" : "stopped by SIGTERM")) << err;
+    EXPECT_FALSE(fs::exists(work_ / "out" / "o.exr"));
+    expect_no_leftovers(c.command + " " + c.renderer);
+}
+
+INSTANTIATE_TEST_SUITE_P(Fault, FaultSignal,
+                         ::testing::Values(SignalCase{"render", "povray", SIGTERM},
+                                           SignalCase{"render", "povray", SIGINT},
+                                           SignalCase{"render", "blender", SIGTERM},
+                                           SignalCase{"validate", "povray", SIGINT},
+                                           SignalCase{"validate", "blender-physical", SIGTERM}),
+                         [](const ::testing::TestParamInfo<SignalCase>& param_info) {
+                             const SignalCase& p = param_info.param;
+                             std::string s = p.command + "_" + p.renderer +
+                                             (p.sig == SIGINT ? "_int" : "_term");
+                             for (char& ch : s)
+                                 if (ch == '-') ch = '_';
+                             return s;
+                         });
+
+// SIGKILL cannot be handled: the renderer dies with shadeval (PR_SET_PDEATHSIG), and the
+// temporary folder it leaves is swept by the next run (its owner's pid is dead).
+TEST_F(FaultTest, SigkillTakesTheRendererAlongAndTheNextRunSweepsTheFolder) {
+    scene_file("scene.json", small_scene("kill"));
+    for (const std::string renderer : {"povray", "blender"}) {
+        const pid_t pid =
+            start_shadeval({"render", "scene.json", "--renderer", renderer, "--" + renderer,
+                            fake(renderer, "exechang").string(), "-o", "out/o.exr"});
+        ASSERT_TRUE(stand_in_running()) << read_text(work_ / "stderr.txt");
+        ::kill(pid, SIGKILL);
+        EXPECT_EQ(wait_for(pid), 128 + SIGKILL);
+        EXPECT_EQ(live_processes_with(sleep_), std::vector<std::string>{}) << renderer;
+        std::set<std::string> left;
+        for (const auto& e : fs::directory_iterator(work_ / "tmp"))
+            left.insert(e.path().filename().string());
+        ASSERT_EQ(left.size(), 1u) << renderer;
+        EXPECT_EQ(left.begin()->rfind(fmt::format("shadeval-{}-{}-", renderer, pid), 0), 0u)
+            << *left.begin();
+        // The next run (of either renderer) removes it; a live run's folder is kept.
+        const Run r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
+                               shell_quote(fake(renderer, "exit1").string()) + " -o out/o.exr");
+        EXPECT_EQ(r.code, 3) << r.err;
+        expect_no_leftovers(renderer);
+    }
+}
+
+// --keep DIR starts from an empty folder: an earlier run's pass1.png (or Blender's EXR) is
+// never taken for this run's when the renderer writes nothing.
+TEST_F(FaultTest, KeepRefusesAFolderThatIsNotEmpty) {
+    scene_file("scene.json", small_scene("keep"));
+    for (const std::string renderer : {"povray", "blender"}) {
+        const std::string keep = "keep-" + renderer;
+        Run r = shadeval("render scene.json --renderer " + renderer + " --keep " + keep +
+                         " -o out/first.exr");
+        ASSERT_EQ(r.code, 0) << renderer << "\n" << r.err;
+        const std::set<std::string> before = listing(work_ / keep);
+        r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
+                     shell_quote(fake(renderer, "nofile").string()) + " --keep " + keep +
+                     " -o out/second.exr");
+        EXPECT_EQ(r.code, 2) << r.err;
+        EXPECT_TRUE(contains(r.err, "--keep " + keep + ": the folder is not empty")) << r.err;
+        EXPECT_FALSE(fs::exists(work_ / "out" / "second.exr"));
+        EXPECT_EQ(listing(work_ / keep), before) << "nothing of it touched";
+        // An empty folder is fine, and then the renderer that writes nothing is found out.
+        fs::create_directories(work_ / (keep + "-empty"));
+        r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
+                     shell_quote(fake(renderer, "nofile").string()) + " --keep " + keep +
+                     "-empty -o out/second.exr");
+        EXPECT_EQ(r.code, 3) << r.err;
+        EXPECT_TRUE(contains(r.err, "no image was written")) << r.err;
+    }
+}
+
+// An explicit --povray / --blender that cannot run: the path and the reason, never the
+// package hint (which is for a name not found on PATH).
+TEST_F(FaultTest, ExplicitRendererPathsThatCannotRunSayWhy) {
+    scene_file("scene.json", small_scene("exe"));
+    spit(work_ / "fakes" / "plain", "#!/bin/sh\nexit 0\n");
+    ::chmod((work_ / "fakes" / "plain").c_str(), 0644);
+    spit(work_ / "fakes" / "badshebang", "#!/nonexistent/interpreter\nexit 0\n");
+    ::chmod((work_ / "fakes" / "badshebang").c_str(), 0755);
+    struct Case {
+        std::string path, expect;
+    };
+    for (const std::string renderer : {"povray", "blender"}) {
+        for (const Case& c :
+             {Case{"./fakes", "--" + renderer + " ./fakes: is a directory"},
+              Case{"fakes/plain", "--" + renderer + " fakes/plain: permission denied"},
+              Case{"fakes/missing", "--" + renderer + " fakes/missing: not found"},
+              Case{"fakes/badshebang", "--" + renderer +
+                                           " fakes/badshebang: exec failed: bad interpreter: "
+                                           "#!/nonexistent/interpreter"}}) {
+            const Run r = shadeval("render scene.json --renderer " + renderer + " --" + renderer +
+                                   " " + c.path + " -o out/o.exr");
+            EXPECT_EQ(r.code, 3) << c.path << "\n" << r.err;
+            EXPECT_TRUE(contains(r.err, c.expect)) << r.err;
+            EXPECT_FALSE(contains(r.err, "Debian package")) << r.err;
+            EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{}) << c.path;
+        }
+    }
+    expect_no_leftovers("exe");
 }
 
 // ---- injection --------------------------------------------------------------------------
@@ -659,6 +848,62 @@ TEST_F(FaultTest, LimitFaceCorners) {
         << r.err;
 }
 
+// ---- image inputs ------------------------------------------------------------------------
+
+// A FIFO, a device or a folder given as an image is refused at once (never a hang: the
+// readers would block on the FIFO and loop on /dev/zero), for both images and the mask.
+TEST_F(FaultTest, InputImagesMustBeRegularFiles) {
+    scene_file("scene.json", small_scene("img"));
+    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
+    ASSERT_EQ(::mkfifo((work_ / "fifo").c_str(), 0644), 0);
+    struct Case {
+        std::string args, expect;
+    };
+    for (const Case& c :
+         {Case{"/dev/zero out/a.exr", "/dev/zero: cannot read the image: it is a character device"},
+          Case{"out/a.exr fifo", "fifo: cannot read the image: it is a FIFO"},
+          Case{"out out/a.exr", "out: cannot read the image: it is a folder"},
+          Case{"out/a.exr out/a.exr --mask fifo", "fifo: cannot read the image: it is a FIFO"},
+          Case{"out/a.exr out/a.exr --mask /dev/zero", "/dev/zero: cannot read the image"}}) {
+        const auto start = std::chrono::steady_clock::now();
+        const Run r = shadeval("compare " + c.args, "timeout 60 env");
+        const double s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        EXPECT_EQ(r.code, 2) << c.args << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, "shadeval compare: " + c.expect)) << r.err;
+        EXPECT_TRUE(contains(r.err, "expected a regular file")) << r.err;
+        EXPECT_LT(s, 30.0) << c.args;
+    }
+}
+
+// A forged EXR header (a 1 x 1 file claiming 16384 x 16384, 350 KB) is refused from the
+// header by the total-pixel cap, with the address space capped at 2 GB (3.2 GB otherwise).
+TEST_F(FaultTest, LimitForgedExrHeaderIsRefusedBeforeAllocating) {
+    json j = small_scene("forge");
+    j["image"] = {{"width", 400}, {"height", 300}};
+    scene_file("scene.json", j);
+    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
+    std::string bytes = read_text(work_ / "out" / "a.exr");
+    for (const std::string& name :
+         {std::string("dataWindow\0box2i\0", 17), std::string("displayWindow\0box2i\0", 20)}) {
+        const size_t at = bytes.find(name);
+        ASSERT_NE(at, std::string::npos);
+        const int32_t box[4] = {0, 0, 16383, 16383};
+        std::memcpy(bytes.data() + at + name.size() + 4, box, sizeof box);
+    }
+    bytes += std::string(120000, '\0');
+    spit(work_ / "forged.exr", bytes);
+    const std::string cap = "ulimit -v 2000000;";
+    for (const std::string args : {"forged.exr out/a.exr", "out/a.exr forged.exr"}) {
+        const Run r = shadeval("compare " + args, cap);
+        EXPECT_EQ(r.code, 2) << r.err;
+        EXPECT_TRUE(contains(r.err,
+                             "forged.exr: the image is 16384 x 16384 = 268435456 pixels, over "
+                             "the limit of 16777216"))
+            << r.err;
+    }
+}
+
 // ---- atomic outputs and the cache --------------------------------------------------------
 
 // A cached render whose file was cut short or altered in place is not reused: re-rendered.
@@ -700,6 +945,40 @@ TEST_F(FaultTest, CacheCorruptedEntriesAreRerendered) {
     }
 }
 
+// OUT.exr and OUT.aux.exr are committed together: when OUT.aux.exr cannot be replaced (here
+// a folder stands at its name), the old OUT.exr is not replaced either, and no temporary file
+// is left. The same with a preview that cannot be written.
+TEST_F(FaultTest, AtomicRenderCommitsTheExrAndItsAuxTogether) {
+    scene_file("scene.json", small_scene("pair"));
+    spit(work_ / "out" / "o.exr", "OLD-EXR");
+    spit(work_ / "out" / "o.aux.exr" / "keep.txt", "a folder");
+    Run r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "out/o.aux.exr: is a folder")) << r.err;
+    EXPECT_EQ(read_text(work_ / "out" / "o.exr"), "OLD-EXR");
+    EXPECT_EQ(listing(work_ / "out"),
+              (std::set<std::string>{"o.exr", "o.aux.exr", "o.aux.exr/keep.txt"}));
+
+    fs::remove_all(work_ / "out");
+    spit(work_ / "out" / "o.aux.exr", "OLD-AUX");
+    spit(work_ / "out" / "o.exr" / "keep.txt", "a folder");
+    r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(read_text(work_ / "out" / "o.aux.exr"), "OLD-AUX");
+    EXPECT_EQ(listing(work_ / "out"),
+              (std::set<std::string>{"o.exr", "o.aux.exr", "o.exr/keep.txt"}));
+
+    // Both replaced when nothing is in the way (the old files are gone, no temporary left).
+    fs::remove_all(work_ / "out");
+    spit(work_ / "out" / "o.exr", "OLD-EXR");
+    spit(work_ / "out" / "o.aux.exr", "OLD-AUX");
+    r = shadeval("render scene.json -o out/o.exr --png out/o.png");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(read_text(work_ / "out" / "o.exr"), "OLD-EXR");
+    EXPECT_NE(read_text(work_ / "out" / "o.aux.exr"), "OLD-AUX");
+    EXPECT_EQ(listing(work_ / "out"), (std::set<std::string>{"o.exr", "o.aux.exr", "o.png"}));
+}
+
 // A run killed while writing (file size limit: SIGXFSZ) leaves no truncated file under a
 // final name, and a failed write (SIGXFSZ ignored: EFBIG) leaves no temporary file either.
 // The next run trusts nothing of it and validates from scratch.
@@ -708,10 +987,16 @@ TEST_F(FaultTest, AtomicInterruptedWritesLeaveNothingTrusted) {
     j["image"] = {{"width", 400}, {"height", 300}};
     scene_file("scene.json", j);
     const std::string limit = "ulimit -f 64;";  // 64 blocks: well under one 400 x 300 EXR
+    // SIGXFSZ does not kill shadeval (it ignores it): the write fails with EFBIG, is
+    // reported with the file's name, and its temporary file is removed.
     Run r = shadeval("render scene.json -o out/o.exr", limit);
-    EXPECT_NE(r.code, 0);
-    EXPECT_FALSE(fs::exists(work_ / "out" / "o.exr"));
-    EXPECT_FALSE(fs::exists(work_ / "out" / "o.aux.exr"));
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "shadeval render: ") && contains(r.err, "out/o.exr")) << r.err;
+    EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
+    scene_file("small.json", small_scene("small"));
+    r = shadeval("validate small.json --renderers reference --out rep-small", "ulimit -f 2;");
+    EXPECT_EQ(r.code, 2) << r.err;
+    for (const auto& f : listing(work_ / "rep-small")) EXPECT_FALSE(contains(f, ".tmp")) << f;
 
     fs::remove_all(work_ / "out");
     fs::create_directories(work_ / "out");
