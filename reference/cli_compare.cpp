@@ -132,11 +132,11 @@ Command add_compare_command(CLI::App& app) {
     cmd->add_option("--mask", args->mask,
                     "The reference's OUT.aux.exr: compare interior pixels only");
     cmd->add_option("--fail", args->fail, "A pixel fails when any channel differs by more")
-        ->check(CLI::NonNegativeNumber)
+        ->check(finite_number(0.0, 1e300))
         ->capture_default_str();
     cmd->add_option("--failpercent", args->failpercent,
                     "Pass while at most this percentage of pixels fails")
-        ->check(CLI::Range(0.0, 100.0))
+        ->check(finite_number(0.0, 100.0))
         ->capture_default_str();
     return [args] {
         try {

@@ -206,7 +206,7 @@ Command add_render_command(CLI::App& app) {
                   "by more than --adaptive-threshold; elsewhere the pixel centre");
     cmd->add_option("--adaptive-threshold", args->adaptive_threshold,
                     "Value spread that triggers refinement in --adaptive")
-        ->check(CLI::NonNegativeNumber)
+        ->check(finite_number(0.0, 1e300))
         ->capture_default_str();
     add_external_renderer_options(cmd, args->povray, args->blender, args->timeout);
     cmd->add_option("--pov-aa", args->pov_aa,
@@ -214,7 +214,7 @@ Command add_render_command(CLI::App& app) {
                     "of -A")
         ->delimiter(',')
         ->expected(2)
-        ->check(CLI::NonNegativeNumber);
+        ->check(finite_number(0.0, 1e300));
     cmd->add_option("--samples", args->samples,
                     "Blender physical mode: Cycles samples per rendered pixel (default: about "
                     "128 per output pixel)")

@@ -780,6 +780,47 @@ TEST_F(FaultTest, LimitSamplesLightsAndTimeout) {
     }
 }
 
+// --timeout nan would disable the timeout (every comparison with nan is false): nan, inf,
+// negative, 0 and values past 10^6 s are usage errors with a readable message, before
+// anything runs; so are nan thresholds of render and compare.
+TEST_F(FaultTest, LimitOptionValuesMustBeFinite) {
+    scene_file("scene.json", small_scene("opt"));
+    const fs::path marker = work_ / "ran";
+    spit(work_ / "fakes" / "touch", "#!/bin/sh\ntouch " + shell_quote(marker.string()) + "\n");
+    ::chmod((work_ / "fakes" / "touch").c_str(), 0755);
+    for (const std::string value :
+         {"nan", "NaN", "inf", "-inf", "-1", "0", "1e7", "1e999", "abc"}) {
+        for (const std::string cmd :
+             {"render scene.json --renderer povray --povray fakes/touch -o out/t.exr --timeout ",
+              "validate scene.json --renderers reference,povray --povray fakes/touch --out rep "
+              "--timeout ",
+              "stress --out st --povray fakes/touch --timeout "}) {
+            const Run r = shadeval(cmd + value);
+            EXPECT_EQ(r.code, 2) << cmd << value << "\n" << r.err;
+            EXPECT_TRUE(contains(r.err, "--timeout") &&
+                        contains(r.err, "expected a finite number in (0, 1e+06], got " + value))
+                << cmd << value << "\n"
+                << r.err;
+        }
+    }
+    EXPECT_FALSE(fs::exists(marker)) << "nothing ran";
+    EXPECT_FALSE(fs::exists(work_ / "rep"));
+    EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
+    // The control: a finite timeout is accepted.
+    EXPECT_EQ(shadeval("render scene.json --renderer povray --timeout 0.5 --povray fakes/touch "
+                       "-o out/t.exr")
+                  .code,
+              3);
+    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
+    for (const std::string opt : {"--fail nan", "--failpercent nan", "--fail inf"}) {
+        const Run r = shadeval("compare out/a.exr out/a.exr " + opt);
+        EXPECT_EQ(r.code, 2) << opt << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, "expected a finite number")) << r.err;
+    }
+    const Run r = shadeval("render scene.json -o out/b.exr --adaptive --adaptive-threshold nan");
+    EXPECT_EQ(r.code, 2) << r.err;
+}
+
 // Sizes are checked from the file system before a byte is read (the files here are sparse).
 TEST_F(FaultTest, LimitFileSizes) {
     {
