@@ -84,13 +84,47 @@ const std::string& self_hash() {
     return h;
 }
 
-// The identity of an external renderer's executable (path, size, mtime) stands for its
-// version without running it.
+// The identity of an external renderer stands for its version and set-up without running
+// it: the file PATH resolves it to (symlinks followed) and a hash of that file's content
+// (computed once per path + size + mtime in nanoseconds within the process), plus the
+// environment variables that change what it renders (POVINI, POVRAY_*, BLENDER_USER_*,
+// BLENDER_SYSTEM_*, OCIO). What a wrapper script runs or reads is outside it.
 std::string executable_identity(const std::string& program) {
     const fs::path p = find_executable(program);
     struct stat st {};
     if (p.empty() || ::stat(p.c_str(), &st) != 0) return program + ":missing";
-    return fmt::format("{}:{}:{}", fs::canonical(p).string(), st.st_size, st.st_mtime);
+    std::error_code ec;
+    const fs::path real = fs::canonical(p, ec);
+    if (ec) return program + ":missing";
+    const std::string stamp = fmt::format("{}:{}:{}.{:09d}", real.string(), st.st_size,
+                                          st.st_mtim.tv_sec, st.st_mtim.tv_nsec);
+    static std::mutex mutex;
+    static std::vector<std::pair<std::string, std::string>> known;  // stamp -> content hash
+    std::string content;
+    {
+        std::lock_guard<std::mutex> lock(mutex);
+        for (const auto& [k, v] : known)
+            if (k == stamp) content = v;
+    }
+    if (content.empty()) {
+        Hash h;
+        if (!h.add_file(real)) return program + ":unreadable";
+        content = h.hex();
+        std::lock_guard<std::mutex> lock(mutex);
+        known.emplace_back(stamp, content);
+    }
+    std::vector<std::string> vars;
+    for (char** e = environ; *e != nullptr; ++e) {
+        const std::string v = *e;
+        const std::string name = v.substr(0, v.find('='));
+        if (name == "POVINI" || name == "OCIO" || name.rfind("POVRAY_", 0) == 0 ||
+            name.rfind("BLENDER_USER_", 0) == 0 || name.rfind("BLENDER_SYSTEM_", 0) == 0)
+            vars.push_back(v);
+    }
+    std::sort(vars.begin(), vars.end());
+    Hash env;
+    for (const auto& v : vars) env.add(v);
+    return fmt::format("{}:{}:{}:env {}", real.string(), st.st_size, content, env.hex());
 }
 
 // Scene text plus every OBJ file it names.

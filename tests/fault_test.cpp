@@ -1020,6 +1020,55 @@ TEST_F(FaultTest, AtomicRenderCommitsTheExrAndItsAuxTogether) {
     EXPECT_EQ(listing(work_ / "out"), (std::set<std::string>{"o.exr", "o.aux.exr", "o.png"}));
 }
 
+// The renderer's identity in the cache key is its content and its environment: a wrapper
+// changed in place to the same size and mtime, or POVINI set, is rendered again, not served
+// from the cache.
+TEST_F(FaultTest, CacheKeyHasTheRenderersContentAndEnvironment) {
+    scene_file("scene.json", small_scene("ident"));
+    const fs::path wrapper = work_ / "fakes" / "povray-wrapper";
+    const std::string good = "#!/bin/sh\nexec povray \"$@\"\n";
+    const std::string bad = "#!/bin/sh\nexit 7\n";
+    ASSERT_LT(bad.size(), good.size());
+    spit(wrapper, good);
+    ::chmod(wrapper.c_str(), 0755);
+    const std::string cmd = "validate scene.json --renderers reference,povray --povray " +
+                            shell_quote(wrapper.string()) + " --out rep";
+    auto row = [&] {
+        const json j = json::parse(read_text(work_ / "rep" / "report.json"));
+        return j["scenes"][0]["results"][1];
+    };
+    Run r = shadeval(cmd);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = shadeval(cmd);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(row()["cached"].get<bool>()) << "unchanged: reused";
+
+    // Same size, same mtime (to the nanosecond), other behaviour.
+    struct stat before {};
+    ASSERT_EQ(::stat(wrapper.c_str(), &before), 0);
+    spit(wrapper, bad + std::string(good.size() - bad.size(), '#'));
+    const struct timespec times[2] = {before.st_atim, before.st_mtim};
+    ASSERT_EQ(::utimensat(AT_FDCWD, wrapper.c_str(), times, 0), 0);
+    ASSERT_EQ(fs::file_size(wrapper), uintmax_t(before.st_size));
+    r = shadeval(cmd);
+    EXPECT_EQ(r.code, 3) << r.err;
+    EXPECT_EQ(row()["status"], "error") << row().dump(2);
+    EXPECT_FALSE(row()["cached"].get<bool>());
+
+    spit(wrapper, good);
+    ASSERT_EQ(::utimensat(AT_FDCWD, wrapper.c_str(), times, 0), 0);
+    r = shadeval(cmd);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(row()["cached"].get<bool>()) << "the same content again: reused";
+    // The environment that changes POV-Ray's output is part of the key.
+    spit(work_ / "empty.ini", "");
+    r = shadeval(cmd, "POVINI=" + shell_quote((work_ / "empty.ini").string()));
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_FALSE(row()["cached"].get<bool>()) << "POVINI set: rendered again";
+    r = shadeval(cmd, "POVINI=" + shell_quote((work_ / "empty.ini").string()));
+    EXPECT_TRUE(row()["cached"].get<bool>()) << "and then reused under that POVINI";
+}
+
 // A run killed while writing (file size limit: SIGXFSZ) leaves no truncated file under a
 // final name, and a failed write (SIGXFSZ ignored: EFBIG) leaves no temporary file either.
 // The next run trusts nothing of it and validates from scratch.
