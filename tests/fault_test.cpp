@@ -479,6 +479,20 @@ TEST_F(FaultTest, SigkillTakesTheRendererAlongAndTheNextRunSweepsTheFolder) {
     }
 }
 
+// A missing TMPDIR is an input error naming it and the reason, never "internal error".
+TEST_F(FaultTest, MissingTmpdirIsNamed) {
+    scene_file("scene.json", small_scene("tmpdir"));
+    fs::remove_all(work_ / "tmp");
+    for (const std::string renderer : {"povray", "blender"}) {
+        const Run r = shadeval("render scene.json --renderer " + renderer + " -o out/o.exr");
+        EXPECT_EQ(r.code, 2) << r.err;
+        EXPECT_TRUE(
+            contains(r.err, "cannot create a temporary folder: TMPDIR=" + (work_ / "tmp").string()))
+            << r.err;
+        EXPECT_FALSE(contains(r.err, "internal error")) << r.err;
+    }
+}
+
 // --keep DIR starts from an empty folder: an earlier run's pass1.png (or Blender's EXR) is
 // never taken for this run's when the renderer writes nothing.
 TEST_F(FaultTest, KeepRefusesAFolderThatIsNotEmpty) {
