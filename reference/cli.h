@@ -2,6 +2,8 @@
 // the function that runs it (after parsing), giving an exit code from exit_codes.h.
 #pragma once
 
+#include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <functional>
 #include <string>
@@ -12,6 +14,26 @@
 namespace shadeval {
 
 using Command = std::function<int()>;
+
+// A finite number in [lo, hi] ((lo, hi] when lo_open): CLI11's PositiveNumber and Range let
+// nan through (every comparison with it is false), and inf past any bound.
+inline CLI::Validator finite_number(double lo, double hi, bool lo_open = false) {
+    const std::string range = fmt::format("{}{:g}, {:g}]", lo_open ? "(" : "[", lo, hi);
+    return CLI::Validator(
+        [lo, hi, lo_open, range](std::string& s) -> std::string {
+            errno = 0;
+            char* end = nullptr;
+            const double v = std::strtod(s.c_str(), &end);
+            const bool number = end != s.c_str() && *end == '\0' && errno != ERANGE;
+            if (!number || !std::isfinite(v) || v > hi || (lo_open ? v <= lo : v < lo))
+                return fmt::format("expected a finite number in {}, got {}", range, s);
+            return {};
+        },
+        "NUMBER in " + range);
+}
+
+// --timeout: at most 10^6 s (11.6 days), so that the deadline cannot overflow the clock.
+inline constexpr double kMaxTimeoutSeconds = 1e6;
 
 // --povray, --blender and --timeout, the same on every command that runs an external renderer.
 // With `readable_checks`, the command checks --timeout itself (check_timeout, a message a
@@ -25,7 +47,7 @@ inline void add_external_renderer_options(CLI::App* cmd, std::string& povray, st
     CLI::Option* t =
         cmd->add_option("--timeout", timeout, "Seconds before an external renderer is killed (> 0)")
             ->capture_default_str();
-    if (!readable_checks) t->check(CLI::PositiveNumber);
+    if (!readable_checks) t->check(finite_number(0.0, kMaxTimeoutSeconds, true));
 }
 
 // Whether the user gave option `name` (e.g. "--keep") on `cmd`'s command line.
@@ -41,9 +63,10 @@ inline std::string check_threads(int threads) {
                         : "--threads must be >= 0 (0: all cores), got " + std::to_string(threads);
 }
 inline std::string check_timeout(double seconds) {
-    return seconds > 0.0 && seconds <= 1e9
+    return seconds > 0.0 && seconds <= kMaxTimeoutSeconds
                ? std::string()
-               : fmt::format("--timeout must be a number of seconds > 0, got {:g}", seconds);
+               : fmt::format("--timeout must be a number of seconds in (0, {:g}], got {:g}",
+                             kMaxTimeoutSeconds, seconds);
 }
 // --spp as a render option: a square k*k with 1 <= k <= max_k.
 inline std::string check_spp(int spp, int max_k) {

@@ -248,6 +248,7 @@ Command add_render_command(CLI::App& app) {
                   "by more than --adaptive-threshold; elsewhere the pixel centre");
     cmd->add_option("--adaptive-threshold", args->adaptive_threshold,
                     "Value spread that triggers refinement in --adaptive (>= 0)")
+        ->check(finite_number(0.0, 1e300))
         ->capture_default_str();
     add_external_renderer_options(cmd, args->povray, args->blender, args->timeout,
                                   /*readable_checks=*/true);

@@ -259,8 +259,11 @@ TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
     const Outcome missing =
         Shadeval("render scene.json -o OUT.exr --renderer povray --povray /nonexistent/povray");
     EXPECT_EQ(missing.code, 3) << Describe(missing);
-    EXPECT_NE(missing.err.find("povray not found at /nonexistent/povray"), std::string::npos)
+    EXPECT_NE(
+        missing.err.find("--povray /nonexistent/povray: not found (No such file or directory)"),
+        std::string::npos)
         << Describe(missing);
+    EXPECT_EQ(missing.err.find("Debian package"), std::string::npos) << Describe(missing);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
@@ -536,12 +539,12 @@ TEST_F(Cli, OptionsThatDoNotApplyAreUsageErrors) {
         {"render scene.json -o OUT.exr --threads -1",
          "--threads must be >= 0 (0: all cores), got -1"},
         {"render scene.json -o OUT.exr --renderer povray --timeout 0",
-         "--timeout must be a number of seconds > 0, got 0"},
+         "--timeout must be a number of seconds in (0, 1e+06], got 0"},
         {"compare a.exr b.exr --fail -1", "--fail must be a number >= 0, got -1"},
         {"compare a.exr b.exr --failpercent 101",
          "--failpercent must be a percentage in 0..100, got 101"},
         {"bench scene.json --out out --threads -1", "--threads must be >= 0"},
-        {"bench scene.json --out out --timeout 0", "--timeout must be a number of seconds > 0"},
+        {"bench scene.json --out out --timeout 0", "--timeout must be a number of seconds in (0, 1e+06]"},
         {"bench scene.json --out out --runs 0", "--runs must be >= 1, got 0"},
         {"bench scene.json --out out --renderers reference --povray povray",
          "--povray does not apply: povray is not in --renderers"},

@@ -128,8 +128,8 @@ TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
     write("s.json", small_scene("s"));
     const std::pair<const char*, const char*> cases[] = {
         {"--jobs 0", "--jobs must be >= 1, got 0"},
-        {"--timeout nan", "--timeout must be a number of seconds > 0, got nan"},
-        {"--timeout 0", "--timeout must be a number of seconds > 0, got 0"},
+        {"--timeout nan", "--timeout must be a number of seconds in (0, 1e+06], got nan"},
+        {"--timeout 0", "--timeout must be a number of seconds in (0, 1e+06], got 0"},
         {"--povray /x", "--povray applies only when --renderers includes povray"},
         {"--blender /x", "--blender applies only when --renderers includes blender"},
         {"--timeout 5", "--timeout applies only to the external renderers"}};
