@@ -170,6 +170,9 @@ pixel outside the named differences' regions passes, and inside them the gap sta
 difference's predicted size (or the difference is unbounded); anything else is <b>fail</b>.
 Hover over a render to see the reference in its place.</p>
 )";
+    if (provenance.is_object() && provenance.contains("generation"))
+        h += "<meta name=shadeval-generation content=\"" +
+             html_escape(provenance["generation"].get<std::string>()) + "\">";
     h += provenance_html(provenance);
     h += "<h2>Summary</h2><p>";
     if (summary.contains("by_renderer"))

@@ -36,8 +36,8 @@ inline CLI::Validator finite_number(double lo, double hi, bool lo_open = false) 
 inline constexpr double kMaxTimeoutSeconds = 1e6;
 
 // --povray, --blender and --timeout, the same on every command that runs an external renderer.
-// With `readable_checks`, the command checks --timeout itself (check_timeout, a message a
-// person can read); without, CLI11 does (validate).
+// --timeout is checked while parsing (finite_number echoes what was typed: "nan", "1e999");
+// `readable_checks` is kept for the callers' own later checks of the other values.
 inline void add_external_renderer_options(CLI::App* cmd, std::string& povray, std::string& blender,
                                           double& timeout, bool readable_checks = false) {
     cmd->add_option("--povray", povray, "POV-Ray executable (name on PATH, or a path)")
@@ -47,7 +47,8 @@ inline void add_external_renderer_options(CLI::App* cmd, std::string& povray, st
     CLI::Option* t =
         cmd->add_option("--timeout", timeout, "Seconds before an external renderer is killed (> 0)")
             ->capture_default_str();
-    if (!readable_checks) t->check(finite_number(0.0, kMaxTimeoutSeconds, true));
+    t->check(finite_number(0.0, kMaxTimeoutSeconds, true));
+    (void)readable_checks;
 }
 
 // Whether the user gave option `name` (e.g. "--keep") on `cmd`'s command line.

@@ -58,10 +58,10 @@ std::string refuse_aux_image(const std::string& path) {
 int run_compare(const CompareArgs& args) {
     std::string bad;
     if (!(args.fail >= 0.0) || !std::isfinite(args.fail))
-        bad = fmt::format("--fail must be a number >= 0, got {:g}", args.fail);
+        bad = fmt::format("--fail must be a finite number >= 0, got {:g}", args.fail);
     else if (!(args.failpercent >= 0.0 && args.failpercent <= 100.0))
         bad =
-            fmt::format("--failpercent must be a percentage in 0..100, got {:g}", args.failpercent);
+            fmt::format("--failpercent must be a finite percentage in 0..100, got {:g}", args.failpercent);
     if (!bad.empty()) {
         std::fprintf(stderr, "shadeval compare: %s\n", bad.c_str());
         return kExitUsageOrInput;

@@ -2,9 +2,11 @@
 // unchanged renders), compare against the reference on the spec's interior pixels, and
 // write DIR/report.json and DIR/index.html.
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <fstream>
 #include <map>
@@ -13,7 +15,9 @@
 #include <set>
 #include <sstream>
 
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -250,15 +254,17 @@ class Validator {
     fs::path cache_dir(const std::string& renderer, const std::string& key) const {
         return out_ / "cache" / (renderer + "-" + key);
     }
-    void judge_into(RendererResult& r, const Scene& scene, const RgbImage& ref, const RgbImage& img,
-                    const Mask& interior, const std::vector<ModelDifference>& named);
+    std::string judge_into(RendererResult& r, const Scene& scene, const RgbImage& ref,
+                           const RgbImage& img, const Mask& interior,
+                           const std::vector<ModelDifference>& named);
 };
 
 // Scopes the named differences (their regions and sizes), judges the render by the gate and
 // records, per difference, what it covered and explained; draws the regions over the heat map.
-void Validator::judge_into(RendererResult& r, const Scene& scene, const RgbImage& ref,
-                           const RgbImage& img, const Mask& interior,
-                           const std::vector<ModelDifference>& named) {
+// Returns the error of writing the regions' picture ("" when none).
+std::string Validator::judge_into(RendererResult& r, const Scene& scene, const RgbImage& ref,
+                                  const RgbImage& img, const Mask& interior,
+                                  const std::vector<ModelDifference>& named) {
     ScopeInputs in;
     in.scene = &scene;
     in.renderer = r.renderer;
@@ -291,8 +297,9 @@ void Validator::judge_into(RendererResult& r, const Scene& scene, const RgbImage
         r.regions = fmt::format("img/{}-{}-regions.png", scene.name, r.renderer);
         RgbImage shown = img;
         zero_nonfinite(shown);
-        write_region_overlay(out_ / r.regions, heatmap_image(ref, shown), layers);
+        return write_region_overlay(out_ / r.regions, heatmap_image(ref, shown), layers);
     }
+    return {};
 }
 
 // A cached render is reused only when its recorded size and hash still match.
@@ -335,7 +342,14 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     SceneReport rep;
     rep.file = file.string();
     rep.name = file.stem().string();
+    // The cache key is the hash of the files as read before and after loading: a scene or
+    // OBJ replaced in between is caught instead of stored under the wrong key.
+    const std::string key = scene_hash(file);
     LoadResult loaded = load_scene_file(file);
+    if (loaded && scene_hash(file) != key)
+        loaded = {std::nullopt, file.string() +
+                                    ": the scene or one of its OBJ files changed while it was "
+                                    "read; run again"};
     if (!loaded) {
         RendererResult r = make_result("reference", "error", loaded.error);
         rep.results.push_back(r);
@@ -346,9 +360,17 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     const Scene& scene = *loaded.scene;
     rep.name = scene.name;
     rep.description = scene.description;
-    const std::string key = scene_hash(file);
     const fs::path img_dir = out_ / "img";
-    fs::create_directories(img_dir);
+    auto row_error = [&](std::string reason) {
+        RendererResult r = make_result("reference", "error", std::move(reason));
+        progress(fmt::format("[{}/{}] {}: error: {}", index, total, rep.name, r.reason));
+        rep.results.push_back(r);
+        exit_code = worst_exit(exit_code, kExitUsageOrInput);
+        return rep;
+    };
+    std::error_code ec;
+    fs::create_directories(img_dir, ec);
+    if (ec) return row_error(fmt::format("cannot create {}: {}", img_dir.string(), ec.message()));
 
     // The reference: image + aux, cached by scene and executable.
     Hash rk;
@@ -361,7 +383,15 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         make_result("reference", "pass", "the accuracy reference (double precision)");
     ref_result.cached = cache_valid(ref_dir);
     if (!ref_result.cached) {
-        fs::create_directories(ref_dir);
+        if (fs::exists(ref_dir / "meta.json", ec))
+            progress(
+                fmt::format("[{}/{}] {}: the cached reference {} failed verification; "
+                            "rendering it again",
+                            index, total, scene.name, ref_dir.string()));
+        fs::create_directories(ref_dir, ec);
+        if (ec)
+            return row_error(fmt::format("cannot create the cache folder {}: {}", ref_dir.string(),
+                                         ec.message()));
         const RenderResult img = render(scene);
         if (auto err = write_render(img, {ref_dir / "image.exr", true, {}}); !err.empty()) {
             ref_result.status = "error";
@@ -393,14 +423,17 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         return rep;
     }
     rep.reference_image = fmt::format("img/{}-reference.png", scene.name);
-    write_png_preview(out_ / rep.reference_image, ref);
+    if (auto err = write_png_preview(out_ / rep.reference_image, ref); !err.empty())
+        return row_error("cannot write the report's image: " + err);
     ref_result.image = rep.reference_image;
     ref_result.exr = fs::relative(ref_dir / "image.exr", out_).string();
     rep.results.push_back(ref_result);
     progress(fmt::format("[{}/{}] {} reference: {:.2f} s{}", index, total, scene.name,
                          ref_result.time_s, ref_result.cached ? " (cached)" : ""));
 
-    auto compare_into = [&](RendererResult& r, const RgbImage& img, const std::string& name) {
+    // Metrics and the report's pictures; returns the first write error ("" when none).
+    auto compare_into = [&](RendererResult& r, const RgbImage& img,
+                            const std::string& name) -> std::string {
         const FlipResult flip = flip_hdr(ref, img);
         RegionMetrics m;
         m.interior = measure(ref, img, &masks.interior, 1e-4, flip);
@@ -409,12 +442,21 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         r.metrics = m;
         r.image = fmt::format("img/{}-{}.png", scene.name, name);
         r.heatmap = fmt::format("img/{}-{}-diff.png", scene.name, name);
-        write_png_preview(out_ / r.image, img);
-        write_heatmap(out_ / r.heatmap, ref, img);
-        if (name == "blender-physical") {
+        std::string err = write_png_preview(out_ / r.image, img);
+        if (err.empty()) err = write_heatmap(out_ / r.heatmap, ref, img);
+        if (err.empty() && name == "blender-physical") {
             r.profile = fmt::format("img/{}-{}-profile.svg", scene.name, name);
-            write_profile_svg(out_ / r.profile, ref, img, masks.interior, name);
+            err = write_profile_svg(out_ / r.profile, ref, img, masks.interior, name);
         }
+        return err;
+    };
+    // A picture the report could not write is an error of its row (the page would show a
+    // stale or missing image), whatever the comparison said.
+    auto picture_error = [&](RendererResult& r, const std::string& err) {
+        if (err.empty()) return;
+        r.status = "error";
+        r.reason = "cannot write the report's images: " + err;
+        exit_code = worst_exit(exit_code, kExitUsageOrInput);
     };
 
     if (!args_.baseline.empty()) {
@@ -445,7 +487,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             exit_code = worst_exit(exit_code, kExitComparisonFailed);
         } else {
             const size_t bad = zero_nonfinite(b);  // values; the gate below refuses any
-            compare_into(r, b, "baseline");
+            const std::string picture = compare_into(r, b, "baseline");
             const auto& all = r.metrics->all.pointwise;
             // Baselines gate every pixel: the same renderer must reproduce its own image, and
             // a NaN or Inf on either side is never a match.
@@ -457,6 +499,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                 all.max_abs, all.max_at[0], all.max_at[1], args_.baseline_tolerance, all.mean_abs);
             if (bad) r.reason = fmt::format("{} NaN/Inf values in the baseline; ", bad) + r.reason;
             if (!ok) exit_code = worst_exit(exit_code, kExitComparisonFailed);
+            picture_error(r, picture);
         }
         progress(fmt::format("[{}/{}] {} baseline: {} {}", index, total, scene.name, r.status,
                              r.reason));
@@ -515,7 +558,6 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                 continue;
             }
             img = er.image;
-            std::error_code ec;
             fs::create_directories(dir, ec);
             json diffs = json::array();
             for (const auto& d : er.differences) {
@@ -543,9 +585,11 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         }
         RgbImage shown = img;
         zero_nonfinite(shown);  // the gate counts them; metrics and pictures see 0
-        compare_into(r, shown, name);
-        judge_into(r, scene, ref, img, masks.interior, named);
+        std::string picture = compare_into(r, shown, name);
+        if (auto e = judge_into(r, scene, ref, img, masks.interior, named); picture.empty())
+            picture = e;
         if (r.status == "fail") exit_code = worst_exit(exit_code, kExitComparisonFailed);
+        picture_error(r, picture);
         progress(fmt::format("[{}/{}] {} {}: {} ({:.2f} s{}) {}", index, total, scene.name, name,
                              r.status, r.time_s, r.cached ? ", cached" : "", r.reason));
         rep.results.push_back(r);
@@ -596,6 +640,27 @@ std::string duplicate_names(const std::vector<fs::path>& files) {
     return {};
 }
 
+// Takes the advisory lock of a report folder for the rest of the process; "" or why not.
+std::string lock_report_folder(const fs::path& out) {
+    const fs::path path = out / ".shadeval-lock";
+    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) return fmt::format("cannot open {}: {}", path.string(), std::strerror(errno));
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+        char pid[32] = {0};
+        const ssize_t n = ::pread(fd, pid, sizeof pid - 1, 0);
+        ::close(fd);
+        return fmt::format(
+            "another validate is writing {} (pid {}); wait for it or choose "
+            "another --out",
+            out.string(), n > 0 ? std::string(pid, size_t(n)) : "unknown");
+    }
+    const std::string me = std::to_string(::getpid());
+    if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, me.data(), me.size(), 0) < 0) {
+        // The lock holds without the pid; only the message of a second run loses it.
+    }
+    return {};  // fd stays open (and locked) until the process ends
+}
+
 // The first line of `program --version` that names it, or "unknown (...)".
 std::string renderer_version(const std::string& program, const std::string& word) {
     std::error_code ec;
@@ -632,6 +697,7 @@ json provenance(const ValidateArgs& args, const std::vector<std::string>& render
     char date[64];
     std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
     p["date"] = date;
+    p["generation"] = fmt::format("{}-{}", now, ::getpid());
     auto uses = [&](const std::string& r) {
         return std::find(renderers.begin(), renderers.end(), r) != renderers.end();
     };
@@ -702,6 +768,12 @@ int run_validate(const ValidateArgs& args) {
         return kExitUsageOrInput;
     }
     fs::create_directories(args.out);
+    // One writer per report folder: a second run into it would mix its verdicts with this
+    // run's images. The lock (flock) goes with the process, however it ends.
+    if (auto e = lock_report_folder(args.out); !e.empty()) {
+        std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
+        return kExitUsageOrInput;
+    }
     const json prov = provenance(args, renderers);
 
     Validator v(args, renderers);
@@ -722,10 +794,6 @@ int run_validate(const ValidateArgs& args) {
 
     const json report = report_json(reports, prov);
     const fs::path out(args.out);
-    if (auto e = write_text_atomically(out / "report.json", report.dump(2) + "\n"); !e.empty()) {
-        std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
-        return kExitUsageOrInput;
-    }
     std::string html = report_html(reports, report["summary"], prov);
     if (!args.bench.empty()) {
         if (auto e = embed_bench(args.bench, out, html); !e.empty()) {
@@ -733,7 +801,12 @@ int run_validate(const ValidateArgs& args) {
             return kExitUsageOrInput;
         }
     }
-    if (auto e = write_text_atomically(out / "index.html", html); !e.empty()) {
+    // The pair is committed together, report.json moved last; both carry the run's
+    // generation (provenance.generation, and a meta tag in the page), so a reader can tell
+    // a page and a JSON of different runs apart.
+    if (auto e = write_texts_atomically(
+            {{out / "report.json", report.dump(2) + "\n"}, {out / "index.html", html}});
+        !e.empty()) {
         std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
         return kExitUsageOrInput;
     }

@@ -829,7 +829,7 @@ TEST_F(FaultTest, LimitOptionValuesMustBeFinite) {
     for (const std::string opt : {"--fail nan", "--failpercent nan", "--fail inf"}) {
         const Run r = shadeval("compare out/a.exr out/a.exr " + opt);
         EXPECT_EQ(r.code, 2) << opt << "\n" << r.err;
-        EXPECT_TRUE(contains(r.err, "expected a finite number")) << r.err;
+        EXPECT_TRUE(contains(r.err, "must be a finite")) << r.err;
     }
     const Run r = shadeval("render scene.json -o out/b.exr --adaptive --adaptive-threshold nan");
     EXPECT_EQ(r.code, 2) << r.err;

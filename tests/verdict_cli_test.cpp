@@ -128,8 +128,8 @@ TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
     write("s.json", small_scene("s"));
     const std::pair<const char*, const char*> cases[] = {
         {"--jobs 0", "--jobs must be >= 1, got 0"},
-        {"--timeout nan", "--timeout must be a number of seconds in (0, 1e+06], got nan"},
-        {"--timeout 0", "--timeout must be a number of seconds in (0, 1e+06], got 0"},
+        {"--timeout nan", "expected a finite number in (0, 1e+06], got nan"},
+        {"--timeout 0", "expected a finite number in (0, 1e+06], got 0"},
         {"--povray /x", "--povray applies only when --renderers includes povray"},
         {"--blender /x", "--blender applies only when --renderers includes blender"},
         {"--timeout 5", "--timeout applies only to the external renderers"}};
@@ -140,6 +140,44 @@ TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
         EXPECT_NE(r.err.find(message), std::string::npos) << option << ": " << r.err;
         EXPECT_FALSE(fs::exists(dir_ / "rep")) << option;
     }
+}
+
+TEST_F(ValidateVerdict, OneWriterPerReportFolder) {
+    write("s.json", small_scene("s"));
+    ASSERT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
+    // util-linux flock holds the folder's lock, as a running validate would, while a second
+    // validate into the same folder starts: refused, exit 2, the report left as it was.
+    const std::string before = read_text(dir_ / "rep" / "report.json");
+    const std::string cmd = "cd " + shell_quote(dir_.string()) + " && flock rep/.shadeval-lock " +
+                            shell_quote(SHADEVAL_BINARY) +
+                            " validate s.json --renderers reference --out rep 2> err.txt";
+    const int status = std::system(cmd.c_str());
+    EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 2);
+    EXPECT_NE(read_text(dir_ / "err.txt").find("another validate is writing rep"),
+              std::string::npos)
+        << read_text(dir_ / "err.txt");
+    EXPECT_EQ(read_text(dir_ / "rep" / "report.json"), before);
+    // Once the lock is free, the folder is writable again.
+    EXPECT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
+}
+
+TEST_F(ValidateVerdict, PicturesThatCannotBeWrittenAreRowErrors) {
+    write("s.json", small_scene("s"));
+    write("t.json", small_scene("t"));
+    fs::create_directories(dir_ / "rep" / "img" / "s-reference.png");  // a folder in the way
+    const CliResult r = shadeval("validate s.json t.json --renderers reference --out rep");
+    EXPECT_EQ(r.code, 2) << r.err;
+    const json j = report("rep");
+    EXPECT_EQ(j["scenes"][0]["results"][0]["status"], "error");
+    EXPECT_NE(j["scenes"][0]["results"][0]["reason"].get<std::string>().find(
+                  "cannot write the report's image"),
+              std::string::npos);
+    EXPECT_EQ(j["scenes"][1]["results"][0]["status"], "pass");  // the run went on
+    // report.json and index.html carry one generation.
+    const std::string gen = j["provenance"]["generation"];
+    EXPECT_NE(read_text(dir_ / "rep" / "index.html")
+                  .find("<meta name=shadeval-generation content=\"" + gen + "\">"),
+              std::string::npos);
 }
 
 TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
