@@ -22,6 +22,8 @@
 #include "reference/loader.h"
 #include "reference/render.h"
 #include "reference/stress.h"
+#include "validate/differences.h"
+#include "validate/gate.h"
 
 namespace shadeval {
 
@@ -83,8 +85,29 @@ json run_external(const std::string& name, const StressArgs& a, bool& failed) {
             continue;
         }
         const EdgeMasks masks = edge_masks(ref);
+        const RgbImage ref_rgb = as_rgb(ref);
         const PointwiseStats st =
-            pointwise(as_rgb(ref), ext.image, &masks.interior, kExternalTolerance);
+            pointwise(ref_rgb, ext.image, &masks.interior, kExternalTolerance);
+        // The same verdict as validate: over the gate only inside a scoped difference's
+        // region and by its predicted size.
+        ScopeInputs in{&scene, name, &ref_rgb, a.threads};
+        std::vector<ScopedDifference> scoped = scope_differences(in, ext.differences);
+        const Verdict v = judge(ref_rgb, ext.image, masks.interior, gate_for(scene, name), scoped);
+        s["verdict"] = v.status;
+        s["verdict_reason"] = v.reason;
+        json sized = json::array();
+        diffs = json::array();
+        for (const auto& d : scoped) {
+            if (d.kind == ScopedDifference::Kind::Measurement) continue;
+            diffs.push_back(d.id);
+            sized.push_back({{"id", d.id},
+                             {"pixels", d.pixels},
+                             {"explained", d.explained},
+                             {"max_error", d.max_error},
+                             {"predicted", d.bounded() ? json(d.predicted) : json("unbounded")}});
+        }
+        s["differences"] = diffs;
+        s["scoped_differences"] = sized;
         s["interior_pixels"] = st.pixels;
         s["max_interior_error"] = st.max_abs;
         s["max_interior_rel_error"] = st.max_rel;

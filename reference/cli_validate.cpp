@@ -153,25 +153,6 @@ std::string scene_hash(const fs::path& file) {
     return x.hex();
 }
 
-// --- gates -------------------------------------------------------------------------------
-
-// Defaults: POV-Ray max |delta| <= 1e-4 x max(1, |ref|) on every interior pixel; Blender
-// <= 1e-4 with at most 0.1 % of interior pixels over. A scene's `validation` object (checked
-// by the loader, scene/validation_settings.h) may override them, for every renderer or one.
-Gate gate_for(const Scene& scene, const std::string& renderer) {
-    Gate g = renderer == "povray" ? Gate{1e-4, true, 0.0} : Gate{1e-4, false, 0.1};
-    ValidationSettings v;
-    std::string error;
-    if (!parse_validation_settings(scene.validation, v, error)) return g;  // loader-checked
-    auto apply = [&](const GateOverride& o) {
-        if (o.tolerance) g.tolerance = *o.tolerance;
-        if (o.fail_percent) g.fail_percent = *o.fail_percent;
-    };
-    apply(v.all);
-    if (auto it = v.renderer.find(renderer); it != v.renderer.end()) apply(it->second);
-    return g;
-}
-
 MetricSet measure(const RgbImage& ref, const RgbImage& img, const Mask* mask, double threshold,
                   const FlipResult& flip) {
     MetricSet m;

@@ -341,7 +341,9 @@ TEST(GeometricScope, QuantisationIsGlobalAndBounded) {
     const ScopedDifference* q = find(ds, "png16-quantisation");
     ASSERT_NE(q, nullptr);
     EXPECT_EQ(q->kind, ScopedDifference::Kind::Global);
-    EXPECT_FLOAT_EQ(q->predicted, 1.5e-5f);
+    // 1.5e-5 plus 4 float ulps of the brightest value (the reference's maximum here < 1).
+    EXPECT_GE(q->predicted, 1.5e-5f);
+    EXPECT_LE(q->predicted, 1.5e-5f + 5e-7f);
 }
 
 TEST(GeometricScope, UnknownIdsExcuseNothing) {

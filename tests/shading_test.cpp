@@ -32,7 +32,8 @@ TEST(Fresnel, GrazingIncidenceReflectsEverything) {
 }
 
 TEST(Fresnel, ExactMatchesMeanOfSAndPReflectances) {
-    // Independent form: Snell's law, Rs = ((c - n ct)/(c + n ct))^2, Rp = ((ct - n c)/(ct + n c))^2.
+    // Independent form: Snell's law, Rs = ((c - n ct)/(c + n ct))^2, Rp = ((ct - n c)/(ct + n
+    // c))^2.
     for (double ior : {1.2, 1.5, 2.0}) {
         for (double deg = 0.0; deg < 90.0; deg += 7.5) {
             const double c = std::cos(deg * M_PI / 180.0);
@@ -47,7 +48,9 @@ TEST(Fresnel, ExactMatchesMeanOfSAndPReflectances) {
     EXPECT_NEAR(fresnel_schlick(0.5, 1.5), 0.07, 1e-15);
 }
 
-TEST(Fresnel, NoneIsOne) { EXPECT_EQ(fresnel(FresnelModel::None, 0.3, 1.5), 1.0); }
+TEST(Fresnel, NoneIsOne) {
+    EXPECT_EQ(fresnel(FresnelModel::None, 0.3, 1.5), 1.0);
+}
 
 TEST(Specular, PhongReflectionVector) {
     // N = z, L at 45 degrees in the xz plane: R mirrors it, R = (-1, 0, 1)/sqrt2.

@@ -259,6 +259,29 @@ TEST_F(PovVerdict, OnePercentTooBrightFailsTheRealOnePasses) {
         << real.err;
 }
 
+TEST_F(PovVerdict, StressJudgesExternalRendersWithTheScopedGate) {
+    const CliResult r = shadeval("stress --scale 0.01 --renderers reference,povray --out st");
+    ASSERT_EQ(r.code, 0) << r.err;
+    std::ifstream in(dir_ / "st" / "stress.json");
+    const json j = json::parse(in);
+    size_t n = 0;
+    for (const auto& s : j["external"]["povray"]["scenes"]) {
+        ++n;
+        const std::string name = s["scene"];
+        if (name == "stress-eye-far-2e7") {  // the scene lies beyond POV-Ray's 1e7
+            EXPECT_EQ(s["verdict"], "difference") << s.dump();
+            bool far = false;
+            for (const auto& d : s["scoped_differences"])
+                far |= d["id"] == "far-geometry" && d["explained"].get<size_t>() > 0 &&
+                       d["predicted"] == "unbounded";
+            EXPECT_TRUE(far) << s.dump();
+        } else {
+            EXPECT_EQ(s["verdict"], "pass") << s.dump();
+        }
+    }
+    EXPECT_GE(n, 5u);
+}
+
 TEST_F(BlenderVerdict, OnePercentTooBrightFailsTheRealOnePasses) {
     write("blender-bright", kBlenderBright, true);
     const std::string scenes = suite("phong-lobe") + " " + suite("plane-shadows");

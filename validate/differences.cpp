@@ -25,6 +25,8 @@ constexpr double kPovCutoff = 1e-10;
 // Regions are widened beyond POV-Ray's exact thresholds, since its N, L and t are rounded
 // differently from ours: a region may hold a pixel the difference spares, never miss one.
 constexpr double kWiden = 1e-6;
+// POV-Ray's colours are floats: 4 ulps of a value cover its few operations on them.
+constexpr double kFloatColourRelative = 4.0 * 1.1920928955078125e-7;
 // Cycles in float32 (matched mode): measured ~1e-5 relative on interior pixels.
 constexpr double kFloat32Relative = 1e-5;
 
@@ -245,7 +247,12 @@ class Scoper {
                                            double(std::abs(ref.rgb[p * 3 + 2]))});
                 s.bound[p] = float(kFloat32Relative * m);
             } else {
-                s.bound[p] = float(d.global_bound.value_or(0.0));
+                // The exporter's bound (16-bit rounding), plus POV-Ray's single-precision
+                // colour arithmetic: a few float ulps of the value.
+                const double m = std::max({double(std::abs(ref.rgb[p * 3])),
+                                           double(std::abs(ref.rgb[p * 3 + 1])),
+                                           double(std::abs(ref.rgb[p * 3 + 2]))});
+                s.bound[p] = float(d.global_bound.value_or(0.0) + kFloatColourRelative * m);
             }
         }
         return s;

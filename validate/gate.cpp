@@ -5,7 +5,27 @@
 
 #include <fmt/format.h>
 
+#include "scene/validation_settings.h"
+
 namespace shadeval {
+
+Gate default_gate(const std::string& renderer) {
+    return renderer == "povray" ? Gate{1e-4, true, 0.0} : Gate{1e-4, false, 0.1};
+}
+
+Gate gate_for(const Scene& scene, const std::string& renderer) {
+    Gate g = default_gate(renderer);
+    ValidationSettings v;
+    std::string error;
+    if (!parse_validation_settings(scene.validation, v, error)) return g;  // loader-checked
+    auto apply = [&](const GateOverride& o) {
+        if (o.tolerance) g.tolerance = *o.tolerance;
+        if (o.fail_percent) g.fail_percent = *o.fail_percent;
+    };
+    apply(v.all);
+    if (auto it = v.renderer.find(renderer); it != v.renderer.end()) apply(it->second);
+    return g;
+}
 
 Verdict judge(const RgbImage& ref, const RgbImage& img, const Mask& interior, const Gate& gate,
               std::vector<ScopedDifference>& diffs) {

@@ -10,6 +10,7 @@
 
 #include "compare/metrics.h"
 #include "reference/image_io.h"
+#include "reference/scene.h"
 #include "validate/differences.h"
 
 namespace shadeval {
@@ -19,6 +20,11 @@ struct Gate {
     bool relative = false;      // relative to max(1, |ref|) (POV-Ray) or absolute (Blender)
     double fail_percent = 0.0;  // share of interior pixels allowed over it (unexplained)
 };
+
+// The renderer's default gate (POV-Ray: 1e-4 x max(1, |ref|) on every interior pixel;
+// Blender: 1e-4 on all but 0.1 %), with the scene's `validation` overrides applied.
+Gate default_gate(const std::string& renderer);
+Gate gate_for(const Scene& scene, const std::string& renderer);
 
 struct Verdict {
     std::string status;      // pass | difference | fail
