@@ -362,36 +362,44 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     const auto t0 = std::chrono::steady_clock::now();
     RendererResult ref_result =
         make_result("reference", "pass", "the accuracy reference (double precision)");
+    RgbImage ref;
+    EdgeMasks masks;
+    auto read_reference = [&]() -> std::string {
+        if (auto e = read_rgb(ref_dir / "image.exr", ref); !e.empty()) return e;
+        return read_edge_masks(ref_dir / "image.aux.exr", masks);
+    };
     ref_result.cached = cache_valid(ref_dir);
-    if (!ref_result.cached) {
-        if (fs::exists(ref_dir / "meta.json", ec))
+    if (ref_result.cached) {
+        if (auto e = read_reference(); !e.empty()) {
+            ref_result.cached = false;
             progress(
-                fmt::format("[{}/{}] {}: the cached reference {} failed verification; "
+                fmt::format("[{}/{}] {}: the cached reference does not read back ({}); "
                             "rendering it again",
-                            index, total, scene.name, ref_dir.string()));
+                            index, total, scene.name, e));
+        }
+    } else if (fs::exists(ref_dir / "meta.json", ec)) {
+        progress(
+            fmt::format("[{}/{}] {}: the cached reference {} failed verification; "
+                        "rendering it again",
+                        index, total, scene.name, ref_dir.string()));
+    }
+    if (!ref_result.cached) {
         fs::create_directories(ref_dir, ec);
         if (ec)
             return row_error(fmt::format("cannot create the cache folder {}: {}", ref_dir.string(),
                                          ec.message()));
         const RenderResult img = render(scene);
-        if (auto err = write_render(img, {ref_dir / "image.exr", true, {}}); !err.empty()) {
-            ref_result.status = "error";
-            ref_result.reason = err;
-            rep.results.push_back(ref_result);
-            exit_code = worst_exit(exit_code, kExitUsageOrInput);
-            return rep;
-        }
+        if (auto err = write_render(img, {ref_dir / "image.exr", true, {}}); !err.empty())
+            return row_error(err);
         if (auto err =
                 write_cache_meta(ref_dir, {"image.exr", "image.aux.exr"}, {{"scene", rep.file}});
             !err.empty())
             progress(fmt::format("[{}/{}] {}: not cached: {}", index, total, scene.name, err));
+        if (auto e = read_reference(); !e.empty())
+            return row_error("cannot read the reference render back: " + e);
     }
     ref_result.time_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    RgbImage ref;
-    EdgeMasks masks;
-    read_rgb(ref_dir / "image.exr", ref);
-    read_edge_masks(ref_dir / "image.aux.exr", masks);
     if (const size_t bad = zero_nonfinite(ref); bad > 0) {
         // Radiance beyond float32 (the loader refuses what it can bound): nothing to compare.
         ref_result.status = "error";
@@ -503,9 +511,25 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         RgbImage img;
         std::vector<ModelDifference> named;  // as the exporter named them
         const auto start = std::chrono::steady_clock::now();
-        if (cache_valid(dir)) {
+        // A cached render is reused only when it verifies and reads back; anything else is
+        // said and rendered again, never blamed on the renderer.
+        bool reuse = cache_valid(dir);
+        if (reuse) {
+            if (auto e = read_rgb(dir / "image.exr", img); !e.empty()) {
+                reuse = false;
+                progress(
+                    fmt::format("[{}/{}] {} {}: the cached render does not read back ({}); "
+                                "rendering it again",
+                                index, total, scene.name, name, e));
+            }
+        } else if (std::error_code e2; fs::exists(dir / "meta.json", e2)) {
+            progress(
+                fmt::format("[{}/{}] {} {}: the cached render {} failed verification; "
+                            "rendering it again",
+                            index, total, scene.name, name, dir.string()));
+        }
+        if (reuse) {
             r.cached = true;
-            read_rgb(dir / "image.exr", img);
             std::ifstream in(dir / "meta.json");
             const json meta = json::parse(in, nullptr, false);
             if (meta.is_object() && meta.contains("differences"))

@@ -180,6 +180,26 @@ TEST_F(ValidateVerdict, PicturesThatCannotBeWrittenAreRowErrors) {
               std::string::npos);
 }
 
+TEST_F(ValidateVerdict, ATamperedCacheEntryIsRenderedAgainWithAWarning) {
+    write("s.json", small_scene("s"));
+    ASSERT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
+    size_t tampered = 0;
+    for (const auto& e : fs::directory_iterator(dir_ / "rep" / "cache")) {
+        std::ofstream(e.path() / "image.exr", std::ios::trunc) << "not an image";
+        ++tampered;
+    }
+    ASSERT_EQ(tampered, 1u);
+    const CliResult r = shadeval("validate s.json --renderers reference --out rep");
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.err.find("failed verification; rendering it again"), std::string::npos) << r.err;
+    const json res = report("rep")["scenes"][0]["results"][0];
+    EXPECT_EQ(res["status"], "pass");
+    EXPECT_FALSE(res["cached"].get<bool>());
+    // ... and the entry is whole again: the next run reuses it.
+    ASSERT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
+    EXPECT_TRUE(report("rep")["scenes"][0]["results"][0]["cached"].get<bool>());
+}
+
 TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
     write("s.json", small_scene("s"));
     fs::create_directories(dir_ / "base");
