@@ -30,6 +30,7 @@
 #include "compare/report.h"
 #include "exporters/external.h"
 #include "exporters/process.h"
+#include "reference/cleanup.h"
 #include "reference/cli.h"
 #include "reference/exit_codes.h"
 #include "reference/image_io.h"
@@ -666,13 +667,13 @@ std::string lock_report_folder(const fs::path& out) {
     return {};  // fd stays open (and locked) until the process ends
 }
 
-// The first line of `program --version` that names it, or "unknown (...)".
+// The first line of `program --version` that names it, or "unknown (...)". A short limit:
+// a renderer that hangs on --version only costs the report its version line.
 std::string renderer_version(const std::string& program, const std::string& word) {
-    std::error_code ec;
-    std::string dir_pattern = (fs::temp_directory_path(ec) / "shadeval-version-XXXXXX").string();
-    if (::mkdtemp(dir_pattern.data()) == nullptr) return "unknown (no temporary folder)";
-    const fs::path dir = dir_pattern;
-    const ProcessResult p = run_process({program, "--version"}, dir, dir / "log", 60.0, 40);
+    std::string error;
+    const fs::path dir = cleanup::make_temp_dir("shadeval-version", error);
+    if (dir.empty()) return "unknown (" + error + ")";
+    const ProcessResult p = run_process({program, "--version"}, dir, dir / "log", 10.0, 40);
     std::string version = "unknown (" + p.describe(program) + ")";
     if (p.not_found) version = "not found";
     std::istringstream lines(p.log_tail);
@@ -681,7 +682,9 @@ std::string renderer_version(const std::string& program, const std::string& word
             version = line;
             break;
         }
+    std::error_code ec;
     fs::remove_all(dir, ec);
+    cleanup::remove_temp(dir);
     return version;
 }
 
