@@ -34,7 +34,8 @@ std::string ProcessResult::describe(const std::string& name) const {
     if (not_found) return fmt::format("{} not found", name);
     if (!start_error.empty()) return fmt::format("{}: {}", name, start_error);
     if (timed_out)
-        s = fmt::format("{} timed out and was killed", name);
+        s = fmt::format("{} timed out after {:g} s (raise it with --timeout SECONDS)", name,
+                        timeout_seconds);
     else if (signal != 0)
         s = fmt::format("{} was killed by signal {}", name, signal);
     else
@@ -207,6 +208,7 @@ std::string prepare_keep_dir(const fs::path& dir) {
 ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
                           const fs::path& log, double timeout_seconds, int tail_lines) {
     ProcessResult r;
+    r.timeout_seconds = timeout_seconds;
     // Absolute: the child changes into `cwd` before the exec, where "./fake" is not found.
     fs::path exe = argv.empty() ? fs::path() : find_executable(argv[0]);
     std::error_code abs_ec;

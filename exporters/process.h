@@ -8,11 +8,12 @@
 namespace shadeval {
 
 struct ProcessResult {
-    bool not_found = false;  // the executable is not on PATH / not executable
-    bool timed_out = false;  // killed (with its whole process group) after the timeout
-    int exit_code = -1;      // when it exited normally
-    int signal = 0;          // when a signal ended it
-    std::string log_tail;    // the last lines of its combined stdout + stderr
+    bool not_found = false;        // the executable is not on PATH / not executable
+    bool timed_out = false;        // killed (with its whole process group) after the timeout
+    double timeout_seconds = 0.0;  // the limit it ran under (named in describe())
+    int exit_code = -1;            // when it exited normally
+    int signal = 0;                // when a signal ended it
+    std::string log_tail;          // the last lines of its combined stdout + stderr
     // It could not be started (the program was found): why, e.g. "exec failed: bad
     // interpreter: #!/no/such/sh: No such file or directory" or "cannot open the log FILE:
     // Permission denied". Empty when it ran.
@@ -21,7 +22,8 @@ struct ProcessResult {
     bool ok() const {
         return !not_found && start_error.empty() && !timed_out && signal == 0 && exit_code == 0;
     }
-    // "povray exited 1: <last lines>", "blender was killed by signal 11", ...
+    // "povray exited 1: <last lines>", "blender was killed by signal 11", "povray timed out
+    // after 600 s (raise it with --timeout SECONDS)", ...
     std::string describe(const std::string& name) const;
 };
 

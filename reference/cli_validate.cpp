@@ -701,7 +701,11 @@ int run_validate(const ValidateArgs& args) {
         std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
         return kExitUsageOrInput;
     }
-    fs::create_directories(args.out);
+    if (std::error_code ec; fs::create_directories(args.out, ec), ec) {
+        std::fprintf(stderr, "shadeval validate: --out %s: cannot create the folder: %s\n",
+                     args.out.c_str(), ec.message().c_str());
+        return kExitUsageOrInput;
+    }
     const json prov = provenance(args, renderers);
 
     Validator v(args, renderers);

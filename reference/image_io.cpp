@@ -59,9 +59,33 @@ std::string system_reason(int e) {
     }
 }
 
+// Why no file can be created at `tmp`, beside `shown` ("" when one can), as a message naming
+// `shown`, the operation and the reason: the folder missing or not a folder, or the system's
+// reason (OpenImageIO's own messages say only "Could not open").
+std::string create_problem(const fs::path& tmp, const fs::path& shown, const char* what) {
+    const fs::path folder = shown.parent_path().empty() ? fs::path(".") : shown.parent_path();
+    struct stat st {};
+    if (::stat(folder.c_str(), &st) != 0)
+        return fmt::format(
+            "{}: cannot write the {}: the folder {} {}", shown.string(), what, folder.string(),
+            errno == ENOENT ? std::string("does not exist")
+                            : std::string("cannot be read: ") + std::strerror(errno));
+    if (!S_ISDIR(st.st_mode))
+        return fmt::format("{}: cannot write the {}: {} is not a folder", shown.string(), what,
+                           folder.string());
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd < 0)
+        return fmt::format("{}: cannot write the {}: cannot create a file in the folder {}: {}",
+                           shown.string(), what, folder.string(), std::strerror(errno));
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return {};
+}
+
 // Writes to `tmp`; errors name `shown`, the file the caller asked for.
 std::string write_pixels(const fs::path& tmp, const fs::path& shown, const OIIO::ImageSpec& spec,
                          const void* data) {
+    if (auto e = create_problem(tmp, shown, "image"); !e.empty()) return e;
     auto out = OIIO::ImageOutput::create(tmp.string());
     if (!out)
         return fmt::format("{}: cannot create an image writer: {}", shown.string(),
@@ -165,6 +189,7 @@ class AtomicBatch {
 // sRGB-encoded 8-bit preview of linear RGB (clipped to [0, 1] by the encoding).
 std::string write_png(const fs::path& tmp, const fs::path& shown, int width, int height,
                       const float* rgb) {
+    if (auto e = create_problem(tmp, shown, "preview"); !e.empty()) return e;
     OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::FLOAT);
     OIIO::ImageBuf linear(spec, const_cast<float*>(rgb));
     OIIO::ImageBuf srgb = OIIO::ImageBufAlgo::colorconvert(linear, "linear", "sRGB");

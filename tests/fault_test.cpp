@@ -320,8 +320,9 @@ std::vector<FaultCase> fault_cases() {
         cases.push_back({renderer, "exit1", name + " exited 1", "FAKE-ERROR: the scene exploded"});
         cases.push_back(
             {renderer, "segv", name + " was killed by signal 11", "FAKE-LOG: about to crash"});
-        cases.push_back(
-            {renderer, "hang", name + " timed out and was killed", "FAKE-LOG: hanging"});
+        cases.push_back({renderer, "hang",
+                         name + " timed out after 1 s (raise it with --timeout SECONDS)",
+                         "FAKE-LOG: hanging"});
         cases.push_back({renderer, "nofile", "no image was written", "FAKE-LOG: all done"});
         cases.push_back({renderer, "truncated", "truncated or corrupt", "FAKE-LOG-truncated"});
         cases.push_back(

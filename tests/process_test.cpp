@@ -114,6 +114,9 @@ TEST_F(ProcessTest, TimeoutKillsTheWholeGroup) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_TRUE(r.timed_out);
     EXPECT_FALSE(r.ok());
+    // The message states the limit and the option that raises it.
+    EXPECT_EQ(r.describe("povray").substr(0, 62),
+              "povray timed out after 0.5 s (raise it with --timeout SECONDS)");
     EXPECT_LT(took, 10.0);  // not a timing test: only that it did not wait for sleep 30
     ::sleep(4);
     EXPECT_FALSE(fs::exists(marker)) << "a grandchild survived the timeout";
