@@ -23,7 +23,7 @@ target_compile_definitions(shadeval_reference PUBLIC GLM_FORCE_XYZW_ONLY)
 # floating-point traps). Neither changes a value: IEEE results are the same.
 target_compile_options(shadeval_reference PRIVATE -fno-math-errno -fno-trapping-math)
 
-add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp cli_compare.cpp cli_validate.cpp
+add_executable(shadeval main.cpp cli_render.cpp cli_export.cpp cli_readback.cpp cli_compare.cpp cli_validate.cpp
                cli_stress.cpp cli_bench.cpp bench_points.cpp)
 # The report's provenance: the version and the commit the binary was configured from
 # (re-read whenever the checkout's HEAD moves).

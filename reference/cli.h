@@ -100,6 +100,7 @@ inline std::string parse_pov_aa(const std::string& s, double& threshold, int& de
 
 Command add_render_command(CLI::App& app);
 Command add_export_command(CLI::App& app);
+Command add_readback_command(CLI::App& app);
 Command add_compare_command(CLI::App& app);
 Command add_validate_command(CLI::App& app);
 Command add_stress_command(CLI::App& app);

@@ -13,13 +13,16 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include "compare/masks.h"
 #include "exporters/external.h"
 #include "exporters/pov/pov_writer.h"
 #include "exporters/process.h"
 #include "reference/exit_codes.h"
+#include "reference/image_io.h"
 #include "reference/loader.h"
 #include "reference/render.h"
 
@@ -113,7 +116,10 @@ TEST(PovExport, HeaderVersionGammaAndScale) {
     EXPECT_TRUE(contains(t,
                          "#ifndef (Shadeval_Background_Scale)\n  #declare "
                          "Shadeval_Background_Scale = Shadeval_Scale;\n#end\n"));
-    EXPECT_TRUE(contains(t, "#ifndef (Shadeval_Pass) #declare Shadeval_Pass = 0; #end"));
+    // Two passes: undeclared in an animation (the .ini's frames), the pass is the frame.
+    EXPECT_TRUE(contains(t,
+                         "#ifndef (Shadeval_Pass)\n  #if (clock_on) #declare Shadeval_Pass = "
+                         "frame_number;\n  #else #declare Shadeval_Pass = 0; #end\n#end\n"));
     EXPECT_TRUE(contains(t, "// scene: small\n"));
 }
 
@@ -358,6 +364,123 @@ TEST_F(PovRun, PovExportWritesPovAndIni) {
                                         dir_ / "out", dir_ / "log", 120);
     EXPECT_TRUE(p.ok()) << p.describe("povray");
     EXPECT_TRUE(fs::exists(dir_ / "out" / "boxes-and-samples.png"));
+}
+
+// Runs a shell command; its exit code and its combined output.
+int shell(const std::string& command, std::string& output) {
+    output.clear();
+    FILE* p = ::popen((command + " 2>&1").c_str(), "r");
+    if (p == nullptr) return -1;
+    char buf[4096];
+    size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
+    const int status = ::pclose(p);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+float max_value(const RgbImage& img) {
+    float m = 0.0f;
+    for (float v : img.rgb) m = std::max(m, v);
+    return m;
+}
+
+// Issue 14: a user's `povray DIR/NAME.ini`, run from another folder, renders every pass
+// without clipping, and `shadeval readback` turns it into the scene's image: the same as
+// `shadeval render --renderer povray` within the two renders' 16-bit quantisation.
+TEST_F(PovRun, HandRunFromAnotherFolderReadsBackAsTheRender) {
+    // Lights that differ in `shadows` (two passes), k = 2 (4 spp), radiances above 1.
+    std::string text = small_scene(kPerspective);
+    text.replace(text.find(R"("width": 40, "height": 30})"), 26,
+                 R"("width": 40, "height": 30, "samples_per_pixel": 4})");
+    text.replace(text.find(R"("intensity": 0.9)"), 16, R"("intensity": 3.5)");
+    const Scene s = load(text);
+    ASSERT_EQ(s.image.k, 2);
+    ASSERT_EQ(pov::passes(s).size(), 2u);
+    const RenderResult ref = render(s);
+    // The old default (Shadeval_Scale = 1) would have clipped these.
+    ASSERT_GT(max_value(RgbImage{ref.width, ref.height, ref.rgb}), 1.5f);
+    std::ofstream(dir_ / "small.json") << text;
+    fs::create_directories(dir_ / "elsewhere");
+
+    std::string out;
+    ASSERT_EQ(shell(fmt::format("{} export {} --to povray -o {}", SHADEVAL_BINARY,
+                                (dir_ / "small.json").string(), (dir_ / "exp").string()),
+                    out),
+              kExitOk)
+        << out;
+    std::ifstream side(dir_ / "exp" / "small.shadeval.json");
+    const nlohmann::json j = nlohmann::json::parse(side);
+    EXPECT_EQ(j["format"], "shadeval-povray-export/1");
+    EXPECT_EQ(j["k"], 2);
+    ASSERT_EQ(j["passes"].size(), 2u);
+    EXPECT_EQ(j["passes"][0]["image"], "small1.png");
+    EXPECT_EQ(j["passes"][1]["image"], "small2.png");
+    const double scale = j["scale"].get<double>();
+    EXPECT_DOUBLE_EQ(scale, pov::analytic_bound(s));
+    std::stringstream ini, pov;
+    ini << std::ifstream(dir_ / "exp" / "small.ini").rdbuf();
+    pov << std::ifstream(dir_ / "exp" / "small.pov").rdbuf();
+    EXPECT_TRUE(contains(ini.str(), fmt::format("Declare=Shadeval_Scale={:.17g}\n", 1.0 / scale)));
+    EXPECT_TRUE(contains(ini.str(), "Initial_Frame=1\nFinal_Frame=2\n")) << ini.str();
+    EXPECT_TRUE(contains(pov.str(), fmt::format("K = {:.17g}", scale))) << pov.str();
+
+    // POV-Ray itself, from another folder, the .ini alone.
+    const ProcessResult p = run_process({"povray", (dir_ / "exp" / "small.ini").string()},
+                                        dir_ / "elsewhere", dir_ / "hand.log", 300);
+    ASSERT_TRUE(p.ok()) << p.describe("povray");
+    EXPECT_TRUE(fs::is_empty(dir_ / "elsewhere"));
+    for (const char* name : {"small1.png", "small2.png"}) {
+        RgbImage img;
+        ASSERT_EQ(read_rgb(dir_ / "exp" / name, img), "");
+        EXPECT_EQ(img.width, 80);
+        EXPECT_EQ(img.height, 60);
+        EXPECT_LT(max_value(img), 1.0f) << name << " reaches the PNG's maximum: clipped";
+    }
+
+    ASSERT_EQ(
+        shell(fmt::format("cd {} && {} readback {} -o {}", (dir_ / "elsewhere").string(),
+                          SHADEVAL_BINARY, (dir_ / "exp").string(), (dir_ / "hand.exr").string()),
+              out),
+        kExitOk)
+        << out;
+    ASSERT_EQ(shell(fmt::format("{} render --renderer povray {} -o {}", SHADEVAL_BINARY,
+                                (dir_ / "small.json").string(), (dir_ / "render.exr").string()),
+                    out),
+              kExitOk)
+        << out;
+    RgbImage hand, rendered;
+    ASSERT_EQ(read_rgb(dir_ / "hand.exr", hand), "");
+    ASSERT_EQ(read_rgb(dir_ / "render.exr", rendered), "");
+    ASSERT_EQ(hand.width, 40);
+    ASSERT_EQ(hand.height, 30);
+    ASSERT_EQ(hand.rgb.size(), rendered.rgb.size());
+    double max_diff = 0.0, max_ref = 0.0;
+    for (size_t i = 0; i < hand.rgb.size(); ++i) {
+        max_diff = std::max(max_diff, std::abs(double(hand.rgb[i]) - double(rendered.rgb[i])));
+        max_ref = std::max(max_ref, std::abs(double(hand.rgb[i]) - double(ref.rgb[i])));
+    }
+    // Each pass rounds to 1/65535 of its scale; the runner's scale is at most the analytic
+    // bound (its retry uses it), so both sides are within 2 passes x 0.5/65535 x K.
+    const double quantisation = 2.0 * (2.0 * 0.5 / 65535.0 * scale);
+    std::printf(
+        "[ hand run ] scale %.4g, readback vs render max |diff| %.3g (bound %.3g), vs "
+        "reference %.3g\n",
+        scale, max_diff, quantisation, max_ref);
+    EXPECT_LE(max_diff, quantisation);
+    EXPECT_LT(max_diff, 2e-4);
+
+    // A missing pass and a wrong-sized one: exit 2, both named, no image written.
+    fs::remove(dir_ / "exp" / "small2.png");
+    ASSERT_EQ(write_png_preview(dir_ / "exp" / "small1.png",
+                                RgbImage{4, 3, std::vector<float>(36, 0.5f)}),
+              "");
+    EXPECT_EQ(shell(fmt::format("{} readback {} -o {}", SHADEVAL_BINARY, (dir_ / "exp").string(),
+                                (dir_ / "again.exr").string()),
+                    out),
+              kExitUsageOrInput);
+    EXPECT_TRUE(contains(out, (dir_ / "exp" / "small2.png").string() + ": missing")) << out;
+    EXPECT_TRUE(contains(out, "small1.png: the image is 4x3, expected 80x60")) << out;
+    EXPECT_FALSE(fs::exists(dir_ / "again.exr"));
 }
 
 // ---- Against the reference ----

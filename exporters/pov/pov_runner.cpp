@@ -29,18 +29,62 @@ std::string povray_problem(const ExternalOptions& opt) {
     return executable_problem("--povray", opt.povray, "povray");
 }
 
-std::string export_into(const Scene& scene, const fs::path& dir, int k) {
+// The scale K a hand run of the .ini uses (Shadeval_Scale = 1/K): the analytic bound; with
+// inverse_square lights (which it does not bound) at least 1.25 x the largest value of a float
+// reference render at the very sample positions POV-Ray traces (the k-times-larger image at
+// one ray per pixel centre), since POV-Ray's I / (d^2 + fd^2) is below the reference's I / d^2.
+double hand_scale(const Scene& scene, int k) {
+    double scale = pov::analytic_bound(scene);
+    const bool inverse_square =
+        std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) {
+            return l.type == LightType::Point && l.falloff == Falloff::InverseSquare;
+        });
+    if (!inverse_square) return scale;
+    Scene samples = scene;
+    samples.image.width *= k;
+    samples.image.height *= k;
+    samples.image.k = 1;
+    RenderOptions opt;
+    opt.precision = Precision::Float;
+    opt.grid_k = 1;
+    const RenderResult r = render(samples, opt);
+    double max = 0.0;
+    for (float v : r.rgb) max = std::max(max, double(v));
+    return std::max(scale, 1.25 * max);
+}
+
+// The standalone files in `dir` at grid k: NAME.pov, and for a hand run NAME.ini (absolute
+// paths, Shadeval_Scale = 1/K) and NAME.shadeval.json (K and the passes' images), all three
+// committed together. The runner runs the .pov itself and writes the hand files only into a
+// --keep folder, and not when the folder's path cannot go into an .ini; for the export
+// command (Hand::Required) that is an error.
+enum class Hand { Required, IfPossible, None };
+std::string export_into(const Scene& scene, const fs::path& dir, int k, Hand hand) {
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) return fmt::format("{}: cannot create the folder: {}", dir.string(), ec.message());
-    std::ostringstream pov, ini;
-    pov::write(scene, pov);
+    const fs::path abs = fs::absolute(dir, ec).lexically_normal();
+    if (ec) return fmt::format("{}: cannot make the path absolute: {}", dir.string(), ec.message());
+    std::string ini_problem = hand == Hand::None ? "none" : pov::ini_path_problem(abs);
+    if (!ini_problem.empty() && hand == Hand::Required) return ini_problem;
     Scene sized = scene;
     sized.image.k = k;
+    const double scale = ini_problem.empty() ? hand_scale(sized, k) : 0.0;
+    std::ostringstream pov, ini;
+    pov::write(scene, pov, scale);
     const std::string stem = pov::file_stem(scene);
-    pov::write_ini(sized, stem + ".pov", ini);
-    if (auto e = write_text_atomically(dir / (stem + ".pov"), pov.str()); !e.empty()) return e;
-    return write_text_atomically(dir / (stem + ".ini"), ini.str());
+    std::vector<std::pair<fs::path, std::string>> files = {{dir / (stem + ".pov"), pov.str()}};
+    if (ini_problem.empty()) {
+        // abs ends without a separator after lexically_normal unless it is "/": drop a
+        // trailing empty element so that paths read DIR/NAME.
+        fs::path folder = abs;
+        if (folder.filename().empty() && folder.has_parent_path() && folder != folder.root_path())
+            folder = folder.parent_path();
+        pov::write_ini(sized, {folder, scale}, ini);
+        files.emplace_back(dir / (stem + ".ini"), ini.str());
+        files.emplace_back(dir / (stem + pov::kSidecarSuffix), pov::sidecar_json(sized, scale));
+    }
+    return write_texts_atomically(files);
 }
 
 // POV-Ray's "Trace Time: ... (0.123 seconds)" from a log, 0 when absent.
@@ -77,19 +121,6 @@ Maxima image_maxima(const Scene& scene, int threads) {
 
 double margin(double max) {
     return std::max(1e-3, 1.25 * max);
-}
-
-// ka C Ia + sum_i I_i (kd C + ks) over materials, and the background: no pixel exceeds it
-// (W <= 1, S <= 1, N.L <= 1) unless inverse_square lights come closer than distance 1.
-double analytic_bound(const Scene& scene) {
-    double b = std::max({scene.background.x, scene.background.y, scene.background.z});
-    for (const auto& m : scene.materials)
-        for (int c = 0; c < 3; ++c) {
-            double v = m.ka * m.color[c] * scene.ambient[c];
-            for (const auto& l : scene.lights) v += l.radiance()[c] * (m.kd * m.color[c] + m.ks);
-            b = std::max(b, v);
-        }
-    return std::max(1e-3, 1.05 * b);
 }
 
 struct TempDir {
@@ -211,7 +242,7 @@ RgbImage box_average(const std::vector<double>& sum, int width, int height, int 
 }  // namespace
 
 std::string export_povray(const Scene& scene, const fs::path& dir) {
-    return export_into(scene, dir, scene.image.k);
+    return export_into(scene, dir, scene.image.k, Hand::Required);
 }
 
 ExternalRender render_povray(const Scene& scene, const ExternalOptions& options) {
@@ -241,7 +272,10 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
         dir.remove = true;
         if (dir.path.empty()) return fail(kExitUsageOrInput, e);
     }
-    if (auto e = export_into(scene, dir.path, k); !e.empty()) return fail(kExitUsageOrInput, e);
+    if (auto e = export_into(scene, dir.path, k,
+                             options.keep_dir.empty() ? Hand::None : Hand::IfPossible);
+        !e.empty())
+        return fail(kExitUsageOrInput, e);
 
     const std::vector<pov::Pass> ps = pov::passes(scene);
     // Quantisation is absolute (about 7.6e-6 of the bound), but exact at 0: a background much
@@ -274,7 +308,7 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
         // Clipping: the reference's maximum missed a peak (or the model differs); retry with
         // the analytic bound, then keep doubling (inverse_square lights have no bound).
         if (clipped && attempt < 6) {
-            bound = attempt == 0 ? std::max(2.0 * bound, analytic_bound(scene)) : 2.0 * bound;
+            bound = attempt == 0 ? std::max(2.0 * bound, pov::analytic_bound(scene)) : 2.0 * bound;
             background_bound = separate ? 2.0 * background_bound : bound;
             continue;
         }

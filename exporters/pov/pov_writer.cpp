@@ -8,7 +8,9 @@
 #include <limits>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 
 namespace shadeval::pov {
 
@@ -56,12 +58,19 @@ std::string in_pass(int pass) {
     return fmt::format("(Shadeval_Pass = 0 | Shadeval_Pass = {})", pass);
 }
 
-void write_header(Buffer& b, const Scene& s, const std::vector<Pass>& ps) {
+void write_header(Buffer& b, const Scene& s, const std::vector<Pass>& ps, double hand_scale) {
     auto out = std::back_inserter(b);
     fmt::format_to(out,
                    "// Exported by shadeval from the shadeval-scene/1 file below; see\n"
                    "// docs/povray.md for the mapping. Render with: povray {}.ini\n",
                    file_stem(s));
+    if (hand_scale > 0.0)
+        fmt::format_to(out,
+                       "// The .ini renders with Shadeval_Scale = 1/K, K = {} (no value reaches\n"
+                       "// the 16-bit PNG's 1), into {}; `shadeval readback` multiplies by K,\n"
+                       "// sums and box-averages (K and the passes: {}{}).\n",
+                       num(hand_scale), fmt::join(pass_images(s), ", "), file_stem(s),
+                       kSidecarSuffix);
     write_comment(b, "scene", s.name);
     if (!s.description.empty()) write_comment(b, "description", s.description);
     for (const auto& d : model_differences(s))
@@ -86,8 +95,17 @@ void write_header(Buffer& b, const Scene& s, const std::vector<Pass>& ps) {
                        "// every light at once, all casting shadows.\n");
     else
         fmt::format_to(out, "// One pass: Shadeval_Pass 0 and 1 are the same image.\n");
+    if (ps.size() > 1)
+        fmt::format_to(out,
+                       "// Undeclared in an animation (the .ini's frames 1..{}), the pass is the\n"
+                       "// frame number.\n"
+                       "#ifndef (Shadeval_Pass)\n"
+                       "  #if (clock_on) #declare Shadeval_Pass = frame_number;\n"
+                       "  #else #declare Shadeval_Pass = 0; #end\n#end\n",
+                       ps.size());
+    else
+        fmt::format_to(out, "#ifndef (Shadeval_Pass) #declare Shadeval_Pass = 0; #end\n");
     fmt::format_to(out,
-                   "#ifndef (Shadeval_Pass) #declare Shadeval_Pass = 0; #end\n"
                    "// The ambient term and the background belong to pass 1 only.\n"
                    "#declare Shadeval_Ambient = (Shadeval_Pass <= 1);\n");
     std::string no_shadow = "false";
@@ -300,10 +318,10 @@ std::string comment_safe(std::string_view text) {
     return s;
 }
 
-void write(const Scene& scene, std::ostream& out) {
+void write(const Scene& scene, std::ostream& out, double hand_scale) {
     const std::vector<Pass> ps = passes(scene);
     Buffer b;
-    write_header(b, scene, ps);
+    write_header(b, scene, ps, hand_scale);
     write_camera(b, scene);
     fmt::format_to(std::back_inserter(b),
                    "// Background (pass 1 only), with a scale of its own so that the runner can\n"
@@ -318,25 +336,91 @@ void write(const Scene& scene, std::ostream& out) {
     out.write(b.data(), std::streamsize(b.size()));
 }
 
-void write_ini(const Scene& scene, const std::string& pov_file, std::ostream& out) {
+double analytic_bound(const Scene& scene) {
+    double b = std::max({scene.background.x, scene.background.y, scene.background.z});
+    for (const auto& m : scene.materials)
+        for (int c = 0; c < 3; ++c) {
+            double v = m.ka * m.color[c] * scene.ambient[c];
+            for (const auto& l : scene.lights) v += l.radiance()[c] * (m.kd * m.color[c] + m.ks);
+            b = std::max(b, v);
+        }
+    return std::max(1e-3, 1.05 * b);
+}
+
+std::string ini_path_problem(const std::filesystem::path& path) {
+    for (const char ch : path.string()) {
+        const auto c = static_cast<unsigned char>(ch);
+        if (c < 32 || c == 127 || ch == '"' || ch == ';')
+            return fmt::format(
+                "{}: a POV-Ray .ini cannot hold this path (it contains a '\"', ';' or control "
+                "character); expected a folder whose absolute path has none",
+                path.string());
+    }
+    return {};
+}
+
+std::vector<std::string> pass_images(const Scene& scene) {
+    const std::string stem = file_stem(scene);
+    const size_t n = passes(scene).size();
+    if (n == 1) return {stem + ".png"};
+    std::vector<std::string> out;
+    // POV-Ray appends the frame number, padded to the digits of Final_Frame.
+    const int digits = int(std::to_string(n).size());
+    for (size_t p = 1; p <= n; ++p) out.push_back(fmt::format("{}{:0{}}.png", stem, p, digits));
+    return out;
+}
+
+void write_ini(const Scene& scene, const HandRender& hand, std::ostream& out) {
     const int k = scene.image.k;
-    const std::string stem = std::filesystem::path(pov_file).stem().string();
+    const std::string stem = file_stem(scene);
+    const std::vector<std::string> images = pass_images(scene);
+    const size_t n = images.size();
     out << "; POV-Ray options for " << comment_safe(scene.name) << " (exported by shadeval).\n"
-        << "; 16-bit linear PNG; samples_per_pixel " << k * k << " is rendered at " << k
+        << "; Render from any folder: povray " << (hand.dir / (stem + ".ini")).string() << "\n"
+        << "; Paths are absolute: POV-Ray resolves relative ones against the current folder,\n"
+        << "; not this file's. After moving the folder, export again (or edit them).\n"
+        << "; 16-bit linear PNG, clipped to [0, 1]: every radiance is multiplied by\n"
+        << "; Shadeval_Scale = 1/K, K = " << fmt::format("{:.17g}", hand.scale)
+        << " (the analytic bound "
+        << "ka C Ia + sum I_L (kd C + ks), background), so nothing clips; radiance = value x K.\n"
+        << "; samples_per_pixel " << k * k << " is rendered at " << k
         << "x the size with one ray per pixel centre: box-average " << k << " x " << k
-        << " blocks to get the scene's image.\n"
-        << "Input_File_Name=" << pov_file << "\n"
+        << " blocks to get the scene's image.\n";
+    if (n > 1)
+        out << "; Lights differ in `shadows`: the " << n
+            << " passes are the frames of an animation (Shadeval_Pass = frame_number), one image "
+               "each ("
+            << fmt::format("{}", fmt::join(images, ", ")) << "), to be added.\n";
+    out << "; `shadeval readback " << hand.dir.string()
+        << " -o OUT.exr` does all of that (it reads " << stem << kSidecarSuffix << ").\n"
+        << "Input_File_Name=\"" << (hand.dir / (stem + ".pov")).string() << "\"\n"
+        << "Output_File_Name=\"" << (hand.dir / (stem + ".png")).string() << "\"\n"
         << "Width=" << scene.image.width * k << "\nHeight=" << scene.image.height * k << "\n"
         << "Antialias=Off\nOutput_File_Type=N\nBits_Per_Color=16\nFile_Gamma=1.0\n"
-        << "Display=Off\nVerbose=Off\nOutput_File_Name=" << stem << ".png\n";
-    const size_t n = passes(scene).size();
-    if (n > 1) {
-        out << "; Lights differ in `shadows`: render each section (povray " << stem
-            << ".ini[pass1] and [pass2]) and add the images.\n";
-        for (size_t p = 1; p <= n; ++p)
-            out << "[pass" << p << "]\nDeclare=Shadeval_Pass=" << p << "\nOutput_File_Name=" << stem
-                << "_pass" << p << ".png\n";
-    }
+        << "Display=Off\nVerbose=Off\n"
+        << fmt::format("Declare=Shadeval_Scale={:.17g}\n", 1.0 / hand.scale);
+    if (n > 1) out << "Initial_Frame=1\nFinal_Frame=" << n << "\n";
+}
+
+std::string sidecar_json(const Scene& scene, double scale) {
+    const std::vector<Pass> ps = passes(scene);
+    const std::vector<std::string> images = pass_images(scene);
+    nlohmann::json j;
+    j["format"] = kSidecarFormat;
+    j["scene"] = scene.name;
+    j["width"] = scene.image.width;
+    j["height"] = scene.image.height;
+    j["k"] = scene.image.k;
+    j["scale"] = scale;
+    j["ini"] = file_stem(scene) + ".ini";
+    j["pov"] = file_stem(scene) + ".pov";
+    j["passes"] = nlohmann::json::array();
+    for (size_t p = 0; p < ps.size(); ++p)
+        j["passes"].push_back({{"image", images[p]},
+                               {"lights", ps[p].lights},
+                               {"shadows", ps[p].shadows},
+                               {"ambient", ps[p].ambient}});
+    return j.dump(2) + "\n";
 }
 
 }  // namespace shadeval::pov

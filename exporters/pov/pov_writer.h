@@ -1,14 +1,16 @@
 // The POV-Ray 3.7 exporter: a scene as one standalone, commented .pov file (and an .ini), plus
 // the model differences POV-Ray cannot represent. It writes text only and parses nothing.
 //
-// The file renders by hand (`povray NAME.ini`). Two identifiers, each declared with a default
-// so that the command line may override them:
+// The file renders by hand (`povray DIR/NAME.ini`, from any folder). Two identifiers, each
+// declared with a default so that the command line (or the .ini) may override them:
 //   Shadeval_Scale  every radiance (lights, ambient, background) is multiplied by it; the
-//                   runner renders with 1/k and rescales to keep 16-bit precision (the model is
-//                   linear in every radiance).
+//                   runner and the .ini render with 1/K and the reader multiplies by K, to
+//                   stay inside the 16-bit PNG's [0, 1] (the model is linear in every radiance).
 //   Shadeval_Pass   0 (default) renders all lights at once; 1..N renders one light group of
 //                   passes() alone. Summing the passes is the scene (needed when lights differ
 //                   in `shadows`, since POV-Ray's `shadowless` would also drop highlights).
+//                   Undeclared in an animation, it is the frame number: the .ini renders
+//                   pass p as frame p (NAME1.png, NAME2.png).
 #pragma once
 
 #include <filesystem>
@@ -56,11 +58,41 @@ std::string comment_safe(std::string_view text);
 // the loader guarantees), else "scene", so that no name can reach outside the folder.
 std::string file_stem(const Scene& scene);
 
-// The .pov text (see the top of this file).
-void write(const Scene& scene, std::ostream& out);
+// ka C Ia + sum_i I_i (kd C + ks) over materials, and the background, times 1.05: no pixel
+// exceeds it (W <= 1, S <= 1, N.L <= 1, and POV-Ray's own differences only lower a value)
+// unless an inverse_square light comes closer than distance 1 to a surface.
+double analytic_bound(const Scene& scene);
 
-// The .ini: image size (times the grid's k), 16-bit linear PNG, no display, one section per
-// pass ([pass1], ...) when there is more than one.
-void write_ini(const Scene& scene, const std::string& pov_file, std::ostream& out);
+// The .pov text (see the top of this file). `hand_scale` > 0 is the K the .ini renders with,
+// recorded in a comment.
+void write(const Scene& scene, std::ostream& out, double hand_scale = 0.0);
+
+// What a hand run of the .ini needs: the folder's absolute path (POV-Ray resolves relative
+// paths in an .ini against the current folder, not the .ini's) and the scale K: the .ini
+// declares Shadeval_Scale = 1/K, so radiance = PNG value x K.
+struct HandRender {
+    std::filesystem::path dir;  // absolute
+    double scale = 1.0;
+};
+
+// "" or why `path` cannot be written as a value in a POV-Ray .ini (a '"', ';' or control
+// character; POV-Ray's own command line also splits at spaces, see docs/povray.md).
+std::string ini_path_problem(const std::filesystem::path& path);
+
+// The images `povray NAME.ini` writes, one per pass (names relative to the folder): NAME.png
+// for one pass; NAME1.png, NAME2.png when the passes are rendered as animation frames.
+std::vector<std::string> pass_images(const Scene& scene);
+
+// The .ini: absolute input and output paths, image size (times the grid's k), 16-bit linear
+// PNG, no display, Declare=Shadeval_Scale=1/K, and with several passes Initial_Frame=1,
+// Final_Frame=N so that one run renders them all.
+void write_ini(const Scene& scene, const HandRender& hand, std::ostream& out);
+
+// NAME.shadeval.json, what `shadeval readback` reads: {"format": "shadeval-povray-export/1",
+// "scene", "width", "height", "k", "scale", "ini", "pov", "passes": [{"image", "lights",
+// "shadows", "ambient"}]}; images relative to the folder.
+std::string sidecar_json(const Scene& scene, double scale);
+inline constexpr const char* kSidecarFormat = "shadeval-povray-export/1";
+inline constexpr const char* kSidecarSuffix = ".shadeval.json";
 
 }  // namespace shadeval::pov
