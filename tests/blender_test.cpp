@@ -187,6 +187,43 @@ TEST(BlenderExport, SceneStringsCannotInjectPython) {
     EXPECT_FALSE(fs::exists(marker));
 }
 
+// Without --output the script renders nothing: it builds the scene with every light and
+// saves a .blend beside itself (one Blender start, run from another folder).
+TEST(BlenderExport, WithoutOutputBuildsAndSavesTheBlend) {
+    const fs::path dir = fresh_dir("build-only");
+    const fs::path elsewhere = fresh_dir("build-only-cwd");
+    const Scene scene = load_text(R"({
+      "format": "shadeval-scene/1", "name": "two-lights", "image": {"width": 8, "height": 6},
+      "camera": {"type": "perspective", "position": [0, 0, 5], "look_at": [0, 0, 0],
+                 "fov_y": 40},
+      "lights": [{"type": "directional", "direction": [-1, -1, -1]},
+                 {"type": "point", "position": [2, 2, 2], "shadows": false}],
+      "materials": {"m": {"ks": 0.5}},
+      "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}]})");
+    ASSERT_EQ(export_blender(scene, dir), "");
+    std::string log;
+    const int code = run_shell("cd " + elsewhere.string() +
+                                   " && blender -b --factory-startup -noaudio "
+                                   "--python-exit-code 1 -P " +
+                                   (dir / "two-lights.py").string(),
+                               log);
+    EXPECT_EQ(code, 0) << log;
+    const fs::path blend = dir / "two-lights.blend";
+    ASSERT_TRUE(fs::is_regular_file(blend)) << log;
+    std::ifstream in(blend, std::ios::binary);
+    char magic[7] = {};
+    in.read(magic, 7);
+    EXPECT_EQ(std::string(magic, 7), "BLENDER");  // an uncompressed .blend
+    EXPECT_GT(fs::file_size(blend), 10000u);
+    EXPECT_NE(log.find("built with 2 light(s), saved " + blend.string() + " (nothing rendered)"),
+              std::string::npos)
+        << log;
+    // Nothing rendered: no image in either folder.
+    for (const fs::path& d : {dir, elsewhere})
+        for (const auto& f : fs::directory_iterator(d))
+            EXPECT_NE(f.path().extension(), ".exr") << f.path();
+}
+
 TEST(BlenderRunner, MissingBlenderIsExit3WithTheHint) {
     std::string out;
     const int code =

@@ -9,6 +9,10 @@ const char* const kScriptTemplate = R"PY(
 # from nothing and renders it with Cycles:
 #   blender -b --factory-startup -noaudio --python-exit-code 1 -P THIS.py -- \
 #       --output OUT.exr [--mode matched|physical] [--save-blend FILE.blend] [--samples N]
+# Without --output it renders nothing: it builds the scene with every light at once (the
+# physical set-up, Diffuse + Glossy: matched mode is one render per light and needs
+# --output) and saves it as --save-blend FILE.blend, by default THIS.blend beside the script:
+#   blender -b --factory-startup -noaudio --python-exit-code 1 -P THIS.py
 # The scene is data: the base64 JSON below is decoded, never executed. Everything in it is
 # relative to the eye (subtracted in double by the exporter), so float32 stays accurate.
 import base64
@@ -26,6 +30,15 @@ from mathutils import Matrix
 SCENE = json.loads(base64.b64decode("@SCENE_BASE64@").decode("utf-8"))
 
 
+def script_path(argv):
+    """This script's own path: the argument after -P / --python (Blender sets no __file__
+    in every version)."""
+    for i, a in enumerate(argv):
+        if a in ("-P", "--python") and i + 1 < len(argv):
+            return argv[i + 1]
+    return globals().get("__file__") or "scene.py"
+
+
 def parse_args(argv):
     args = argv[argv.index("--") + 1:] if "--" in argv else []
     opts = {"output": None, "mode": "matched", "save_blend": None, "samples": 128}
@@ -37,10 +50,16 @@ def parse_args(argv):
             i += 2
         else:
             raise SystemExit("unknown argument: " + key)
-    if not opts["output"]:
-        raise SystemExit("--output OUT.exr is required")
     if opts["mode"] not in ("matched", "physical"):
         raise SystemExit("--mode must be matched or physical")
+    if not opts["output"]:
+        if "--mode" in args and opts["mode"] == "matched":
+            raise SystemExit("--mode matched renders one pass per light and needs --output "
+                             "OUT.exr; without --output the script builds the physical set-up "
+                             "and saves a .blend")
+        opts["mode"] = "physical"
+        if not opts["save_blend"]:
+            opts["save_blend"] = os.path.splitext(script_path(argv))[0] + ".blend"
     opts["samples"] = int(opts["samples"])
     return opts
 
@@ -626,6 +645,15 @@ def main():
     mode = opts["mode"]
     lights = [build_light(i, l, mode) for i, l in enumerate(SCENE["lights"])]
     world_switch = build_world(1.0)
+    if not opts["output"]:
+        # Build only: every light at once, physical materials; nothing is rendered.
+        for obj, mat_bl in built:
+            build_physical_material(mat_bl, SCENE["materials"][obj["material"]])
+        path = os.path.abspath(opts["save_blend"])
+        bpy.ops.wm.save_as_mainfile(filepath=path)
+        print("shadeval: %s: built with %d light(s), saved %s (nothing rendered)" %
+              (SCENE["name"], len(lights), path))
+        return
     out = os.path.abspath(opts["output"])
     total = None
     render_seconds = 0.0
