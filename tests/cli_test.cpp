@@ -333,6 +333,29 @@ TEST_F(Cli, UnwritableOutputFolderExitsTwo) {
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
+// Issue 14: an output that cannot be written names the path, the operation and why (not
+// "internal error: filesystem error" or OpenImageIO's bare "Could not open").
+TEST_F(Cli, UnwritableOutputsNameThePathAndWhy) {
+    Write("scene.json", kGoodScene);
+    Outcome r = Shadeval("render scene.json -o /proc/v/x.exr");
+    EXPECT_EQ(r.code, 2) << Describe(r);
+    EXPECT_NE(r.err.find("/proc/v/x.exr: cannot write the image: the folder /proc/v does not "
+                         "exist"),
+              std::string::npos)
+        << r.err;
+    r = Shadeval("validate scene.json --renderers reference --out /proc/v");
+    EXPECT_EQ(r.code, 2) << Describe(r);
+    EXPECT_NE(r.err.find("--out /proc/v: cannot create the folder: "), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+    ASSERT_EQ(Shadeval("render scene.json -o a.exr").code, 0);
+    r = Shadeval("compare a.exr a.exr --heatmap /proc/h.png");
+    EXPECT_EQ(r.code, 2) << Describe(r);
+    EXPECT_NE(r.err.find("/proc/h.png: cannot write the preview: cannot create a file in the "
+                         "folder /proc: "),
+              std::string::npos)
+        << r.err;
+}
+
 // --- good renders ---------------------------------------------------------------------
 
 TEST_F(Cli, GoodSceneWritesRgbAndAux) {
@@ -544,7 +567,8 @@ TEST_F(Cli, OptionsThatDoNotApplyAreUsageErrors) {
         {"compare a.exr b.exr --failpercent 101",
          "--failpercent must be a percentage in 0..100, got 101"},
         {"bench scene.json --out out --threads -1", "--threads must be >= 0"},
-        {"bench scene.json --out out --timeout 0", "--timeout must be a number of seconds in (0, 1e+06]"},
+        {"bench scene.json --out out --timeout 0",
+         "--timeout must be a number of seconds in (0, 1e+06]"},
         {"bench scene.json --out out --runs 0", "--runs must be >= 1, got 0"},
         {"bench scene.json --out out --renderers reference --povray povray",
          "--povray does not apply: povray is not in --renderers"},

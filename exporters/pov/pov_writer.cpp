@@ -382,7 +382,8 @@ void write_ini(const Scene& scene, const HandRender& hand, std::ostream& out) {
         << "; 16-bit linear PNG, clipped to [0, 1]: every radiance is multiplied by\n"
         << "; Shadeval_Scale = 1/K, K = " << fmt::format("{:.17g}", hand.scale)
         << " (the analytic bound "
-        << "ka C Ia + sum I_L (kd C + ks), background), so nothing clips; radiance = value x K.\n"
+        << "ka C Ia + sum I_L (kd C + ks), background; with inverse_square lights at least\n"
+        << "; 1.25 x the reference's largest sample), so nothing clips; radiance = value x K.\n"
         << "; samples_per_pixel " << k * k << " is rendered at " << k
         << "x the size with one ray per pixel centre: box-average " << k << " x " << k
         << " blocks to get the scene's image.\n";
