@@ -775,7 +775,11 @@ int run_validate(const ValidateArgs& args) {
         std::fprintf(stderr, "shadeval validate: %s\n", e.c_str());
         return kExitUsageOrInput;
     }
-    fs::create_directories(args.out);
+    if (std::error_code ec; fs::create_directories(args.out, ec), ec) {
+        std::fprintf(stderr, "shadeval validate: --out %s: cannot create the folder: %s\n",
+                     args.out.c_str(), ec.message().c_str());
+        return kExitUsageOrInput;
+    }
     // One writer per report folder: a second run into it would mix its verdicts with this
     // run's images. The lock (flock) goes with the process, however it ends.
     if (auto e = lock_report_folder(args.out); !e.empty()) {
