@@ -91,33 +91,6 @@ std::string metrics_cell(const RendererResult& r) {
         s.max_at[2] >= 0 ? std::string(1, "RGB"[s.max_at[2]]) : std::string("-"));
 }
 
-}  // namespace
-
-json report_json(const std::vector<SceneReport>& scenes, const json& provenance) {
-    json out;
-    out["format"] = "shadeval-report/1";
-    if (!provenance.is_null()) out["provenance"] = provenance;
-    out["scenes"] = json::array();
-    std::map<std::string, std::map<std::string, int>> by_renderer;
-    std::map<std::string, int> by_status;
-    for (const auto& s : scenes) {
-        json js = {{"name", s.name},
-                   {"file", s.file},
-                   {"description", s.description},
-                   {"reference_image", s.reference_image}};
-        js["results"] = json::array();
-        for (const auto& r : s.results) {
-            js["results"].push_back(result_json(r));
-            by_renderer[r.renderer][r.status]++;
-            by_status[r.status]++;
-        }
-        out["scenes"].push_back(js);
-    }
-    out["summary"] = {
-        {"scenes", scenes.size()}, {"by_status", by_status}, {"by_renderer", by_renderer}};
-    return out;
-}
-
 // The differences that took part, with their sizes, for the summary's why column.
 std::string why_differences(const RendererResult& r) {
     std::string out;
@@ -146,6 +119,33 @@ std::string provenance_html(const json& p) {
         h += "<tr><td>" + html_escape(k) + "</td><td>" +
              html_escape(v.is_string() ? v.get<std::string>() : v.dump()) + "</td></tr>";
     return h + "</table></details>";
+}
+
+}  // namespace
+
+json report_json(const std::vector<SceneReport>& scenes, const json& provenance) {
+    json out;
+    out["format"] = "shadeval-report/1";
+    if (!provenance.is_null()) out["provenance"] = provenance;
+    out["scenes"] = json::array();
+    std::map<std::string, std::map<std::string, int>> by_renderer;
+    std::map<std::string, int> by_status;
+    for (const auto& s : scenes) {
+        json js = {{"name", s.name},
+                   {"file", s.file},
+                   {"description", s.description},
+                   {"reference_image", s.reference_image}};
+        js["results"] = json::array();
+        for (const auto& r : s.results) {
+            js["results"].push_back(result_json(r));
+            by_renderer[r.renderer][r.status]++;
+            by_status[r.status]++;
+        }
+        out["scenes"].push_back(js);
+    }
+    out["summary"] = {
+        {"scenes", scenes.size()}, {"by_status", by_status}, {"by_renderer", by_renderer}};
+    return out;
 }
 
 std::string report_html(const std::vector<SceneReport>& scenes, const json& summary,

@@ -1,6 +1,7 @@
 // `shadeval compare A B`: the metrics of B against the reference A, and pass or fail.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <stdexcept>
 
@@ -42,6 +43,10 @@ int integer_bits(const std::string& path) {
 
 // An aux image (OUT.aux.exr: UINT id, face, shadow channels) is not an RGB render.
 std::string refuse_aux_image(const std::string& path) {
+    // Only regular files are opened here: read_rgb refuses the rest (a FIFO or /dev/zero
+    // would block OpenImageIO's readers).
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) return "";
     auto in = OIIO::ImageInput::open(path);
     if (!in) return "";  // read_rgb reports it
     const OIIO::ImageSpec& spec = in->spec();
@@ -60,8 +65,8 @@ int run_compare(const CompareArgs& args) {
     if (!(args.fail >= 0.0) || !std::isfinite(args.fail))
         bad = fmt::format("--fail must be a finite number >= 0, got {:g}", args.fail);
     else if (!(args.failpercent >= 0.0 && args.failpercent <= 100.0))
-        bad =
-            fmt::format("--failpercent must be a finite percentage in 0..100, got {:g}", args.failpercent);
+        bad = fmt::format("--failpercent must be a finite percentage in 0..100, got {:g}",
+                          args.failpercent);
     if (!bad.empty()) {
         std::fprintf(stderr, "shadeval compare: %s\n", bad.c_str());
         return kExitUsageOrInput;

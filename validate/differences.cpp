@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <optional>
 
@@ -48,10 +49,13 @@ enum LightFlag : uint8_t {
 
 struct Probed {
     int width = 0, height = 0;
-    std::vector<uint8_t> pixel;         // PixelFlag, per pixel
-    std::vector<uint8_t> light;         // LightFlag, per light * pixels + pixel
-    std::vector<float> distance_ratio;  // per light and pixel: max |d0^2/d^2 - 1| (physical)
-    std::vector<float> fade_relative;   // per light and pixel: max fd^2 / (d^2 + fd^2)
+    std::vector<uint8_t> pixel;  // PixelFlag, per pixel
+    std::vector<uint8_t> light;  // LightFlag, per light * pixels + pixel
+    // Point lights only (slot = point_slot[light] * pixels + pixel), so that a scene of many
+    // directional lights costs a byte per light and pixel, not nine:
+    std::vector<size_t> point_slot;     // by light; SIZE_MAX for directional lights
+    std::vector<float> distance_ratio;  // max |d0^2/d^2 - 1| (physical)
+    std::vector<float> fade_relative;   // max fd^2 / (d^2 + fd^2)
     size_t pixels() const { return size_t(width) * size_t(height); }
 };
 
@@ -62,8 +66,12 @@ Probed probe(const Scene& scene, int threads) {
     const size_t n = pr.pixels(), nl = scene.lights.size();
     pr.pixel.assign(n, 0);
     pr.light.assign(n * nl, 0);
-    pr.distance_ratio.assign(n * nl, 0.0f);
-    pr.fade_relative.assign(n * nl, 0.0f);
+    pr.point_slot.assign(nl, SIZE_MAX);
+    size_t points = 0;
+    for (size_t i = 0; i < nl; ++i)
+        if (scene.lights[i].type == LightType::Point) pr.point_slot[i] = points++;
+    pr.distance_ratio.assign(n * points, 0.0f);
+    pr.fade_relative.assign(n * points, 0.0f);
     std::vector<double> d0(nl, 0.0);
     for (size_t i = 0; i < nl; ++i)
         d0[i] = glm::length(scene.lights[i].position - scene.camera.look_at);
@@ -99,13 +107,14 @@ Probed probe(const Scene& scene, int threads) {
             if (lf.n_dot_l > 0.0 && lf.n_dot_l < kPovCutoff * 10.0) flags |= kCutoff;
             if (light.type == LightType::Point && lf.n_dot_l > 0.0) {
                 const double d2 = lf.distance * lf.distance;
-                float& ratio = pr.distance_ratio[i * n + p];
+                const size_t slot = pr.point_slot[i] * n + p;
+                float& ratio = pr.distance_ratio[slot];
                 if (d2 > 0.0)
                     ratio =
                         std::max(ratio, float(std::abs(d0[i] * d0[i] / d2 - 1.0) * (1.0 + kWiden)));
                 else
                     ratio = kUnbounded;
-                float& fade = pr.fade_relative[i * n + p];
+                float& fade = pr.fade_relative[slot];
                 fade = std::max(fade, float(fd * fd / (d2 + fd * fd) * (1.0 + kWiden)));
             }
         }
@@ -201,11 +210,12 @@ class Scoper {
                                        Use use) {
         ScopedDifference s = region(d);
         const size_t n = pixels();
+        const Probed& pr = probed();
         for (size_t i = 0; i < scene_.lights.size(); ++i) {
-            if (!use(scene_.lights[i])) continue;
+            if (!use(scene_.lights[i]) || pr.point_slot[i] == SIZE_MAX) continue;
             const std::vector<float>& u = unshadowed(i);
             for (size_t p = 0; p < n; ++p) {
-                const float r = rel[i * n + p];
+                const float r = rel[pr.point_slot[i] * n + p];
                 if (r > 0.0f && u[p] > 0.0f) {
                     s.region[p] = 1;
                     s.bound[p] += r == kUnbounded ? kUnbounded : r * u[p];
