@@ -36,7 +36,6 @@
 #include "reference/image_io.h"
 #include "reference/loader.h"
 #include "reference/render.h"
-#include "scene/validation_settings.h"
 #include "validate/differences.h"
 #include "validate/gate.h"
 
@@ -713,9 +712,9 @@ json provenance(const ValidateArgs& args, const std::vector<std::string>& render
     if (uses("blender") || uses("blender-physical"))
         p["blender"] = renderer_version(args.blender, "Blender");
     p["gates"] = {
-        {"povray", "max |delta| <= 1e-4 x max(1, |ref|) on every interior pixel"},
-        {"blender", "max |delta| <= 1e-4 on all but 0.1 % of interior pixels"},
-        {"blender-physical", "max |delta| <= 1e-4 on all but 0.1 % of interior pixels"},
+        {"povray", describe(default_gate("povray"))},
+        {"blender", describe(default_gate("blender"))},
+        {"blender-physical", describe(default_gate("blender-physical"))},
         {"scoping",
          "pixels over the gate pass only inside a named difference's region, by at "
          "most its predicted size (unbounded: any amount)"},

@@ -27,6 +27,11 @@ Gate gate_for(const Scene& scene, const std::string& renderer) {
     return g;
 }
 
+std::string describe(const Gate& g) {
+    return fmt::format("max |delta| <= {:.3g}{} on interior pixels, {:.3g} % allowed over",
+                       g.tolerance, g.relative ? " x max(1, |ref|)" : "", g.fail_percent);
+}
+
 Verdict judge(const RgbImage& ref, const RgbImage& img, const Mask& interior, const Gate& gate,
               std::vector<ScopedDifference>& diffs) {
     Verdict v;
