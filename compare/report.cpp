@@ -96,8 +96,8 @@ std::string why_differences(const RendererResult& r) {
     std::string out;
     for (const auto& d : r.differences) {
         if (d.scope == "measurement") continue;
-        out += fmt::format("{}{} ({} px, max {}, predicted {})", out.empty() ? "" : "; ", d.id,
-                           d.pixels, fmt_num(d.max_error),
+        out += fmt::format("{}{}: region {} px, max {}, predicted {}", out.empty() ? "" : "; ",
+                           d.id, d.pixels, fmt_num(d.max_error),
                            d.predicted ? "<= " + fmt_num(*d.predicted) : "unbounded");
     }
     return out.empty() ? "" : "<br><span class=small>" + html_escape(out) + "</span>";
