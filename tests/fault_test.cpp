@@ -59,32 +59,6 @@ std::set<std::string> listing(const fs::path& dir) {
     return out;
 }
 
-// Live (not zombie) processes whose command line contains `marker`. A group kill that was
-// just sent may take a moment to land, so this waits up to 2 s for them to go.
-std::vector<std::string> live_processes_with(const std::string& marker) {
-    std::vector<std::string> found;
-    for (int attempt = 0; attempt < 40; ++attempt) {
-        found.clear();
-        std::error_code ec;
-        for (const auto& e : fs::directory_iterator("/proc", ec)) {
-            const std::string pid = e.path().filename().string();
-            if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
-            std::string cmd = read_text(e.path() / "cmdline");
-            for (char& c : cmd)
-                if (c == '\0') c = ' ';
-            if (!contains(cmd, marker)) continue;
-            const std::string stat = read_text(e.path() / "stat");
-            const auto close = stat.rfind(')');
-            if (close != std::string::npos && close + 2 < stat.size() && stat[close + 2] == 'Z')
-                continue;
-            found.push_back(pid + ": " + cmd);
-        }
-        if (found.empty()) break;
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    return found;
-}
-
 // A lit sphere, 16 x 12: every run with it is quick.
 json small_scene(const std::string& name) {
     json j = json::parse(R"({"format": "shadeval-scene/1", "name": "x",
@@ -218,8 +192,8 @@ class FaultTest : public ::testing::Test {
 
     // Nothing of the run may remain: no process, no temporary file or folder.
     void expect_no_leftovers(const std::string& what) {
-        EXPECT_EQ(live_processes_with(sleep_), std::vector<std::string>{}) << what;
-        EXPECT_EQ(live_processes_with((work_ / "fakes").string()), std::vector<std::string>{})
+        EXPECT_EQ(test::live_processes_with(sleep_), std::vector<std::string>{}) << what;
+        EXPECT_EQ(test::live_processes_with((work_ / "fakes").string()), std::vector<std::string>{})
             << what;
         EXPECT_EQ(listing(work_ / "tmp"), std::set<std::string>{}) << what;
     }
@@ -465,7 +439,7 @@ TEST_F(FaultTest, SigkillTakesTheRendererAlongAndTheNextRunSweepsTheFolder) {
         ASSERT_TRUE(stand_in_running()) << read_text(work_ / "stderr.txt");
         ::kill(pid, SIGKILL);
         EXPECT_EQ(wait_for(pid), 128 + SIGKILL);
-        EXPECT_EQ(live_processes_with(sleep_), std::vector<std::string>{}) << renderer;
+        EXPECT_EQ(test::live_processes_with(sleep_), std::vector<std::string>{}) << renderer;
         std::set<std::string> left;
         for (const auto& e : fs::directory_iterator(work_ / "tmp"))
             left.insert(e.path().filename().string());

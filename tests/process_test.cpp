@@ -18,32 +18,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Live (not zombie) processes whose command line contains `marker`, after up to 2 s for a
-// kill that was just sent to land.
-std::vector<std::string> survivors(const std::string& marker) {
-    std::vector<std::string> found;
-    for (int attempt = 0; attempt < 40; ++attempt) {
-        found.clear();
-        std::error_code ec;
-        for (const auto& e : fs::directory_iterator("/proc", ec)) {
-            const std::string pid = e.path().filename().string();
-            if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
-            std::string cmd = test::read_text(e.path() / "cmdline");
-            for (char& c : cmd)
-                if (c == '\0') c = ' ';
-            if (cmd.find(marker) == std::string::npos) continue;
-            const std::string stat = test::read_text(e.path() / "stat");
-            const auto close = stat.rfind(')');
-            if (close != std::string::npos && close + 2 < stat.size() && stat[close + 2] == 'Z')
-                continue;
-            found.push_back(pid + ": " + cmd);
-        }
-        if (found.empty()) break;
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    return found;
-}
-
 // A sleep duration no other process uses: the marker of this test's survivors.
 std::string unique_sleep() {
     static int n = 0;
@@ -130,17 +104,19 @@ TEST_F(ProcessTest, SetsidGrandchildIsKilledWhenTheChildEnds) {
         run_process({script("setsid sleep " + quick + " & sleep 0.2; echo done").string()}, dir_,
                     dir_ / "log", 5);
     EXPECT_TRUE(r.ok()) << r.describe("sh");
-    EXPECT_EQ(survivors(quick), std::vector<std::string>{}) << "after a normal exit";
+    EXPECT_EQ(test::live_processes_with(quick), std::vector<std::string>{})
+        << "after a normal exit";
     r = run_process({script("setsid sleep " + slow + " & sleep 30").string()}, dir_, dir_ / "log2",
                     0.5);
     EXPECT_TRUE(r.timed_out);
-    EXPECT_EQ(survivors(slow), std::vector<std::string>{}) << "after the timeout";
+    EXPECT_EQ(test::live_processes_with(slow), std::vector<std::string>{}) << "after the timeout";
     // A double fork in a new session (a daemon): reparented once its parent is gone.
     const std::string daemon = unique_sleep();
     r = run_process({script("setsid sh -c 'sleep " + daemon + " & exit 0' & sleep 0.3").string()},
                     dir_, dir_ / "log3", 5);
     EXPECT_TRUE(r.ok()) << r.describe("sh");
-    EXPECT_EQ(survivors(daemon), std::vector<std::string>{}) << "a daemonised grandchild";
+    EXPECT_EQ(test::live_processes_with(daemon), std::vector<std::string>{})
+        << "a daemonised grandchild";
 }
 
 // A script whose interpreter does not exist is "bad interpreter", naming the #! line; a file

@@ -200,6 +200,30 @@ TEST_F(ValidateVerdict, ATamperedCacheEntryIsRenderedAgainWithAWarning) {
     EXPECT_TRUE(report("rep")["scenes"][0]["results"][0]["cached"].get<bool>());
 }
 
+TEST_F(ValidateVerdict, AnUnwritableCacheOrBaselineIsARowErrorNotAnAbort) {
+    write("s.json", small_scene("s"));
+    write("t.json", small_scene("t"));
+    // A file where the cache folder should be (as root, permissions would not stop us).
+    write("rep/cache", "not a folder");
+    const CliResult r = shadeval("validate s.json t.json --renderers reference --out rep");
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+    const json j = report("rep");
+    ASSERT_EQ(j["scenes"].size(), 2u);
+    for (const auto& sc : j["scenes"]) {
+        EXPECT_EQ(sc["results"][0]["status"], "error");
+        EXPECT_NE(sc["results"][0]["reason"].get<std::string>().find("cannot create the cache"),
+                  std::string::npos)
+            << sc.dump();
+    }
+    // A baseline that cannot be written is an error too, never a silent exit 0.
+    fs::create_directories(dir_ / "base" / "s.exr");  // a folder in its place
+    const CliResult b = shadeval(
+        "validate s.json --renderers reference --out rep2 --baseline base --update-baseline");
+    EXPECT_EQ(b.code, 2) << b.err;
+    EXPECT_EQ(report("rep2")["scenes"][0]["results"][1]["status"], "error");
+}
+
 TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
     write("s.json", small_scene("s"));
     fs::create_directories(dir_ / "base");
