@@ -20,6 +20,7 @@
 #include "exporters/external.h"
 #include "reference/loader.h"
 #include "reference/render.h"
+#include "tests/test_util.h"
 
 namespace shadeval {
 namespace {
@@ -50,17 +51,6 @@ json embedded_json(const std::string& script) {
 
 dvec3 as_vec(const json& j) {
     return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
-}
-
-// Runs a shell command; returns its exit status and its combined output.
-int run_shell(const std::string& command, std::string& output) {
-    FILE* p = ::popen((command + " 2>&1").c_str(), "r");
-    if (p == nullptr) return -1;
-    char buf[4096];
-    size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
-    const int status = ::pclose(p);
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 const char* kFarScene = R"({
@@ -178,10 +168,10 @@ TEST(BlenderExport, SceneStringsCannotInjectPython) {
     EXPECT_EQ(embedded_json(script)["description"], payload);
 
     std::string log;
-    const int code =
-        run_shell("blender -b --factory-startup -noaudio --python-exit-code 1 -P " +
-                      (dir / "inject.py").string() + " -- --output " + (dir / "out.exr").string(),
-                  log);
+    const int code = test::run_shell(
+        "blender -b --factory-startup -noaudio --python-exit-code 1 -P " +
+            (dir / "inject.py").string() + " -- --output " + (dir / "out.exr").string(),
+        log);
     EXPECT_EQ(code, 0) << log;
     EXPECT_TRUE(fs::exists(dir / "out.exr")) << log;
     EXPECT_FALSE(fs::exists(marker));
@@ -202,11 +192,11 @@ TEST(BlenderExport, WithoutOutputBuildsAndSavesTheBlend) {
       "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}]})");
     ASSERT_EQ(export_blender(scene, dir), "");
     std::string log;
-    const int code = run_shell("cd " + elsewhere.string() +
-                                   " && blender -b --factory-startup -noaudio "
-                                   "--python-exit-code 1 -P " +
-                                   (dir / "two-lights.py").string(),
-                               log);
+    const int code = test::run_shell("cd " + elsewhere.string() +
+                                         " && blender -b --factory-startup -noaudio "
+                                         "--python-exit-code 1 -P " +
+                                         (dir / "two-lights.py").string(),
+                                     log);
     EXPECT_EQ(code, 0) << log;
     const fs::path blend = dir / "two-lights.blend";
     ASSERT_TRUE(fs::is_regular_file(blend)) << log;
@@ -227,10 +217,10 @@ TEST(BlenderExport, WithoutOutputBuildsAndSavesTheBlend) {
 TEST(BlenderRunner, MissingBlenderIsExit3WithTheHint) {
     std::string out;
     const int code =
-        run_shell(std::string(SHADEVAL_BINARY) + " render --renderer blender " +
-                      SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json -o " +
-                      (fresh_dir("missing") / "o.exr").string() + " --blender /nonexistent",
-                  out);
+        test::run_shell(std::string(SHADEVAL_BINARY) + " render --renderer blender " +
+                            SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json -o " +
+                            (fresh_dir("missing") / "o.exr").string() + " --blender /nonexistent",
+                        out);
     EXPECT_EQ(code, 3);
     // An explicit path: the path and the reason, not the package hint.
     EXPECT_NE(out.find("--blender /nonexistent: not found (No such file or directory)"),
@@ -248,10 +238,10 @@ TEST(BlenderRunner, FailingBlenderIsExit3WithTheLogTail) {
     }
     fs::permissions(fake, fs::perms::owner_all);
     std::string out;
-    const int code = run_shell(std::string(SHADEVAL_BINARY) + " render --renderer blender " +
-                                   SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json -o " +
-                                   (dir / "o.exr").string() + " --blender " + fake.string(),
-                               out);
+    const int code = test::run_shell(std::string(SHADEVAL_BINARY) + " render --renderer blender " +
+                                         SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json -o " +
+                                         (dir / "o.exr").string() + " --blender " + fake.string(),
+                                     out);
     EXPECT_EQ(code, 3);
     EXPECT_NE(out.find("Error: something broke in the scene"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "o.exr"));

@@ -25,6 +25,7 @@
 #include "reference/image_io.h"
 #include "reference/loader.h"
 #include "reference/render.h"
+#include "tests/test_util.h"
 
 namespace shadeval {
 namespace {
@@ -366,18 +367,6 @@ TEST_F(PovRun, PovExportWritesPovAndIni) {
     EXPECT_TRUE(fs::exists(dir_ / "out" / "boxes-and-samples.png"));
 }
 
-// Runs a shell command; its exit code and its combined output.
-int shell(const std::string& command, std::string& output) {
-    output.clear();
-    FILE* p = ::popen((command + " 2>&1").c_str(), "r");
-    if (p == nullptr) return -1;
-    char buf[4096];
-    size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
-    const int status = ::pclose(p);
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 float max_value(const RgbImage& img) {
     float m = 0.0f;
     for (float v : img.rgb) m = std::max(m, v);
@@ -403,9 +392,9 @@ TEST_F(PovRun, HandRunFromAnotherFolderReadsBackAsTheRender) {
     fs::create_directories(dir_ / "elsewhere");
 
     std::string out;
-    ASSERT_EQ(shell(fmt::format("{} export {} --to povray -o {}", SHADEVAL_BINARY,
-                                (dir_ / "small.json").string(), (dir_ / "exp").string()),
-                    out),
+    ASSERT_EQ(test::run_shell(fmt::format("{} export {} --to povray -o {}", SHADEVAL_BINARY,
+                                          (dir_ / "small.json").string(), (dir_ / "exp").string()),
+                              out),
               kExitOk)
         << out;
     std::ifstream side(dir_ / "exp" / "small.shadeval.json");
@@ -437,16 +426,17 @@ TEST_F(PovRun, HandRunFromAnotherFolderReadsBackAsTheRender) {
         EXPECT_LT(max_value(img), 1.0f) << name << " reaches the PNG's maximum: clipped";
     }
 
-    ASSERT_EQ(
-        shell(fmt::format("cd {} && {} readback {} -o {}", (dir_ / "elsewhere").string(),
-                          SHADEVAL_BINARY, (dir_ / "exp").string(), (dir_ / "hand.exr").string()),
-              out),
-        kExitOk)
-        << out;
-    ASSERT_EQ(shell(fmt::format("{} render --renderer povray {} -o {}", SHADEVAL_BINARY,
-                                (dir_ / "small.json").string(), (dir_ / "render.exr").string()),
-                    out),
+    ASSERT_EQ(test::run_shell(fmt::format("cd {} && {} readback {} -o {}",
+                                          (dir_ / "elsewhere").string(), SHADEVAL_BINARY,
+                                          (dir_ / "exp").string(), (dir_ / "hand.exr").string()),
+                              out),
               kExitOk)
+        << out;
+    ASSERT_EQ(
+        test::run_shell(fmt::format("{} render --renderer povray {} -o {}", SHADEVAL_BINARY,
+                                    (dir_ / "small.json").string(), (dir_ / "render.exr").string()),
+                        out),
+        kExitOk)
         << out;
     RgbImage hand, rendered;
     ASSERT_EQ(read_rgb(dir_ / "hand.exr", hand), "");
@@ -474,9 +464,9 @@ TEST_F(PovRun, HandRunFromAnotherFolderReadsBackAsTheRender) {
     ASSERT_EQ(write_png_preview(dir_ / "exp" / "small1.png",
                                 RgbImage{4, 3, std::vector<float>(36, 0.5f)}),
               "");
-    EXPECT_EQ(shell(fmt::format("{} readback {} -o {}", SHADEVAL_BINARY, (dir_ / "exp").string(),
-                                (dir_ / "again.exr").string()),
-                    out),
+    EXPECT_EQ(test::run_shell(fmt::format("{} readback {} -o {}", SHADEVAL_BINARY,
+                                          (dir_ / "exp").string(), (dir_ / "again.exr").string()),
+                              out),
               kExitUsageOrInput);
     EXPECT_TRUE(contains(out, (dir_ / "exp" / "small2.png").string() + ": missing")) << out;
     EXPECT_TRUE(contains(out, "small1.png: the image is 4x3, expected 80x60")) << out;

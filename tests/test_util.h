@@ -1,7 +1,10 @@
 // Small helpers shared by the tests that run the shadeval binary through a shell.
 #pragma once
 
+#include <sys/wait.h>
+
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -48,6 +51,18 @@ inline std::vector<std::string> live_processes_with(const std::string& marker) {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     return found;
+}
+
+// Runs a shell command; its exit status and its combined stdout + stderr in `output`.
+inline int run_shell(const std::string& command, std::string& output) {
+    output.clear();
+    FILE* p = ::popen((command + " 2>&1").c_str(), "r");
+    if (p == nullptr) return -1;
+    char buf[4096];
+    size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
+    const int status = ::pclose(p);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 }  // namespace shadeval::test
