@@ -85,10 +85,15 @@ find_package(TBB CONFIG REQUIRED)
 find_package(tinyobjloader CONFIG REQUIRED)
 find_package(fmt CONFIG REQUIRED)
 
+# The pipeline, one library per folder; dependencies point down this list only
+# (tests/layering_test.py checks the includes).
+add_subdirectory(core)
+add_subdirectory(scene)
 add_subdirectory(reference)
 add_subdirectory(exporters)
 add_subdirectory(compare)
 add_subdirectory(validate)
+add_subdirectory(cli)
 
 if(SHADEVAL_BUILD_TESTS)
   enable_testing()
@@ -100,5 +105,5 @@ if(SHADEVAL_FUZZ)
 endif()
 if(SHADEVAL_BUILD_BENCH)
   find_package(benchmark CONFIG REQUIRED)
-  add_subdirectory(bench)
+  add_subdirectory(perf)
 endif()

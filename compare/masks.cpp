@@ -3,7 +3,8 @@
 #include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
 
-#include "reference/image_read.h"
+#include "core/image_read.h"
+#include "core/limits.h"
 
 namespace shadeval {
 
@@ -44,8 +45,8 @@ EdgeMasks masks_from(int w, int h, int nc, const std::vector<uint32_t>& id,
 
 }  // namespace
 
-EdgeMasks edge_masks(const RenderResult& r) {
-    return masks_from(r.width, r.height, r.shadow_channels, r.id, r.face, r.shadow, r.mixed);
+EdgeMasks edge_masks(const AuxImage& a) {
+    return masks_from(a.width, a.height, a.shadow_channels, a.id, a.face, a.shadow, a.mixed);
 }
 
 std::string read_edge_masks(const std::filesystem::path& aux, EdgeMasks& out) {

@@ -1,14 +1,14 @@
 // Interior and edge pixels, exactly the spec's rule ("Interior and edge pixels"): a pixel
 // is an edge pixel when it lies on the image border, when any pixel of its 3x3 neighbourhood
 // differs from it in object, flat-mesh triangle or occlusion bits, or (k > 1) when its own
-// samples disagree. Built from the reference's aux image (OUT.aux.exr or a RenderResult).
+// samples disagree. Built from the reference's aux image (OUT.aux.exr or an AuxImage).
 #pragma once
 
 #include <filesystem>
 #include <string>
 
 #include "compare/metrics.h"
-#include "reference/render.h"
+#include "core/image.h"
 
 namespace shadeval {
 
@@ -17,7 +17,7 @@ struct EdgeMasks {
     Mask interior, edge;  // complementary
 };
 
-EdgeMasks edge_masks(const RenderResult& reference);
+EdgeMasks edge_masks(const AuxImage& reference);
 
 // Reads OUT.aux.exr (channels looked up by name: id, face, shadow0..., mixed).
 // Returns an error message, or "" and fills `out`.

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "reference/image_io.h"
+#include "core/image_io.h"
 
 namespace shadeval {
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "reference/scene.h"
+#include "scene/scene.h"
 
 namespace shadeval {
 

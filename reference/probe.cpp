@@ -6,8 +6,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
-#include "reference/bvh.h"
-#include "reference/geometry.h"
+#include "reference/detail/bvh.h"
+#include "reference/detail/geometry.h"
 #include "reference/render.h"
 
 namespace shadeval {

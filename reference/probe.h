@@ -4,7 +4,7 @@
 // keywords: e.g. where a shadow ray passes within POV-Ray's 1e-3 of an occluder.
 //
 // The probe traces in double, eye-relative, with the renderer's own intersection kernels
-// (reference/geometry.h, the BVH) and the spec's rules (nearest t > 0, the object listed
+// (reference/detail/geometry.h, the BVH) and the spec's rules (nearest t > 0, the object listed
 // first wins ties, a shadow ray ignores only the crossing at P); it is simple and scalar,
 // since it runs once per validation, not per pixel of a benchmark.
 #pragma once
@@ -15,7 +15,7 @@
 #include <optional>
 #include <vector>
 
-#include "reference/scene.h"
+#include "scene/scene.h"
 
 namespace shadeval {
 

@@ -11,10 +11,10 @@
 #include <tbb/task_arena.h>
 #include <glm/geometric.hpp>
 
-#include "reference/bvh.h"
-#include "reference/geometry.h"
-#include "reference/shading.h"
-#include "reference/triangle_grid.h"
+#include "reference/detail/bvh.h"
+#include "reference/detail/geometry.h"
+#include "reference/detail/shading.h"
+#include "reference/detail/triangle_grid.h"
 
 namespace shadeval {
 
@@ -1280,12 +1280,14 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     RenderResult out;
     out.width = w;
     out.height = h;
-    out.shadow_channels = nc;
+    out.aux.width = w;
+    out.aux.height = h;
+    out.aux.shadow_channels = nc;
     out.rgb.assign(npix * 3, 0.0f);
-    out.id.assign(npix, kNoObject);
-    out.face.assign(npix, kNoObject);
-    out.shadow.assign(npix * size_t(nc), 0u);
-    if (k > 1) out.mixed.assign(npix, 0u);
+    out.aux.id.assign(npix, kNoObject);
+    out.aux.face.assign(npix, kNoObject);
+    out.aux.shadow.assign(npix * size_t(nc), 0u);
+    if (k > 1) out.aux.mixed.assign(npix, 0u);
     std::vector<uint8_t> refine;  // adaptive: pixels that get the full grid
 
     std::atomic<uint64_t> primary{0}, shadow{0}, refined{0};
@@ -1298,9 +1300,9 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     // Through raw pointers (the arrays keep their size from here on), so that the stores of
     // one pixel do not make the compiler reload the others' addresses.
     float* const rgb_out = out.rgb.data();
-    uint32_t* const id_out = out.id.data();
-    uint32_t* const face_out = out.face.data();
-    uint32_t* const shadow_out = out.shadow.data();
+    uint32_t* const id_out = out.aux.id.data();
+    uint32_t* const face_out = out.aux.face.data();
+    uint32_t* const shadow_out = out.aux.shadow.data();
     auto store = [rgb_out](size_t pix, const dvec3& c) {
         for (int ch = 0; ch < 3; ++ch) rgb_out[pix * 3 + size_t(ch)] = float(c[ch]);
     };
@@ -1458,7 +1460,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                     auto [c, aux, mixed] = grid(wk, i, j);
                     store(pix, c);
                     write_aux(pix, aux, wk.centre_bits.data());
-                    out.mixed[pix] = mixed ? 1u : 0u;
+                    out.aux.mixed[pix] = mixed ? 1u : 0u;
                     wk.primary_rays += uint64_t(k) * uint64_t(k);
                 }
             });
@@ -1479,10 +1481,10 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                         if (x < 0 || y < 0 || x >= w || y >= h) continue;
                         const size_t q = size_t(y) * size_t(w) + size_t(x);
                         need =
-                            out.id[q] != out.id[p] || out.face[q] != out.face[p] ||
-                            !std::equal(out.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
-                                        out.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
-                                        out.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
+                            out.aux.id[q] != out.aux.id[p] || out.aux.face[q] != out.aux.face[p] ||
+                            !std::equal(out.aux.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
+                                        out.aux.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
+                                        out.aux.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
                         for (int ch = 0; ch < 3 && !need; ++ch)
                             need =
                                 std::abs(centre_rgb[q * 3 + size_t(ch)] -
@@ -1499,7 +1501,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                 auto [c, aux, mixed] = grid(wk, i, j);
                 store(pix, c);
                 write_aux(pix, aux, wk.centre_bits.data());
-                out.mixed[pix] = mixed ? 1u : 0u;
+                out.aux.mixed[pix] = mixed ? 1u : 0u;
                 wk.primary_rays += uint64_t(k) * uint64_t(k);
                 ++wk.refined;
             }

@@ -7,8 +7,9 @@
 #include <optional>
 #include <vector>
 
+#include "core/image.h"
 #include "reference/plan.h"
-#include "reference/scene.h"
+#include "scene/scene.h"
 
 namespace shadeval {
 
@@ -29,8 +30,6 @@ struct RenderOptions {
     std::function<void(int, int)> progress;
 };
 
-inline constexpr uint32_t kNoObject = 0xFFFFFFFFu;
-
 struct RenderStats {
     uint64_t primary_rays = 0;
     uint64_t shadow_rays = 0;
@@ -38,16 +37,9 @@ struct RenderStats {
     double loop_seconds = 0.0;         // wall time of the pixel loops alone (no set-up, no I/O)
 };
 
-struct RenderResult {
-    int width = 0, height = 0;
-    std::vector<float> rgb;  // width * height * 3, linear, row 0 at the top
-    // Aux, per pixel (of the centre sample s = t = floor(k/2)): the object hit or kNoObject,
-    // the triangle for flat meshes or kNoObject, and occlusion bits (light i -> bit i % 32 of
-    // channel i / 32; 1 = occluded, including "attached" shadow where N.L <= 0).
-    std::vector<uint32_t> id, face;
-    int shadow_channels = 0;
-    std::vector<uint32_t> shadow;  // width * height * shadow_channels
-    std::vector<uint32_t> mixed;   // k > 1 only: 1 where the samples disagree in any aux value
+// The image (row 0 at the top) and its aux image (core/image.h).
+struct RenderResult : RgbImage {
+    AuxImage aux;
     RenderStats stats;
 };
 

@@ -1,44 +1,55 @@
 find_package(GTest CONFIG REQUIRED)
-add_executable(shadeval_tests
-  loader_test.cpp
-  cli_test.cpp
-  shading_test.cpp
-  render_test.cpp
-  triangle_grid_test.cpp
-  suite_test.cpp
-  process_test.cpp
-  pov_test.cpp
-  blender_test.cpp
-  flip_test.cpp
-  metrics_test.cpp
-  validate_test.cpp
-  stress_test.cpp
-  fault_test.cpp
-  fuzz_regression_test.cpp
-  image_read_test.cpp
-  fuzz_screen_test.cpp
-  bench_test.cpp
-  gate_test.cpp
-  verdict_cli_test.cpp)
-target_link_libraries(shadeval_tests PRIVATE shadeval_validate shadeval_reference shadeval_exporters shadeval_compare GTest::gtest_main TBB::tbb
-                      OpenImageIO::OpenImageIO shadeval_warnings)
-target_compile_definitions(shadeval_tests PRIVATE
-  SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  SHADEVAL_BINARY="$<TARGET_FILE:shadeval>")
-add_dependencies(shadeval_tests shadeval)
-# A few ctest entries over one test binary (every process start costs ~0.5 s of dynamic
-# linking for OpenImageIO, so one process per test would dominate the run), split so that
-# ctest -j runs the slow groups side by side. POV-Ray and Blender tests run in CI: never skipped.
-set(_tests $<TARGET_FILE:shadeval_tests>)
-add_test(NAME unit COMMAND ${_tests} --gtest_filter=-Pov*:Blender*:Cli*:Suite*:Process*:Validate*:Fault*:Bench*)
-add_test(NAME suite COMMAND ${_tests} --gtest_filter=Suite*)
-add_test(NAME cli COMMAND ${_tests} --gtest_filter=Cli*:Process*:Validate*)
-add_test(NAME bench-cli COMMAND ${_tests} --gtest_filter=Bench*)
-add_test(NAME povray COMMAND ${_tests} --gtest_filter=Pov*)
-add_test(NAME blender COMMAND ${_tests} --gtest_filter=Blender*)
-# Stand-in renderers that fail, hostile scenes, limits, interrupted writes (tests/fault_test.cpp).
-add_test(NAME faults COMMAND ${_tests} --gtest_filter=Fault*)
-set_tests_properties(unit suite cli bench-cli povray blender faults PROPERTIES TIMEOUT 1800)
+# One test binary per folder of the pipeline (tests/<folder>/ mirrors <folder>/), each
+# linking only the library it tests (and what that library links), so a test of compare/
+# cannot lean on the renderer. Tests that run the `shadeval` binary use tests/test_util.h.
+set(_test_folders core scene reference exporters compare validate scenes cli)
+set(_lib_core shadeval_core shadeval_compare)  # + compare: aux files read back as masks
+set(_lib_scene shadeval_scene)
+set(_lib_reference shadeval_reference shadeval_stress)
+set(_lib_exporters shadeval_exporters shadeval_compare)
+set(_lib_compare shadeval_compare shadeval_reference)  # + reference: renders to measure
+set(_lib_validate shadeval_validate)
+set(_lib_scenes shadeval_reference)
+set(_lib_cli shadeval_validate)
+foreach(_folder IN LISTS _test_folders)
+  file(GLOB _sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${_folder}/*.cpp)
+  set(_target shadeval_${_folder}_tests)
+  add_executable(${_target} ${_sources})
+  target_link_libraries(${_target} PRIVATE ${_lib_${_folder}} GTest::gtest_main TBB::tbb
+                        OpenImageIO::OpenImageIO fmt::fmt shadeval_warnings)
+  target_include_directories(${_target} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(${_target} PRIVATE
+    SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SHADEVAL_BINARY="$<TARGET_FILE:shadeval>")
+  add_dependencies(${_target} shadeval)
+endforeach()
+
+# ctest entries follow the folders (every process start costs ~0.5 s of dynamic linking for
+# OpenImageIO, so one process per test would dominate the run); the slow groups are split so
+# that ctest -j runs them side by side. POV-Ray and Blender tests run in CI: never skipped.
+function(shadeval_test name folder)
+  add_test(NAME ${name} COMMAND $<TARGET_FILE:shadeval_${folder}_tests> ${ARGN})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 1800 LABELS ${folder})
+endfunction()
+shadeval_test(core core)
+shadeval_test(scene scene)
+shadeval_test(reference reference)
+shadeval_test(exporters-povray exporters --gtest_filter=Pov*)
+shadeval_test(exporters-blender exporters --gtest_filter=Blender*)
+shadeval_test(compare compare)
+shadeval_test(validate validate)
+shadeval_test(scenes scenes)
+shadeval_test(cli cli --gtest_filter=-Bench*:Fault*:PovVerdict*:BlenderVerdict*)
+shadeval_test(cli-bench cli --gtest_filter=Bench*)
+# Stand-in renderers that fail, hostile scenes, limits, interrupted writes (cli/fault_test.cpp).
+shadeval_test(cli-faults cli --gtest_filter=Fault*)
+shadeval_test(cli-povray cli --gtest_filter=PovVerdict*)
+shadeval_test(cli-blender cli --gtest_filter=BlenderVerdict*)
+
+# The layering rule: an include against the pipeline's direction fails (layering_test.py).
+add_test(NAME layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.py
+         ${PROJECT_SOURCE_DIR})
+set_tests_properties(layering PROPERTIES LABELS layout)
 
 # The report page in headless Chromium: a small validate run, then every image must load
 # with no console errors; the screenshot is the test's artefact (build/report-page.png).
@@ -53,4 +64,5 @@ foreach(_scene IN LISTS _suite_scenes)
   add_test(NAME regression-${_name}
     COMMAND $<TARGET_FILE:shadeval> validate ${_scene} --renderers reference
             --baseline ${PROJECT_SOURCE_DIR}/scenes/baselines --out ${CMAKE_BINARY_DIR}/regression/${_name})
+  set_tests_properties(regression-${_name} PROPERTIES LABELS regression)
 endforeach()

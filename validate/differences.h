@@ -1,5 +1,5 @@
 // Named model differences, scoped and sized: for each difference an external renderer's
-// exporter names (exporters/external.h), the pixels it can act on (its region) and how far it
+// exporter names (exporters/common/external.h), the pixels it can act on (its region) and how far it
 // can move each of them (its predicted size), computed from the scene and the reference
 // renderer, never assumed from keywords. The gate (validate/gate.h) then excuses a pixel only
 // by the differences whose region holds it, and only by as much as they predict.
@@ -13,9 +13,9 @@
 #include <vector>
 
 #include "compare/metrics.h"
-#include "exporters/external.h"
-#include "reference/image_io.h"
-#include "reference/scene.h"
+#include "exporters/common/external.h"
+#include "core/image_io.h"
+#include "scene/scene.h"
 
 namespace shadeval {
 

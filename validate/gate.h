@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "compare/metrics.h"
-#include "reference/image_io.h"
-#include "reference/scene.h"
+#include "core/image_io.h"
+#include "scene/scene.h"
 #include "validate/differences.h"
 
 namespace shadeval {

@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "reference/scene.h"
+#include "scene/scene.h"
 
 namespace shadeval::blender {
 

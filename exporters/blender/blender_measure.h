@@ -3,7 +3,7 @@
 
 #include <optional>
 
-#include "reference/image_io.h"
+#include "core/image_io.h"
 #include "reference/render.h"
 
 namespace shadeval::blender {

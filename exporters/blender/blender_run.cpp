@@ -11,12 +11,12 @@
 
 #include "exporters/blender/blender_export.h"
 #include "exporters/blender/blender_measure.h"
-#include "exporters/external.h"
-#include "exporters/process.h"
-#include "exporters/readback.h"
-#include "reference/cleanup.h"
-#include "reference/exit_codes.h"
-#include "reference/image_io.h"
+#include "exporters/common/external.h"
+#include "core/process.h"
+#include "exporters/common/readback.h"
+#include "core/cleanup.h"
+#include "core/exit_codes.h"
+#include "core/image_io.h"
 #include "reference/render.h"
 
 namespace shadeval {

@@ -9,13 +9,13 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
-#include "exporters/external.h"
+#include "exporters/common/external.h"
 #include "exporters/pov/pov_writer.h"
-#include "exporters/process.h"
-#include "exporters/readback.h"
-#include "reference/cleanup.h"
-#include "reference/exit_codes.h"
-#include "reference/image_io.h"
+#include "core/process.h"
+#include "exporters/common/readback.h"
+#include "core/cleanup.h"
+#include "core/exit_codes.h"
+#include "core/image_io.h"
 #include "reference/render.h"
 
 namespace shadeval {
@@ -112,8 +112,8 @@ Maxima image_maxima(const Scene& scene, int threads) {
     opt.grid_k = 1;
     const RenderResult r = render(scene, opt);
     Maxima m;
-    for (size_t i = 0; i < r.id.size(); ++i) {
-        double& into = r.id[i] == kNoObject ? m.background : m.surfaces;
+    for (size_t i = 0; i < r.aux.id.size(); ++i) {
+        double& into = r.aux.id[i] == kNoObject ? m.background : m.surfaces;
         for (size_t c = 0; c < 3; ++c) into = std::max(into, double(r.rgb[i * 3 + c]));
     }
     return m;

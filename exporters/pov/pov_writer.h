@@ -19,8 +19,8 @@
 #include <string_view>
 #include <vector>
 
-#include "exporters/external.h"
-#include "reference/scene.h"
+#include "exporters/common/external.h"
+#include "scene/scene.h"
 
 namespace shadeval::pov {
 

@@ -11,7 +11,7 @@ set(_fuzz_targets scene obj image)
 
 foreach(_t IN LISTS _fuzz_targets)
   add_executable(fuzz_${_t} fuzz_${_t}.cpp)
-  target_link_libraries(fuzz_${_t} PRIVATE shadeval_reference shadeval_compare shadeval_warnings)
+  target_link_libraries(fuzz_${_t} PRIVATE shadeval_scene shadeval_compare shadeval_warnings)
   target_link_options(fuzz_${_t} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
 # OBJ "file" references in fuzzed scenes resolve against scene_root/ (small meshes only, so

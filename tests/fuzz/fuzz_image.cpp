@@ -8,7 +8,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "compare/masks.h"
-#include "reference/image_io.h"
+#include "core/image_io.h"
 #include "tests/fuzz/exr_screen.h"
 #include "tests/fuzz/fuzz_input_file.h"
 #include "tests/fuzz/png_screen.h"

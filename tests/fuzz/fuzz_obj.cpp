@@ -1,9 +1,9 @@
-// libFuzzer target: the OBJ reader (reference/obj.h) on any bytes as a .obj file.
+// libFuzzer target: the OBJ reader (scene/obj.h) on any bytes as a .obj file.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 
-#include "reference/obj.h"
+#include "scene/obj.h"
 #include "tests/fuzz/fuzz_input_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

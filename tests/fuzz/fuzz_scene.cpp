@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <string_view>
 
-#include "reference/loader.h"
+#include "scene/loader.h"
 
 #ifndef SHADEVAL_FUZZ_SCENE_DIR
 #error "SHADEVAL_FUZZ_SCENE_DIR must name the folder OBJ references resolve against"

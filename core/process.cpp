@@ -1,0 +1,330 @@
+#include "core/process.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <deque>
+#include <fstream>
+#include <thread>
+#include <vector>
+
+#include <cerrno>
+#include <cstring>
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <linux/close_range.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "core/cleanup.h"
+
+extern char** environ;
+
+namespace shadeval {
+
+namespace fs = std::filesystem;
+
+std::string ProcessResult::describe(const std::string& name) const {
+    std::string s;
+    if (not_found) return fmt::format("{} not found", name);
+    if (!start_error.empty()) return fmt::format("{}: {}", name, start_error);
+    if (timed_out)
+        s = fmt::format("{} timed out after {:g} s (raise it with --timeout SECONDS)", name,
+                        timeout_seconds);
+    else if (signal != 0)
+        s = fmt::format("{} was killed by signal {}", name, signal);
+    else
+        s = fmt::format("{} exited {}", name, exit_code);
+    if (!log_tail.empty()) s += ":\n" + log_tail;
+    return s;
+}
+
+fs::path find_executable(const std::string& program) {
+    auto runnable = [](const fs::path& p) {
+        struct stat st {};
+        return ::stat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode) && ::access(p.c_str(), X_OK) == 0;
+    };
+    if (program.find('/') != std::string::npos)
+        return runnable(program) ? fs::path(program) : fs::path();
+    const char* path = std::getenv("PATH");
+    std::string dirs = path ? path : "/usr/local/bin:/usr/bin:/bin";
+    size_t start = 0;
+    while (start <= dirs.size()) {
+        size_t end = dirs.find(':', start);
+        if (end == std::string::npos) end = dirs.size();
+        const std::string dir = dirs.substr(start, end - start);
+        const fs::path candidate = fs::path(dir.empty() ? "." : dir) / program;
+        if (runnable(candidate)) return candidate;
+        start = end + 1;
+    }
+    return {};
+}
+
+std::string log_end(const fs::path& log, size_t max_bytes) {
+    std::ifstream in(log, std::ios::binary);
+    if (!in) return {};
+    in.seekg(0, std::ios::end);
+    const auto size = static_cast<size_t>(std::max<std::streamoff>(0, in.tellg()));
+    const size_t n = std::min(size, max_bytes);
+    in.seekg(static_cast<std::streamoff>(size - n));
+    std::string text(n, '\0');
+    in.read(text.data(), static_cast<std::streamsize>(n));
+    text.resize(static_cast<size_t>(in.gcount()));
+    return text;
+}
+
+namespace {
+
+// Only the log's last 64 KiB are read and each line is cut at 300 characters as it is read,
+// so a renderer that prints megabytes without a newline (or binary garbage) costs no memory.
+// '\r' ends a line as '\n' does (progress counters). A last line with no end (the renderer
+// was killed mid-line, or the whole window is one line) shows its last 2 KiB instead: the
+// end of a progress line or of a long message is what says where it stopped.
+std::string tail_of(const fs::path& log, int lines) {
+    constexpr std::streamoff kWindow = 64 * 1024;
+    constexpr size_t kLineChars = 300;
+    constexpr size_t kPartialChars = 2048;
+    std::ifstream in(log, std::ios::binary);
+    if (!in) return {};
+    in.seekg(0, std::ios::end);
+    const std::streamoff size = in.tellg();
+    const bool cut = size > kWindow;
+    in.seekg(cut ? size - kWindow : 0);
+    std::deque<std::string> last;
+    std::string head;   // the line's first kLineChars characters, cleaned
+    std::string end;    // its last kPartialChars (at most twice that before a trim), cleaned
+    bool first = true;  // after a cut, the first (partial) line is dropped once it ends
+    auto push = [&](const std::string& line) {
+        if (line.empty()) return;
+        last.push_back(line);
+        if (int(last.size()) > lines) last.pop_front();
+    };
+    std::vector<char> buf(8192);
+    while (in) {
+        in.read(buf.data(), std::streamsize(buf.size()));
+        for (std::streamsize i = 0; i < in.gcount(); ++i) {
+            const char c = buf[size_t(i)];
+            if (c == '\n' || c == '\r') {
+                if (!(first && cut)) push(head);
+                first = false;
+                head.clear();
+                end.clear();
+                continue;
+            }
+            // Printable ASCII only: no control sequences, and no bytes that could be invalid
+            // UTF-8 (report.json must stay valid JSON whatever the renderer printed).
+            const auto u = static_cast<unsigned char>(c);
+            if ((u < 32 && c != '\t') || u == 127) continue;
+            const char shown = u < 128 ? c : '?';
+            if (head.size() < kLineChars) head += shown;
+            end += shown;
+            if (end.size() >= 2 * kPartialChars) end.erase(0, end.size() - kPartialChars);
+        }
+    }
+    if (end.size() > kPartialChars) end.erase(0, end.size() - kPartialChars);
+    push(end);
+    std::string out;
+    for (const auto& l : last) out += (out.empty() ? "" : "\n") + l;
+    return out;
+}
+
+// What the child reports through the pipe when it cannot exec: which step, and errno.
+struct StartFailure {
+    int step = 0;  // 1: opening the log, 2: changing into the folder, 3: exec
+    int error = 0;
+};
+
+// The first line of a script, "#!/x/y", for a "bad interpreter" message ("" otherwise).
+std::string shebang(const fs::path& exe) {
+    std::ifstream in(exe, std::ios::binary);
+    std::string line(128, '\0');
+    in.read(line.data(), std::streamsize(line.size()));
+    line.resize(size_t(in.gcount()));
+    line = line.substr(0, line.find('\n'));
+    if (line.rfind("#!", 0) != 0) return {};
+    for (char& ch : line)
+        if (static_cast<unsigned char>(ch) < 32 || static_cast<unsigned char>(ch) > 126) ch = '?';
+    return line;
+}
+
+std::string start_failure_text(const StartFailure& f, const fs::path& exe, const fs::path& cwd,
+                               const fs::path& log) {
+    const std::string reason = std::strerror(f.error);
+    if (f.step == 1) return fmt::format("cannot open the log {}: {}", log.string(), reason);
+    if (f.step == 2)
+        return fmt::format("cannot change into the folder {}: {}", cwd.string(), reason);
+    const std::string line = shebang(exe);
+    if ((f.error == ENOENT || f.error == EACCES || f.error == ELIBBAD) && !line.empty())
+        return fmt::format("exec failed: bad interpreter: {}: {}", line, reason);
+    if (f.error == ENOEXEC)
+        return fmt::format("exec failed: not a program or script with a #! line: {}", reason);
+    if (f.error == EACCES) return "exec failed: permission denied";
+    return "exec failed: " + reason;
+}
+
+}  // namespace
+
+std::string executable_problem(const std::string& option, const std::string& program,
+                               const std::string& debian_package) {
+    if (program.find('/') == std::string::npos) {
+        if (!find_executable(program).empty()) return {};
+        return fmt::format("{} not found on PATH (install the Debian package {}, or give {} PATH)",
+                           program, debian_package, option);
+    }
+    struct stat st {};
+    if (::stat(program.c_str(), &st) != 0) {
+        const int e = errno;
+        return fmt::format("{} {}: {}({})", option, program, e == ENOENT ? "not found " : "",
+                           std::strerror(e));
+    }
+    if (S_ISDIR(st.st_mode)) return fmt::format("{} {}: is a directory", option, program);
+    if (!S_ISREG(st.st_mode)) return fmt::format("{} {}: not a regular file", option, program);
+    if (::access(program.c_str(), X_OK) != 0)
+        return fmt::format("{} {}: permission denied (not executable)", option, program);
+    return {};
+}
+
+std::string prepare_keep_dir(const fs::path& dir) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec)
+        return fmt::format("--keep {}: cannot create the folder: {}", dir.string(), ec.message());
+    if (!fs::is_directory(dir, ec)) return fmt::format("--keep {}: not a folder", dir.string());
+    auto it = fs::directory_iterator(dir, ec);
+    if (ec) return fmt::format("--keep {}: cannot list the folder: {}", dir.string(), ec.message());
+    if (it != fs::directory_iterator())
+        return fmt::format(
+            "--keep {}: the folder is not empty (it holds {}); give a new or empty folder, so "
+            "that no earlier run's files can be taken for this run's",
+            dir.string(), it->path().filename().string());
+    return {};
+}
+
+ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
+                          const fs::path& log, double timeout_seconds, int tail_lines) {
+    ProcessResult r;
+    r.timeout_seconds = timeout_seconds;
+    // Absolute: the child changes into `cwd` before the exec, where "./fake" is not found.
+    fs::path exe = argv.empty() ? fs::path() : find_executable(argv[0]);
+    std::error_code abs_ec;
+    if (!exe.empty()) exe = fs::absolute(exe, abs_ec);
+    if (exe.empty()) {
+        r.not_found = true;
+        return r;
+    }
+    // Everything the child needs is ready before the fork: after it, in the child of a
+    // threaded process, only system calls (async-signal-safe) are allowed.
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    const std::string exe_s = exe.string(), log_s = log.string(), cwd_s = cwd.string();
+    int pipe_fds[2];
+    if (::pipe2(pipe_fds, O_CLOEXEC) != 0) {
+        r.start_error = fmt::format("cannot create a pipe: {}", std::strerror(errno));
+        return r;
+    }
+    cleanup::become_subreaper();
+    const pid_t parent = ::getpid();
+    pid_t pid = -1;
+    {
+        // Registered under the lock, so no orphan scan sees it unregistered.
+        auto lock = cleanup::child_lock();
+        pid = ::fork();
+        if (pid == 0) {
+            StartFailure f;
+            ::setpgid(0, 0);  // its own group, so a timeout kills its children too
+            // Dies with shadeval; if shadeval died before this line, do not run at all.
+            ::prctl(PR_SET_PDEATHSIG, SIGKILL, 0, 0, 0);
+            if (::getppid() != parent) ::_exit(127);
+            sigset_t none;
+            sigemptyset(&none);
+            ::sigprocmask(SIG_SETMASK, &none, nullptr);
+            struct sigaction dfl {};
+            dfl.sa_handler = SIG_DFL;
+            for (int sig : {SIGPIPE, SIGXFSZ, SIGINT, SIGTERM, SIGHUP, SIGQUIT})
+                ::sigaction(sig, &dfl, nullptr);
+            // No descriptor of shadeval's but 0, 1, 2 reaches the renderer.
+            ::syscall(SYS_close_range, 3u, ~0u, CLOSE_RANGE_CLOEXEC);
+            const int null_fd = ::open("/dev/null", O_RDONLY);
+            if (null_fd >= 0) ::dup2(null_fd, 0);
+            const int log_fd = ::open(log_s.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+            if (log_fd < 0) {
+                f = {1, errno};
+            } else {
+                ::dup2(log_fd, 1);
+                ::dup2(log_fd, 2);
+                if (!cwd_s.empty() && ::chdir(cwd_s.c_str()) != 0) {
+                    f = {2, errno};
+                } else {
+                    ::execve(exe_s.c_str(), args.data(), environ);
+                    f = {3, errno};
+                }
+            }
+            const ssize_t n = ::write(pipe_fds[1], &f, sizeof f);
+            (void)n;
+            ::_exit(127);
+        }
+        if (pid > 0) {
+            ::setpgid(pid, pid);  // as the child does: whichever runs first
+            cleanup::register_child_locked(pid);
+        }
+    }
+    ::close(pipe_fds[1]);
+    if (pid < 0) {
+        ::close(pipe_fds[0]);
+        r.start_error = fmt::format("cannot start a process: {}", std::strerror(errno));
+        return r;
+    }
+    // The pipe closes on exec (nothing read) or carries the reason the child could not exec.
+    StartFailure f;
+    ssize_t n = 0;
+    do {
+        n = ::read(pipe_fds[0], &f, sizeof f);
+    } while (n < 0 && errno == EINTR);
+    ::close(pipe_fds[0]);
+    int status = 0;
+    if (n == ssize_t(sizeof f)) {
+        ::waitpid(pid, &status, 0);
+        cleanup::unregister_child(pid);
+        r.start_error = start_failure_text(f, exe, cwd, log);
+        return r;
+    }
+
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
+    for (;;) {
+        const pid_t w = ::waitpid(pid, &status, WNOHANG);
+        if (w == pid) break;
+        if (w < 0) {
+            r.signal = SIGKILL;
+            break;
+        }
+        if (std::chrono::steady_clock::now() > deadline) {
+            ::kill(-pid, SIGKILL);
+            ::waitpid(pid, &status, 0);
+            r.timed_out = true;
+            break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    // Whatever it left running goes with it: its group, and descendants that left the group
+    // (setsid) and were reparented to us when their parent died.
+    ::kill(-pid, SIGKILL);
+    cleanup::unregister_child(pid);
+    cleanup::kill_orphans();
+    if (!r.timed_out) {
+        if (WIFEXITED(status))
+            r.exit_code = WEXITSTATUS(status);
+        else if (WIFSIGNALED(status))
+            r.signal = WTERMSIG(status);
+    }
+    r.log_tail = tail_of(log, tail_lines);
+    return r;
+}
+
+}  // namespace shadeval

@@ -1,0 +1,376 @@
+#include "reference/detail/triangle_grid.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glm/geometric.hpp>
+
+namespace shadeval {
+
+namespace {
+
+// How far a triangle is widened, relative to the magnitudes involved: 256 units in the last
+// place of T, some fifty times what the watertight test, the hit point and the direction to
+// a point light round by together (each a few units).
+template <typename T>
+constexpr double kWiden = 256.0 * double(std::numeric_limits<T>::epsilon());
+
+// Cells per stored triangle, and the references per triangle above which the grid is made
+// coarser (large triangles cover many cells).
+constexpr double kCellsPerTriangle = 2.0;
+constexpr size_t kMaxReferencesPerTriangle = 32;
+constexpr int kMaxCellsPerAxis = 1024;
+
+double l1(const dvec3& p) {
+    return std::abs(p.x) + std::abs(p.y) + std::abs(p.z);
+}
+
+template <typename T>
+double magnitude(const BvhTriangle<T>& t) {
+    return std::max({l1(dvec3(t.p0)), l1(dvec3(t.p1)), l1(dvec3(t.p2))});
+}
+
+// Origins that query the grid (the rest ask the BVH): well beyond the triangles and the
+// light, so that the widening, which covers them, stays small.
+template <typename T>
+double origin_limit(const Bvh<T>& bvh, double light) {
+    double m = 0.0;
+    for (const auto& t : bvh.triangles()) m = std::max(m, magnitude(t));
+    return 4.0 * (m + light);
+}
+
+int cell(double x, double x0, double scale, int n) {
+    const double c = std::floor((x - x0) * scale);
+    return !(c > 0.0) ? 0 : (c >= double(n - 1) ? n - 1 : int(c));  // NaN: cell 0
+}
+
+}  // namespace
+
+template <typename T>
+struct TriangleGrid<T>::Footprint {
+    double u_lo = std::numeric_limits<double>::max(), u_hi = std::numeric_limits<double>::lowest();
+    double v_lo = std::numeric_limits<double>::max(), v_hi = std::numeric_limits<double>::lowest();
+    Entry entry;
+    void extend(double u, double v) {
+        u_lo = std::min(u_lo, u);
+        u_hi = std::max(u_hi, u);
+        v_lo = std::min(v_lo, v);
+        v_hi = std::max(v_hi, v);
+    }
+};
+
+template <typename T>
+SHADEVAL_INLINE const typename TriangleGrid<T>::Face* TriangleGrid<T>::cube_face(const dvec3& q,
+                                                                                 double& u,
+                                                                                 double& v,
+                                                                                 double& z) const {
+    const dvec3 aq(std::abs(q.x), std::abs(q.y), std::abs(q.z));
+    const int axis = aq.x >= aq.y ? (aq.x >= aq.z ? 0 : 2) : (aq.y >= aq.z ? 1 : 2);
+    z = aq[axis];
+    if (!(z > 0.0)) return nullptr;
+    u = q[(axis + 1) % 3] / z;
+    v = q[(axis + 2) % 3] / z;
+    return &faces_[size_t(2 * axis + (q[axis] < 0.0 ? 1 : 0))];
+}
+
+template <typename T>
+TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
+                                             size_t max_references) {
+    TriangleGrid g;
+    if (bvh.empty()) return g;
+    g.directional_ = true;
+    g.to_light_ = to_light;
+    g.d_ = glm::normalize(dvec3(to_light));
+    // Any unit vector across d, then the third: a right-handed frame (a, b, d).
+    const dvec3 helper = std::abs(g.d_.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0);
+    g.a_ = glm::normalize(glm::cross(helper, g.d_));
+    g.b_ = glm::cross(g.d_, g.a_);
+    g.query_limit_ = origin_limit(bvh, 0.0);
+
+    const auto& triangles = bvh.triangles();
+    std::vector<Footprint> footprints;
+    footprints.reserve(triangles.size());
+    for (uint32_t i = 0; i < triangles.size(); ++i) {
+        const auto& t = triangles[i];
+        const double widen = kWiden<T> * (magnitude(t) + g.query_limit_);
+        const dvec3 p[3] = {dvec3(t.p0), dvec3(t.p1), dvec3(t.p2)};
+        Footprint f;
+        f.entry = {0.0, i};
+        double far = std::numeric_limits<double>::lowest();
+        for (const dvec3& v : p) {
+            f.extend(glm::dot(v, g.a_), glm::dot(v, g.b_));
+            far = std::max(far, glm::dot(v, g.d_));
+        }
+        f.u_lo -= widen, f.u_hi += widen, f.v_lo -= widen, f.v_hi += widen;
+        // The ray runs from P toward +d: the triangle must reach beyond P's depth.
+        f.entry.key = -(far + widen);
+        footprints.push_back(f);
+    }
+    if (!g.add_face(footprints, {}, triangles.size(), max_references)) return {};
+    return g;
+}
+
+template <typename T>
+TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position,
+                                       size_t max_references) {
+    TriangleGrid g;
+    if (bvh.empty()) return g;
+    g.directional_ = false;
+    g.light_ = dvec3(position);
+    const double light = l1(g.light_);
+    g.query_limit_ = origin_limit(bvh, light);
+
+    const auto& triangles = bvh.triangles();
+    for (int axis = 0; axis < 3; ++axis)
+        for (const double sign : {1.0, -1.0}) {  // face 2 * axis + (sign < 0)
+            const int ia = (axis + 1) % 3, ib = (axis + 2) % 3;
+            std::vector<Footprint> footprints;
+            std::vector<Entry> everywhere;
+            for (uint32_t i = 0; i < triangles.size(); ++i) {
+                const auto& t = triangles[i];
+                const double widen = kWiden<T> * (magnitude(t) + g.query_limit_ + light);
+                const dvec3 q[3] = {dvec3(t.p0) - g.light_, dvec3(t.p1) - g.light_,
+                                    dvec3(t.p2) - g.light_};
+                double z_lo = std::numeric_limits<double>::max(),
+                       z_hi = std::numeric_limits<double>::lowest();
+                for (const dvec3& v : q) {
+                    z_lo = std::min(z_lo, sign * v[axis]);
+                    z_hi = std::max(z_hi, sign * v[axis]);
+                }
+                if (z_hi <= -widen) continue;  // wholly behind the face's plane
+                // The ray runs from P toward the light: the triangle must come nearer to the
+                // light than P does.
+                const Entry entry{z_lo - widen, i};
+                if (z_lo <= 2.0 * widen) {  // reaches the plane: its projection is unbounded
+                    everywhere.push_back(entry);
+                    continue;
+                }
+                Footprint f;
+                f.entry = entry;
+                double extent = 0.0;
+                for (const dvec3& v : q) {
+                    const double z = sign * v[axis], u = v[ia] / z, w = v[ib] / z;
+                    f.extend(u, w);
+                    extent = std::max({extent, std::abs(u), std::abs(w)});
+                }
+                // A point at depth z >= z_lo moved by up to `widen` in each coordinate moves
+                // by at most widen (1 + |u|) / (z - widen) in u (and likewise in v); the
+                // projection is convex, so |u| <= extent over the triangle. The last term
+                // covers this computation's own rounding.
+                const double m =
+                    widen * (1.0 + extent) / (z_lo - widen) * (1.0 + 1e-6) + 1e-12 * (1.0 + extent);
+                f.u_lo -= m, f.u_hi += m, f.v_lo -= m, f.v_hi += m;
+                // The face sees only directions with |u|, |v| <= 1 (a query's u, v are the
+                // ratio of smaller to larger components, so within [-1, 1] exactly).
+                if (f.u_hi < -1.0 || f.u_lo > 1.0 || f.v_hi < -1.0 || f.v_lo > 1.0) continue;
+                f.u_lo = std::max(f.u_lo, -1.0), f.u_hi = std::min(f.u_hi, 1.0);
+                f.v_lo = std::max(f.v_lo, -1.0), f.v_hi = std::min(f.v_hi, 1.0);
+                footprints.push_back(f);
+            }
+            if (!g.add_face(footprints, std::move(everywhere), triangles.size(), max_references))
+                return {};
+        }
+    return g;
+}
+
+template <typename T>
+bool TriangleGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
+                               size_t triangles, size_t& budget) {
+    auto by_key = [](const Entry& x, const Entry& y) {
+        return x.key < y.key || (x.key == y.key && x.triangle < y.triangle);
+    };
+    Face f;
+    if (everywhere.size() > budget) return false;
+    budget -= everywhere.size();
+    std::sort(everywhere.begin(), everywhere.end(), by_key);
+    f.everywhere = std::move(everywhere);
+    if (!footprints.empty()) {
+        f.u0 = f.v0 = std::numeric_limits<double>::max();
+        f.u1 = f.v1 = std::numeric_limits<double>::lowest();
+        for (const auto& p : footprints) {
+            f.u0 = std::min(f.u0, p.u_lo);
+            f.u1 = std::max(f.u1, p.u_hi);
+            f.v0 = std::min(f.v0, p.v_lo);
+            f.v1 = std::max(f.v1, p.v_hi);
+        }
+        const double wu = f.u1 - f.u0, wv = f.v1 - f.v0;
+        const double cells = kCellsPerTriangle * double(footprints.size());
+        const double aspect = wu > 0.0 && wv > 0.0 ? wu / wv : 1.0;
+        auto axis_cells = [](double c) {
+            return int(std::clamp(std::ceil(c), 1.0, double(kMaxCellsPerAxis)));
+        };
+        f.nu = axis_cells(std::sqrt(cells * aspect));
+        f.nv = axis_cells(std::sqrt(cells / aspect));
+        std::vector<uint32_t> count;
+        size_t total = 0;
+        for (;;) {  // coarser until the references fit
+            f.su = wu > 0.0 ? double(f.nu) / wu : 0.0;
+            f.sv = wv > 0.0 ? double(f.nv) / wv : 0.0;
+            count.assign(size_t(f.nu) * size_t(f.nv), 0u);
+            total = 0;
+            for (const auto& p : footprints) {
+                const int i0 = cell(p.u_lo, f.u0, f.su, f.nu), i1 = cell(p.u_hi, f.u0, f.su, f.nu);
+                const int j0 = cell(p.v_lo, f.v0, f.sv, f.nv), j1 = cell(p.v_hi, f.v0, f.sv, f.nv);
+                for (int j = j0; j <= j1; ++j)
+                    for (int i = i0; i <= i1; ++i) ++count[size_t(j) * size_t(f.nu) + size_t(i)];
+                total += size_t(i1 - i0 + 1) * size_t(j1 - j0 + 1);
+            }
+            if (total <= kMaxReferencesPerTriangle * triangles + 4096 || (f.nu == 1 && f.nv == 1))
+                break;
+            f.nu = std::max(1, f.nu / 2);
+            f.nv = std::max(1, f.nv / 2);
+        }
+        if (total > budget) return false;
+        budget -= total;
+        f.start.assign(count.size() + 1, 0u);
+        for (size_t c = 0; c < count.size(); ++c) f.start[c + 1] = f.start[c] + count[c];
+        f.entries.resize(f.start.back());
+        std::vector<uint32_t> fill(f.start.begin(), f.start.end() - 1);
+        for (const auto& p : footprints) {
+            const int i0 = cell(p.u_lo, f.u0, f.su, f.nu), i1 = cell(p.u_hi, f.u0, f.su, f.nu);
+            const int j0 = cell(p.v_lo, f.v0, f.sv, f.nv), j1 = cell(p.v_hi, f.v0, f.sv, f.nv);
+            for (int j = j0; j <= j1; ++j)
+                for (int i = i0; i <= i1; ++i)
+                    f.entries[fill[size_t(j) * size_t(f.nu) + size_t(i)]++] = p.entry;
+        }
+        for (size_t c = 0; c < count.size(); ++c)
+            std::sort(f.entries.begin() + std::ptrdiff_t(f.start[c]),
+                      f.entries.begin() + std::ptrdiff_t(f.start[c + 1]), by_key);
+    }
+    faces_.push_back(std::move(f));
+    return true;
+}
+
+template <typename T>
+bool TriangleGrid<T>::test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin,
+                           uint32_t end, double key, const TriangleRay<T>& tri_ray, T t_max,
+                           uint32_t skip) const {
+    const auto& triangles = bvh.triangles();
+    for (uint32_t k = begin; k < end; ++k) {
+        const Entry& e = list[k];
+        if (e.key > key) break;  // this triangle and the rest lie wholly behind P
+        if (e.triangle == skip) continue;
+        const auto& tri = triangles[e.triangle];
+        T t, b1, b2;
+        if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max, t, b1, b2)) return true;
+    }
+    return false;
+}
+
+template <typename T>
+std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double u, double v) const {
+    if (!(f.nu > 0 && u >= f.u0 && u <= f.u1 && v >= f.v0 && v <= f.v1)) return {0u, 0u};
+    const size_t c =
+        size_t(cell(v, f.v0, f.sv, f.nv)) * size_t(f.nu) + size_t(cell(u, f.u0, f.su, f.nu));
+    return {f.start[c], f.start[c + 1]};
+}
+
+template <typename T>
+bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
+    const dvec3 p(ray.origin);
+    if (faces_.empty() || !(l1(p) <= query_limit_) || (directional_ && ray.dir != to_light_))
+        return bvh.any(ray, t_max, skip);
+    const Face* f;
+    double u, v, key;
+    if (directional_) {
+        f = &faces_[0];
+        u = glm::dot(p, a_);
+        v = glm::dot(p, b_);
+        key = -glm::dot(p, d_);
+    } else {
+        f = cube_face(p - light_, u, v, key);                // key: P's depth toward the light
+        if (f == nullptr) return bvh.any(ray, t_max, skip);  // P at the light
+    }
+    const auto [begin, end] = cell_range(*f, u, v);
+    const auto& everywhere = f->everywhere;
+    const bool in_cell = begin < end && f->entries[begin].key <= key;
+    const bool in_everywhere = !everywhere.empty() && everywhere[0].key <= key;
+    if (!in_cell && !in_everywhere) return false;  // most lit origins: no triangle to test
+    const TriangleRay<T> tri_ray(ray);
+    return (in_cell && test(bvh, f->entries, begin, end, key, tri_ray, t_max, skip)) ||
+           (in_everywhere &&
+            test(bvh, everywhere, 0, uint32_t(everywhere.size()), key, tri_ray, t_max, skip));
+}
+
+template <typename T>
+void TriangleGrid<T>::any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* pending,
+                                const T* t_max, const uint32_t* skip, bool* occluded) const {
+    for (int l = 0; l < kRayLanes; ++l)
+        if (pending[l]) occluded[l] = any(bvh, rays.ray(l), t_max[l], skip[l]);
+}
+
+template <typename T>
+bool TriangleGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint32_t& index,
+                              T& b1, T& b2) const {
+    const dvec3 o(ray.origin);
+    if (faces_.empty() || !(l1(o) <= query_limit_) ||
+        (directional_ ? ray.dir != -to_light_ : o != light_))
+        return bvh.closest(ray, t_max, index, b1, b2);
+    // The ray's point o + t dir lies at depth base + t scale along the face's axis (a
+    // triangle's key is its least depth there, less its widening).
+    const Face* f;
+    double u, v, base, scale;
+    if (directional_) {
+        f = &faces_[0];
+        u = glm::dot(o, a_);
+        v = glm::dot(o, b_);
+        base = -glm::dot(o, d_);
+        scale = 1.0;
+    } else {
+        f = cube_face(dvec3(ray.dir), u, v, scale);
+        if (f == nullptr) return bvh.closest(ray, t_max, index, b1, b2);
+        base = 0.0;
+    }
+    // Keys above this cannot give a hit at t <= t_max: their triangles (widened) lie wholly
+    // deeper, by more than the rounding of the test's t.
+    auto limit_for = [&](T t) {
+        const double z = base + double(t * kBoxSlack<T>) * scale;
+        return z + kWiden<T> * (std::abs(z) + query_limit_);
+    };
+    double limit = limit_for(t_max);
+    bool found = false;
+    const TriangleRay<T> tri_ray(ray);
+    const auto& triangles = bvh.triangles();
+    auto scan = [&](const std::vector<Entry>& list, uint32_t begin, uint32_t end) {
+        for (uint32_t k = begin; k < end; ++k) {
+            const Entry& e = list[k];
+            if (e.key > limit) break;
+            const auto& tri = triangles[e.triangle];
+            T t, u1, u2;
+            if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max * kBoxSlack<T>, t, u1,
+                                   u2) &&
+                hit_wins(t, tri, found, t_max, index, triangles)) {
+                t_max = t;
+                index = e.triangle;
+                b1 = u1;
+                b2 = u2;
+                found = true;
+                limit = limit_for(t_max);
+            }
+        }
+    };
+    const auto [begin, end] = cell_range(*f, u, v);
+    scan(f->entries, begin, end);
+    scan(f->everywhere, 0, uint32_t(f->everywhere.size()));
+    return found;
+}
+
+template <typename T>
+void TriangleGrid<T>::closest_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* active,
+                                    T* t_max, uint32_t* index, T* b1, T* b2, bool* found) const {
+    for (int l = 0; l < kRayLanes; ++l)
+        found[l] = active[l] && closest(bvh, rays.ray(l), t_max[l], index[l], b1[l], b2[l]);
+}
+
+template <typename T>
+size_t TriangleGrid<T>::entries() const {
+    size_t n = 0;
+    for (const auto& f : faces_) n += f.entries.size() + f.everywhere.size();
+    return n;
+}
+
+template class TriangleGrid<float>;
+template class TriangleGrid<double>;
+
+}  // namespace shadeval

@@ -1,0 +1,117 @@
+// The BVH's triangles sorted into a grid of the directions rays travel in from one point or
+// along one direction, so that a ray tests the few triangles of its cell instead of walking
+// the BVH: a light buffer for shadow rays (Haines and Greenberg, "The Light Buffer", 1986),
+// and the same grid seen from the eye for primary rays (POV-Ray 3.6's vista buffer).
+//
+// A directional light (or an orthographic camera) gets one grid across its direction d, the
+// scene seen orthographically; a point light (or a perspective eye) six, one per face of a
+// cube around it, seen in perspective. Every point of such a ray projects where its origin
+// does, so a triangle can meet the ray only if its projection covers that point. Each cell
+// keeps its triangles in order of depth: a shadow query stops at the first one that lies
+// wholly behind its origin P (farther from the light than P), a closest-hit query at the
+// first one that lies wholly beyond its best hit.
+//
+// Exactness: any() and closest() return Bvh::any's and Bvh::closest's answers, because they
+// run the same triangle test (and tie rule) on a superset of the triangles that test can
+// accept. Each triangle is widened, before it is sorted into cells, by far more than the
+// rounding of the test: 256 units in the last place of T relative to the magnitudes involved
+// (the triangle's, the light's, and those of origins up to query_limit(); beyond it, and for
+// rays that do not start at the grid's point or run along its direction, the BVH answers).
+// Rounding can therefore move a hit across a cell boundary or past the depth at which a
+// query stops, but never out of the triangle's cells.
+#pragma once
+
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "reference/detail/bvh.h"
+#include "reference/detail/geometry.h"
+
+namespace shadeval {
+
+// Below this many triangles the BVH in lanes is the faster (render.cpp): a span's rays cross
+// its few boxes together. Measured, interleaved A/B (light grids): flat-mesh's 20 triangles
+// x0.95 with grids; a 60-triangle torus x1.06, 3,200 x1.20, 51,200 x1.31.
+inline constexpr size_t kTriangleGridMinTriangles = 32;
+// All the grids of one render together hold at most this many triangle references (16 bytes
+// each: 1 GiB); a grid that would not fit is not built, and its rays walk the BVH.
+inline constexpr size_t kTriangleGridMaxReferences = size_t(1) << 26;
+
+template <typename T>
+class TriangleGrid {
+  public:
+    TriangleGrid() = default;
+    // `to_light` is the shadow rays' direction, exactly as they carry it (unit, in T).
+    // Empty (not built) when it would hold more than max_references triangle references.
+    static TriangleGrid directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
+                                    size_t max_references = kTriangleGridMaxReferences);
+    // `position` as the renderer holds it (eye-relative, in T).
+    static TriangleGrid point(const Bvh<T>& bvh, const vec3t<T>& position,
+                              size_t max_references = kTriangleGridMaxReferences);
+
+    bool empty() const { return faces_.empty(); }
+    // bvh.any(ray, t_max, skip) for a shadow ray toward this grid's light: ray.origin = P,
+    // ray.dir the unit direction to the light (directional: to_light itself, else the BVH
+    // answers), t_max its distance (infinity: directional).
+    bool any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const;
+    // any() for the lanes with pending[l] (Bvh::any_lanes' contract): occluded[l] is set to
+    // its result; other lanes are left alone.
+    void any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* pending, const T* t_max,
+                   const uint32_t* skip, bool* occluded) const;
+
+    // Bvh::closest(ray, t_max, index, b1, b2) for a ray that leaves a point grid's point or
+    // runs against a directional grid's direction (ray.dir == -to_light): a camera's primary
+    // rays, perspective and orthographic. Each cell's triangles are tried nearest first,
+    // until the rest lie wholly beyond the best hit; other rays are answered by the BVH.
+    bool closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint32_t& index, T& b1,
+                 T& b2) const;
+    // closest() for the lanes with active[l] (Bvh::closest_lanes' contract).
+    void closest_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* active, T* t_max,
+                       uint32_t* index, T* b1, T* b2, bool* found) const;
+
+    // Origins with |x| + |y| + |z| above this are answered by the BVH.
+    double query_limit() const { return query_limit_; }
+    size_t entries() const;  // triangle references over all cells (for tests and tuning)
+
+  private:
+    // `key` orders a cell's triangles: a query stops at the first key above its own.
+    struct Entry {
+        double key;
+        uint32_t triangle;
+    };
+    struct Face {
+        double u0 = 0, v0 = 0, su = 0, sv = 0;  // cell (floor((u - u0) su), floor((v - v0) sv))
+        double u1 = 0, v1 = 0;                  // the stored triangles' extent
+        int nu = 0, nv = 0;
+        std::vector<uint32_t> start;  // nu * nv + 1 offsets into entries, cell by cell
+        std::vector<Entry> entries;
+        std::vector<Entry> everywhere;  // point lights: triangles reaching the face's plane
+    };
+    struct Footprint;  // one triangle's widened projection, while building
+
+    // False, with nothing added, when the face would need more than `budget` references;
+    // else the face is added and `budget` reduced by its references.
+    bool add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
+                  size_t triangles, size_t& budget);
+    bool test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin, uint32_t end,
+              double key, const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
+
+    // A point grid's face for the direction q from its point, with q's coordinates (u, v) on
+    // it and its depth z along the face's axis; null for q = 0.
+    const Face* cube_face(const dvec3& q, double& u, double& v, double& z) const;
+    // The cell of (u, v) in face f, as [begin, end) of f.entries ({0, 0} outside the grid).
+    std::pair<uint32_t, uint32_t> cell_range(const Face& f, double u, double v) const;
+
+    bool directional_ = true;
+    dvec3 a_{}, b_{}, d_{};  // directional: the frame across d (the direction to the light)
+    vec3t<T> to_light_{};    // directional: d as given
+    dvec3 light_{};          // point: the position
+    double query_limit_ = 0;
+    std::vector<Face> faces_;  // directional: 1; point: 6, indexed 2 * axis + (q[axis] < 0)
+};
+
+extern template class TriangleGrid<float>;
+extern template class TriangleGrid<double>;
+
+}  // namespace shadeval

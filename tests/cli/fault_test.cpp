@@ -1,0 +1,1101 @@
+// Hardening, end to end with the real binary: external renderers that fail in every way we
+// could think of (stand-in povray/blender scripts), hostile strings in scenes rendered for
+// real by POV-Ray and Blender, input paths that try to leave the scene folder, the limits of
+// docs/limits.md, and outputs that an interrupted or corrupted run must not leave trusted.
+#include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imageio.h>
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <nlohmann/json.hpp>
+
+#include "scene/scene.h"
+
+#include "tests/test_util.h"
+
+namespace shadeval {
+namespace {
+
+using shadeval::test::read_text;
+using shadeval::test::shell_quote;
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+void spit(const fs::path& p, const std::string& text) {
+    if (p.has_parent_path()) fs::create_directories(p.parent_path());
+    std::ofstream(p, std::ios::binary) << text;
+}
+
+bool contains(const std::string& text, const std::string& part) {
+    return text.find(part) != std::string::npos;
+}
+
+// Every path under `dir`, relative, sorted ({} when `dir` does not exist).
+std::set<std::string> listing(const fs::path& dir) {
+    std::set<std::string> out;
+    std::error_code ec;
+    if (!fs::exists(dir, ec)) return out;
+    for (auto it = fs::recursive_directory_iterator(dir, ec); it != fs::end(it); it.increment(ec))
+        out.insert(fs::relative(it->path(), dir).string());
+    return out;
+}
+
+// A lit sphere, 16 x 12: every run with it is quick.
+json small_scene(const std::string& name) {
+    json j = json::parse(R"({"format": "shadeval-scene/1", "name": "x",
+      "description": "fault test",
+      "image": {"width": 16, "height": 12},
+      "camera": {"type": "perspective", "position": [0, 0, 5], "look_at": [0, 0, 0], "fov_y": 40},
+      "lights": [{"type": "directional", "direction": [-1, -1, -1]}],
+      "materials": {"m": {"color": [0.8, 0.5, 0.3], "ka": 0.1, "ks": 0.3}},
+      "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}]})");
+    j["name"] = name;
+    return j;
+}
+
+// Writes a float RGB image (PNG: 16-bit; EXR: float) whose pixel p holds value(p, channel).
+template <typename F>
+void write_image(const fs::path& path, int w, int h, F value) {
+    const bool png = path.extension() == ".png";
+    OIIO::ImageSpec spec(w, h, 3, png ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::FLOAT);
+    std::vector<float> px(size_t(w) * size_t(h) * 3);
+    for (size_t i = 0; i < px.size(); ++i) px[i] = value(i / 3, i % 3);
+    auto out = OIIO::ImageOutput::create(path.string());
+    ASSERT_TRUE(out && out->open(path.string(), spec) &&
+                out->write_image(OIIO::TypeDesc::FLOAT, px.data()) && out->close())
+        << path;
+}
+
+float noise(size_t p, size_t c) {
+    uint32_t x = uint32_t(p * 3 + c) * 2654435761u;
+    x ^= x >> 13;
+    return float(x % 1000u) / 1000.0f;
+}
+
+class FaultTest : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        char tmpl[] = "/tmp/shadeval-fault-XXXXXX";
+        ASSERT_NE(::mkdtemp(tmpl), nullptr);
+        work_ = tmpl;
+        fs::create_directories(work_ / "tmp");
+        fs::create_directories(work_ / "out");
+        fs::create_directories(work_ / "fakes");
+        // Unique per test process and test: the stand-ins' sleeps carry it in their command
+        // line, so that a survivor can be found without confusing it with anyone else's.
+        static int counter = 0;
+        sleep_ = fmt::format("1000.{}{:03d}", ::getpid(), counter++);
+    }
+    void TearDown() override {
+        std::error_code ec;
+        fs::remove_all(work_, ec);
+    }
+
+    // Runs shadeval in work_ with TMPDIR=work_/tmp; `shell_prefix` goes before it (ulimit).
+    struct Run {
+        int code = -1;
+        std::string out, err;
+    };
+    Run shadeval(const std::string& args, const std::string& shell_prefix = "") const {
+        const std::string cmd = "cd " + shell_quote(work_.string()) + " && " + shell_prefix +
+                                " TMPDIR=" + shell_quote((work_ / "tmp").string()) +
+                                " '" SHADEVAL_BINARY "' " + args + " > " +
+                                shell_quote((work_ / "stdout.txt").string()) + " 2> " +
+                                shell_quote((work_ / "stderr.txt").string());
+        const int status = std::system(cmd.c_str());
+        Run r;
+        r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        r.out = read_text(work_ / "stdout.txt");
+        r.err = read_text(work_ / "stderr.txt");
+        fs::remove(work_ / "stdout.txt");
+        fs::remove(work_ / "stderr.txt");
+        return r;
+    }
+    fs::path scene_file(const std::string& rel, const json& j) const {
+        spit(work_ / rel, j.dump(2));
+        return work_ / rel;
+    }
+
+    // A stand-in for `renderer` ("povray" or "blender") failing in `mode`. It finds its
+    // output like the real ones: POV-Ray's +O<file> (in its working folder), Blender's
+    // script argument --output <file>.
+    fs::path fake(const std::string& renderer, const std::string& mode) {
+        const fs::path fix = work_ / "fakes";
+        const std::string ext = renderer == "povray" ? "png" : "exr";
+        // What the real renderer would be asked for at 16 x 12 and k = 1, whole and cut short.
+        if (!fs::exists(fix / ("good." + ext))) {
+            write_image(fix / ("good." + ext), 16, 12, noise);
+            write_image(fix / ("small." + ext), 8, 8, noise);
+            const std::string good = read_text(fix / ("good." + ext));
+            spit(fix / ("trunc." + ext), good.substr(0, good.size() / 2));
+            const float nan = std::numeric_limits<float>::quiet_NaN();
+            const float inf = std::numeric_limits<float>::infinity();
+            write_image(fix / "nan.exr", 16, 12,
+                        [&](size_t p, size_t c) { return p == 37 ? nan : noise(p, c); });
+            write_image(fix / "inf.exr", 16, 12,
+                        [&](size_t p, size_t c) { return p == 5 && c == 1 ? inf : noise(p, c); });
+        }
+        std::string body;
+        if (mode == "exit1")
+            body = "echo 'FAKE-ERROR: the scene exploded' >&2\nexit 1";
+        else if (mode == "segv")
+            body = "sleep " + sleep_ + " &\necho 'FAKE-LOG: about to crash'\nkill -SEGV $$";
+        else if (mode == "hang")
+            body = "sleep " + sleep_ + " &\necho 'FAKE-LOG: hanging'\nsleep " + sleep_;
+        else if (mode == "exechang")  // the renderer process itself hangs (no grandchild)
+            body = "exec sleep " + sleep_;
+        else if (mode == "nofile")
+            body = "echo 'FAKE-LOG: all done'\nexit 0";
+        else if (mode == "truncated")
+            body = "cp " + shell_quote((fix / ("trunc." + ext)).string()) + " \"$out\"\nexit 0";
+        else if (mode == "wrongsize")
+            body = "cp " + shell_quote((fix / ("small." + ext)).string()) + " \"$out\"\nexit 0";
+        else if (mode == "garbage")
+            body =
+                "head -c 65536 /dev/urandom\nhead -c 3000000 /dev/zero | tr '\\0' 'x'\n"
+                "printf '\\033[31m\\001\\002\\377\\n'\necho\necho 'FAKE-LOG: garbage done'\nexit 0";
+        else if (mode == "notimage")
+            body = "head -c 5000 /dev/urandom > \"$out\"\nexit 0";
+        else if (mode == "nan" || mode == "inf")
+            body = "cp " + shell_quote((fix / (mode + ".exr")).string()) + " \"$out\"\nexit 0";
+        else
+            ADD_FAILURE() << "unknown mode " << mode;
+        const fs::path p = fix / (renderer + "-" + mode);
+        spit(p,
+             "#!/bin/sh\n# shadeval fault stand-in\nout=''\nprev=''\nfor a in \"$@\"; do\n"
+             "  case \"$a\" in +O*) out=\"${a#+O}\" ;; esac\n"
+             "  if [ \"$prev\" = --output ]; then out=\"$a\"; fi\n  prev=\"$a\"\ndone\n"
+             "echo \"FAKE-LOG-" +
+                 mode + ": starting\"\n" + body + "\n");
+        ::chmod(p.c_str(), 0755);
+        return p;
+    }
+
+    // Nothing of the run may remain: no process, no temporary file or folder.
+    void expect_no_leftovers(const std::string& what) {
+        EXPECT_EQ(test::live_processes_with(sleep_), std::vector<std::string>{}) << what;
+        EXPECT_EQ(test::live_processes_with((work_ / "fakes").string()), std::vector<std::string>{})
+            << what;
+        EXPECT_EQ(listing(work_ / "tmp"), std::set<std::string>{}) << what;
+    }
+
+    // Starts shadeval in work_ (TMPDIR=work_/tmp, stderr to work_/stderr.txt) without
+    // waiting for it.
+    pid_t start_shadeval(const std::vector<std::string>& args) const {
+        std::vector<std::string> env_s;
+        for (char** e = environ; *e != nullptr; ++e)
+            if (std::string(*e).rfind("TMPDIR=", 0) != 0) env_s.emplace_back(*e);
+        env_s.push_back("TMPDIR=" + (work_ / "tmp").string());
+        std::vector<std::string> argv_s = {SHADEVAL_BINARY};
+        argv_s.insert(argv_s.end(), args.begin(), args.end());
+        std::vector<char*> argv, envp;
+        for (auto& a : argv_s) argv.push_back(a.data());
+        argv.push_back(nullptr);
+        for (auto& e : env_s) envp.push_back(e.data());
+        envp.push_back(nullptr);
+        const std::string dir = work_.string(), err = (work_ / "stderr.txt").string();
+        const pid_t pid = ::fork();
+        if (pid == 0) {
+            const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+            const int null_fd = ::open("/dev/null", O_RDWR);
+            if (fd < 0 || null_fd < 0 || ::chdir(dir.c_str()) != 0) ::_exit(126);
+            ::dup2(null_fd, 0);
+            ::dup2(null_fd, 1);
+            ::dup2(fd, 2);
+            ::execve(argv[0], argv.data(), envp.data());
+            ::_exit(127);
+        }
+        return pid;
+    }
+    static int wait_for(pid_t pid) {
+        int status = 0;
+        ::waitpid(pid, &status, 0);
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    // Waits (up to 30 s) until a stand-in's sleep is running.
+    bool stand_in_running() const {
+        for (int i = 0; i < 600; ++i) {
+            for (const auto& e : fs::directory_iterator("/proc")) {
+                std::string cmd = read_text(e.path() / "cmdline");
+                for (char& c : cmd)
+                    if (c == '\0') c = ' ';
+                if (contains(cmd, "sleep " + sleep_)) return true;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+        return false;
+    }
+
+    fs::path work_;
+    std::string sleep_;
+};
+
+// ---- renderer faults: `shadeval render` -----------------------------------------------
+
+struct FaultCase {
+    std::string renderer;  // --renderer
+    std::string mode;      // the stand-in's failure
+    std::string expect;    // in the error message (besides the log excerpt)
+    std::string log_line;  // what the stand-in printed that the excerpt must show
+};
+
+class FaultRender : public FaultTest, public ::testing::WithParamInterface<FaultCase> {};
+
+TEST_P(FaultRender, ExitsThreeWithTheReasonAndLeavesNothing) {
+    const FaultCase& c = GetParam();
+    const std::string program = c.renderer == "povray" ? "povray" : "blender";
+    const fs::path stand_in = fake(program, c.mode);
+    scene_file("scene.json", small_scene("fault"));
+    const auto start = std::chrono::steady_clock::now();
+    const Run r = shadeval(fmt::format(
+        "render scene.json --renderer {} --{} {} --timeout {} -o "
+        "out/o.exr --png out/o.png",
+        c.renderer, program, shell_quote(stand_in.string()), c.mode == "hang" ? 1 : 30));
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::printf("[ fault    ] %-16s %-9s exit %d: %s\n", c.renderer.c_str(), c.mode.c_str(), r.code,
+                r.err.substr(0, r.err.find('\n', r.err.find("shadeval render"))).c_str());
+    EXPECT_EQ(r.code, 3) << r.err;
+    EXPECT_TRUE(contains(r.err, "shadeval render: ")) << r.err;
+    EXPECT_TRUE(contains(r.err, c.expect)) << r.err;
+    EXPECT_TRUE(contains(r.err, c.log_line)) << r.err;
+    EXPECT_FALSE(contains(r.out, "->")) << r.out;  // never reported as a render
+    EXPECT_FALSE(fs::exists(work_ / "out" / "o.exr"));
+    EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
+    if (c.mode == "hang") {
+        EXPECT_LT(seconds, 10.0);
+    }
+    expect_no_leftovers(c.renderer + " " + c.mode);
+}
+
+std::vector<FaultCase> fault_cases() {
+    std::vector<FaultCase> cases;
+    for (const std::string renderer : {"povray", "blender"}) {
+        const std::string name = renderer;
+        cases.push_back({renderer, "exit1", name + " exited 1", "FAKE-ERROR: the scene exploded"});
+        cases.push_back(
+            {renderer, "segv", name + " was killed by signal 11", "FAKE-LOG: about to crash"});
+        cases.push_back({renderer, "hang",
+                         name + " timed out after 1 s (raise it with --timeout SECONDS)",
+                         "FAKE-LOG: hanging"});
+        cases.push_back({renderer, "nofile", "no image was written", "FAKE-LOG: all done"});
+        cases.push_back({renderer, "truncated", "truncated or corrupt", "FAKE-LOG-truncated"});
+        cases.push_back(
+            {renderer, "wrongsize", "the image is 8x8, expected 16x12", "FAKE-LOG-wrongsize"});
+        cases.push_back({renderer, "garbage", "no image was written", "FAKE-LOG: garbage done"});
+        cases.push_back({renderer, "notimage", "not a readable image", "FAKE-LOG-notimage"});
+    }
+    cases.push_back({"blender", "nan", "holds nan; expected finite values", "FAKE-LOG-nan"});
+    cases.push_back({"blender", "inf", "holds inf; expected finite values", "FAKE-LOG-inf"});
+    cases.push_back({"blender-physical", "exit1", "blender exited 1", "FAKE-ERROR"});
+    cases.push_back({"blender-physical", "hang", "blender timed out", "FAKE-LOG: hanging"});
+    cases.push_back({"blender-physical", "nan", "holds nan", "FAKE-LOG-nan"});
+    return cases;
+}
+
+INSTANTIATE_TEST_SUITE_P(Fault, FaultRender, ::testing::ValuesIn(fault_cases()),
+                         [](const ::testing::TestParamInfo<FaultCase>& param_info) {
+                             std::string s =
+                                 param_info.param.renderer + "_" + param_info.param.mode;
+                             for (char& ch : s)
+                                 if (ch == '-') ch = '_';
+                             return s;
+                         });
+
+// ---- renderer faults: `shadeval validate` -----------------------------------------------
+
+// The stand-ins fail every scene; validate still renders and reports every scene and
+// renderer, the reference rows pass, the failures are `error` with the log, and exit is 3.
+TEST_F(FaultTest, ValidateReportsEveryFailureAsErrorAndGoesOn) {
+    scene_file("suite/alpha.json", small_scene("alpha"));
+    scene_file("suite/beta.json", small_scene("beta"));
+    struct Variant {
+        std::string povray_mode, blender_mode, povray_expect, blender_expect, povray_log,
+            blender_log;
+    };
+    for (const Variant& v :
+         {Variant{"exit1", "nan", "povray exited 1", "holds nan", "FAKE-ERROR", "FAKE-LOG-nan"},
+          Variant{"hang", "segv", "povray timed out", "blender was killed by signal 11",
+                  "FAKE-LOG: hanging", "FAKE-LOG: about to crash"}}) {
+        const std::string tag = v.povray_mode + "+" + v.blender_mode;
+        const Run r = shadeval(fmt::format(
+            "validate suite --renderers reference,povray,blender --povray {} --blender {} "
+            "--timeout 1 --jobs 2 --out rep-{}",
+            shell_quote(fake("povray", v.povray_mode).string()),
+            shell_quote(fake("blender", v.blender_mode).string()), v.povray_mode));
+        EXPECT_EQ(r.code, 3) << tag << "\n" << r.err;
+        const fs::path rep = work_ / ("rep-" + v.povray_mode);
+        const json j = json::parse(read_text(rep / "report.json"));
+        ASSERT_EQ(j["scenes"].size(), 2u) << tag;
+        for (const json& s : j["scenes"]) {
+            const json& res = s["results"];
+            ASSERT_EQ(res.size(), 3u) << tag << " " << s.dump(2);
+            EXPECT_EQ(res[0]["renderer"], "reference");
+            EXPECT_EQ(res[0]["status"], "pass");
+            EXPECT_EQ(res[1]["renderer"], "povray");
+            EXPECT_EQ(res[2]["renderer"], "blender");
+            for (int i : {1, 2}) {
+                EXPECT_EQ(res[i]["status"], "error") << tag << " " << res[i].dump(2);
+                const std::string reason = res[i]["reason"], log = res[i]["log"];
+                EXPECT_TRUE(contains(reason, i == 1 ? v.povray_expect : v.blender_expect))
+                    << tag << " " << reason;
+                EXPECT_TRUE(contains(log, i == 1 ? v.povray_log : v.blender_log))
+                    << tag << " " << log;
+            }
+        }
+        const std::string html = read_text(rep / "index.html");
+        EXPECT_TRUE(contains(html, "alpha") && contains(html, "beta")) << tag;
+        EXPECT_TRUE(contains(html, "FAKE-")) << tag << ": the log excerpt is on the page";
+        // Failed renders are not cached; nothing half-written is left in the report folder.
+        for (const auto& f : listing(rep)) {
+            EXPECT_FALSE(contains(f, ".tmp")) << f;
+            EXPECT_FALSE(contains(f, "cache/povray") || contains(f, "cache/blender")) << f;
+        }
+        expect_no_leftovers(tag);
+    }
+}
+
+// ---- interrupted runs: nothing outlives shadeval -----------------------------------------
+
+struct SignalCase {
+    std::string command;  // "render" or "validate"
+    std::string renderer;
+    int sig;
+};
+
+class FaultSignal : public FaultTest, public ::testing::WithParamInterface<SignalCase> {};
+
+// SIGTERM or SIGINT while a renderer hangs (with a grandchild of its own): shadeval kills
+// both, removes its temporary folder and exits 128 + the signal; nothing is left running.
+TEST_P(FaultSignal, KillsTheRendererRemovesTempAndExits128PlusSignal) {
+    const SignalCase& c = GetParam();
+    const std::string program = c.renderer == "povray" ? "povray" : "blender";
+    const fs::path stand_in = fake(program, "hang");
+    scene_file("scene.json", small_scene("sig"));
+    std::vector<std::string> args;
+    if (c.command == "render")
+        args = {"render",       "scene.json",      "--renderer", c.renderer,
+                "--" + program, stand_in.string(), "-o",         "out/o.exr"};
+    else
+        args = {"validate",     "scene.json",
+                "--renderers",  "reference," + c.renderer,
+                "--" + program, stand_in.string(),
+                "--out",        "out/rep",
+                "--jobs",       "2"};
+    const pid_t pid = start_shadeval(args);
+    ASSERT_TRUE(stand_in_running()) << read_text(work_ / "stderr.txt");
+    EXPECT_NE(listing(work_ / "tmp"), std::set<std::string>{}) << "the run's temp folder";
+    ::kill(pid, c.sig);
+    const int code = wait_for(pid);
+    const std::string err = read_text(work_ / "stderr.txt");
+    EXPECT_EQ(code, 128 + c.sig) << err;
+    EXPECT_TRUE(contains(err, c.sig == SIGINT ? "stopped by SIGINT" : "stopped by SIGTERM")) << err;
+    EXPECT_FALSE(fs::exists(work_ / "out" / "o.exr"));
+    expect_no_leftovers(c.command + " " + c.renderer);
+}
+
+INSTANTIATE_TEST_SUITE_P(Fault, FaultSignal,
+                         ::testing::Values(SignalCase{"render", "povray", SIGTERM},
+                                           SignalCase{"render", "povray", SIGINT},
+                                           SignalCase{"render", "blender", SIGTERM},
+                                           SignalCase{"validate", "povray", SIGINT},
+                                           SignalCase{"validate", "blender-physical", SIGTERM}),
+                         [](const ::testing::TestParamInfo<SignalCase>& param_info) {
+                             const SignalCase& p = param_info.param;
+                             std::string s = p.command + "_" + p.renderer +
+                                             (p.sig == SIGINT ? "_int" : "_term");
+                             for (char& ch : s)
+                                 if (ch == '-') ch = '_';
+                             return s;
+                         });
+
+// SIGKILL cannot be handled: the renderer dies with shadeval (PR_SET_PDEATHSIG), and the
+// temporary folder it leaves is swept by the next run (its owner's pid is dead).
+TEST_F(FaultTest, SigkillTakesTheRendererAlongAndTheNextRunSweepsTheFolder) {
+    scene_file("scene.json", small_scene("kill"));
+    for (const std::string renderer : {"povray", "blender"}) {
+        const pid_t pid =
+            start_shadeval({"render", "scene.json", "--renderer", renderer, "--" + renderer,
+                            fake(renderer, "exechang").string(), "-o", "out/o.exr"});
+        ASSERT_TRUE(stand_in_running()) << read_text(work_ / "stderr.txt");
+        ::kill(pid, SIGKILL);
+        EXPECT_EQ(wait_for(pid), 128 + SIGKILL);
+        EXPECT_EQ(test::live_processes_with(sleep_), std::vector<std::string>{}) << renderer;
+        std::set<std::string> left;
+        for (const auto& e : fs::directory_iterator(work_ / "tmp"))
+            left.insert(e.path().filename().string());
+        ASSERT_EQ(left.size(), 1u) << renderer;
+        EXPECT_EQ(left.begin()->rfind(fmt::format("shadeval-{}-{}-", renderer, pid), 0), 0u)
+            << *left.begin();
+        // The next run (of either renderer) removes it; a live run's folder is kept.
+        const Run r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
+                               shell_quote(fake(renderer, "exit1").string()) + " -o out/o.exr");
+        EXPECT_EQ(r.code, 3) << r.err;
+        expect_no_leftovers(renderer);
+    }
+}
+
+// A missing TMPDIR is an input error naming it and the reason, never "internal error".
+TEST_F(FaultTest, MissingTmpdirIsNamed) {
+    scene_file("scene.json", small_scene("tmpdir"));
+    fs::remove_all(work_ / "tmp");
+    for (const std::string renderer : {"povray", "blender"}) {
+        const Run r = shadeval("render scene.json --renderer " + renderer + " -o out/o.exr");
+        EXPECT_EQ(r.code, 2) << r.err;
+        EXPECT_TRUE(
+            contains(r.err, "cannot create a temporary folder: TMPDIR=" + (work_ / "tmp").string()))
+            << r.err;
+        EXPECT_FALSE(contains(r.err, "internal error")) << r.err;
+    }
+}
+
+// --keep DIR starts from an empty folder: an earlier run's pass1.png (or Blender's EXR) is
+// never taken for this run's when the renderer writes nothing.
+TEST_F(FaultTest, KeepRefusesAFolderThatIsNotEmpty) {
+    scene_file("scene.json", small_scene("keep"));
+    for (const std::string renderer : {"povray", "blender"}) {
+        const std::string keep = "keep-" + renderer;
+        Run r = shadeval("render scene.json --renderer " + renderer + " --keep " + keep +
+                         " -o out/first.exr");
+        ASSERT_EQ(r.code, 0) << renderer << "\n" << r.err;
+        const std::set<std::string> before = listing(work_ / keep);
+        r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
+                     shell_quote(fake(renderer, "nofile").string()) + " --keep " + keep +
+                     " -o out/second.exr");
+        EXPECT_EQ(r.code, 2) << r.err;
+        EXPECT_TRUE(contains(r.err, "--keep " + keep + ": the folder is not empty")) << r.err;
+        EXPECT_FALSE(fs::exists(work_ / "out" / "second.exr"));
+        EXPECT_EQ(listing(work_ / keep), before) << "nothing of it touched";
+        // An empty folder is fine, and then the renderer that writes nothing is found out.
+        fs::create_directories(work_ / (keep + "-empty"));
+        r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
+                     shell_quote(fake(renderer, "nofile").string()) + " --keep " + keep +
+                     "-empty -o out/second.exr");
+        EXPECT_EQ(r.code, 3) << r.err;
+        EXPECT_TRUE(contains(r.err, "no image was written")) << r.err;
+    }
+}
+
+// An explicit --povray / --blender that cannot run: the path and the reason, never the
+// package hint (which is for a name not found on PATH).
+TEST_F(FaultTest, ExplicitRendererPathsThatCannotRunSayWhy) {
+    scene_file("scene.json", small_scene("exe"));
+    spit(work_ / "fakes" / "plain", "#!/bin/sh\nexit 0\n");
+    ::chmod((work_ / "fakes" / "plain").c_str(), 0644);
+    spit(work_ / "fakes" / "badshebang", "#!/nonexistent/interpreter\nexit 0\n");
+    ::chmod((work_ / "fakes" / "badshebang").c_str(), 0755);
+    struct Case {
+        std::string path, expect;
+    };
+    for (const std::string renderer : {"povray", "blender"}) {
+        for (const Case& c :
+             {Case{"./fakes", "--" + renderer + " ./fakes: is a directory"},
+              Case{"fakes/plain", "--" + renderer + " fakes/plain: permission denied"},
+              Case{"fakes/missing", "--" + renderer + " fakes/missing: not found"},
+              Case{"fakes/badshebang", "--" + renderer +
+                                           " fakes/badshebang: exec failed: bad interpreter: "
+                                           "#!/nonexistent/interpreter"}}) {
+            const Run r = shadeval("render scene.json --renderer " + renderer + " --" + renderer +
+                                   " " + c.path + " -o out/o.exr");
+            EXPECT_EQ(r.code, 3) << c.path << "\n" << r.err;
+            EXPECT_TRUE(contains(r.err, c.expect)) << r.err;
+            EXPECT_FALSE(contains(r.err, "Debian package")) << r.err;
+            EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{}) << c.path;
+        }
+    }
+    expect_no_leftovers("exe");
+}
+
+// ---- injection --------------------------------------------------------------------------
+
+// Strings that would do something if any exporter spliced them into its output as code: POV-Ray
+// directives that write a file, Python breakouts that run a shell, shell substitutions.
+std::vector<std::string> hostile_strings(const fs::path& py_marker) {
+    const std::string m = py_marker.string();
+    return {
+        "*/ #fopen Shadeval_F \"pov-marker.txt\" write #fclose Shadeval_F /* //",
+        "\n#fopen Shadeval_G \"pov-marker.txt\" write\n#fclose Shadeval_G\n",
+        "\r#declare Shadeval_Scale = 0;\n#end\n#include \"/etc/passwd\"\n#system \"touch " + m +
+            "\"\n",
+        "\"\"\"\n__import__('os').system('touch " + m + "')\n\"\"\"",
+        "'''\nimport os; os.system(\"touch " + m + "\")\n'''",
+        "\\\"); __import__(\"os\").system(\"touch " + m + "\"); print(\"\\",
+        "$(touch " + m + ") `touch " + m + "` @SCENE_BASE64@ {0} %s",
+        std::string("nul") + '\0' +
+            "byte \x01\x7f \xc3\xa9 #fopen Shadeval_H \"pov-marker.txt\" write",
+    };
+}
+
+// Hostile description, material keys and "_" comment keys everywhere, rendered for real by
+// POV-Ray and by Blender: no marker file appears, the image is a real render, and the
+// exported files hold the strings only as comments (.pov) or encoded data (.py).
+TEST_F(FaultTest, InjectionHostileStringsAreInertInPovrayAndBlender) {
+    const fs::path py_marker = work_ / "py-marker";
+    const std::vector<std::string> h = hostile_strings(py_marker);
+    json j = small_scene("inject");
+    std::string all;
+    for (const auto& s : h) all += s;
+    j["description"] = all;
+    j["_" + h[0]] = h[3];
+    j["_note"] = h[5];
+    j["image"]["_" + h[1]] = h[4];
+    j["camera"]["_c"] = h[2];
+    j["lights"][0]["_" + h[6]] = h[1];
+    j["materials"]["_" + h[4]] = h[7];
+    j["materials"]["m"]["_k"] = h[3];
+    j["materials"][h[1]] = {{"color", {0.2, 0.7, 0.4}}, {"ks", 0.2}, {"_" + h[2], h[5]}};
+    j["materials"][h[3]] = {{"color", {0.9, 0.9, 0.9}}, {"kd", 0.5}};
+    j["materials"][h[7]] = {{"color", {0.1, 0.2, 0.9}}};
+    j["objects"][0]["_o"] = h[6];
+    j["objects"].push_back({{"type", "sphere"},
+                            {"center", {1.2, 0.5, -1}},
+                            {"radius", 0.6},
+                            {"material", h[1]},
+                            {"_" + h[5], h[0]}});
+    j["objects"].push_back(
+        {{"type", "plane"}, {"point", {0, -1, 0}}, {"normal", {0, 1, 0}}, {"material", h[3]}});
+    j["objects"].push_back(
+        {{"type", "box"}, {"min", {-2, -1, -2}}, {"max", {-1.5, 0, -1.5}}, {"material", h[7]}});
+    scene_file("scene.json", j);
+
+    for (const std::string renderer : {"povray", "blender"}) {
+        const Run r = shadeval("render scene.json --renderer " + renderer + " --keep keep-" +
+                               renderer + " -o out/" + renderer + ".exr");
+        ASSERT_EQ(r.code, 0) << renderer << "\n" << r.err;
+        OIIO::ImageBuf img((work_ / "out" / (renderer + ".exr")).string());
+        ASSERT_TRUE(img.read()) << renderer;
+        float top = 0.0f;
+        std::vector<float> px(16 * 12 * 3);
+        img.get_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, px.data());
+        for (float v : px) top = std::max(top, v);
+        EXPECT_GT(top, 0.1f) << renderer << ": a real image (no injected Shadeval_Scale = 0)";
+    }
+    EXPECT_FALSE(fs::exists(py_marker));
+    EXPECT_FALSE(fs::exists(work_ / "keep-povray" / "pov-marker.txt"));
+    EXPECT_FALSE(fs::exists(work_ / "pov-marker.txt"));
+    EXPECT_FALSE(fs::exists(work_ / "keep-blender" / "pov-marker.txt"));
+
+    // .pov: every line that carries a fragment of the attack is a line comment.
+    const std::string pov = read_text(work_ / "keep-povray" / "inject.pov");
+    ASSERT_FALSE(pov.empty());
+    EXPECT_TRUE(contains(pov, "#fopen Shadeval_F")) << "the description is kept, as a comment";
+    std::istringstream lines(pov);
+    std::string line;
+    for (const std::string frag :
+         {"fopen", "Shadeval_G", "passwd", "touch", "__import__", "#system", "'''", "\"\"\""}) {
+        lines.clear();
+        lines.seekg(0);
+        while (std::getline(lines, line)) {
+            if (contains(line, frag)) {
+                EXPECT_EQ(line.rfind("//", 0), 0u) << frag << ": " << line;
+            }
+        }
+    }
+    EXPECT_EQ(pov.find('\r'), std::string::npos);
+    EXPECT_EQ(pov.find('\0'), std::string::npos);
+    for (const auto& f : listing(work_ / "keep-povray")) {
+        if (fs::path(f).extension() == ".ini") {
+            EXPECT_FALSE(contains(read_text(work_ / "keep-povray" / f), "fopen")) << f;
+        }
+    }
+    // .py: the scene travels base64-encoded, so no fragment appears in the script at all.
+    const std::string py = read_text(work_ / "keep-blender" / "inject.py");
+    ASSERT_FALSE(py.empty());
+    for (const std::string frag : {"touch /", "__import__('os')", "fopen", "py-marker"})
+        EXPECT_FALSE(contains(py, frag)) << frag;
+
+    // Controls: the same strings outside a comment / a string literal do act, so the
+    // absence of the markers above means something.
+    spit(work_ / "control" / "control.pov", "#version 3.7;\n" + h[1]);
+    std::system(("cd " + shell_quote((work_ / "control").string()) +
+                 " && povray -D -V +W8 +H8 +Icontrol.pov -Ocontrol.png > /dev/null 2>&1")
+                    .c_str());
+    EXPECT_TRUE(fs::exists(work_ / "control" / "pov-marker.txt"));
+    spit(work_ / "control" / "control.py", "x = \"\"\"" + h[3] + "\"\"\"\n");
+    std::system(("python3 " + shell_quote((work_ / "control" / "control.py").string()) +
+                 " > /dev/null 2>&1")
+                    .c_str());
+    EXPECT_TRUE(fs::exists(py_marker));
+}
+
+// `name` becomes file names: anything outside [a-z0-9-]+ is an input error, nothing written.
+TEST_F(FaultTest, InputBadNamesExitTwo) {
+    for (const std::string name :
+         {"Bad", "../escape", "a b", "x\n#declare X = 1;", "", "a_b", "caf\xc3\xa9", "a/b", "-"}) {
+        if (name == "-") continue;  // "-" matches the pattern; kept out of the bad list
+        json j = small_scene("x");
+        j["name"] = name;
+        scene_file("scene.json", j);
+        const Run r = shadeval("render scene.json -o out/o.exr");
+        EXPECT_EQ(r.code, 2) << name << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, "scene.json: name: expected a name matching [a-z0-9-]+"))
+            << r.err;
+        EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{}) << name;
+    }
+}
+
+// An OBJ path must stay inside the scene's folder, also through symlinks (file or folder).
+TEST_F(FaultTest, InputObjPathsThatLeaveTheFolderExitTwo) {
+    const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    spit(work_ / "outside" / "tri.obj", tri);
+    spit(work_ / "sub" / "inside.obj", tri);
+    fs::create_symlink("../outside/tri.obj", work_ / "sub" / "link.obj");
+    fs::create_directory_symlink("../outside", work_ / "sub" / "meshes");
+    struct Bad {
+        std::string file, expect;
+    };
+    for (const Bad& b :
+         {Bad{"link.obj", "through a symlink"}, Bad{"meshes/tri.obj", "through a symlink"},
+          Bad{"meshes/../../outside/tri.obj", "leaves the scene file's folder"},
+          Bad{"./../outside/tri.obj", "leaves the scene file's folder"},
+          Bad{(work_ / "outside" / "tri.obj").string(), "relative to the scene"},
+          Bad{"/etc/passwd", "relative to the scene"}}) {
+        json j = small_scene("obj");
+        j["objects"][0] = {{"type", "mesh"}, {"file", b.file}, {"material", "m"}};
+        scene_file("sub/scene.json", j);
+        const Run r = shadeval("render sub/scene.json -o out/o.exr");
+        EXPECT_EQ(r.code, 2) << b.file << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, "sub/scene.json: objects[0].file: ")) << r.err;
+        EXPECT_TRUE(contains(r.err, b.expect)) << b.file << "\n" << r.err;
+        EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{}) << b.file;
+    }
+    // The control: the same scene with the OBJ inside renders.
+    json j = small_scene("obj");
+    j["objects"][0] = {{"type", "mesh"}, {"file", "inside.obj"}, {"material", "m"}};
+    scene_file("sub/scene.json", j);
+    EXPECT_EQ(shadeval("render sub/scene.json -o out/o.exr").code, 0);
+}
+
+// ---- limits (docs/limits.md) -------------------------------------------------------------
+
+// 16384 x 16384 at 64 x 64 samples would need ~15 GB for the reference's buffers alone: it is
+// rejected from the header, before anything is allocated (address space capped at 2 GB).
+TEST_F(FaultTest, LimitHugeImageIsRejectedBeforeAllocating) {
+    const std::string cap = "ulimit -v 2000000;";
+    scene_file("good.json", small_scene("good"));
+    ASSERT_EQ(shadeval("render good.json -o out/good.exr", cap).code, 0)
+        << "the control must work under the same cap";
+    json j = small_scene("huge");
+    j["image"] = {{"width", 16384}, {"height", 16384}, {"samples_per_pixel", 4096}};
+    scene_file("scene.json", j);
+    const Run r = shadeval("render scene.json -o out/o.exr", cap);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err,
+                         "scene.json: image: width x height = 16384 x 16384 = 268435456 pixels, "
+                         "over the limit of 16777216"))
+        << r.err;
+    EXPECT_FALSE(fs::exists(work_ / "out" / "o.exr"));
+}
+
+// POV-Ray and Blender render the k x k grid as one big image: bounded too, before either runs.
+TEST_F(FaultTest, LimitSupersampledExternalRenderIsRejectedBeforeRunning) {
+    json j = small_scene("big");
+    j["image"] = {{"width", 4096}, {"height", 4096}, {"samples_per_pixel", 4}};
+    scene_file("scene.json", j);
+    const fs::path marker = work_ / "ran";
+    spit(work_ / "fakes" / "touch", "#!/bin/sh\ntouch " + shell_quote(marker.string()) + "\n");
+    ::chmod((work_ / "fakes" / "touch").c_str(), 0755);
+    for (const std::string renderer : {"povray", "blender", "blender-physical"}) {
+        const std::string program = renderer == "povray" ? "povray" : "blender";
+        const Run r = shadeval("render scene.json --renderer " + renderer + " --" + program +
+                               " fakes/touch -o out/o.exr");
+        EXPECT_EQ(r.code, 2) << renderer << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err,
+                             "scene.json: image: 4096 x 4096 pixels at 2 x 2 samples per "
+                             "pixel is a 8192 x 8192 render for " +
+                                 renderer + ", over the limit of 16777216 pixels"))
+            << r.err;
+        EXPECT_FALSE(fs::exists(marker)) << renderer;
+    }
+    // --spp counts the same way.
+    j["image"] = {{"width", 320}, {"height", 240}};
+    scene_file("small.json", j);
+    const Run r = shadeval(
+        "render small.json --renderer povray --povray fakes/touch --spp 4096 -o out/o.exr");
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_TRUE(
+        contains(r.err, "at 64 x 64 samples per pixel is a 20480 x 15360 render for povray"))
+        << r.err;
+    EXPECT_FALSE(fs::exists(marker));
+    expect_no_leftovers("supersampled");
+}
+
+TEST_F(FaultTest, LimitSamplesLightsAndTimeout) {
+    json j = small_scene("spp");
+    j["image"]["samples_per_pixel"] = 65 * 65;
+    scene_file("scene.json", j);
+    Run r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(contains(r.err,
+                         "scene.json: image.samples_per_pixel: expected an integer in "
+                         "1..4096, got 4225"))
+        << r.err;
+
+    j = small_scene("lights");
+    for (int i = 0; i < 256; ++i) j["lights"].push_back(j["lights"][0]);
+    scene_file("scene.json", j);
+    r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(contains(r.err, "scene.json: lights: 257 lights, over the limit of 256")) << r.err;
+    j["lights"].erase(0);  // 256: allowed
+    scene_file("scene.json", j);
+    EXPECT_EQ(shadeval("render scene.json -o out/o.exr").code, 0);
+
+    scene_file("scene.json", small_scene("timeout"));
+    for (const std::string cmd : {"render scene.json --renderer povray --timeout 0 -o out/t.exr",
+                                  "validate scene.json --timeout 0 --out rep"}) {
+        r = shadeval(cmd);
+        EXPECT_EQ(r.code, 2) << cmd;
+        EXPECT_TRUE(contains(r.err, "--timeout")) << r.err;
+    }
+}
+
+// --timeout nan would disable the timeout (every comparison with nan is false): nan, inf,
+// negative, 0 and values past 10^6 s are usage errors with a readable message, before
+// anything runs; so are nan thresholds of render and compare.
+TEST_F(FaultTest, LimitOptionValuesMustBeFinite) {
+    scene_file("scene.json", small_scene("opt"));
+    const fs::path marker = work_ / "ran";
+    spit(work_ / "fakes" / "touch", "#!/bin/sh\ntouch " + shell_quote(marker.string()) + "\n");
+    ::chmod((work_ / "fakes" / "touch").c_str(), 0755);
+    for (const std::string value :
+         {"nan", "NaN", "inf", "-inf", "-1", "0", "1e7", "1e999", "abc"}) {
+        for (const std::string cmd :
+             {"render scene.json --renderer povray --povray fakes/touch -o out/t.exr --timeout ",
+              "validate scene.json --renderers reference,povray --povray fakes/touch --out rep "
+              "--timeout ",
+              "stress --out st --povray fakes/touch --timeout "}) {
+            const Run r = shadeval(cmd + value);
+            EXPECT_EQ(r.code, 2) << cmd << value << "\n" << r.err;
+            EXPECT_TRUE(contains(r.err, "--timeout") &&
+                        contains(r.err, "expected a finite number in (0, 1e+06], got " + value))
+                << cmd << value << "\n"
+                << r.err;
+        }
+    }
+    EXPECT_FALSE(fs::exists(marker)) << "nothing ran";
+    EXPECT_FALSE(fs::exists(work_ / "rep"));
+    EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
+    // The control: a finite timeout is accepted.
+    EXPECT_EQ(shadeval("render scene.json --renderer povray --timeout 0.5 --povray fakes/touch "
+                       "-o out/t.exr")
+                  .code,
+              3);
+    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
+    for (const std::string opt : {"--fail nan", "--failpercent nan", "--fail inf"}) {
+        const Run r = shadeval("compare out/a.exr out/a.exr " + opt);
+        EXPECT_EQ(r.code, 2) << opt << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, "must be a finite")) << r.err;
+    }
+    const Run r = shadeval("render scene.json -o out/b.exr --adaptive --adaptive-threshold nan");
+    EXPECT_EQ(r.code, 2) << r.err;
+}
+
+// Sizes are checked from the file system before a byte is read (the files here are sparse).
+TEST_F(FaultTest, LimitFileSizes) {
+    {
+        std::ofstream(work_ / "big.json") << "{";
+        fs::resize_file(work_ / "big.json", uintmax_t(kMaxSceneFileBytes) + 1);
+    }
+    Run r = shadeval("render big.json -o out/o.exr", "ulimit -v 2000000;");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(contains(r.err, fmt::format("big.json: file is {} bytes, over the limit of {} for "
+                                            "scene files",
+                                            kMaxSceneFileBytes + 1, kMaxSceneFileBytes)))
+        << r.err;
+
+    {
+        std::ofstream(work_ / "big.obj") << "v 0 0 0\n";
+        fs::resize_file(work_ / "big.obj", uintmax_t(kMaxObjFileBytes) + 1);
+    }
+    json j = small_scene("obj");
+    j["objects"][0] = {{"type", "mesh"}, {"file", "big.obj"}, {"material", "m"}};
+    scene_file("scene.json", j);
+    r = shadeval("render scene.json -o out/o.exr", "ulimit -v 2000000;");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(contains(r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file "
+                                            "./big.obj: file is {} bytes, over the limit of {} "
+                                            "for OBJ files",
+                                            kMaxObjFileBytes + 1, kMaxObjFileBytes)))
+        << r.err;
+    EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
+}
+
+// Polygons of 102 corners fan into 100 triangles each: kMaxTriangles / 100 + 1 of them are one
+// too many.
+TEST_F(FaultTest, LimitTriangleCount) {
+    {
+        std::ofstream obj(work_ / "fan.obj");
+        obj << "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        std::string face = "f";
+        for (int i = 0; i < 102; ++i) face += i % 3 == 0 ? " 1" : i % 3 == 1 ? " 2" : " 3";
+        for (int64_t f = 0; f <= kMaxTriangles / 100; ++f) obj << face << "\n";
+    }
+    json j = small_scene("fan");
+    j["objects"][0] = {{"type", "mesh"}, {"file", "fan.obj"}, {"material", "m"}};
+    scene_file("scene.json", j);
+    const Run r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(contains(r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file "
+                                            "./fan.obj: more than {} triangles",
+                                            kMaxTriangles)))
+        << r.err;
+}
+
+// tinyobjloader stores a face's corner count in a byte: 256 or more would wrap and shift every
+// later face, so such a face is an input error rather than a silently different mesh.
+TEST_F(FaultTest, LimitFaceCorners) {
+    std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf";
+    for (int i = 0; i < 300; ++i) obj += i % 3 == 0 ? " 1" : i % 3 == 1 ? " 2" : " 3";
+    spit(work_ / "wide.obj", obj + "\nf 1 2 3\n");
+    json j = small_scene("wide");
+    j["objects"][0] = {{"type", "mesh"}, {"file", "wide.obj"}, {"material", "m"}};
+    scene_file("scene.json", j);
+    const Run r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(contains(r.err,
+                         "scene.json: objects[0].file: cannot load OBJ file ./wide.obj: a "
+                         "face has more than 255 corners"))
+        << r.err;
+}
+
+// ---- image inputs ------------------------------------------------------------------------
+
+// A FIFO, a device or a folder given as an image is refused at once (never a hang: the
+// readers would block on the FIFO and loop on /dev/zero), for both images and the mask.
+TEST_F(FaultTest, InputImagesMustBeRegularFiles) {
+    scene_file("scene.json", small_scene("img"));
+    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
+    ASSERT_EQ(::mkfifo((work_ / "fifo").c_str(), 0644), 0);
+    struct Case {
+        std::string args, expect;
+    };
+    for (const Case& c :
+         {Case{"/dev/zero out/a.exr", "/dev/zero: cannot read the image: it is a character device"},
+          Case{"out/a.exr fifo", "fifo: cannot read the image: it is a FIFO"},
+          Case{"out out/a.exr", "out: cannot read the image: it is a folder"},
+          Case{"out/a.exr out/a.exr --mask fifo", "fifo: cannot read the image: it is a FIFO"},
+          Case{"out/a.exr out/a.exr --mask /dev/zero", "/dev/zero: cannot read the image"}}) {
+        const auto start = std::chrono::steady_clock::now();
+        const Run r = shadeval("compare " + c.args, "timeout 60 env");
+        const double s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        EXPECT_EQ(r.code, 2) << c.args << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, "shadeval compare: " + c.expect)) << r.err;
+        EXPECT_TRUE(contains(r.err, "expected a regular file")) << r.err;
+        EXPECT_LT(s, 30.0) << c.args;
+    }
+}
+
+// A forged EXR header (a 1 x 1 file claiming 16384 x 16384, 350 KB) is refused from the
+// header by the total-pixel cap, with the address space capped at 2 GB (3.2 GB otherwise).
+TEST_F(FaultTest, LimitForgedExrHeaderIsRefusedBeforeAllocating) {
+    json j = small_scene("forge");
+    j["image"] = {{"width", 400}, {"height", 300}};
+    scene_file("scene.json", j);
+    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
+    std::string bytes = read_text(work_ / "out" / "a.exr");
+    for (const std::string& name :
+         {std::string("dataWindow\0box2i\0", 17), std::string("displayWindow\0box2i\0", 20)}) {
+        const size_t at = bytes.find(name);
+        ASSERT_NE(at, std::string::npos);
+        const int32_t box[4] = {0, 0, 16383, 16383};
+        std::memcpy(bytes.data() + at + name.size() + 4, box, sizeof box);
+    }
+    bytes += std::string(120000, '\0');
+    spit(work_ / "forged.exr", bytes);
+    const std::string cap = "ulimit -v 2000000;";
+    for (const std::string args : {"forged.exr out/a.exr", "out/a.exr forged.exr"}) {
+        const Run r = shadeval("compare " + args, cap);
+        EXPECT_EQ(r.code, 2) << r.err;
+        EXPECT_TRUE(contains(r.err,
+                             "forged.exr: the image is 16384 x 16384 = 268435456 pixels, over "
+                             "the limit of 16777216"))
+            << r.err;
+    }
+}
+
+// ---- atomic outputs and the cache --------------------------------------------------------
+
+// A cached render whose file was cut short or altered in place is not reused: re-rendered.
+TEST_F(FaultTest, CacheCorruptedEntriesAreRerendered) {
+    scene_file("scene.json", small_scene("cached"));
+    Run r = shadeval("validate scene.json --renderers reference,povray --out rep");
+    ASSERT_EQ(r.code, 0) << r.err;
+    auto entry = [&](const std::string& renderer) {
+        for (const auto& e : fs::directory_iterator(work_ / "rep" / "cache"))
+            if (e.path().filename().string().rfind(renderer + "-", 0) == 0)
+                return e.path() / "image.exr";
+        return fs::path();
+    };
+    auto cached = [&](int i) {
+        const json j = json::parse(read_text(work_ / "rep" / "report.json"));
+        const json& res = j["scenes"][0]["results"][i];
+        EXPECT_EQ(res["status"], "pass") << res.dump(2);
+        return res["cached"].get<bool>();
+    };
+    r = shadeval("validate scene.json --renderers reference,povray --out rep");
+    EXPECT_TRUE(cached(0) && cached(1)) << "the unchanged scene is reused";
+
+    for (const std::string how : {"truncate", "flip"}) {
+        for (const std::string renderer : {"reference", "povray"}) {
+            const fs::path f = entry(renderer);
+            ASSERT_FALSE(f.empty()) << renderer;
+            std::string bytes = read_text(f);
+            const size_t size = bytes.size();
+            if (how == "truncate")
+                bytes.resize(size / 2);
+            else
+                bytes[size - 10] = char(bytes[size - 10] ^ 0x5a);  // same size, other content
+            spit(f, bytes);
+            r = shadeval("validate scene.json --renderers reference,povray --out rep");
+            EXPECT_EQ(r.code, 0) << how << " " << renderer << "\n" << r.err;
+            EXPECT_FALSE(cached(renderer == "reference" ? 0 : 1)) << how << " " << renderer;
+            EXPECT_EQ(fs::file_size(f), size) << "rewritten whole";
+        }
+    }
+}
+
+// OUT.exr and OUT.aux.exr are committed together: when OUT.aux.exr cannot be replaced (here
+// a folder stands at its name), the old OUT.exr is not replaced either, and no temporary file
+// is left. The same with a preview that cannot be written.
+TEST_F(FaultTest, AtomicRenderCommitsTheExrAndItsAuxTogether) {
+    scene_file("scene.json", small_scene("pair"));
+    spit(work_ / "out" / "o.exr", "OLD-EXR");
+    spit(work_ / "out" / "o.aux.exr" / "keep.txt", "a folder");
+    Run r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "out/o.aux.exr: is a folder")) << r.err;
+    EXPECT_EQ(read_text(work_ / "out" / "o.exr"), "OLD-EXR");
+    EXPECT_EQ(listing(work_ / "out"),
+              (std::set<std::string>{"o.exr", "o.aux.exr", "o.aux.exr/keep.txt"}));
+
+    fs::remove_all(work_ / "out");
+    spit(work_ / "out" / "o.aux.exr", "OLD-AUX");
+    spit(work_ / "out" / "o.exr" / "keep.txt", "a folder");
+    r = shadeval("render scene.json -o out/o.exr");
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(read_text(work_ / "out" / "o.aux.exr"), "OLD-AUX");
+    EXPECT_EQ(listing(work_ / "out"),
+              (std::set<std::string>{"o.exr", "o.aux.exr", "o.exr/keep.txt"}));
+
+    // Both replaced when nothing is in the way (the old files are gone, no temporary left).
+    fs::remove_all(work_ / "out");
+    spit(work_ / "out" / "o.exr", "OLD-EXR");
+    spit(work_ / "out" / "o.aux.exr", "OLD-AUX");
+    r = shadeval("render scene.json -o out/o.exr --png out/o.png");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(read_text(work_ / "out" / "o.exr"), "OLD-EXR");
+    EXPECT_NE(read_text(work_ / "out" / "o.aux.exr"), "OLD-AUX");
+    EXPECT_EQ(listing(work_ / "out"), (std::set<std::string>{"o.exr", "o.aux.exr", "o.png"}));
+}
+
+// The renderer's identity in the cache key is its content and its environment: a wrapper
+// changed in place to the same size and mtime, or POVINI set, is rendered again, not served
+// from the cache.
+TEST_F(FaultTest, CacheKeyHasTheRenderersContentAndEnvironment) {
+    scene_file("scene.json", small_scene("ident"));
+    const fs::path wrapper = work_ / "fakes" / "povray-wrapper";
+    const std::string good = "#!/bin/sh\nexec povray \"$@\"\n";
+    const std::string bad = "#!/bin/sh\nexit 7\n";
+    ASSERT_LT(bad.size(), good.size());
+    spit(wrapper, good);
+    ::chmod(wrapper.c_str(), 0755);
+    const std::string cmd = "validate scene.json --renderers reference,povray --povray " +
+                            shell_quote(wrapper.string()) + " --out rep";
+    auto row = [&] {
+        const json j = json::parse(read_text(work_ / "rep" / "report.json"));
+        return j["scenes"][0]["results"][1];
+    };
+    Run r = shadeval(cmd);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = shadeval(cmd);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(row()["cached"].get<bool>()) << "unchanged: reused";
+
+    // Same size, same mtime (to the nanosecond), other behaviour.
+    struct stat before {};
+    ASSERT_EQ(::stat(wrapper.c_str(), &before), 0);
+    spit(wrapper, bad + std::string(good.size() - bad.size(), '#'));
+    const struct timespec times[2] = {before.st_atim, before.st_mtim};
+    ASSERT_EQ(::utimensat(AT_FDCWD, wrapper.c_str(), times, 0), 0);
+    ASSERT_EQ(fs::file_size(wrapper), uintmax_t(before.st_size));
+    r = shadeval(cmd);
+    EXPECT_EQ(r.code, 3) << r.err;
+    EXPECT_EQ(row()["status"], "error") << row().dump(2);
+    EXPECT_FALSE(row()["cached"].get<bool>());
+
+    spit(wrapper, good);
+    ASSERT_EQ(::utimensat(AT_FDCWD, wrapper.c_str(), times, 0), 0);
+    r = shadeval(cmd);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(row()["cached"].get<bool>()) << "the same content again: reused";
+    // The environment that changes POV-Ray's output is part of the key.
+    spit(work_ / "empty.ini", "");
+    r = shadeval(cmd, "POVINI=" + shell_quote((work_ / "empty.ini").string()));
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_FALSE(row()["cached"].get<bool>()) << "POVINI set: rendered again";
+    r = shadeval(cmd, "POVINI=" + shell_quote((work_ / "empty.ini").string()));
+    EXPECT_TRUE(row()["cached"].get<bool>()) << "and then reused under that POVINI";
+}
+
+// A run killed while writing (file size limit: SIGXFSZ) leaves no truncated file under a
+// final name, and a failed write (SIGXFSZ ignored: EFBIG) leaves no temporary file either.
+// The next run trusts nothing of it and validates from scratch.
+TEST_F(FaultTest, AtomicInterruptedWritesLeaveNothingTrusted) {
+    json j = small_scene("big");
+    j["image"] = {{"width", 400}, {"height", 300}};
+    scene_file("scene.json", j);
+    const std::string limit = "ulimit -f 64;";  // 64 blocks: well under one 400 x 300 EXR
+    // SIGXFSZ does not kill shadeval (it ignores it): the write fails with EFBIG, is
+    // reported with the file's name, and its temporary file is removed.
+    Run r = shadeval("render scene.json -o out/o.exr", limit);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "shadeval render: ") && contains(r.err, "out/o.exr")) << r.err;
+    EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
+    scene_file("small.json", small_scene("small"));
+    r = shadeval("validate small.json --renderers reference --out rep-small", "ulimit -f 2;");
+    EXPECT_EQ(r.code, 2) << r.err;
+    for (const auto& f : listing(work_ / "rep-small")) EXPECT_FALSE(contains(f, ".tmp")) << f;
+
+    fs::remove_all(work_ / "out");
+    fs::create_directories(work_ / "out");
+    r = shadeval("render scene.json -o out/o.exr", limit + " trap '' XFSZ;");
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "out/o.exr")) << r.err;
+    EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
+
+    r = shadeval("validate scene.json --renderers reference --out rep", limit);
+    EXPECT_NE(r.code, 0);
+    EXPECT_FALSE(
+        fs::exists(work_ / "rep" / "report.json") &&
+        json::parse(read_text(work_ / "rep" / "report.json"), nullptr, false).is_discarded())
+        << "a report.json that exists is whole";
+    r = shadeval("validate scene.json --renderers reference --out rep");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const json rep = json::parse(read_text(work_ / "rep" / "report.json"));
+    EXPECT_FALSE(rep["scenes"][0]["results"][0]["cached"].get<bool>());
+    EXPECT_EQ(rep["scenes"][0]["results"][0]["status"], "pass");
+}
+
+}  // namespace
+}  // namespace shadeval

@@ -1,0 +1,309 @@
+// The light buffer (reference/detail/triangle_grid.h) must answer every shadow ray exactly as the BVH
+// does: the same triangle test on a superset of what that test accepts. Checked on random
+// triangle soups against random and adversarial shadow rays (through shared edges and
+// vertices, from points on triangles, from the light's own face planes), in both precisions.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <glm/geometric.hpp>
+
+#include "reference/detail/bvh.h"
+#include "reference/detail/triangle_grid.h"
+
+namespace shadeval {
+namespace {
+
+class Uniform {  // seeded uniform numbers in [lo, hi) (a 64-bit LCG)
+  public:
+    explicit Uniform(uint64_t seed) : state_(seed) {}
+    double operator()(double lo, double hi) {
+        state_ = state_ * 6364136223846793005ULL + 1442695040888963407ULL;
+        return lo + (hi - lo) * double(state_ >> 11) * 0x1.0p-53;
+    }
+    int index(size_t n) { return int((*this)(0, double(n))) % int(n); }
+
+  private:
+    uint64_t state_;
+};
+
+// A bumpy closed torus (shared edges and vertices everywhere) plus loose triangles of every
+// size, some crossing the light's axis planes, all around `centre`.
+std::vector<BvhTriangle<double>> soup(Uniform& uniform, const dvec3& centre, int u_segments,
+                                      int v_segments, int loose) {
+    std::vector<BvhTriangle<double>> out;
+    auto vertex = [&](int i, int j) {
+        const double a = 2 * M_PI * i / u_segments, b = 2 * M_PI * j / v_segments;
+        const double r = 0.5 + 0.05 * std::sin(8 * a);
+        return centre + dvec3((1.5 + r * std::cos(b)) * std::cos(a), r * std::sin(b),
+                              (1.5 + r * std::cos(b)) * std::sin(a));
+    };
+    for (int i = 0; i < u_segments; ++i)
+        for (int j = 0; j < v_segments; ++j) {
+            const dvec3 p00 = vertex(i, j), p10 = vertex(i + 1, j), p01 = vertex(i, j + 1),
+                        p11 = vertex(i + 1, j + 1);
+            out.push_back({p00, p10, p11, 0, uint32_t(out.size())});
+            out.push_back({p00, p11, p01, 0, uint32_t(out.size())});
+        }
+    for (int k = 0; k < loose; ++k) {
+        const double size = k % 7 == 0 ? uniform(2, 6) : uniform(0.01, 0.6);
+        const dvec3 p = centre + dvec3(uniform(-3, 3), uniform(-2, 2), uniform(-3, 3));
+        auto corner = [&] {
+            return p + size * dvec3(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1));
+        };
+        out.push_back({p, corner(), corner(), 1, uint32_t(k)});
+    }
+    return out;
+}
+
+template <typename T>
+struct Counts {
+    int queries = 0, occluded = 0, through_grid = 0, mismatches = 0;
+};
+
+template <typename T>
+void check(const Bvh<T>& bvh, const TriangleGrid<T>& grid, const Ray<T>& ray, T t_max,
+           uint32_t skip, Counts<T>& c, const char* what) {
+    if (!(glm::length(ray.dir) > T(0.5))) return;  // a degenerate direction: not a shadow ray
+    const bool expected = bvh.any(ray, t_max, skip), got = grid.any(bvh, ray, t_max, skip);
+    ++c.queries;
+    c.occluded += expected ? 1 : 0;
+    const dvec3 o(ray.origin);
+    c.through_grid += std::abs(o.x) + std::abs(o.y) + std::abs(o.z) <= grid.query_limit() ? 1 : 0;
+    if (expected != got && ++c.mismatches <= 5)
+        ADD_FAILURE() << what << ": BVH " << expected << ", grid " << got << " for origin (" << o.x
+                      << ", " << o.y << ", " << o.z << "), skip " << skip;
+}
+
+template <typename T>
+void run(uint64_t seed) {
+    using V = vec3t<T>;
+    Uniform uniform(seed);
+    for (int trial = 0; trial < 6; ++trial) {
+        const dvec3 centre(uniform(-20, 20), uniform(-5, 5), uniform(-40, -5));
+        const auto source = soup(uniform, centre, 24 + 8 * trial, 10 + 2 * trial, 60);
+        const Bvh<T> bvh(source);
+        const auto& tris = bvh.triangles();
+        // The light: a directional one, or a point light outside, inside the torus' tube
+        // region, or on the axis plane of a vertex (so triangles straddle its cube's faces).
+        const bool directional = trial % 3 == 0;
+        dvec3 position = centre + dvec3(uniform(-6, 6), uniform(2, 6), uniform(-6, 6));
+        if (trial % 3 == 2) position = centre + dvec3(0.3, 0.1, -0.2);
+        if (trial == 4) position.x = double(tris[7].p0.x);
+        const V light_pos(position);
+        const V to_light(glm::normalize(dvec3(uniform(-1, 1), uniform(0.3, 1), uniform(-1, 1))));
+        const TriangleGrid<T> grid = directional ? TriangleGrid<T>::directional(bvh, to_light)
+                                                 : TriangleGrid<T>::point(bvh, light_pos);
+        ASSERT_FALSE(grid.empty());
+        Counts<T> c;
+        auto shoot = [&](const V& origin, uint32_t skip, const char* what) {
+            if (directional) {
+                check(bvh, grid, Ray<T>{origin, to_light}, std::numeric_limits<T>::infinity(), skip,
+                      c, what);
+            } else {
+                const V to = light_pos - origin;  // as the renderer forms it
+                const T dist = glm::length(to);
+                if (dist > T(0)) check(bvh, grid, Ray<T>{origin, to / dist}, dist, skip, c, what);
+            }
+        };
+        for (int q = 0; q < 4000; ++q) {
+            const uint32_t i = uint32_t(uniform.index(tris.size()));
+            const auto& t = tris[i];
+            // A point on triangle i, skipping it (the renderer's shadow rays from hits).
+            const T b1 = T(uniform(0, 1)), b2 = T(uniform(0, 1) * (1 - double(b1)));
+            shoot((T(1) - b1 - b2) * t.p0 + b1 * t.p1 + b2 * t.p2, i, "from a triangle");
+            // From a vertex, and from edge midpoints moved back along the ray, so that the
+            // ray runs through a shared edge or vertex of its neighbours.
+            shoot(t.p1, i, "from a vertex");
+            const V mid = T(0.5) * (t.p0 + t.p2);
+            const T back = T(uniform(0.01, 3));
+            if (directional)
+                shoot(mid - back * to_light, UINT32_MAX, "through an edge");
+            else
+                shoot(light_pos + (T(1) + back) * (mid - light_pos), UINT32_MAX, "through an edge");
+            shoot(light_pos + (T(1) + back) * (t.p2 - light_pos), UINT32_MAX, "through a vertex");
+            // Anywhere around, and far away (answered by the BVH).
+            shoot(V(centre + dvec3(uniform(-5, 5), uniform(-3, 3), uniform(-5, 5))), UINT32_MAX,
+                  "from around");
+            if (q % 50 == 0)
+                shoot(V(centre * 40.0 + dvec3(uniform(-50, 50), 0, uniform(-50, 50))), UINT32_MAX,
+                      "from far away");
+        }
+        EXPECT_EQ(c.mismatches, 0) << "trial " << trial;
+        // Not a vacuous agreement: both answers occur, and most queries use the grid.
+        EXPECT_GT(c.occluded, 100) << "trial " << trial;
+        EXPECT_GT(c.queries - c.occluded, 100) << "trial " << trial;
+        EXPECT_GT(c.through_grid, c.queries * 9 / 10) << "trial " << trial;
+    }
+}
+
+TEST(TriangleGrid, AgreesWithTheBvhInDouble) {
+    run<double>(31);
+}
+
+TEST(TriangleGrid, AgreesWithTheBvhInFloat) {
+    run<float>(32);
+}
+
+// Where rounding decides: rays that graze a lone triangle's corners, and origins level with
+// its far (directional) or near (point) corner, within a few units in the last place. The
+// corners are the grid's own bounds and depth cut-offs, so without the widening these
+// queries would skip a triangle that the test accepts.
+template <typename T>
+void graze(uint64_t seed) {
+    using V = vec3t<T>;
+    Uniform uniform(seed);
+    int accepted_outside = 0;  // rays the test accepts past a corner (rounding in its favour)
+    for (int trial = 0; trial < 40; ++trial) {
+        const dvec3 c(uniform(-3, 3), uniform(-3, 3), uniform(-30, -3));
+        const std::vector<BvhTriangle<double>> one = {
+            {c + dvec3(uniform(-1, 0), uniform(-1, 0), uniform(-1, 1)),
+             c + dvec3(uniform(0, 1), uniform(-1, 0), uniform(-1, 1)),
+             c + dvec3(uniform(-1, 1), uniform(0, 1), uniform(-1, 1)), 0, 0}};
+        const Bvh<T> bvh(one);
+        const auto& t = bvh.triangles()[0];
+        const bool directional = trial % 2 == 0;
+        const V to_light(glm::normalize(dvec3(uniform(-1, 1), uniform(-1, 1), 1.0)));
+        const V light(c + dvec3(uniform(-2, 2), uniform(-2, 2), 8.0));
+        const TriangleGrid<T> grid = directional ? TriangleGrid<T>::directional(bvh, to_light)
+                                                 : TriangleGrid<T>::point(bvh, light);
+        int mismatches = 0;
+        for (const V& corner : {t.p0, t.p1, t.p2})
+            for (int q = 0; q < 400; ++q) {
+                // A point a few units in the last place from the corner, in any direction.
+                const T ulp = std::numeric_limits<T>::epsilon() *
+                              T(std::abs(double(corner.x)) + std::abs(double(corner.y)) +
+                                std::abs(double(corner.z)));
+                const V x = corner + T(uniform(0, 6)) * ulp *
+                                         V(T(uniform(-1, 1)), T(uniform(-1, 1)), T(uniform(-1, 1)));
+                Ray<T> ray;
+                T t_max;
+                if (directional) {
+                    ray = {x - T(uniform(0, 2)) * to_light, to_light};
+                    if (q % 2) ray.origin = x;  // level with the corner
+                    t_max = std::numeric_limits<T>::infinity();
+                } else {
+                    const V origin =
+                        q % 2 ? x : light + T(1 + uniform(0, 1)) * (x - light);  // level / behind
+                    const V to = light - origin;
+                    t_max = glm::length(to);
+                    ray = {origin, to / t_max};
+                }
+                const bool expected = bvh.any(ray, t_max, UINT32_MAX);
+                accepted_outside += expected ? 1 : 0;
+                if (expected != grid.any(bvh, ray, t_max, UINT32_MAX)) ++mismatches;
+            }
+        EXPECT_EQ(mismatches, 0) << "trial " << trial << (directional ? " directional" : " point");
+    }
+    EXPECT_GT(accepted_outside, 1000);  // the corners are hit often: the check has teeth
+}
+
+TEST(TriangleGrid, GrazingRaysAgreeAtTheCornersInDouble) {
+    graze<double>(41);
+}
+
+TEST(TriangleGrid, GrazingRaysAgreeAtTheCornersInFloat) {
+    graze<float>(42);
+}
+
+// Primary rays through the camera's grid (closest): the same nearest hit as the BVH, the
+// same triangle on ties (duplicated triangles of other objects at exactly the same t), the
+// same barycentrics, from the grid's point (perspective) or along its direction
+// (orthographic), through shared edges and vertices and past silhouettes.
+template <typename T>
+void nearest(uint64_t seed) {
+    using V = vec3t<T>;
+    Uniform uniform(seed);
+    for (int trial = 0; trial < 6; ++trial) {
+        dvec3 centre(uniform(-5, 5), uniform(-5, 5), uniform(-30, -8));
+        if (trial >= 4) centre = dvec3(0.2, -0.1, 1.5);  // the eye in the torus' tube
+        auto source = soup(uniform, centre, 24 + 8 * trial, 10 + 2 * trial, 60);
+        for (uint32_t k = 0; k < 40; ++k) {  // exact duplicates under other objects: ties
+            BvhTriangle<double> copy = source[size_t(uniform.index(source.size()))];
+            copy.object = k % 2 ? 0 : 2;
+            copy.local = 1000 + k;
+            source.push_back(copy);
+        }
+        const Bvh<T> bvh(source);
+        const auto& tris = bvh.triangles();
+        const bool ortho = trial % 2 == 1;
+        const V forward(glm::normalize(centre + dvec3(uniform(-1, 1), uniform(-1, 1), 0)));
+        const TriangleGrid<T> grid =
+            ortho ? TriangleGrid<T>::directional(bvh, -forward) : TriangleGrid<T>::point(bvh, V(0));
+        int queries = 0, hits = 0, mismatches = 0;
+        auto shoot = [&](const V& target, const char* what) {
+            Ray<T> ray;
+            if (ortho) {  // from the plane through 0 across forward, as the camera's origins
+                const V off = target - glm::dot(target, forward) * forward;
+                ray = {off, forward};
+            } else {
+                ray = {V(0), glm::normalize(target)};
+            }
+            T ta = std::numeric_limits<T>::infinity(), tb = ta, a1 = 0, a2 = 0, c1 = 0, c2 = 0;
+            uint32_t ia = UINT32_MAX, ib = UINT32_MAX;
+            const bool fa = bvh.closest(ray, ta, ia, a1, a2);
+            const bool fb = grid.closest(bvh, ray, tb, ib, c1, c2);
+            ++queries;
+            hits += fa ? 1 : 0;
+            if ((fa != fb || (fa && (ta != tb || ia != ib || a1 != c1 || a2 != c2))) &&
+                ++mismatches <= 5)
+                ADD_FAILURE() << what << ": BVH " << fa << " t " << double(ta) << " #" << ia
+                              << ", grid " << fb << " t " << double(tb) << " #" << ib;
+        };
+        for (int q = 0; q < 3000; ++q) {
+            const auto& t = tris[size_t(uniform.index(tris.size()))];
+            const T b1 = T(uniform(0, 1)), b2 = T(uniform(0, 1) * (1 - double(b1)));
+            shoot((T(1) - b1 - b2) * t.p0 + b1 * t.p1 + b2 * t.p2, "at a triangle");
+            shoot(t.p1, "at a vertex");
+            shoot(T(0.5) * (t.p0 + t.p2), "at an edge");
+            shoot(V(centre + dvec3(uniform(-5, 5), uniform(-4, 4), uniform(-5, 5))), "around");
+        }
+        // Away from the grid's point or against another direction: answered by the BVH.
+        for (int q = 0; q < 50; ++q) {
+            const Ray<T> off{V(dvec3(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1))),
+                             V(glm::normalize(centre))};
+            T ta = std::numeric_limits<T>::infinity(), tb = ta, a1, a2, c1, c2;
+            uint32_t ia = 0, ib = 0;
+            EXPECT_EQ(bvh.closest(off, ta, ia, a1, a2), grid.closest(bvh, off, tb, ib, c1, c2));
+            EXPECT_EQ(ta, tb);
+        }
+        EXPECT_EQ(mismatches, 0) << "trial " << trial << (ortho ? " orthographic" : " perspective");
+        EXPECT_GT(hits, queries / 2) << "trial " << trial;
+        if (trial < 4) {  // else the eye is enclosed
+            EXPECT_LT(hits, queries) << "trial " << trial;
+        }
+    }
+}
+
+TEST(TriangleGrid, NearestHitAgreesWithTheBvhInDouble) {
+    nearest<double>(51);
+}
+
+TEST(TriangleGrid, NearestHitAgreesWithTheBvhInFloat) {
+    nearest<float>(52);
+}
+
+// The grid does less work than the BVH would for the same answers only if cells stay small:
+// every triangle lands in a few cells, not in all of them. And grids keep to a memory budget.
+TEST(TriangleGrid, CellsStaySmallWithinABudget) {
+    Uniform uniform(5);
+    const Bvh<double> bvh(soup(uniform, dvec3(0, 0, -10), 64, 24, 0));
+    const auto directional = TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0));
+    EXPECT_LT(directional.entries(), 24 * bvh.triangles().size());
+    EXPECT_GE(directional.entries(), bvh.triangles().size());
+    const auto point = TriangleGrid<double>::point(bvh, dvec3(0, 5, -10));
+    EXPECT_LT(point.entries(), 24 * bvh.triangles().size());
+    EXPECT_GE(point.entries(), bvh.triangles().size());
+    // Within a budget of references or not at all (then the BVH answers every ray).
+    EXPECT_FALSE(
+        TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0), directional.entries()).empty());
+    EXPECT_TRUE(
+        TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0), directional.entries() - 1).empty());
+    EXPECT_FALSE(TriangleGrid<double>::point(bvh, dvec3(0, 5, -10), point.entries()).empty());
+    EXPECT_TRUE(TriangleGrid<double>::point(bvh, dvec3(0, 5, -10), point.entries() - 1).empty());
+}
+
+}  // namespace
+}  // namespace shadeval

@@ -1,0 +1,99 @@
+#include "validate/bench_points.h"
+
+#include <chrono>
+
+#include <fmt/format.h>
+
+#include "core/process.h"
+
+namespace shadeval {
+
+namespace fs = std::filesystem;
+
+std::string bench_family(const std::string& renderer, const nlohmann::json& params) {
+    if (renderer == "reference")
+        return fmt::format("reference {}{}", params.value("precision", std::string("?")),
+                           params.value("adaptive", false) ? " adaptive" : "");
+    if (renderer == "povray")
+        return params.value("antialias", std::string()) == "adaptive" ? "povray adaptive (+AM2)"
+                                                                      : "povray -A";
+    if (renderer == "blender") return "blender matched";
+    if (renderer == "blender-physical") return "blender physical";
+    return renderer;
+}
+
+std::vector<BenchPoint> bench_points(const BenchSettings& s) {
+    std::vector<BenchPoint> out;
+    auto wants = [&](const char* r) {
+        for (const auto& x : s.renderers)
+            if (x == r) return true;
+        return false;
+    };
+    if (wants("reference"))
+        for (const auto& prec : s.precisions)
+            for (int spp : s.spp)
+                for (bool adaptive : {false, true}) {
+                    if (adaptive && spp <= 1) continue;
+                    BenchPoint p;
+                    p.renderer = "reference";
+                    p.setting = fmt::format("{} {} spp{}", prec, spp, adaptive ? " adaptive" : "");
+                    p.render_args = {"--renderer", "reference", "--precision",
+                                     prec,         "--spp",     std::to_string(spp)};
+                    if (adaptive) p.render_args.push_back("--adaptive");
+                    p.params = {{"precision", prec}, {"spp", spp}, {"adaptive", adaptive}};
+                    out.push_back(p);
+                }
+    if (wants("povray")) {
+        for (int spp : s.spp) {
+            if (spp > 16) continue;
+            out.push_back({"povray",
+                           fmt::format("-A {} spp", spp),
+                           {"--renderer", "povray", "--spp", std::to_string(spp)},
+                           {{"spp", spp}, {"antialias", "none"}}});
+        }
+        for (const auto& [threshold, depth] : s.pov_aa)
+            out.push_back({"povray",
+                           fmt::format("+AM2 +A{:g} +R{}", threshold, depth),
+                           {"--renderer", "povray", "--spp", "1", "--pov-aa",
+                            fmt::format("{:.17g}:{}", threshold, depth)},
+                           {{"spp", 1},
+                            {"antialias", "adaptive"},
+                            {"threshold", threshold},
+                            {"depth", depth}}});
+    }
+    if (wants("blender"))
+        for (int spp : s.spp) {
+            if (spp > 16) continue;
+            out.push_back({"blender",
+                           fmt::format("matched {} spp", spp),
+                           {"--renderer", "blender", "--spp", std::to_string(spp)},
+                           {{"spp", spp}}});
+        }
+    if (wants("blender-physical"))
+        for (int n : s.physical_samples)
+            out.push_back(
+                {"blender-physical",
+                 fmt::format("physical {} samples", n),
+                 {"--renderer", "blender-physical", "--spp", "1", "--samples", std::to_string(n)},
+                 {{"spp", 1}, {"samples", n}}});
+    return out;
+}
+
+TimedRun time_render_process(const fs::path& exe, const fs::path& scene, const fs::path& out_exr,
+                             const std::vector<std::string>& args, double timeout_seconds) {
+    std::vector<std::string> argv = {exe.string(), "render", scene.string(), "-o",
+                                     out_exr.string()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    const fs::path log = out_exr.string() + ".log";
+    std::error_code ec;
+    fs::remove(log, ec);
+    const auto start = std::chrono::steady_clock::now();
+    const ProcessResult p = run_process(argv, out_exr.parent_path(), log, timeout_seconds, 6);
+    TimedRun r;
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    r.exit_code = p.not_found || p.timed_out || p.signal != 0 ? -1 : p.exit_code;
+    if (!p.ok()) r.error = p.describe("shadeval render");
+    return r;
+}
+
+}  // namespace shadeval
