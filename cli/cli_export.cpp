@@ -2,7 +2,8 @@
 #include <cstdio>
 #include <memory>
 
-#include "exporters/common/external.h"
+#include "core/renderer_id.h"
+#include "validate/renderers.h"
 #include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "scene/loader.h"
@@ -23,8 +24,7 @@ int run_export(const ExportArgs& a) {
         std::fprintf(stderr, "%s\n", loaded.error.c_str());
         return kExitUsageOrInput;
     }
-    const std::string err = a.to == "povray" ? export_povray(*loaded.scene, a.dir)
-                                             : export_blender(*loaded.scene, a.dir);
+    const std::string err = export_scene(*parse_renderer(a.to), *loaded.scene, a.dir);
     if (!err.empty()) {
         std::fprintf(stderr, "shadeval export: %s\n", err.c_str());
         return kExitUsageOrInput;

@@ -10,7 +10,9 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include "core/renderer_id.h"
 #include "exporters/common/external.h"
+#include "validate/renderers.h"
 #include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
@@ -26,6 +28,7 @@ struct RenderArgs {
     std::string scene;
     std::string out;
     std::string renderer = "reference";
+    RendererId id = RendererId::Reference;  // `renderer`, checked
     std::string precision = "double";
     int spp = 0;
     int threads = 0;
@@ -47,7 +50,8 @@ struct RenderArgs {
 // Options that do not apply to the chosen renderer or mode, and values out of range, are
 // usage errors: "" when all is well, else the message.
 std::string check_options(RenderArgs& a) {
-    const bool reference = a.renderer == "reference";
+    a.id = *parse_renderer(a.renderer);  // CLI::IsMember checked the name
+    const bool reference = a.id == RendererId::Reference;
     const auto was = [&](const char* name) { return given(a.cmd, name); };
     if (auto e = check_threads(a.threads); !e.empty()) return e;
     if (was("--spp"))
@@ -76,13 +80,13 @@ std::string check_options(RenderArgs& a) {
         if (a.explain)
             return "--explain prints the reference renderer's plan; it does not apply to " +
                    a.renderer;
-        if (a.renderer == "povray" && was("--blender"))
+        if (a.id == RendererId::Povray && was("--blender"))
             return "--blender does not apply to --renderer povray";
-        if (a.renderer != "povray" && was("--povray"))
+        if (a.id != RendererId::Povray && was("--povray"))
             return "--povray does not apply to --renderer " + a.renderer;
-        if (a.renderer != "povray" && was("--pov-aa"))
+        if (a.id != RendererId::Povray && was("--pov-aa"))
             return "--pov-aa applies to --renderer povray only";
-        if (a.renderer != "blender-physical" && was("--samples"))
+        if (a.id != RendererId::BlenderPhysical && was("--samples"))
             return "--samples applies to --renderer blender-physical only (Cycles samples)";
     }
     if (was("--adaptive-threshold") && !a.adaptive)
@@ -130,9 +134,7 @@ int run_external(const RenderArgs& a, const Scene& scene, std::optional<int> gri
         opt.pov_aa_depth = a.pov_aa_depth;
     }
     if (a.samples > 0) opt.samples = a.samples;
-    const ExternalRender r = a.renderer == "povray"
-                                 ? render_povray(scene, opt)
-                                 : render_blender(scene, opt, a.renderer == "blender-physical");
+    const ExternalRender r = render_external(a.id, scene, opt);
     for (const auto& d : r.differences)
         std::fprintf(stderr, "model difference [%s]: %s\n", d.id.c_str(), d.detail.c_str());
     if (r.exit_code != kExitOk) {
@@ -181,7 +183,7 @@ int run_render(RenderArgs& a) {
         opt.grid_k = std::max(scene.image.k, 4);  // adaptive needs a grid to refine into
     }
 
-    if (a.renderer != "reference") return run_external(a, scene, opt.grid_k);
+    if (is_external(a.id)) return run_external(a, scene, opt.grid_k);
 
     if (a.explain) {
         std::fputs(make_plan(scene).explain(scene).c_str(), stdout);
@@ -229,7 +231,7 @@ Command add_render_command(CLI::App& app) {
                                                                     : "must end in .exr";
         });
     cmd->add_option("--renderer", args->renderer, "Which renderer")
-        ->check(CLI::IsMember({"reference", "povray", "blender", "blender-physical"}))
+        ->check(CLI::IsMember(renderer_names()))
         ->capture_default_str();
     cmd->add_option("--precision", args->precision, "Arithmetic of the reference renderer")
         ->check(CLI::IsMember({"double", "float"}))

@@ -13,6 +13,7 @@
 
 #include <fmt/format.h>
 
+#include "validate/renderers.h"
 #include "compare/masks.h"
 #include "compare/metrics.h"
 #include "exporters/common/external.h"
@@ -64,8 +65,7 @@ json run_external(const std::string& name, const StressArgs& a, bool& failed) {
         RenderOptions ro;
         ro.threads = a.threads;
         const RenderResult ref = render(scene, ro);
-        const ExternalRender ext =
-            name == "povray" ? render_povray(scene, opt) : render_blender(scene, opt, false);
+        const ExternalRender ext = render_external(*parse_renderer(name), scene, opt);
         json s = {{"scene", scene.name}, {"what", scene.description}};
         json diffs = json::array();
         for (const auto& d : ext.differences) diffs.push_back(d.id);

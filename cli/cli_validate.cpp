@@ -24,6 +24,7 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include "validate/renderers.h"
 #include "compare/flip.h"
 #include "compare/masks.h"
 #include "compare/metrics.h"
@@ -540,9 +541,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                     named.push_back(md);
                 }
         } else {
-            const ExternalRender er = name == "povray"
-                                          ? render_povray(scene, opt)
-                                          : render_blender(scene, opt, name == "blender-physical");
+            const ExternalRender er = render_external(*parse_renderer(name), scene, opt);
             named = er.differences;
             if (er.exit_code != kExitOk) {
                 for (const auto& d : er.differences) {

@@ -7,4 +7,4 @@ file(GLOB SHADEVAL_EXPORTER_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/blender/*.cpp)
 add_library(shadeval_exporters STATIC ${SHADEVAL_EXPORTER_SOURCES})
 target_include_directories(shadeval_exporters PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(shadeval_exporters PUBLIC shadeval_scene shadeval_reference PRIVATE shadeval_warnings)
+target_link_libraries(shadeval_exporters PUBLIC shadeval_scene PRIVATE shadeval_warnings)

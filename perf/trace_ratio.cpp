@@ -30,6 +30,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "validate/renderers.h"
 #include "exporters/common/external.h"
 #include "exporters/pov/pov_writer.h"
 #include "core/process.h"
@@ -75,7 +76,7 @@ struct PovTime {
 };
 PovTime pov_trace(const shadeval::Scene& scene, const Args& a, const fs::path& dir) {
     PovTime t;
-    if (auto e = shadeval::export_povray(scene, dir); !e.empty()) {
+    if (auto e = shadeval::export_scene(shadeval::RendererId::Povray, scene, dir); !e.empty()) {
         t.error = e;
         return t;
     }

@@ -6,7 +6,7 @@ set(_test_folders core scene reference exporters compare validate scenes cli)
 set(_lib_core shadeval_core shadeval_compare)  # + compare: aux files read back as masks
 set(_lib_scene shadeval_scene)
 set(_lib_reference shadeval_reference shadeval_stress)
-set(_lib_exporters shadeval_exporters shadeval_compare)
+set(_lib_exporters shadeval_validate)  # the runners with the reference's hints (validate/renderers.h)
 set(_lib_compare shadeval_compare shadeval_reference)  # + reference: renders to measure
 set(_lib_validate shadeval_validate)
 set(_lib_scenes shadeval_reference)

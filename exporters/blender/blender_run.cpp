@@ -10,14 +10,12 @@
 #include <fmt/format.h>
 
 #include "exporters/blender/blender_export.h"
-#include "exporters/blender/blender_measure.h"
 #include "exporters/common/external.h"
 #include "core/process.h"
 #include "exporters/common/readback.h"
 #include "core/cleanup.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
-#include "reference/render.h"
 
 namespace shadeval {
 
@@ -113,21 +111,6 @@ double render_seconds_from_log(const fs::path& log) {
     return std::regex_search(s, m, line) ? std::atof(m[1].str().c_str()) : 0.0;
 }
 
-// Physical mode: how far its highlights are from the reference's, as numbers.
-void add_highlight_measurement(const Scene& scene, std::optional<int> grid_k, ExternalRender& r) {
-    RenderOptions opt;
-    opt.grid_k = grid_k;
-    const auto c = blender::compare_highlights(r.image, render(scene, opt),
-                                               blender::diffuse_reference(scene, grid_k));
-    if (!c) return;
-    r.differences.push_back(
-        {"highlight-measured",
-         fmt::format("peak shift {:.2f} px, peak height x{:.3f}, half-peak width x{:.3f}, "
-                     "energy x{:.3f} (physical / reference, specular luminance over the ks = 0 "
-                     "reference)",
-                     c->shift_px, c->peak_ratio, c->width_ratio, c->energy_ratio)});
-}
-
 ExternalRender fail(ExternalRender r, int code, std::string error) {
     r.exit_code = code;
     r.error = std::move(error);
@@ -179,7 +162,6 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
                     "blender exited 0 but " + err +
                         (run.log_tail.empty() ? std::string() : ":\n" + run.log_tail));
     r.trace_seconds = render_seconds_from_log(log);
-    if (physical) add_highlight_measurement(scene, options.grid_k, r);
     r.wall_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return r;

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "core/image_io.h"
+#include "core/image.h"
 #include "scene/scene.h"
 
 namespace shadeval {
@@ -55,13 +55,27 @@ struct ExternalRender {
     double trace_seconds = 0.0;  // the renderer's own reported render time, when it has one
 };
 
+// What POV-Ray's runner needs from the reference to scale radiance into its 16-bit PNG
+// (the caller computes it, validate/renderers.h: exporters never run the reference).
+struct PovScaleHint {
+    // The largest value of the reference image (float, one sample per pixel) over surface
+    // pixels and over background pixels.
+    double surface_max = 0.0, background_max = 0.0;
+    // Only where pov::needs_sample_maximum(scene) and hand files are written (export, or a
+    // --keep folder): the largest value at the sample positions POV-Ray traces (the
+    // k-times-larger image, one ray per pixel centre).
+    double sample_max = 0.0;
+};
+
 // exporters/pov/
-ExternalRender render_povray(const Scene& scene, const ExternalOptions& options);
+ExternalRender render_povray(const Scene& scene, const ExternalOptions& options,
+                             const PovScaleHint& hint);
 // exporters/blender/ (physical = false: the matched mode; true: the physical mode)
 ExternalRender render_blender(const Scene& scene, const ExternalOptions& options, bool physical);
 
 // `shadeval export`: writes the standalone files into `dir`; returns an error message or "".
-std::string export_povray(const Scene& scene, const std::filesystem::path& dir);
+std::string export_povray(const Scene& scene, const std::filesystem::path& dir,
+                          const PovScaleHint& hint);
 std::string export_blender(const Scene& scene, const std::filesystem::path& dir);
 
 }  // namespace shadeval

@@ -16,7 +16,6 @@
 #include "core/cleanup.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
-#include "reference/render.h"
 
 namespace shadeval {
 
@@ -30,27 +29,13 @@ std::string povray_problem(const ExternalOptions& opt) {
 }
 
 // The scale K a hand run of the .ini uses (Shadeval_Scale = 1/K): the analytic bound; with
-// inverse_square lights (which it does not bound) at least 1.25 x the largest value of a float
-// reference render at the very sample positions POV-Ray traces (the k-times-larger image at
-// one ray per pixel centre), since POV-Ray's I / (d^2 + fd^2) is below the reference's I / d^2.
-double hand_scale(const Scene& scene, int k) {
-    double scale = pov::analytic_bound(scene);
-    const bool inverse_square =
-        std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) {
-            return l.type == LightType::Point && l.falloff == Falloff::InverseSquare;
-        });
-    if (!inverse_square) return scale;
-    Scene samples = scene;
-    samples.image.width *= k;
-    samples.image.height *= k;
-    samples.image.k = 1;
-    RenderOptions opt;
-    opt.precision = Precision::Float;
-    opt.grid_k = 1;
-    const RenderResult r = render(samples, opt);
-    double max = 0.0;
-    for (float v : r.rgb) max = std::max(max, double(v));
-    return std::max(scale, 1.25 * max);
+// inverse_square lights (which it does not bound) at least 1.25 x the largest value the
+// reference computes at the very sample positions POV-Ray traces (the hint's sample_max),
+// since POV-Ray's I / (d^2 + fd^2) is below the reference's I / d^2.
+double hand_scale(const Scene& scene, const PovScaleHint& hint) {
+    const double scale = pov::analytic_bound(scene);
+    if (!pov::needs_sample_maximum(scene)) return scale;
+    return std::max(scale, 1.25 * hint.sample_max);
 }
 
 // The standalone files in `dir` at grid k: NAME.pov, and for a hand run NAME.ini (absolute
@@ -59,7 +44,8 @@ double hand_scale(const Scene& scene, int k) {
 // --keep folder, and not when the folder's path cannot go into an .ini; for the export
 // command (Hand::Required) that is an error.
 enum class Hand { Required, IfPossible, None };
-std::string export_into(const Scene& scene, const fs::path& dir, int k, Hand hand) {
+std::string export_into(const Scene& scene, const fs::path& dir, int k, Hand hand,
+                        const PovScaleHint& hint) {
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) return fmt::format("{}: cannot create the folder: {}", dir.string(), ec.message());
@@ -69,7 +55,7 @@ std::string export_into(const Scene& scene, const fs::path& dir, int k, Hand han
     if (!ini_problem.empty() && hand == Hand::Required) return ini_problem;
     Scene sized = scene;
     sized.image.k = k;
-    const double scale = ini_problem.empty() ? hand_scale(sized, k) : 0.0;
+    const double scale = ini_problem.empty() ? hand_scale(sized, hint) : 0.0;
     std::ostringstream pov, ini;
     pov::write(scene, pov, scale);
     const std::string stem = pov::file_stem(scene);
@@ -97,26 +83,6 @@ double trace_time(const fs::path& log) {
     while (std::getline(in, line))
         if (std::regex_search(line, m, re)) t = std::atof(m[1].str().c_str());
     return t;
-}
-
-// The largest radiances, so that the render can be scaled into [0, 1]: the reference image's
-// maxima (float, one sample per pixel) over surfaces and over background pixels. A render
-// that still clips is redone with the bound that cannot clip (analytic_bound).
-struct Maxima {
-    double surfaces = 0.0, background = 0.0;
-};
-Maxima image_maxima(const Scene& scene, int threads) {
-    RenderOptions opt;
-    opt.precision = Precision::Float;
-    opt.threads = threads;
-    opt.grid_k = 1;
-    const RenderResult r = render(scene, opt);
-    Maxima m;
-    for (size_t i = 0; i < r.aux.id.size(); ++i) {
-        double& into = r.aux.id[i] == kNoObject ? m.background : m.surfaces;
-        for (size_t c = 0; c < 3; ++c) into = std::max(into, double(r.rgb[i * 3 + c]));
-    }
-    return m;
 }
 
 double margin(double max) {
@@ -241,11 +207,12 @@ RgbImage box_average(const std::vector<double>& sum, int width, int height, int 
 
 }  // namespace
 
-std::string export_povray(const Scene& scene, const fs::path& dir) {
-    return export_into(scene, dir, scene.image.k, Hand::Required);
+std::string export_povray(const Scene& scene, const fs::path& dir, const PovScaleHint& hint) {
+    return export_into(scene, dir, scene.image.k, Hand::Required, hint);
 }
 
-ExternalRender render_povray(const Scene& scene, const ExternalOptions& options) {
+ExternalRender render_povray(const Scene& scene, const ExternalOptions& options,
+                             const PovScaleHint& hint) {
     const auto start = std::chrono::steady_clock::now();
     ExternalRender r;
     r.differences = pov::model_differences(scene);
@@ -273,7 +240,7 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
         if (dir.path.empty()) return fail(kExitUsageOrInput, e);
     }
     if (auto e = export_into(scene, dir.path, k,
-                             options.keep_dir.empty() ? Hand::None : Hand::IfPossible);
+                             options.keep_dir.empty() ? Hand::None : Hand::IfPossible, hint);
         !e.empty())
         return fail(kExitUsageOrInput, e);
 
@@ -281,11 +248,12 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options)
     // Quantisation is absolute (about 7.6e-6 of the bound), but exact at 0: a background much
     // brighter than every surface gets a pass of its own (surfaces 0 there), so it does not
     // cost the surfaces precision.
-    const Maxima maxima = image_maxima(scene, options.threads);
-    const bool separate = maxima.background > 2.0 * maxima.surfaces;
+    // The hint's maxima are the reference image's (float, one sample per pixel); a render
+    // that still clips is redone with the bound that cannot clip (analytic_bound).
+    const bool separate = hint.background_max > 2.0 * hint.surface_max;
     double bound =
-        margin(separate ? maxima.surfaces : std::max(maxima.surfaces, maxima.background));
-    double background_bound = separate ? margin(maxima.background) : bound;
+        margin(separate ? hint.surface_max : std::max(hint.surface_max, hint.background_max));
+    double background_bound = separate ? margin(hint.background_max) : bound;
     for (int attempt = 0;; ++attempt) {
         std::vector<double> sum(size_t(scene.image.width) * size_t(scene.image.height) * 3, 0.0);
         bool clipped = false;

@@ -336,6 +336,12 @@ void write(const Scene& scene, std::ostream& out, double hand_scale) {
     out.write(b.data(), std::streamsize(b.size()));
 }
 
+bool needs_sample_maximum(const Scene& scene) {
+    return std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) {
+        return l.type == LightType::Point && l.falloff == Falloff::InverseSquare;
+    });
+}
+
 double analytic_bound(const Scene& scene) {
     double b = std::max({scene.background.x, scene.background.y, scene.background.z});
     for (const auto& m : scene.materials)

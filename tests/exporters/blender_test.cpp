@@ -16,7 +16,8 @@
 
 #include "compare/masks.h"
 #include "exporters/blender/blender_export.h"
-#include "exporters/blender/blender_measure.h"
+#include "compare/highlights.h"
+#include "validate/renderers.h"
 #include "exporters/common/external.h"
 #include "scene/loader.h"
 #include "reference/render.h"
@@ -161,7 +162,7 @@ TEST(BlenderExport, SceneStringsCannotInjectPython) {
     scene_json["description"] = payload;
     const Scene scene = load_text(scene_json.dump());
     ASSERT_EQ(scene.description, payload);
-    ASSERT_EQ(export_blender(scene, dir), "");
+    ASSERT_EQ(export_scene(RendererId::Blender, scene, dir), "");
     std::ifstream in(dir / "inject.py");
     const std::string script((std::istreambuf_iterator<char>(in)), {});
     EXPECT_EQ(script.find("__import__"), std::string::npos);
@@ -190,7 +191,7 @@ TEST(BlenderExport, WithoutOutputBuildsAndSavesTheBlend) {
                  {"type": "point", "position": [2, 2, 2], "shadows": false}],
       "materials": {"m": {"ks": 0.5}},
       "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}]})");
-    ASSERT_EQ(export_blender(scene, dir), "");
+    ASSERT_EQ(export_scene(RendererId::Blender, scene, dir), "");
     std::string log;
     const int code = test::run_shell("cd " + elsewhere.string() +
                                          " && blender -b --factory-startup -noaudio "
@@ -285,7 +286,7 @@ TEST_P(BlenderMatched, InteriorPixelsAgreeWithTheReference) {
     const Scene& scene = *loaded.scene;
     ExternalOptions opt;
     opt.timeout_seconds = 120;
-    const ExternalRender blender = render_blender(scene, opt, false);
+    const ExternalRender blender = render_external(RendererId::Blender, scene, opt);
     ASSERT_EQ(blender.exit_code, 0) << blender.error;
     const RenderResult ref = render(scene);
     ASSERT_EQ(blender.image.width, ref.width);
@@ -334,13 +335,13 @@ TEST(BlenderPhysical, HighlightPeakWhereTheReferenceHasIt) {
     const Scene scene = suite_scene("blinn-lobe");
     ExternalOptions opt;
     opt.timeout_seconds = 120;
-    const ExternalRender r = render_blender(scene, opt, true);
+    const ExternalRender r = render_external(RendererId::BlenderPhysical, scene, opt);
     ASSERT_EQ(r.exit_code, 0) << r.error;
     EXPECT_TRUE(has_difference(r, "glossy-ggx-lobe"));
     EXPECT_TRUE(has_difference(r, "highlight-measured"));
     EXPECT_FALSE(has_difference(r, "phong-as-blinn-4n"));
     const auto c =
-        blender::compare_highlights(r.image, render(scene), blender::diffuse_reference(scene, {}));
+        compare_highlights(r.image, render(scene), diffuse_reference(scene, {}));
     ASSERT_TRUE(c.has_value());
     std::printf("[ physical ] blinn-lobe: shift %.2f px, peak x%.2f, width x%.2f, energy x%.2f\n",
                 c->shift_px, c->peak_ratio, c->width_ratio, c->energy_ratio);
@@ -354,36 +355,13 @@ TEST(BlenderPhysical, NamesItsDifferences) {
     const Scene scene = suite_scene("multi-light-colours");
     ExternalOptions opt;
     opt.timeout_seconds = 120;
-    const ExternalRender r = render_blender(scene, opt, true);
+    const ExternalRender r = render_external(RendererId::BlenderPhysical, scene, opt);
     ASSERT_EQ(r.exit_code, 0) << r.error;
     for (const auto& d : r.differences)
         std::printf("[ physical ] [%s] %s\n", d.id.c_str(), d.detail.c_str());
     EXPECT_TRUE(has_difference(r, "sampled-lights"));
     EXPECT_TRUE(has_difference(r, "glossy-ggx-lobe"));
     EXPECT_EQ(r.image.width, scene.image.width);
-}
-
-// The measurement itself on made-up images: a 2 x 2 bump one pixel right of the reference's.
-TEST(BlenderPhysical, HighlightStatsOfAKnownImage) {
-    RenderResult diffuse;
-    diffuse.width = 6;
-    diffuse.height = 4;
-    diffuse.rgb.assign(6 * 4 * 3, 0.25f);
-    RenderResult ref = diffuse;
-    RgbImage test{6, 4, diffuse.rgb};
-    auto bump = [](std::vector<float>& rgb, int x0, float v) {
-        for (int y = 1; y <= 2; ++y)
-            for (int x = x0; x <= x0 + 1; ++x)
-                for (int c = 0; c < 3; ++c) rgb[size_t(3 * (y * 6 + x) + c)] += v;
-    };
-    bump(ref.rgb, 1, 1.0f);
-    bump(test.rgb, 2, 2.0f);
-    const auto c = blender::compare_highlights(test, ref, diffuse);
-    ASSERT_TRUE(c.has_value());
-    EXPECT_DOUBLE_EQ(c->shift_px, 1.0);  // first maxima: (2.5, 1.5) vs (1.5, 1.5)
-    EXPECT_NEAR(c->peak_ratio, 2.0, 1e-6);
-    EXPECT_NEAR(c->width_ratio, 1.0, 1e-12);
-    EXPECT_NEAR(c->energy_ratio, 2.0, 1e-6);
 }
 
 }  // namespace

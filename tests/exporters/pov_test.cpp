@@ -17,6 +17,7 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include "validate/renderers.h"
 #include "compare/masks.h"
 #include "exporters/common/external.h"
 #include "exporters/pov/pov_writer.h"
@@ -289,7 +290,7 @@ TEST_F(PovRun, PovInjectionRenderCreatesNoFile) {
     s.materials[0].name = "\r" + attack;
     ExternalOptions opt;
     opt.keep_dir = dir_;
-    const ExternalRender r = render_povray(s, opt);
+    const ExternalRender r = render_external(RendererId::Povray, s, opt);
     ASSERT_EQ(r.exit_code, kExitOk) << r.error;
     EXPECT_FALSE(fs::exists(dir_ / "marker.txt"));
     double sum = 0.0;
@@ -306,7 +307,7 @@ TEST_F(PovRun, PovInjectionRenderCreatesNoFile) {
 TEST_F(PovRun, PovMissingExecutable) {
     ExternalOptions opt;
     opt.povray = "/nonexistent";
-    const ExternalRender r = render_povray(load(small_scene(kPerspective)), opt);
+    const ExternalRender r = render_external(RendererId::Povray, load(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
     EXPECT_EQ(r.error, "--povray /nonexistent: not found (No such file or directory)");
 
@@ -333,7 +334,7 @@ TEST_F(PovRun, PovFailureReportsTheLogTail) {
     ::chmod(fake.c_str(), 0755);
     ExternalOptions opt;
     opt.povray = fake.string();
-    const ExternalRender r = render_povray(load(small_scene(kPerspective)), opt);
+    const ExternalRender r = render_external(RendererId::Povray, load(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
     EXPECT_TRUE(contains(r.error, "povray exited 1")) << r.error;
     EXPECT_TRUE(contains(r.error, "Parse Error: something broke\nlast line")) << r.error;
@@ -354,7 +355,7 @@ TEST_F(PovRun, PovFailureReportsTheLogTail) {
 
 TEST_F(PovRun, PovExportWritesPovAndIni) {
     const Scene s = load_suite("boxes-and-samples");
-    ASSERT_EQ(export_povray(s, dir_ / "out"), "");
+    ASSERT_EQ(export_scene(RendererId::Povray, s, dir_ / "out"), "");
     EXPECT_TRUE(fs::exists(dir_ / "out" / "boxes-and-samples.pov"));
     std::stringstream ini;
     ini << std::ifstream(dir_ / "out" / "boxes-and-samples.ini").rdbuf();
@@ -520,7 +521,7 @@ class PovSuite : public ::testing::TestWithParam<std::string> {};
 TEST_P(PovSuite, InteriorPixelsAgreeWithTheReference) {
     const Scene s = load_suite(GetParam());
     const RenderResult ref = render(s);
-    const ExternalRender pov = render_povray(s, ExternalOptions{});
+    const ExternalRender pov = render_external(RendererId::Povray, s, ExternalOptions{});
     ASSERT_EQ(pov.exit_code, kExitOk) << pov.error;
     ASSERT_EQ(pov.image.width, ref.width);
     ASSERT_EQ(pov.image.height, ref.height);
@@ -568,7 +569,7 @@ struct Compared {
 Compared compare_with_reference(const Scene& s) {
     Compared c;
     const RenderResult ref = render(s);
-    c.pov = render_povray(s, ExternalOptions{});
+    c.pov = render_external(RendererId::Povray, s, ExternalOptions{});
     EXPECT_EQ(c.pov.exit_code, kExitOk) << c.pov.error;
     if (c.pov.exit_code == kExitOk) c.agreement = agree(ref, c.pov.image);
     return c;
@@ -618,7 +619,7 @@ TEST(PovMaterials, ShininessZero) {
 // first render clips and the runner must redo it with the analytic bound (values kept > 1).
 TEST(PovRunner, ClippedRenderIsRedoneUnclipped) {
     const Scene s = load_suite("fresnel");
-    const ExternalRender pov = render_povray(s, ExternalOptions{});
+    const ExternalRender pov = render_external(RendererId::Povray, s, ExternalOptions{});
     ASSERT_EQ(pov.exit_code, kExitOk) << pov.error;
     const RenderResult ref = render(s);
     const float ref_max = *std::max_element(ref.rgb.begin(), ref.rgb.end());

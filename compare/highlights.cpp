@@ -1,10 +1,10 @@
-// Highlight measurements for the physical mode (see blender_measure.h).
-#include "exporters/blender/blender_measure.h"
+// Highlight measurements (see highlights.h).
+#include "compare/highlights.h"
 
 #include <cmath>
 #include <numbers>
 
-namespace shadeval::blender {
+namespace shadeval {
 
 namespace {
 
@@ -14,7 +14,7 @@ double luminance(const float* rgb) {
 
 }  // namespace
 
-std::optional<HighlightStats> highlight_stats(const RgbImage& image, const RenderResult& diffuse) {
+std::optional<HighlightStats> highlight_stats(const RgbImage& image, const RgbImage& diffuse) {
     if (image.width != diffuse.width || image.height != diffuse.height) return std::nullopt;
     const size_t n = size_t(image.width) * size_t(image.height);
     std::vector<double> spec(n);
@@ -38,10 +38,9 @@ std::optional<HighlightStats> highlight_stats(const RgbImage& image, const Rende
 }
 
 std::optional<HighlightComparison> compare_highlights(const RgbImage& test,
-                                                      const RenderResult& reference,
-                                                      const RenderResult& diffuse) {
-    const RgbImage ref{reference.width, reference.height, reference.rgb};
-    const auto a = highlight_stats(test, diffuse), b = highlight_stats(ref, diffuse);
+                                                      const RgbImage& reference,
+                                                      const RgbImage& diffuse) {
+    const auto a = highlight_stats(test, diffuse), b = highlight_stats(reference, diffuse);
     if (!a || !b) return std::nullopt;
     HighlightComparison c;
     c.shift_px = std::hypot(a->peak_x - b->peak_x, a->peak_y - b->peak_y);
@@ -51,12 +50,4 @@ std::optional<HighlightComparison> compare_highlights(const RgbImage& test,
     return c;
 }
 
-RenderResult diffuse_reference(const Scene& scene, std::optional<int> grid_k) {
-    Scene copy = scene;
-    for (Material& m : copy.materials) m.ks = 0.0;
-    RenderOptions opt;
-    opt.grid_k = grid_k;
-    return render(copy, opt);
-}
-
-}  // namespace shadeval::blender
+}  // namespace shadeval
