@@ -21,20 +21,20 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/cli.h"
 #include "compare/flip.h"
 #include "compare/masks.h"
 #include "compare/metrics.h"
-#include "validate/plot.h"
-#include "core/process.h"
-#include "validate/bench_points.h"
-#include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "core/html.h"
 #include "core/image_io.h"
-#include "scene/loader.h"
+#include "core/process.h"
+#include "reference/detail/triangle_grid.h"
 #include "reference/plan.h"
 #include "reference/render.h"
-#include "reference/detail/triangle_grid.h"
+#include "scene/loader.h"
+#include "validate/bench_points.h"
+#include "validate/plot.h"
 
 namespace shadeval {
 

@@ -9,10 +9,10 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "cli/cli.h"
 #include "compare/flip.h"
 #include "compare/masks.h"
 #include "compare/metrics.h"
-#include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
 

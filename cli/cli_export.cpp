@@ -2,11 +2,11 @@
 #include <cstdio>
 #include <memory>
 
-#include "core/renderer_id.h"
-#include "validate/renderers.h"
 #include "cli/cli.h"
 #include "core/exit_codes.h"
+#include "core/renderer_id.h"
 #include "scene/loader.h"
+#include "validate/renderers.h"
 
 namespace shadeval {
 

@@ -14,11 +14,11 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "exporters/pov/pov_writer.h"
-#include "exporters/common/readback.h"
 #include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
+#include "exporters/common/readback.h"
+#include "exporters/pov/pov_writer.h"
 
 namespace shadeval {
 

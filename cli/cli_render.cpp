@@ -10,15 +10,15 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
-#include "core/renderer_id.h"
-#include "exporters/common/external.h"
-#include "validate/renderers.h"
 #include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
-#include "scene/loader.h"
+#include "core/renderer_id.h"
+#include "exporters/common/external.h"
 #include "reference/plan.h"
 #include "reference/render.h"
+#include "scene/loader.h"
+#include "validate/renderers.h"
 
 namespace shadeval {
 

@@ -13,18 +13,18 @@
 
 #include <fmt/format.h>
 
-#include "validate/renderers.h"
+#include "cli/cli.h"
 #include "compare/masks.h"
 #include "compare/metrics.h"
-#include "exporters/common/external.h"
-#include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
-#include "scene/loader.h"
+#include "exporters/common/external.h"
 #include "reference/render.h"
 #include "reference/stress/stress.h"
+#include "scene/loader.h"
 #include "validate/differences.h"
 #include "validate/gate.h"
+#include "validate/renderers.h"
 
 namespace shadeval {
 
@@ -145,10 +145,10 @@ json run_scene_file(const fs::path& file, int threads, bool& bad_input, uint64_t
     const size_t nc = size_t(rd.aux.shadow_channels);
     for (size_t p = 0; p < same.size(); ++p) {
         if (!same[p]) continue;
-        const bool differs =
-            rd.aux.id[p] != rf.aux.id[p] || !std::equal(rd.aux.shadow.begin() + std::ptrdiff_t(p * nc),
-                                                rd.aux.shadow.begin() + std::ptrdiff_t((p + 1) * nc),
-                                                rf.aux.shadow.begin() + std::ptrdiff_t(p * nc));
+        const bool differs = rd.aux.id[p] != rf.aux.id[p] ||
+                             !std::equal(rd.aux.shadow.begin() + std::ptrdiff_t(p * nc),
+                                         rd.aux.shadow.begin() + std::ptrdiff_t((p + 1) * nc),
+                                         rf.aux.shadow.begin() + std::ptrdiff_t(p * nc));
         if (differs) {
             same[p] = 0;
             ++flipped;

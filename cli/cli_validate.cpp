@@ -24,21 +24,21 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
-#include "validate/renderers.h"
+#include "cli/cli.h"
 #include "compare/flip.h"
 #include "compare/masks.h"
 #include "compare/metrics.h"
-#include "validate/report.h"
-#include "exporters/common/external.h"
-#include "core/process.h"
 #include "core/cleanup.h"
-#include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
-#include "scene/loader.h"
+#include "core/process.h"
+#include "exporters/common/external.h"
 #include "reference/render.h"
+#include "scene/loader.h"
 #include "validate/differences.h"
 #include "validate/gate.h"
+#include "validate/renderers.h"
+#include "validate/report.h"
 
 namespace shadeval {
 

@@ -7,8 +7,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "core/cleanup.h"
 #include "cli/cli.h"
+#include "core/cleanup.h"
 #include "core/exit_codes.h"
 
 int main(int argc, char** argv) {

@@ -3,7 +3,8 @@
 // HDR-FLIP: Andersson et al. 2021, "Visualizing Errors in Rendered High Dynamic Range
 // Images"). The algorithm, constants and float arithmetic follow NVIDIA's reference
 // implementation (github NVlabs/flip, src/cpp/FLIP.h), so the numbers match NVIDIA's `flip`
-// tool; flip.cpp is our own rewrite of it, and tests/compare/flip_test.cpp records the tool's values.
+// tool; flip.cpp is our own rewrite of it, and tests/compare/flip_test.cpp records the tool's
+// values.
 //
 // Inputs are linear RGB (Rec. 709 primaries, D65), `RgbImage::rgb` interleaved floats.
 //  - flip_ldr clamps them to [0, 1] and evaluates them as they are. NVIDIA's tool reads an 8-bit

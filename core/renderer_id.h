@@ -18,10 +18,14 @@ inline constexpr std::array<RendererId, 4> kAllRenderers = {
 
 constexpr std::string_view renderer_name(RendererId id) {
     switch (id) {
-    case RendererId::Reference: return "reference";
-    case RendererId::Povray: return "povray";
-    case RendererId::Blender: return "blender";
-    case RendererId::BlenderPhysical: return "blender-physical";
+        case RendererId::Reference:
+            return "reference";
+        case RendererId::Povray:
+            return "povray";
+        case RendererId::Blender:
+            return "blender";
+        case RendererId::BlenderPhysical:
+            return "blender-physical";
     }
     return "?";
 }
@@ -33,7 +37,9 @@ constexpr std::optional<RendererId> parse_renderer(std::string_view name) {
 }
 
 // Everything but the reference runs an outside program.
-constexpr bool is_external(RendererId id) { return id != RendererId::Reference; }
+constexpr bool is_external(RendererId id) {
+    return id != RendererId::Reference;
+}
 // Both Blender modes run the same program (--blender).
 constexpr bool runs_blender(RendererId id) {
     return id == RendererId::Blender || id == RendererId::BlenderPhysical;

@@ -27,8 +27,8 @@
 
 #include "perf/bench_args.h"
 #include "reference/detail/bvh.h"
-#include "scene/loader.h"
 #include "reference/render.h"
+#include "scene/loader.h"
 
 namespace {
 

@@ -30,13 +30,13 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "validate/renderers.h"
+#include "core/image_io.h"
+#include "core/process.h"
 #include "exporters/common/external.h"
 #include "exporters/pov/pov_writer.h"
-#include "core/process.h"
-#include "core/image_io.h"
-#include "scene/loader.h"
 #include "reference/render.h"
+#include "scene/loader.h"
+#include "validate/renderers.h"
 
 namespace {
 

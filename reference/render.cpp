@@ -1480,11 +1480,12 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                         const int x = i + di, y = j + dj;
                         if (x < 0 || y < 0 || x >= w || y >= h) continue;
                         const size_t q = size_t(y) * size_t(w) + size_t(x);
-                        need =
-                            out.aux.id[q] != out.aux.id[p] || out.aux.face[q] != out.aux.face[p] ||
-                            !std::equal(out.aux.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
-                                        out.aux.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
-                                        out.aux.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
+                        need = out.aux.id[q] != out.aux.id[p] ||
+                               out.aux.face[q] != out.aux.face[p] ||
+                               !std::equal(
+                                   out.aux.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
+                                   out.aux.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
+                                   out.aux.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
                         for (int ch = 0; ch < 3 && !need; ++ch)
                             need =
                                 std::abs(centre_rgb[q * 3 + size_t(ch)] -

@@ -126,7 +126,7 @@ struct Scene {
 // Limits that keep a hostile or mistaken file from exhausting memory (docs/limits.md says
 // what each costs). Every one is checked before the memory it bounds is allocated.
 // kMaxImageSide and kMaxPixels: core/limits.h.
-inline constexpr int kMaxGridK = 64;                     // samples_per_pixel <= 4096
+inline constexpr int kMaxGridK = 64;  // samples_per_pixel <= 4096
 // POV-Ray and Blender render the k x k grid as one (width k) x (height k) image.
 inline constexpr int64_t kMaxExternalPixels = int64_t(1) << 24;
 inline constexpr int64_t kMaxLights = 256;                        // shadow bits per pixel

@@ -1,6 +1,6 @@
 // Named model differences, scoped and sized: for each difference an external renderer's
-// exporter names (exporters/common/external.h), the pixels it can act on (its region) and how far it
-// can move each of them (its predicted size), computed from the scene and the reference
+// exporter names (exporters/common/external.h), the pixels it can act on (its region) and how far
+// it can move each of them (its predicted size), computed from the scene and the reference
 // renderer, never assumed from keywords. The gate (validate/gate.h) then excuses a pixel only
 // by the differences whose region holds it, and only by as much as they predict.
 //
@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "compare/metrics.h"
-#include "exporters/common/external.h"
 #include "core/image_io.h"
+#include "exporters/common/external.h"
 #include "scene/scene.h"
 
 namespace shadeval {

@@ -24,7 +24,8 @@ RenderOptions float_one_sample(int threads) {
 void add_highlight_measurement(const Scene& scene, std::optional<int> grid_k, ExternalRender& r) {
     RenderOptions opt;
     opt.grid_k = grid_k;
-    const auto c = compare_highlights(r.image, render(scene, opt), diffuse_reference(scene, grid_k));
+    const auto c =
+        compare_highlights(r.image, render(scene, opt), diffuse_reference(scene, grid_k));
     if (!c) return;
     r.differences.push_back(
         {"highlight-measured",
@@ -64,20 +65,22 @@ RenderResult diffuse_reference(const Scene& scene, std::optional<int> grid_k) {
 
 ExternalRender render_external(RendererId id, const Scene& scene, const ExternalOptions& options) {
     switch (id) {
-    case RendererId::Povray: {
-        // The sample-grid maximum only serves the hand files of a --keep folder.
-        const int k = options.grid_k.value_or(scene.image.k);
-        const std::optional<int> grid =
-            options.keep_dir.empty() ? std::nullopt : std::optional<int>(k);
-        return render_povray(scene, options, pov_scale_hint(scene, options.threads, grid));
-    }
-    case RendererId::Blender: return render_blender(scene, options, false);
-    case RendererId::BlenderPhysical: {
-        ExternalRender r = render_blender(scene, options, true);
-        if (r.exit_code == 0) add_highlight_measurement(scene, options.grid_k, r);
-        return r;
-    }
-    case RendererId::Reference: break;
+        case RendererId::Povray: {
+            // The sample-grid maximum only serves the hand files of a --keep folder.
+            const int k = options.grid_k.value_or(scene.image.k);
+            const std::optional<int> grid =
+                options.keep_dir.empty() ? std::nullopt : std::optional<int>(k);
+            return render_povray(scene, options, pov_scale_hint(scene, options.threads, grid));
+        }
+        case RendererId::Blender:
+            return render_blender(scene, options, false);
+        case RendererId::BlenderPhysical: {
+            ExternalRender r = render_blender(scene, options, true);
+            if (r.exit_code == 0) add_highlight_measurement(scene, options.grid_k, r);
+            return r;
+        }
+        case RendererId::Reference:
+            break;
     }
     assert(false && "render_external: the reference is render()");
     ExternalRender r;
@@ -88,11 +91,13 @@ ExternalRender render_external(RendererId id, const Scene& scene, const External
 
 std::string export_scene(RendererId id, const Scene& scene, const std::filesystem::path& dir) {
     switch (id) {
-    case RendererId::Povray:
-        return export_povray(scene, dir, pov_scale_hint(scene, 0, scene.image.k));
-    case RendererId::Blender: return export_blender(scene, dir);
-    case RendererId::BlenderPhysical:
-    case RendererId::Reference: break;
+        case RendererId::Povray:
+            return export_povray(scene, dir, pov_scale_hint(scene, 0, scene.image.k));
+        case RendererId::Blender:
+            return export_blender(scene, dir);
+        case RendererId::BlenderPhysical:
+        case RendererId::Reference:
+            break;
     }
     return fmt::format("export: no exporter for {}", renderer_name(id));
 }

@@ -28,9 +28,9 @@ struct RegionMetrics {
 // much, and what it explained in this render.
 struct NamedDifference {
     std::string id, detail;
-    std::string scope = "region";  // region | global (every pixel) | measurement
-    size_t pixels = 0;             // interior pixels in its region
-    size_t explained = 0;          // ... over the tolerance that it accounts for
+    std::string scope = "region";              // region | global (every pixel) | measurement
+    size_t pixels = 0;                         // interior pixels in its region
+    size_t explained = 0;                      // ... over the tolerance that it accounts for
     double max_error = 0.0, mean_error = 0.0;  // |render - reference| inside its region
     std::optional<double> predicted;           // its predicted size; none: unbounded
 };

@@ -8,8 +8,8 @@
 
 #include <glm/geometric.hpp>
 
-#include "exporters/common/external.h"
 #include "core/image_io.h"
+#include "exporters/common/external.h"
 
 namespace shadeval::blender {
 

@@ -9,13 +9,13 @@
 
 #include <fmt/format.h>
 
-#include "exporters/blender/blender_export.h"
-#include "exporters/common/external.h"
-#include "core/process.h"
-#include "exporters/common/readback.h"
 #include "core/cleanup.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
+#include "core/process.h"
+#include "exporters/blender/blender_export.h"
+#include "exporters/common/external.h"
+#include "exporters/common/readback.h"
 
 namespace shadeval {
 

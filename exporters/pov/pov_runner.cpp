@@ -9,13 +9,13 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
-#include "exporters/common/external.h"
-#include "exporters/pov/pov_writer.h"
-#include "core/process.h"
-#include "exporters/common/readback.h"
 #include "core/cleanup.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
+#include "core/process.h"
+#include "exporters/common/external.h"
+#include "exporters/common/readback.h"
+#include "exporters/pov/pov_writer.h"
 
 namespace shadeval {
 

@@ -1,5 +1,6 @@
-// The .pov text. Every mapping below is checked against the Debian binary in tests/exporters/pov_test.cpp;
-// the POV-Ray facts it relies on, and the mapping, are in docs/povray.md.
+// The .pov text. Every mapping below is checked against the Debian binary in
+// tests/exporters/pov_test.cpp; the POV-Ray facts it relies on, and the mapping, are in
+// docs/povray.md.
 #include "exporters/pov/pov_writer.h"
 
 #include <algorithm>

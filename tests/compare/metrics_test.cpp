@@ -152,7 +152,8 @@ TEST(EdgeMasks, SpecRuleOnARenderedScene) {
             for (int dy = -1; dy <= 1; ++dy)
                 for (int dx = -1; dx <= 1; ++dx) {
                     const size_t q = size_t((y + dy) * w + x + dx);
-                    uniform = uniform && img.aux.id[q] == img.aux.id[p] && img.aux.shadow[q] == img.aux.shadow[p];
+                    uniform = uniform && img.aux.id[q] == img.aux.id[p] &&
+                              img.aux.shadow[q] == img.aux.shadow[p];
                 }
             EXPECT_EQ(bool(m.interior[p]), uniform) << x << " " << y;
             interior += m.interior[p];

@@ -14,14 +14,14 @@
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include "compare/highlights.h"
 #include "compare/masks.h"
 #include "exporters/blender/blender_export.h"
-#include "compare/highlights.h"
-#include "validate/renderers.h"
 #include "exporters/common/external.h"
-#include "scene/loader.h"
 #include "reference/render.h"
+#include "scene/loader.h"
 #include "tests/test_util.h"
+#include "validate/renderers.h"
 
 namespace shadeval {
 namespace {
@@ -340,8 +340,7 @@ TEST(BlenderPhysical, HighlightPeakWhereTheReferenceHasIt) {
     EXPECT_TRUE(has_difference(r, "glossy-ggx-lobe"));
     EXPECT_TRUE(has_difference(r, "highlight-measured"));
     EXPECT_FALSE(has_difference(r, "phong-as-blinn-4n"));
-    const auto c =
-        compare_highlights(r.image, render(scene), diffuse_reference(scene, {}));
+    const auto c = compare_highlights(r.image, render(scene), diffuse_reference(scene, {}));
     ASSERT_TRUE(c.has_value());
     std::printf("[ physical ] blinn-lobe: shift %.2f px, peak x%.2f, width x%.2f, energy x%.2f\n",
                 c->shift_px, c->peak_ratio, c->width_ratio, c->energy_ratio);

@@ -17,16 +17,16 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
-#include "validate/renderers.h"
 #include "compare/masks.h"
-#include "exporters/common/external.h"
-#include "exporters/pov/pov_writer.h"
-#include "core/process.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
-#include "scene/loader.h"
+#include "core/process.h"
+#include "exporters/common/external.h"
+#include "exporters/pov/pov_writer.h"
 #include "reference/render.h"
+#include "scene/loader.h"
 #include "tests/test_util.h"
+#include "validate/renderers.h"
 
 namespace shadeval {
 namespace {
@@ -307,7 +307,8 @@ TEST_F(PovRun, PovInjectionRenderCreatesNoFile) {
 TEST_F(PovRun, PovMissingExecutable) {
     ExternalOptions opt;
     opt.povray = "/nonexistent";
-    const ExternalRender r = render_external(RendererId::Povray, load(small_scene(kPerspective)), opt);
+    const ExternalRender r =
+        render_external(RendererId::Povray, load(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
     EXPECT_EQ(r.error, "--povray /nonexistent: not found (No such file or directory)");
 
@@ -334,7 +335,8 @@ TEST_F(PovRun, PovFailureReportsTheLogTail) {
     ::chmod(fake.c_str(), 0755);
     ExternalOptions opt;
     opt.povray = fake.string();
-    const ExternalRender r = render_external(RendererId::Povray, load(small_scene(kPerspective)), opt);
+    const ExternalRender r =
+        render_external(RendererId::Povray, load(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
     EXPECT_TRUE(contains(r.error, "povray exited 1")) << r.error;
     EXPECT_TRUE(contains(r.error, "Parse Error: something broke\nlast line")) << r.error;

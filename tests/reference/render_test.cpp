@@ -8,9 +8,9 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "scene/loader.h"
-#include "reference/render.h"
 #include "reference/detail/shading.h"
+#include "reference/render.h"
+#include "scene/loader.h"
 
 namespace shadeval {
 namespace {
@@ -296,8 +296,8 @@ std::string mixed_scene(double offset, const std::string& camera_type = "perspec
 }
 
 bool same_output(const RenderResult& a, const RenderResult& b) {
-    return a.rgb == b.rgb && a.aux.id == b.aux.id && a.aux.face == b.aux.face && a.aux.shadow == b.aux.shadow &&
-           a.aux.mixed == b.aux.mixed;
+    return a.rgb == b.rgb && a.aux.id == b.aux.id && a.aux.face == b.aux.face &&
+           a.aux.shadow == b.aux.shadow && a.aux.mixed == b.aux.mixed;
 }
 
 TEST(RenderGuarantees, BitIdenticalAcrossThreadCounts) {
@@ -607,7 +607,8 @@ TEST(RenderGuarantees, FloatAgreesWithDouble) {
                 for (int dj = -1; dj <= 1; ++dj)
                     for (int di = -1; di <= 1; ++di) {
                         const size_t q = size_t(j + dj) * size_t(a.width) + size_t(i + di);
-                        interior = interior && a.aux.id[q] == a.aux.id[p] && a.aux.shadow[q] == a.aux.shadow[p];
+                        interior = interior && a.aux.id[q] == a.aux.id[p] &&
+                                   a.aux.shadow[q] == a.aux.shadow[p];
                     }
                 if (!interior) continue;
                 if (a.aux.id[p] != b.aux.id[p] || a.aux.shadow[p] != b.aux.shadow[p]) {

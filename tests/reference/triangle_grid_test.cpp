@@ -1,5 +1,5 @@
-// The light buffer (reference/detail/triangle_grid.h) must answer every shadow ray exactly as the BVH
-// does: the same triangle test on a superset of what that test accepts. Checked on random
+// The light buffer (reference/detail/triangle_grid.h) must answer every shadow ray exactly as the
+// BVH does: the same triangle test on a superset of what that test accepts. Checked on random
 // triangle soups against random and adversarial shadow rays (through shared edges and
 // vertices, from points on triangles, from the light's own face planes), in both precisions.
 #include <gtest/gtest.h>

@@ -19,8 +19,8 @@
 
 #include <glm/geometric.hpp>
 
-#include "scene/loader.h"
 #include "reference/render.h"
+#include "scene/loader.h"
 #include "scene/scene.h"
 
 namespace shadeval {
@@ -134,7 +134,8 @@ TEST_P(SuiteScene, FloatAgreesWithDoubleOnInteriorPixels) {
         if (r.aux.id[p] != r.aux.id[q] || r.aux.face[p] != r.aux.face[q]) return false;
         if (!r.aux.mixed.empty() && (r.aux.mixed[p] || r.aux.mixed[q])) return false;
         for (int c = 0; c < nc; ++c)
-            if (r.aux.shadow[p * size_t(nc) + size_t(c)] != r.aux.shadow[q * size_t(nc) + size_t(c)])
+            if (r.aux.shadow[p * size_t(nc) + size_t(c)] !=
+                r.aux.shadow[q * size_t(nc) + size_t(c)])
                 return false;
         return true;
     };

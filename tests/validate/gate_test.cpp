@@ -14,8 +14,8 @@
 #include <gtest/gtest.h>
 
 #include "compare/masks.h"
-#include "scene/loader.h"
 #include "reference/render.h"
+#include "scene/loader.h"
 #include "scene/validation_settings.h"
 #include "validate/differences.h"
 #include "validate/gate.h"
