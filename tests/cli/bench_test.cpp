@@ -3,7 +3,6 @@
 // the bench embedded in validate's page).
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -100,22 +99,18 @@ class BenchCli : public ::testing::Test {
         std::error_code ec;
         fs::remove_all(dir_, ec);
     }
-    // Exit code of `shadeval ARGS` run in dir_ (stdout and stderr to files there).
-    int Shadeval(const std::string& args) const {
-        const std::string cmd = "cd " + shell_quote(dir_.string()) + " && " +
-                                shell_quote(SHADEVAL_BINARY) + " " + args +
-                                " >stdout.txt 2>stderr.txt";
-        const int status = std::system(cmd.c_str());
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    // `shadeval ARGS` run in dir_.
+    shadeval::test::RunResult Shadeval(const std::vector<std::string>& args) const {
+        return shadeval::test::run_shadeval(args, {.cwd = dir_});
     }
     json ReadJson(const fs::path& p) const { return json::parse(read_text(p)); }
 };
 
 TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
-    ASSERT_EQ(Shadeval("bench small.json --out out --renderers reference --runs 2 --spp 1,4,16 "
-                       "--precisions double --truth-spp 256"),
-              0)
-        << read_text(dir_ / "stderr.txt");
+    const auto run =
+        Shadeval({"bench", "small.json", "--out", "out", "--renderers", "reference", "--runs", "2",
+                  "--spp", "1,4,16", "--precisions", "double", "--truth-spp", "256"});
+    ASSERT_EQ(run.exit_code, 0) << run.err;
     const json b = ReadJson(dir_ / "out" / "bench.json");
     ASSERT_TRUE(b.contains("machine"));
     EXPECT_EQ(b["machine"]["threads"].get<int>() > 0, true);
@@ -176,7 +171,10 @@ TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
     const std::string check =
         "python3 -c 'import sys, xml.dom.minidom as m; m.parse(sys.argv[1])' " +
         shell_quote((dir_ / "out" / "bench.svg").string());
-    EXPECT_EQ(std::system(check.c_str()), 0) << "bench.svg is not well-formed XML";
+    std::string check_out;
+    EXPECT_EQ(shadeval::test::run_shell(check, check_out), 0)
+        << "bench.svg is not well-formed XML\n"
+        << check_out;
     const std::string html = read_text(dir_ / "out" / "index.html");
     EXPECT_NE(html.find("<img src=bench.svg"), std::string::npos);
     EXPECT_NE(html.find("double 16 spp adaptive"), std::string::npos);
@@ -186,26 +184,30 @@ TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
 
     // --replot redraws the plot from bench.json alone.
     fs::remove(dir_ / "out" / "bench.svg");
-    ASSERT_EQ(Shadeval("bench --replot --out out"), 0) << read_text(dir_ / "stderr.txt");
+    const auto replot = Shadeval({"bench", "--replot", "--out", "out"});
+    ASSERT_EQ(replot.exit_code, 0) << replot.err;
     EXPECT_EQ(read_text(dir_ / "out" / "bench.svg"), svg);
 
     // validate --bench embeds the plot and the tables in its page.
-    ASSERT_EQ(Shadeval("validate small.json --renderers reference --out report --bench out"), 0)
-        << read_text(dir_ / "stderr.txt");
+    const auto validate = Shadeval({"validate", "small.json", "--renderers", "reference", "--out",
+                                    "report", "--bench", "out"});
+    ASSERT_EQ(validate.exit_code, 0) << validate.err;
     const std::string page = read_text(dir_ / "report" / "index.html");
     EXPECT_NE(page.find("Run time against error"), std::string::npos);
     EXPECT_NE(page.find("<img src=bench.svg"), std::string::npos);
     EXPECT_TRUE(fs::exists(dir_ / "report" / "bench.svg"));
-    EXPECT_EQ(Shadeval("validate small.json --renderers reference --out report2 --bench nowhere"),
+    EXPECT_EQ(Shadeval({"validate", "small.json", "--renderers", "reference", "--out", "report2",
+                        "--bench", "nowhere"})
+                  .exit_code,
               2);
 }
 
 TEST_F(BenchCli, MissingRendererIsAnErrorEntryAndExit3) {
-    EXPECT_EQ(Shadeval("bench small.json --out out --renderers reference,povray --runs 1 --spp 1 "
-                       "--precisions double --truth-spp 16 --pov-aa 0.3:2 --no-optimisations "
-                       "--povray /nonexistent/povray"),
-              3)
-        << read_text(dir_ / "stderr.txt");
+    const auto run =
+        Shadeval({"bench", "small.json", "--out", "out", "--renderers", "reference,povray",
+                  "--runs", "1", "--spp", "1", "--precisions", "double", "--truth-spp", "16",
+                  "--pov-aa", "0.3:2", "--no-optimisations", "--povray", "/nonexistent/povray"});
+    EXPECT_EQ(run.exit_code, 3) << run.err;
     const json b = ReadJson(dir_ / "out" / "bench.json");
     int errors = 0, ok = 0;
     for (const auto& r : b["runs"]) {
@@ -222,15 +224,17 @@ TEST_F(BenchCli, MissingRendererIsAnErrorEntryAndExit3) {
     }
     EXPECT_EQ(errors, 2);  // -A 1 spp and +AM2 +A0.3 +R2
     EXPECT_EQ(ok, 1);
-    EXPECT_NE(read_text(dir_ / "stdout.txt").find("ERROR"), std::string::npos);
+    EXPECT_NE(run.out.find("ERROR"), std::string::npos);
 }
 
 TEST_F(BenchCli, UsageErrors) {
-    EXPECT_EQ(Shadeval("bench small.json --out out --spp 3"), 2);
-    EXPECT_EQ(Shadeval("bench small.json --out out --pov-aa 0.3"), 2);
-    EXPECT_EQ(Shadeval("bench small.json --out out --renderers mitsuba"), 2);
-    EXPECT_EQ(Shadeval("bench missing.json --out out"), 2);
-    EXPECT_EQ(Shadeval("bench small.json --out out --truth-spp 1000"), 2);
+    EXPECT_EQ(Shadeval({"bench", "small.json", "--out", "out", "--spp", "3"}).exit_code, 2);
+    EXPECT_EQ(Shadeval({"bench", "small.json", "--out", "out", "--pov-aa", "0.3"}).exit_code, 2);
+    EXPECT_EQ(Shadeval({"bench", "small.json", "--out", "out", "--renderers", "mitsuba"}).exit_code,
+              2);
+    EXPECT_EQ(Shadeval({"bench", "missing.json", "--out", "out"}).exit_code, 2);
+    EXPECT_EQ(Shadeval({"bench", "small.json", "--out", "out", "--truth-spp", "1000"}).exit_code,
+              2);
     EXPECT_FALSE(fs::exists(dir_ / "out" / "bench.json"));
 }
 

@@ -2,8 +2,6 @@
 // written (and, on failure, that nothing is), and the files' channel layout.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <cstdint>
 #include <cstdlib>
@@ -21,9 +19,6 @@
 #include "tests/test_util.h"
 
 namespace {
-
-using shadeval::test::read_text;
-using shadeval::test::shell_quote;
 
 namespace fs = std::filesystem;
 
@@ -48,39 +43,22 @@ fs::path MakeTempDir(const char* tag) {
     return tmpl;
 }
 
-struct Outcome {
-    int code = -1;
-    std::string out, err;
-};
+namespace test = shadeval::test;
+using Outcome = test::RunResult;
 
 class Cli : public ::testing::Test {
   protected:
     fs::path work_;  // fresh folder the command runs in; only its own outputs land here
-    fs::path logs_;  // stdout/stderr captures, elsewhere so they do not count as outputs
 
-    void SetUp() override {
-        work_ = MakeTempDir("work");
-        logs_ = MakeTempDir("logs");
-    }
+    void SetUp() override { work_ = MakeTempDir("work"); }
     void TearDown() override {
         std::error_code ec;
         fs::remove_all(work_, ec);
-        fs::remove_all(logs_, ec);
     }
 
-    // Runs `shadeval ARGS` (ARGS already shell-quoted where needed) inside work_.
-    Outcome Shadeval(const std::string& args) const {
-        const fs::path out = logs_ / "stdout", err = logs_ / "stderr";
-        const std::string cmd = "cd " + shell_quote(work_.string()) + " && " +
-                                shell_quote(SHADEVAL_BINARY) + " " + args + " >" +
-                                shell_quote(out.string()) + " 2>" + shell_quote(err.string()) +
-                                " </dev/null";
-        const int status = std::system(cmd.c_str());
-        Outcome r;
-        r.code = (status != -1 && WIFEXITED(status)) ? WEXITSTATUS(status) : -1;
-        r.out = read_text(out);
-        r.err = read_text(err);
-        return r;
+    // Runs `shadeval ARGS` inside work_ (stdin from /dev/null).
+    Outcome Shadeval(const std::vector<std::string>& args) const {
+        return test::run_shadeval(args, {.cwd = work_});
     }
 
     void Write(const fs::path& rel, const std::string& text) const {
@@ -99,7 +77,7 @@ class Cli : public ::testing::Test {
 };
 
 std::string Describe(const Outcome& r) {
-    return "exit " + std::to_string(r.code) + "\nstdout: " + r.out + "\nstderr: " + r.err;
+    return "exit " + std::to_string(r.exit_code) + "\nstdout: " + r.out + "\nstderr: " + r.err;
 }
 
 struct ImageInfo {
@@ -174,59 +152,59 @@ std::vector<uint32_t> AuxChannel(const fs::path& p, const std::string& name) {
 // --- help and usage -------------------------------------------------------------------
 
 TEST_F(Cli, HelpExitsZero) {
-    const Outcome r = Shadeval("--help");
-    EXPECT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"--help"});
+    EXPECT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_NE(r.out.find("render"), std::string::npos) << Describe(r);
 }
 
 TEST_F(Cli, RenderHelpExitsZero) {
-    const Outcome r = Shadeval("render --help");
-    EXPECT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"render", "--help"});
+    EXPECT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_NE(r.out.find("--spp"), std::string::npos) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{});
 }
 
 TEST_F(Cli, VersionExitsZero) {
-    const Outcome r = Shadeval("--version");
-    EXPECT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"--version"});
+    EXPECT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_NE(r.out.find("shadeval"), std::string::npos) << Describe(r);
 }
 
 TEST_F(Cli, NoSubcommandExitsTwo) {
-    const Outcome r = Shadeval("");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
 }
 
 TEST_F(Cli, UnknownSubcommandExitsTwo) {
-    const Outcome r = Shadeval("frobnicate scene.json");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"frobnicate", "scene.json"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
 }
 
 TEST_F(Cli, UnknownOptionExitsTwo) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr --bogus");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr", "--bogus"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
 TEST_F(Cli, MissingSceneArgumentExitsTwo) {
-    const Outcome r = Shadeval("render -o OUT.exr");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "-o", "OUT.exr"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{});
 }
 
 TEST_F(Cli, MissingOutputExitsTwo) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
 TEST_F(Cli, OutputWithoutExrExtensionExitsTwo) {
     Write("scene.json", kGoodScene);
     for (const char* out : {"OUT.png", "OUT", "OUT.exr.tmp"}) {
-        const Outcome r = Shadeval(std::string("render scene.json -o ") + out);
-        EXPECT_EQ(r.code, 2) << out << "\n" << Describe(r);
+        const Outcome r = Shadeval({"render", "scene.json", "-o", out});
+        EXPECT_EQ(r.exit_code, 2) << out << "\n" << Describe(r);
     }
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
@@ -234,16 +212,16 @@ TEST_F(Cli, OutputWithoutExrExtensionExitsTwo) {
 TEST_F(Cli, NonSquareSppExitsTwo) {
     Write("scene.json", kGoodScene);
     for (const char* spp : {"3", "2", "0", "-4"}) {
-        const Outcome r = Shadeval(std::string("render scene.json -o OUT.exr --spp ") + spp);
-        EXPECT_EQ(r.code, 2) << "--spp " << spp << "\n" << Describe(r);
+        const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr", "--spp", spp});
+        EXPECT_EQ(r.exit_code, 2) << "--spp " << spp << "\n" << Describe(r);
     }
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
 TEST_F(Cli, UnknownRendererExitsTwo) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr --renderer mitsuba");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr", "--renderer", "mitsuba"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
@@ -252,13 +230,13 @@ TEST_F(Cli, UnknownRendererExitsTwo) {
 // nothing behind.
 TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
     Write("scene.json", kGoodScene);
-    const Outcome ok = Shadeval("render scene.json -o OUT.exr --renderer povray");
-    EXPECT_EQ(ok.code, 0) << Describe(ok);
+    const Outcome ok = Shadeval({"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray"});
+    EXPECT_EQ(ok.exit_code, 0) << Describe(ok);
     EXPECT_EQ(Files(), (std::set<std::string>{"OUT.exr", "scene.json"}));
     fs::remove(work_ / "OUT.exr");
-    const Outcome missing =
-        Shadeval("render scene.json -o OUT.exr --renderer povray --povray /nonexistent/povray");
-    EXPECT_EQ(missing.code, 3) << Describe(missing);
+    const Outcome missing = Shadeval({"render", "scene.json", "-o", "OUT.exr", "--renderer",
+                                      "povray", "--povray", "/nonexistent/povray"});
+    EXPECT_EQ(missing.exit_code, 3) << Describe(missing);
     EXPECT_NE(
         missing.err.find("--povray /nonexistent/povray: not found (No such file or directory)"),
         std::string::npos)
@@ -270,8 +248,8 @@ TEST_F(Cli, PovrayRendererWritesRgbOrReportsItsAbsence) {
 // --- bad input ------------------------------------------------------------------------
 
 TEST_F(Cli, MissingSceneFileExitsTwo) {
-    const Outcome r = Shadeval("render absent.json -o OUT.exr");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "absent.json", "-o", "OUT.exr"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("absent.json"), std::string::npos) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{});
 }
@@ -280,8 +258,8 @@ TEST_F(Cli, BadSceneExitsTwoWithThePathAndWritesNothing) {
     std::string scene = kGoodScene;
     scene.replace(scene.find("\"radius\": 1"), 11, "\"radius\": -1");
     Write("scene.json", scene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr --png OUT.png");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr", "--png", "OUT.png"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("scene.json"), std::string::npos) << Describe(r);
     EXPECT_NE(r.err.find("objects[0].radius"), std::string::npos) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});  // no OUT*, no temp files
@@ -289,8 +267,8 @@ TEST_F(Cli, BadSceneExitsTwoWithThePathAndWritesNothing) {
 
 TEST_F(Cli, MalformedSceneExitsTwoWithLineAndColumn) {
     Write("scene.json", "{\n  \"format\": \"shadeval-scene/1\",\n  \"name\": @\n}\n");
-    const Outcome r = Shadeval("render scene.json -o OUT.exr");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("scene.json:3:11:"), std::string::npos) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
@@ -299,8 +277,8 @@ TEST_F(Cli, InfiniteNumberExitsTwoWithThePath) {
     std::string scene = kGoodScene;
     scene.replace(scene.find("\"radius\": 1"), 11, "\"radius\": 1e999");
     Write("scene.json", scene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("scene.json"), std::string::npos) << Describe(r);
     EXPECT_NE(r.err.find("objects[0].radius"), std::string::npos) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
@@ -317,8 +295,8 @@ TEST_F(Cli, BadObjPathsExitTwo) {
         scene.replace(scene.find("{\"type\": \"sphere\""), std::string::npos,
                       "{\"type\": \"mesh\", \"file\": \"" + file + "\", \"material\": \"m\"}]}");
         Write("sub/scene.json", scene);
-        const Outcome r = Shadeval("render sub/scene.json -o sub/OUT.exr");
-        EXPECT_EQ(r.code, 2) << file << "\n" << Describe(r);
+        const Outcome r = Shadeval({"render", "sub/scene.json", "-o", "sub/OUT.exr"});
+        EXPECT_EQ(r.exit_code, 2) << file << "\n" << Describe(r);
         EXPECT_NE(r.err.find("objects[0].file"), std::string::npos) << file << "\n" << Describe(r);
         EXPECT_EQ(Files(),
                   (std::set<std::string>{"sub", "sub/scene.json", "sub/tri.obj", "tri.obj"}))
@@ -328,8 +306,8 @@ TEST_F(Cli, BadObjPathsExitTwo) {
 
 TEST_F(Cli, UnwritableOutputFolderExitsTwo) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json -o nodir/OUT.exr");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "nodir/OUT.exr"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
@@ -337,19 +315,19 @@ TEST_F(Cli, UnwritableOutputFolderExitsTwo) {
 // "internal error: filesystem error" or OpenImageIO's bare "Could not open").
 TEST_F(Cli, UnwritableOutputsNameThePathAndWhy) {
     Write("scene.json", kGoodScene);
-    Outcome r = Shadeval("render scene.json -o /proc/v/x.exr");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    Outcome r = Shadeval({"render", "scene.json", "-o", "/proc/v/x.exr"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("/proc/v/x.exr: cannot write the image: the folder /proc/v does not "
                          "exist"),
               std::string::npos)
         << r.err;
-    r = Shadeval("validate scene.json --renderers reference --out /proc/v");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    r = Shadeval({"validate", "scene.json", "--renderers", "reference", "--out", "/proc/v"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("--out /proc/v: cannot create the folder: "), std::string::npos) << r.err;
     EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
-    ASSERT_EQ(Shadeval("render scene.json -o a.exr").code, 0);
-    r = Shadeval("compare a.exr a.exr --heatmap /proc/h.png");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    ASSERT_EQ(Shadeval({"render", "scene.json", "-o", "a.exr"}).exit_code, 0);
+    r = Shadeval({"compare", "a.exr", "a.exr", "--heatmap", "/proc/h.png"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("/proc/h.png: cannot write the preview: cannot create a file in the "
                          "folder /proc: "),
               std::string::npos)
@@ -360,8 +338,8 @@ TEST_F(Cli, UnwritableOutputsNameThePathAndWhy) {
 
 TEST_F(Cli, GoodSceneWritesRgbAndAux) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr");
-    ASSERT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr"});
+    ASSERT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_EQ(Files(), (std::set<std::string>{"OUT.aux.exr", "OUT.exr", "scene.json"}));
     ExpectRgbExr(work_ / "OUT.exr", 16, 12);
     ExpectAuxExr(work_ / "OUT.aux.exr", 16, 12, false);
@@ -396,8 +374,8 @@ TEST_F(Cli, SupersampledSceneAddsMixedChannel) {
     std::string scene = kGoodScene;
     scene.replace(scene.find("\"samples_per_pixel\": 1"), 22, "\"samples_per_pixel\": 4");
     Write("scene.json", scene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr");
-    ASSERT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr"});
+    ASSERT_EQ(r.exit_code, 0) << Describe(r);
     ExpectRgbExr(work_ / "OUT.exr", 16, 12);
     ExpectAuxExr(work_ / "OUT.aux.exr", 16, 12, true);
     // The sphere's silhouette has pixels whose samples disagree; the corner has none.
@@ -410,8 +388,9 @@ TEST_F(Cli, SupersampledSceneAddsMixedChannel) {
 
 TEST_F(Cli, SppOptionOverridesTheScene) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr --spp 9 --precision float");
-    ASSERT_EQ(r.code, 0) << Describe(r);
+    const Outcome r =
+        Shadeval({"render", "scene.json", "-o", "OUT.exr", "--spp", "9", "--precision", "float"});
+    ASSERT_EQ(r.exit_code, 0) << Describe(r);
     ExpectRgbExr(work_ / "OUT.exr", 16, 12);
     ExpectAuxExr(work_ / "OUT.aux.exr", 16, 12, true);
     EXPECT_EQ(Files(), (std::set<std::string>{"OUT.aux.exr", "OUT.exr", "scene.json"}));
@@ -419,8 +398,8 @@ TEST_F(Cli, SppOptionOverridesTheScene) {
 
 TEST_F(Cli, PngPreviewWhenAsked) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr --png preview.png");
-    ASSERT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr", "--png", "preview.png"});
+    ASSERT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_EQ(Files(),
               (std::set<std::string>{"OUT.aux.exr", "OUT.exr", "preview.png", "scene.json"}));
     const ImageInfo png = Inspect(work_ / "preview.png");
@@ -434,24 +413,24 @@ TEST_F(Cli, PngPreviewWhenAsked) {
 TEST_F(Cli, OutputInASubfolder) {
     Write("scene.json", kGoodScene);
     fs::create_directories(work_ / "out");
-    const Outcome r = Shadeval("render scene.json -o out/OUT.exr");
-    ASSERT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "out/OUT.exr"});
+    ASSERT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_EQ(Files(),
               (std::set<std::string>{"out", "out/OUT.aux.exr", "out/OUT.exr", "scene.json"}));
 }
 
 TEST_F(Cli, ExplainPrintsThePlanAndWritesNothing) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json --explain");
-    EXPECT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "--explain"});
+    EXPECT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_NE(r.out.find("shadow rays"), std::string::npos) << Describe(r);
     EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
 }
 
 TEST_F(Cli, ExplainWithOutputAlsoRenders) {
     Write("scene.json", kGoodScene);
-    const Outcome r = Shadeval("render scene.json --explain -o OUT.exr");
-    EXPECT_EQ(r.code, 0) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "--explain", "-o", "OUT.exr"});
+    EXPECT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_NE(r.out.find("shadow rays"), std::string::npos) << Describe(r);
     EXPECT_EQ(Files(), (std::set<std::string>{"OUT.aux.exr", "OUT.exr", "scene.json"}));
 }
@@ -464,8 +443,8 @@ TEST_F(Cli, DeeplyNestedJsonExitsTwoNamingThePath) {
     scene.replace(scene.find("\"cli-good\""), 10,
                   std::string(100000, '[') + "1" + std::string(100000, ']'));
     Write("scene.json", scene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("scene.json: name[0][0][0]...: arrays and objects nested more than 256"),
               std::string::npos)
         << Describe(r);
@@ -477,8 +456,8 @@ TEST_F(Cli, RadianceOverflowingFloatExitsTwoNamingTheLightAndObject) {
     scene.replace(scene.find("\"direction\": [0, 0, -1]"), 23,
                   "\"direction\": [0, 0, -1], \"intensity\": 1e308");
     Write("scene.json", scene);
-    const Outcome r = Shadeval("render scene.json -o OUT.exr --png OUT.png");
-    EXPECT_EQ(r.code, 2) << Describe(r);
+    const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr", "--png", "OUT.png"});
+    EXPECT_EQ(r.exit_code, 2) << Describe(r);
     EXPECT_NE(r.err.find("scene.json: lights[0]: on objects[0] (material \"m\")"),
               std::string::npos)
         << Describe(r);
@@ -504,8 +483,8 @@ TEST_F(Cli, EmptyAndBrokenObjFilesExitTwoNamingTheLine) {
     };
     for (const auto& [obj, word] : cases) {
         Write("m.obj", obj);
-        const Outcome r = Shadeval("render scene.json -o OUT.exr");
-        EXPECT_EQ(r.code, 2) << Describe(r);
+        const Outcome r = Shadeval({"render", "scene.json", "-o", "OUT.exr"});
+        EXPECT_EQ(r.exit_code, 2) << Describe(r);
         EXPECT_NE(r.err.find("scene.json: objects[0].file: cannot load OBJ file"),
                   std::string::npos)
             << Describe(r);
@@ -517,77 +496,90 @@ TEST_F(Cli, EmptyAndBrokenObjFilesExitTwoNamingTheLine) {
 // --- options that do not apply, and readable ranges ---------------------------------------
 
 struct UsageCase {
-    std::string args, message;
+    std::vector<std::string> args;
+    std::string message;
 };
 
 // Each is exit 2 with the message, before anything is rendered or written.
 TEST_F(Cli, OptionsThatDoNotApplyAreUsageErrors) {
     Write("scene.json", kGoodScene);
     const std::vector<UsageCase> cases = {
-        {"render scene.json -o OUT.exr --renderer povray --adaptive",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--adaptive"},
          "--adaptive applies to the reference renderer only"},
-        {"render scene.json -o OUT.exr --renderer blender --adaptive",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "blender", "--adaptive"},
          "--adaptive applies to the reference renderer only"},
-        {"render scene.json -o OUT.exr --keep kept", "--keep does not apply to the reference"},
-        {"render scene.json -o OUT.exr --povray povray",
+        {{"render", "scene.json", "-o", "OUT.exr", "--keep", "kept"},
+         "--keep does not apply to the reference"},
+        {{"render", "scene.json", "-o", "OUT.exr", "--povray", "povray"},
          "--povray does not apply to the reference"},
-        {"render scene.json -o OUT.exr --timeout 5", "--timeout does not apply to the reference"},
-        {"render scene.json -o OUT.exr --samples 16", "--samples does not apply to the reference"},
-        {"render scene.json -o OUT.exr --pov-aa 0.3:2", "--pov-aa does not apply to the reference"},
-        {"render scene.json -o OUT.exr --renderer povray --precision float",
+        {{"render", "scene.json", "-o", "OUT.exr", "--timeout", "5"},
+         "--timeout does not apply to the reference"},
+        {{"render", "scene.json", "-o", "OUT.exr", "--samples", "16"},
+         "--samples does not apply to the reference"},
+        {{"render", "scene.json", "-o", "OUT.exr", "--pov-aa", "0.3:2"},
+         "--pov-aa does not apply to the reference"},
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--precision", "float"},
          "--precision applies to the reference renderer only"},
-        {"render scene.json -o OUT.exr --renderer blender --precision float",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "blender", "--precision", "float"},
          "--precision applies to the reference renderer only"},
-        {"render scene.json -o OUT.exr --adaptive-threshold 0.01",
+        {{"render", "scene.json", "-o", "OUT.exr", "--adaptive-threshold", "0.01"},
          "--adaptive-threshold applies only with --adaptive"},
-        {"render scene.json --explain --png OUT.png", "--png needs -o OUT.exr"},
-        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3:0",
+        {{"render", "scene.json", "--explain", "--png", "OUT.png"}, "--png needs -o OUT.exr"},
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--pov-aa", "0.3:0"},
          "--pov-aa takes THRESHOLD:DEPTH"},
-        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3:2.5",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--pov-aa", "0.3:2.5"},
          "--pov-aa takes THRESHOLD:DEPTH"},
-        {"render scene.json -o OUT.exr --renderer povray --pov-aa 0.3,2",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--pov-aa", "0.3,2"},
          "(write 0.3:2, not 0.3,2)"},
-        {"render scene.json -o OUT.exr --renderer povray --pov-aa 5:2",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--pov-aa", "5:2"},
          "--pov-aa takes THRESHOLD:DEPTH"},
-        {"render scene.json -o OUT.exr --renderer blender --pov-aa 0.3:2",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "blender", "--pov-aa", "0.3:2"},
          "--pov-aa applies to --renderer povray only"},
-        {"render scene.json -o OUT.exr --renderer blender --samples 16",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "blender", "--samples", "16"},
          "--samples applies to --renderer blender-physical only"},
-        {"render scene.json -o OUT.exr --renderer povray --blender blender",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--blender", "blender"},
          "--blender does not apply to --renderer povray"},
-        {"render scene.json -o OUT.exr --renderer povray --explain",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--explain"},
          "--explain prints the reference renderer's plan"},
-        {"render scene.json -o OUT.exr --spp 0", "--spp must be a square k*k >= 1, got 0"},
-        {"render scene.json -o OUT.exr --spp 8", "--spp must be a square k*k >= 1, got 8"},
-        {"render scene.json -o OUT.exr --threads -1",
+        {{"render", "scene.json", "-o", "OUT.exr", "--spp", "0"},
+         "--spp must be a square k*k >= 1, got 0"},
+        {{"render", "scene.json", "-o", "OUT.exr", "--spp", "8"},
+         "--spp must be a square k*k >= 1, got 8"},
+        {{"render", "scene.json", "-o", "OUT.exr", "--threads", "-1"},
          "--threads must be >= 0 (0: all cores), got -1"},
-        {"render scene.json -o OUT.exr --renderer povray --timeout 0",
+        {{"render", "scene.json", "-o", "OUT.exr", "--renderer", "povray", "--timeout", "0"},
          "expected a finite number in (0, 1e+06], got 0"},
-        {"compare a.exr b.exr --fail -1", "--fail must be a finite number >= 0, got -1"},
-        {"compare a.exr b.exr --failpercent 101",
+        {{"compare", "a.exr", "b.exr", "--fail", "-1"},
+         "--fail must be a finite number >= 0, got -1"},
+        {{"compare", "a.exr", "b.exr", "--failpercent", "101"},
          "--failpercent must be a finite percentage in 0..100, got 101"},
-        {"bench scene.json --out out --threads -1", "--threads must be >= 0"},
-        {"bench scene.json --out out --timeout 0", "expected a finite number in (0, 1e+06]"},
-        {"bench scene.json --out out --runs 0", "--runs must be >= 1, got 0"},
-        {"bench scene.json --out out --renderers reference --povray povray",
+        {{"bench", "scene.json", "--out", "out", "--threads", "-1"}, "--threads must be >= 0"},
+        {{"bench", "scene.json", "--out", "out", "--timeout", "0"},
+         "expected a finite number in (0, 1e+06]"},
+        {{"bench", "scene.json", "--out", "out", "--runs", "0"}, "--runs must be >= 1, got 0"},
+        {{"bench", "scene.json", "--out", "out", "--renderers", "reference", "--povray", "povray"},
          "--povray does not apply: povray is not in --renderers"},
-        {"bench scene.json --out out --renderers reference --pov-aa 0.3:2",
+        {{"bench", "scene.json", "--out", "out", "--renderers", "reference", "--pov-aa", "0.3:2"},
          "--pov-aa does not apply"},
-        {"bench scene.json --out out --renderers reference,povray --samples 16",
+        {{"bench", "scene.json", "--out", "out", "--renderers", "reference,povray", "--samples",
+          "16"},
          "--samples does not apply"},
-        {"bench scene.json --out out --renderers povray --pov-aa 0.3,2",
+        {{"bench", "scene.json", "--out", "out", "--renderers", "povray", "--pov-aa", "0.3,2"},
          "--pov-aa takes THRESHOLD:DEPTH"},
-        {"stress --out out --renderers reference --povray povray",
+        {{"stress", "--out", "out", "--renderers", "reference", "--povray", "povray"},
          "--povray does not apply: povray is not in --renderers"},
-        {"stress --out out --renderers reference --timeout 5", "--timeout does not apply"},
-        {"stress --out out --threads -2", "--threads must be >= 0 (0: all cores), got -2"},
+        {{"stress", "--out", "out", "--renderers", "reference", "--timeout", "5"},
+         "--timeout does not apply"},
+        {{"stress", "--out", "out", "--threads", "-2"},
+         "--threads must be >= 0 (0: all cores), got -2"},
     };
     for (const auto& c : cases) {
+        const std::string args = test::join_args(c.args);
         const Outcome r = Shadeval(c.args);
-        EXPECT_EQ(r.code, 2) << c.args << "\n" << Describe(r);
-        EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << "\n" << Describe(r);
+        EXPECT_EQ(r.exit_code, 2) << args << "\n" << Describe(r);
+        EXPECT_NE(r.err.find(c.message), std::string::npos) << args << "\n" << Describe(r);
         EXPECT_EQ(r.err.find("not in range"), std::string::npos) << Describe(r);
-        EXPECT_EQ(Files(), std::set<std::string>{"scene.json"}) << c.args;
+        EXPECT_EQ(Files(), std::set<std::string>{"scene.json"}) << args;
     }
 }
 
@@ -595,12 +587,14 @@ TEST_F(Cli, OptionsThatDoNotApplyAreUsageErrors) {
 // --adaptive, --explain with -o and --png.
 TEST_F(Cli, OptionsThatApplyAreAccepted) {
     Write("scene.json", kGoodScene);
-    Outcome r = Shadeval("render scene.json -o A.exr --adaptive --adaptive-threshold 0.01");
-    EXPECT_EQ(r.code, 0) << Describe(r);
-    r = Shadeval("render scene.json -o B.exr --explain --png B.png");
-    EXPECT_EQ(r.code, 0) << Describe(r);
-    r = Shadeval("render scene.json -o C.exr --renderer povray --pov-aa 0.3:2 --timeout 60");
-    EXPECT_EQ(r.code, 0) << Describe(r);
+    Outcome r = Shadeval(
+        {"render", "scene.json", "-o", "A.exr", "--adaptive", "--adaptive-threshold", "0.01"});
+    EXPECT_EQ(r.exit_code, 0) << Describe(r);
+    r = Shadeval({"render", "scene.json", "-o", "B.exr", "--explain", "--png", "B.png"});
+    EXPECT_EQ(r.exit_code, 0) << Describe(r);
+    r = Shadeval({"render", "scene.json", "-o", "C.exr", "--renderer", "povray", "--pov-aa",
+                  "0.3:2", "--timeout", "60"});
+    EXPECT_EQ(r.exit_code, 0) << Describe(r);
     EXPECT_EQ(Files(), (std::set<std::string>{"scene.json", "A.exr", "A.aux.exr", "B.exr",
                                               "B.aux.exr", "B.png", "C.exr"}));
 }

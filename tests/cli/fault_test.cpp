@@ -23,7 +23,6 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
@@ -58,6 +57,9 @@ std::set<std::string> listing(const fs::path& dir) {
         out.insert(fs::relative(it->path(), dir).string());
     return out;
 }
+
+// `ulimit -v 2000000` (KiB) as /bin/sh has it: about 2 GB of address space.
+constexpr rlim_t kAddressCap = rlim_t{2000000} * 1024;
 
 // A lit sphere, 16 x 12: every run with it is quick.
 json small_scene(const std::string& name) {
@@ -110,25 +112,15 @@ class FaultTest : public ::testing::Test {
         fs::remove_all(work_, ec);
     }
 
-    // Runs shadeval in work_ with TMPDIR=work_/tmp; `shell_prefix` goes before it (ulimit).
-    struct Run {
-        int code = -1;
-        std::string out, err;
-    };
-    Run shadeval(const std::string& args, const std::string& shell_prefix = "") const {
-        const std::string cmd = "cd " + shell_quote(work_.string()) + " && " + shell_prefix +
-                                " TMPDIR=" + shell_quote((work_ / "tmp").string()) +
-                                " '" SHADEVAL_BINARY "' " + args + " > " +
-                                shell_quote((work_ / "stdout.txt").string()) + " 2> " +
-                                shell_quote((work_ / "stderr.txt").string());
-        const int status = std::system(cmd.c_str());
-        Run r;
-        r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-        r.out = read_text(work_ / "stdout.txt");
-        r.err = read_text(work_ / "stderr.txt");
-        fs::remove(work_ / "stdout.txt");
-        fs::remove(work_ / "stderr.txt");
-        return r;
+    // Runs shadeval in work_ with TMPDIR=work_/tmp; `opt` adds limits and variables.
+    using Run = test::RunResult;
+    Run shadeval(const std::vector<std::string>& args, test::RunOptions opt = {}) const {
+        return test::run_shadeval(args, in_work(std::move(opt)));
+    }
+    test::RunOptions in_work(test::RunOptions opt) const {
+        opt.cwd = work_;
+        opt.env.emplace_back("TMPDIR", (work_ / "tmp").string());
+        return opt;
     }
     fs::path scene_file(const std::string& rel, const json& j) const {
         spit(work_ / rel, j.dump(2));
@@ -198,38 +190,9 @@ class FaultTest : public ::testing::Test {
         EXPECT_EQ(listing(work_ / "tmp"), std::set<std::string>{}) << what;
     }
 
-    // Starts shadeval in work_ (TMPDIR=work_/tmp, stderr to work_/stderr.txt) without
-    // waiting for it.
-    pid_t start_shadeval(const std::vector<std::string>& args) const {
-        std::vector<std::string> env_s;
-        for (char** e = environ; *e != nullptr; ++e)
-            if (std::string(*e).rfind("TMPDIR=", 0) != 0) env_s.emplace_back(*e);
-        env_s.push_back("TMPDIR=" + (work_ / "tmp").string());
-        std::vector<std::string> argv_s = {SHADEVAL_BINARY};
-        argv_s.insert(argv_s.end(), args.begin(), args.end());
-        std::vector<char*> argv, envp;
-        for (auto& a : argv_s) argv.push_back(a.data());
-        argv.push_back(nullptr);
-        for (auto& e : env_s) envp.push_back(e.data());
-        envp.push_back(nullptr);
-        const std::string dir = work_.string(), err = (work_ / "stderr.txt").string();
-        const pid_t pid = ::fork();
-        if (pid == 0) {
-            const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-            const int null_fd = ::open("/dev/null", O_RDWR);
-            if (fd < 0 || null_fd < 0 || ::chdir(dir.c_str()) != 0) ::_exit(126);
-            ::dup2(null_fd, 0);
-            ::dup2(null_fd, 1);
-            ::dup2(fd, 2);
-            ::execve(argv[0], argv.data(), envp.data());
-            ::_exit(127);
-        }
-        return pid;
-    }
-    static int wait_for(pid_t pid) {
-        int status = 0;
-        ::waitpid(pid, &status, 0);
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    // Starts shadeval in work_ (TMPDIR=work_/tmp) without waiting for it.
+    test::Running start_shadeval(const std::vector<std::string>& args) const {
+        return test::start_shadeval(args, in_work({}));
     }
     // Waits (up to 30 s) until a stand-in's sleep is running.
     bool stand_in_running() const {
@@ -266,15 +229,15 @@ TEST_P(FaultRender, ExitsThreeWithTheReasonAndLeavesNothing) {
     const fs::path stand_in = fake(program, c.mode);
     scene_file("scene.json", small_scene("fault"));
     const auto start = std::chrono::steady_clock::now();
-    const Run r = shadeval(fmt::format(
-        "render scene.json --renderer {} --{} {} --timeout {} -o "
-        "out/o.exr --png out/o.png",
-        c.renderer, program, shell_quote(stand_in.string()), c.mode == "hang" ? 1 : 30));
+    const Run r = shadeval({"render", "scene.json", "--renderer", c.renderer, "--" + program,
+                            stand_in.string(), "--timeout", c.mode == "hang" ? "1" : "30", "-o",
+                            "out/o.exr", "--png", "out/o.png"});
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::printf("[ fault    ] %-16s %-9s exit %d: %s\n", c.renderer.c_str(), c.mode.c_str(), r.code,
+    std::printf("[ fault    ] %-16s %-9s exit %d: %s\n", c.renderer.c_str(), c.mode.c_str(),
+                r.exit_code,
                 r.err.substr(0, r.err.find('\n', r.err.find("shadeval render"))).c_str());
-    EXPECT_EQ(r.code, 3) << r.err;
+    EXPECT_EQ(r.exit_code, 3) << r.err;
     EXPECT_TRUE(contains(r.err, "shadeval render: ")) << r.err;
     EXPECT_TRUE(contains(r.err, c.expect)) << r.err;
     EXPECT_TRUE(contains(r.err, c.log_line)) << r.err;
@@ -337,12 +300,11 @@ TEST_F(FaultTest, ValidateReportsEveryFailureAsErrorAndGoesOn) {
           Variant{"hang", "segv", "povray timed out", "blender was killed by signal 11",
                   "FAKE-LOG: hanging", "FAKE-LOG: about to crash"}}) {
         const std::string tag = v.povray_mode + "+" + v.blender_mode;
-        const Run r = shadeval(fmt::format(
-            "validate suite --renderers reference,povray,blender --povray {} --blender {} "
-            "--timeout 1 --jobs 2 --out rep-{}",
-            shell_quote(fake("povray", v.povray_mode).string()),
-            shell_quote(fake("blender", v.blender_mode).string()), v.povray_mode));
-        EXPECT_EQ(r.code, 3) << tag << "\n" << r.err;
+        const Run r = shadeval({"validate", "suite", "--renderers", "reference,povray,blender",
+                                "--povray", fake("povray", v.povray_mode).string(), "--blender",
+                                fake("blender", v.blender_mode).string(), "--timeout", "1",
+                                "--jobs", "2", "--out", "rep-" + v.povray_mode});
+        EXPECT_EQ(r.exit_code, 3) << tag << "\n" << r.err;
         const fs::path rep = work_ / ("rep-" + v.povray_mode);
         const json j = json::parse(read_text(rep / "report.json"));
         ASSERT_EQ(j["scenes"].size(), 2u) << tag;
@@ -401,13 +363,13 @@ TEST_P(FaultSignal, KillsTheRendererRemovesTempAndExits128PlusSignal) {
                 "--" + program, stand_in.string(),
                 "--out",        "out/rep",
                 "--jobs",       "2"};
-    const pid_t pid = start_shadeval(args);
-    ASSERT_TRUE(stand_in_running()) << read_text(work_ / "stderr.txt");
+    test::Running run = start_shadeval(args);
+    ASSERT_TRUE(stand_in_running()) << run.err_so_far();
     EXPECT_NE(listing(work_ / "tmp"), std::set<std::string>{}) << "the run's temp folder";
-    ::kill(pid, c.sig);
-    const int code = wait_for(pid);
-    const std::string err = read_text(work_ / "stderr.txt");
-    EXPECT_EQ(code, 128 + c.sig) << err;
+    ::kill(run.pid(), c.sig);
+    const Run r = run.wait();
+    const std::string& err = r.err;
+    EXPECT_EQ(r.exit_code, 128 + c.sig) << err;
     EXPECT_TRUE(contains(err, c.sig == SIGINT ? "stopped by SIGINT" : "stopped by SIGTERM")) << err;
     EXPECT_FALSE(fs::exists(work_ / "out" / "o.exr"));
     expect_no_leftovers(c.command + " " + c.renderer);
@@ -433,12 +395,13 @@ INSTANTIATE_TEST_SUITE_P(Fault, FaultSignal,
 TEST_F(FaultTest, SigkillTakesTheRendererAlongAndTheNextRunSweepsTheFolder) {
     scene_file("scene.json", small_scene("kill"));
     for (const std::string renderer : {"povray", "blender"}) {
-        const pid_t pid =
+        test::Running run =
             start_shadeval({"render", "scene.json", "--renderer", renderer, "--" + renderer,
                             fake(renderer, "exechang").string(), "-o", "out/o.exr"});
-        ASSERT_TRUE(stand_in_running()) << read_text(work_ / "stderr.txt");
+        const pid_t pid = run.pid();
+        ASSERT_TRUE(stand_in_running()) << run.err_so_far();
         ::kill(pid, SIGKILL);
-        EXPECT_EQ(wait_for(pid), 128 + SIGKILL);
+        EXPECT_EQ(run.wait().exit_code, 128 + SIGKILL);
         EXPECT_EQ(test::live_processes_with(sleep_), std::vector<std::string>{}) << renderer;
         std::set<std::string> left;
         for (const auto& e : fs::directory_iterator(work_ / "tmp"))
@@ -447,9 +410,9 @@ TEST_F(FaultTest, SigkillTakesTheRendererAlongAndTheNextRunSweepsTheFolder) {
         EXPECT_EQ(left.begin()->rfind(fmt::format("shadeval-{}-{}-", renderer, pid), 0), 0u)
             << *left.begin();
         // The next run (of either renderer) removes it; a live run's folder is kept.
-        const Run r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
-                               shell_quote(fake(renderer, "exit1").string()) + " -o out/o.exr");
-        EXPECT_EQ(r.code, 3) << r.err;
+        const Run r = shadeval({"render", "scene.json", "--renderer", renderer, "--" + renderer,
+                                fake(renderer, "exit1").string(), "-o", "out/o.exr"});
+        EXPECT_EQ(r.exit_code, 3) << r.err;
         expect_no_leftovers(renderer);
     }
 }
@@ -459,8 +422,8 @@ TEST_F(FaultTest, MissingTmpdirIsNamed) {
     scene_file("scene.json", small_scene("tmpdir"));
     fs::remove_all(work_ / "tmp");
     for (const std::string renderer : {"povray", "blender"}) {
-        const Run r = shadeval("render scene.json --renderer " + renderer + " -o out/o.exr");
-        EXPECT_EQ(r.code, 2) << r.err;
+        const Run r = shadeval({"render", "scene.json", "--renderer", renderer, "-o", "out/o.exr"});
+        EXPECT_EQ(r.exit_code, 2) << r.err;
         EXPECT_TRUE(
             contains(r.err, "cannot create a temporary folder: TMPDIR=" + (work_ / "tmp").string()))
             << r.err;
@@ -474,23 +437,22 @@ TEST_F(FaultTest, KeepRefusesAFolderThatIsNotEmpty) {
     scene_file("scene.json", small_scene("keep"));
     for (const std::string renderer : {"povray", "blender"}) {
         const std::string keep = "keep-" + renderer;
-        Run r = shadeval("render scene.json --renderer " + renderer + " --keep " + keep +
-                         " -o out/first.exr");
-        ASSERT_EQ(r.code, 0) << renderer << "\n" << r.err;
+        Run r = shadeval({"render", "scene.json", "--renderer", renderer, "--keep", keep, "-o",
+                          "out/first.exr"});
+        ASSERT_EQ(r.exit_code, 0) << renderer << "\n" << r.err;
         const std::set<std::string> before = listing(work_ / keep);
-        r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
-                     shell_quote(fake(renderer, "nofile").string()) + " --keep " + keep +
-                     " -o out/second.exr");
-        EXPECT_EQ(r.code, 2) << r.err;
+        r = shadeval({"render", "scene.json", "--renderer", renderer, "--" + renderer,
+                      fake(renderer, "nofile").string(), "--keep", keep, "-o", "out/second.exr"});
+        EXPECT_EQ(r.exit_code, 2) << r.err;
         EXPECT_TRUE(contains(r.err, "--keep " + keep + ": the folder is not empty")) << r.err;
         EXPECT_FALSE(fs::exists(work_ / "out" / "second.exr"));
         EXPECT_EQ(listing(work_ / keep), before) << "nothing of it touched";
         // An empty folder is fine, and then the renderer that writes nothing is found out.
         fs::create_directories(work_ / (keep + "-empty"));
-        r = shadeval("render scene.json --renderer " + renderer + " --" + renderer + " " +
-                     shell_quote(fake(renderer, "nofile").string()) + " --keep " + keep +
-                     "-empty -o out/second.exr");
-        EXPECT_EQ(r.code, 3) << r.err;
+        r = shadeval({"render", "scene.json", "--renderer", renderer, "--" + renderer,
+                      fake(renderer, "nofile").string(), "--keep", keep + "-empty", "-o",
+                      "out/second.exr"});
+        EXPECT_EQ(r.exit_code, 3) << r.err;
         EXPECT_TRUE(contains(r.err, "no image was written")) << r.err;
     }
 }
@@ -514,9 +476,9 @@ TEST_F(FaultTest, ExplicitRendererPathsThatCannotRunSayWhy) {
               Case{"fakes/badshebang", "--" + renderer +
                                            " fakes/badshebang: exec failed: bad interpreter: "
                                            "#!/nonexistent/interpreter"}}) {
-            const Run r = shadeval("render scene.json --renderer " + renderer + " --" + renderer +
-                                   " " + c.path + " -o out/o.exr");
-            EXPECT_EQ(r.code, 3) << c.path << "\n" << r.err;
+            const Run r = shadeval({"render", "scene.json", "--renderer", renderer, "--" + renderer,
+                                    c.path, "-o", "out/o.exr"});
+            EXPECT_EQ(r.exit_code, 3) << c.path << "\n" << r.err;
             EXPECT_TRUE(contains(r.err, c.expect)) << r.err;
             EXPECT_FALSE(contains(r.err, "Debian package")) << r.err;
             EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{}) << c.path;
@@ -578,9 +540,9 @@ TEST_F(FaultTest, InjectionHostileStringsAreInertInPovrayAndBlender) {
     scene_file("scene.json", j);
 
     for (const std::string renderer : {"povray", "blender"}) {
-        const Run r = shadeval("render scene.json --renderer " + renderer + " --keep keep-" +
-                               renderer + " -o out/" + renderer + ".exr");
-        ASSERT_EQ(r.code, 0) << renderer << "\n" << r.err;
+        const Run r = shadeval({"render", "scene.json", "--renderer", renderer, "--keep",
+                                "keep-" + renderer, "-o", "out/" + renderer + ".exr"});
+        ASSERT_EQ(r.exit_code, 0) << renderer << "\n" << r.err;
         OIIO::ImageBuf img((work_ / "out" / (renderer + ".exr")).string());
         ASSERT_TRUE(img.read()) << renderer;
         float top = 0.0f;
@@ -626,15 +588,14 @@ TEST_F(FaultTest, InjectionHostileStringsAreInertInPovrayAndBlender) {
     // Controls: the same strings outside a comment / a string literal do act, so the
     // absence of the markers above means something.
     spit(work_ / "control" / "control.pov", "#version 3.7;\n" + h[1]);
-    std::system(("cd " + shell_quote((work_ / "control").string()) +
-                 " && povray -D -V +W8 +H8 +Icontrol.pov -Ocontrol.png > /dev/null 2>&1")
-                    .c_str());
-    EXPECT_TRUE(fs::exists(work_ / "control" / "pov-marker.txt"));
+    std::string log;
+    test::run_shell("cd " + shell_quote((work_ / "control").string()) +
+                        " && povray -D -V +W8 +H8 +Icontrol.pov -Ocontrol.png",
+                    log);
+    EXPECT_TRUE(fs::exists(work_ / "control" / "pov-marker.txt")) << log;
     spit(work_ / "control" / "control.py", "x = \"\"\"" + h[3] + "\"\"\"\n");
-    std::system(("python3 " + shell_quote((work_ / "control" / "control.py").string()) +
-                 " > /dev/null 2>&1")
-                    .c_str());
-    EXPECT_TRUE(fs::exists(py_marker));
+    test::run_shell("python3 " + shell_quote((work_ / "control" / "control.py").string()), log);
+    EXPECT_TRUE(fs::exists(py_marker)) << log;
 }
 
 // `name` becomes file names: anything outside [a-z0-9-]+ is an input error, nothing written.
@@ -645,8 +606,8 @@ TEST_F(FaultTest, InputBadNamesExitTwo) {
         json j = small_scene("x");
         j["name"] = name;
         scene_file("scene.json", j);
-        const Run r = shadeval("render scene.json -o out/o.exr");
-        EXPECT_EQ(r.code, 2) << name << "\n" << r.err;
+        const Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+        EXPECT_EQ(r.exit_code, 2) << name << "\n" << r.err;
         EXPECT_TRUE(contains(r.err, "scene.json: name: expected a name matching [a-z0-9-]+"))
             << r.err;
         EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{}) << name;
@@ -672,8 +633,8 @@ TEST_F(FaultTest, InputObjPathsThatLeaveTheFolderExitTwo) {
         json j = small_scene("obj");
         j["objects"][0] = {{"type", "mesh"}, {"file", b.file}, {"material", "m"}};
         scene_file("sub/scene.json", j);
-        const Run r = shadeval("render sub/scene.json -o out/o.exr");
-        EXPECT_EQ(r.code, 2) << b.file << "\n" << r.err;
+        const Run r = shadeval({"render", "sub/scene.json", "-o", "out/o.exr"});
+        EXPECT_EQ(r.exit_code, 2) << b.file << "\n" << r.err;
         EXPECT_TRUE(contains(r.err, "sub/scene.json: objects[0].file: ")) << r.err;
         EXPECT_TRUE(contains(r.err, b.expect)) << b.file << "\n" << r.err;
         EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{}) << b.file;
@@ -682,7 +643,7 @@ TEST_F(FaultTest, InputObjPathsThatLeaveTheFolderExitTwo) {
     json j = small_scene("obj");
     j["objects"][0] = {{"type", "mesh"}, {"file", "inside.obj"}, {"material", "m"}};
     scene_file("sub/scene.json", j);
-    EXPECT_EQ(shadeval("render sub/scene.json -o out/o.exr").code, 0);
+    EXPECT_EQ(shadeval({"render", "sub/scene.json", "-o", "out/o.exr"}).exit_code, 0);
 }
 
 // ---- limits (docs/limits.md) -------------------------------------------------------------
@@ -690,15 +651,15 @@ TEST_F(FaultTest, InputObjPathsThatLeaveTheFolderExitTwo) {
 // 16384 x 16384 at 64 x 64 samples would need ~15 GB for the reference's buffers alone: it is
 // rejected from the header, before anything is allocated (address space capped at 2 GB).
 TEST_F(FaultTest, LimitHugeImageIsRejectedBeforeAllocating) {
-    const std::string cap = "ulimit -v 2000000;";
+    const test::RunOptions cap{.max_address_bytes = kAddressCap};
     scene_file("good.json", small_scene("good"));
-    ASSERT_EQ(shadeval("render good.json -o out/good.exr", cap).code, 0)
+    ASSERT_EQ(shadeval({"render", "good.json", "-o", "out/good.exr"}, cap).exit_code, 0)
         << "the control must work under the same cap";
     json j = small_scene("huge");
     j["image"] = {{"width", 16384}, {"height", 16384}, {"samples_per_pixel", 4096}};
     scene_file("scene.json", j);
-    const Run r = shadeval("render scene.json -o out/o.exr", cap);
-    EXPECT_EQ(r.code, 2) << r.err;
+    const Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"}, cap);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_TRUE(contains(r.err,
                          "scene.json: image: width x height = 16384 x 16384 = 268435456 pixels, "
                          "over the limit of 16777216"))
@@ -716,9 +677,9 @@ TEST_F(FaultTest, LimitSupersampledExternalRenderIsRejectedBeforeRunning) {
     ::chmod((work_ / "fakes" / "touch").c_str(), 0755);
     for (const std::string renderer : {"povray", "blender", "blender-physical"}) {
         const std::string program = renderer == "povray" ? "povray" : "blender";
-        const Run r = shadeval("render scene.json --renderer " + renderer + " --" + program +
-                               " fakes/touch -o out/o.exr");
-        EXPECT_EQ(r.code, 2) << renderer << "\n" << r.err;
+        const Run r = shadeval({"render", "scene.json", "--renderer", renderer, "--" + program,
+                                "fakes/touch", "-o", "out/o.exr"});
+        EXPECT_EQ(r.exit_code, 2) << renderer << "\n" << r.err;
         EXPECT_TRUE(contains(r.err,
                              "scene.json: image: 4096 x 4096 pixels at 2 x 2 samples per "
                              "pixel is a 8192 x 8192 render for " +
@@ -729,9 +690,9 @@ TEST_F(FaultTest, LimitSupersampledExternalRenderIsRejectedBeforeRunning) {
     // --spp counts the same way.
     j["image"] = {{"width", 320}, {"height", 240}};
     scene_file("small.json", j);
-    const Run r = shadeval(
-        "render small.json --renderer povray --povray fakes/touch --spp 4096 -o out/o.exr");
-    EXPECT_EQ(r.code, 2) << r.err;
+    const Run r = shadeval({"render", "small.json", "--renderer", "povray", "--povray",
+                            "fakes/touch", "--spp", "4096", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_TRUE(
         contains(r.err, "at 64 x 64 samples per pixel is a 20480 x 15360 render for povray"))
         << r.err;
@@ -743,8 +704,8 @@ TEST_F(FaultTest, LimitSamplesLightsAndTimeout) {
     json j = small_scene("spp");
     j["image"]["samples_per_pixel"] = 65 * 65;
     scene_file("scene.json", j);
-    Run r = shadeval("render scene.json -o out/o.exr");
-    EXPECT_EQ(r.code, 2);
+    Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(contains(r.err,
                          "scene.json: image.samples_per_pixel: expected an integer in "
                          "1..4096, got 4225"))
@@ -753,18 +714,20 @@ TEST_F(FaultTest, LimitSamplesLightsAndTimeout) {
     j = small_scene("lights");
     for (int i = 0; i < 256; ++i) j["lights"].push_back(j["lights"][0]);
     scene_file("scene.json", j);
-    r = shadeval("render scene.json -o out/o.exr");
-    EXPECT_EQ(r.code, 2);
+    r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(contains(r.err, "scene.json: lights: 257 lights, over the limit of 256")) << r.err;
     j["lights"].erase(0);  // 256: allowed
     scene_file("scene.json", j);
-    EXPECT_EQ(shadeval("render scene.json -o out/o.exr").code, 0);
+    EXPECT_EQ(shadeval({"render", "scene.json", "-o", "out/o.exr"}).exit_code, 0);
 
     scene_file("scene.json", small_scene("timeout"));
-    for (const std::string cmd : {"render scene.json --renderer povray --timeout 0 -o out/t.exr",
-                                  "validate scene.json --timeout 0 --out rep"}) {
-        r = shadeval(cmd);
-        EXPECT_EQ(r.code, 2) << cmd;
+    for (const std::vector<std::string>& args :
+         {std::vector<std::string>{"render", "scene.json", "--renderer", "povray", "--timeout", "0",
+                                   "-o", "out/t.exr"},
+          std::vector<std::string>{"validate", "scene.json", "--timeout", "0", "--out", "rep"}}) {
+        r = shadeval(args);
+        EXPECT_EQ(r.exit_code, 2) << test::join_args(args);
         EXPECT_TRUE(contains(r.err, "--timeout")) << r.err;
     }
 }
@@ -779,13 +742,17 @@ TEST_F(FaultTest, LimitOptionValuesMustBeFinite) {
     ::chmod((work_ / "fakes" / "touch").c_str(), 0755);
     for (const std::string value :
          {"nan", "NaN", "inf", "-inf", "-1", "0", "1e7", "1e999", "abc"}) {
-        for (const std::string cmd :
-             {"render scene.json --renderer povray --povray fakes/touch -o out/t.exr --timeout ",
-              "validate scene.json --renderers reference,povray --povray fakes/touch --out rep "
-              "--timeout ",
-              "stress --out st --povray fakes/touch --timeout "}) {
-            const Run r = shadeval(cmd + value);
-            EXPECT_EQ(r.code, 2) << cmd << value << "\n" << r.err;
+        for (std::vector<std::string> args :
+             {std::vector<std::string>{"render", "scene.json", "--renderer", "povray", "--povray",
+                                       "fakes/touch", "-o", "out/t.exr", "--timeout"},
+              std::vector<std::string>{"validate", "scene.json", "--renderers", "reference,povray",
+                                       "--povray", "fakes/touch", "--out", "rep", "--timeout"},
+              std::vector<std::string>{"stress", "--out", "st", "--povray", "fakes/touch",
+                                       "--timeout"}}) {
+            const std::string cmd = test::join_args(args) + " ";
+            args.push_back(value);
+            const Run r = shadeval(args);
+            EXPECT_EQ(r.exit_code, 2) << cmd << value << "\n" << r.err;
             EXPECT_TRUE(contains(r.err, "--timeout") &&
                         contains(r.err, "expected a finite number in (0, 1e+06], got " + value))
                 << cmd << value << "\n"
@@ -796,18 +763,22 @@ TEST_F(FaultTest, LimitOptionValuesMustBeFinite) {
     EXPECT_FALSE(fs::exists(work_ / "rep"));
     EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
     // The control: a finite timeout is accepted.
-    EXPECT_EQ(shadeval("render scene.json --renderer povray --timeout 0.5 --povray fakes/touch "
-                       "-o out/t.exr")
-                  .code,
+    EXPECT_EQ(shadeval({"render", "scene.json", "--renderer", "povray", "--timeout", "0.5",
+                        "--povray", "fakes/touch", "-o", "out/t.exr"})
+                  .exit_code,
               3);
-    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
-    for (const std::string opt : {"--fail nan", "--failpercent nan", "--fail inf"}) {
-        const Run r = shadeval("compare out/a.exr out/a.exr " + opt);
-        EXPECT_EQ(r.code, 2) << opt << "\n" << r.err;
+    ASSERT_EQ(shadeval({"render", "scene.json", "-o", "out/a.exr"}).exit_code, 0);
+    for (const auto& [flag, value] : {std::pair<std::string, std::string>{"--fail", "nan"},
+                                      {"--failpercent", "nan"},
+                                      {"--fail", "inf"}}) {
+        const std::string opt = flag + " " + value;
+        const Run r = shadeval({"compare", "out/a.exr", "out/a.exr", flag, value});
+        EXPECT_EQ(r.exit_code, 2) << opt << "\n" << r.err;
         EXPECT_TRUE(contains(r.err, "must be a finite")) << r.err;
     }
-    const Run r = shadeval("render scene.json -o out/b.exr --adaptive --adaptive-threshold nan");
-    EXPECT_EQ(r.code, 2) << r.err;
+    const Run r = shadeval(
+        {"render", "scene.json", "-o", "out/b.exr", "--adaptive", "--adaptive-threshold", "nan"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
 }
 
 // Sizes are checked from the file system before a byte is read (the files here are sparse).
@@ -816,8 +787,8 @@ TEST_F(FaultTest, LimitFileSizes) {
         std::ofstream(work_ / "big.json") << "{";
         fs::resize_file(work_ / "big.json", uintmax_t(kMaxSceneFileBytes) + 1);
     }
-    Run r = shadeval("render big.json -o out/o.exr", "ulimit -v 2000000;");
-    EXPECT_EQ(r.code, 2);
+    Run r = shadeval({"render", "big.json", "-o", "out/o.exr"}, {.max_address_bytes = kAddressCap});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(contains(r.err, fmt::format("big.json: file is {} bytes, over the limit of {} for "
                                             "scene files",
                                             kMaxSceneFileBytes + 1, kMaxSceneFileBytes)))
@@ -830,8 +801,8 @@ TEST_F(FaultTest, LimitFileSizes) {
     json j = small_scene("obj");
     j["objects"][0] = {{"type", "mesh"}, {"file", "big.obj"}, {"material", "m"}};
     scene_file("scene.json", j);
-    r = shadeval("render scene.json -o out/o.exr", "ulimit -v 2000000;");
-    EXPECT_EQ(r.code, 2);
+    r = shadeval({"render", "scene.json", "-o", "out/o.exr"}, {.max_address_bytes = kAddressCap});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(contains(r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file "
                                             "./big.obj: file is {} bytes, over the limit of {} "
                                             "for OBJ files",
@@ -853,8 +824,8 @@ TEST_F(FaultTest, LimitTriangleCount) {
     json j = small_scene("fan");
     j["objects"][0] = {{"type", "mesh"}, {"file", "fan.obj"}, {"material", "m"}};
     scene_file("scene.json", j);
-    const Run r = shadeval("render scene.json -o out/o.exr");
-    EXPECT_EQ(r.code, 2);
+    const Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(contains(r.err, fmt::format("scene.json: objects[0].file: cannot load OBJ file "
                                             "./fan.obj: more than {} triangles",
                                             kMaxTriangles)))
@@ -870,8 +841,8 @@ TEST_F(FaultTest, LimitFaceCorners) {
     json j = small_scene("wide");
     j["objects"][0] = {{"type", "mesh"}, {"file", "wide.obj"}, {"material", "m"}};
     scene_file("scene.json", j);
-    const Run r = shadeval("render scene.json -o out/o.exr");
-    EXPECT_EQ(r.code, 2);
+    const Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_TRUE(contains(r.err,
                          "scene.json: objects[0].file: cannot load OBJ file ./wide.obj: a "
                          "face has more than 255 corners"))
@@ -884,25 +855,29 @@ TEST_F(FaultTest, LimitFaceCorners) {
 // readers would block on the FIFO and loop on /dev/zero), for both images and the mask.
 TEST_F(FaultTest, InputImagesMustBeRegularFiles) {
     scene_file("scene.json", small_scene("img"));
-    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
+    ASSERT_EQ(shadeval({"render", "scene.json", "-o", "out/a.exr"}).exit_code, 0);
     ASSERT_EQ(::mkfifo((work_ / "fifo").c_str(), 0644), 0);
     struct Case {
-        std::string args, expect;
+        std::vector<std::string> args;
+        std::string expect;
     };
     for (const Case& c :
-         {Case{"/dev/zero out/a.exr", "/dev/zero: cannot read the image: it is a character device"},
-          Case{"out/a.exr fifo", "fifo: cannot read the image: it is a FIFO"},
-          Case{"out out/a.exr", "out: cannot read the image: it is a folder"},
-          Case{"out/a.exr out/a.exr --mask fifo", "fifo: cannot read the image: it is a FIFO"},
-          Case{"out/a.exr out/a.exr --mask /dev/zero", "/dev/zero: cannot read the image"}}) {
+         {Case{{"compare", "/dev/zero", "out/a.exr"},
+               "/dev/zero: cannot read the image: it is a character device"},
+          Case{{"compare", "out/a.exr", "fifo"}, "fifo: cannot read the image: it is a FIFO"},
+          Case{{"compare", "out", "out/a.exr"}, "out: cannot read the image: it is a folder"},
+          Case{{"compare", "out/a.exr", "out/a.exr", "--mask", "fifo"},
+               "fifo: cannot read the image: it is a FIFO"},
+          Case{{"compare", "out/a.exr", "out/a.exr", "--mask", "/dev/zero"},
+               "/dev/zero: cannot read the image"}}) {
         const auto start = std::chrono::steady_clock::now();
-        const Run r = shadeval("compare " + c.args, "timeout 60 env");
+        const Run r = shadeval(c.args, {.timeout_s = 60});
         const double s =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        EXPECT_EQ(r.code, 2) << c.args << "\n" << r.err;
+        EXPECT_EQ(r.exit_code, 2) << test::join_args(c.args) << "\n" << r.err;
         EXPECT_TRUE(contains(r.err, "shadeval compare: " + c.expect)) << r.err;
         EXPECT_TRUE(contains(r.err, "expected a regular file")) << r.err;
-        EXPECT_LT(s, 30.0) << c.args;
+        EXPECT_LT(s, 30.0) << test::join_args(c.args);
     }
 }
 
@@ -912,7 +887,7 @@ TEST_F(FaultTest, LimitForgedExrHeaderIsRefusedBeforeAllocating) {
     json j = small_scene("forge");
     j["image"] = {{"width", 400}, {"height", 300}};
     scene_file("scene.json", j);
-    ASSERT_EQ(shadeval("render scene.json -o out/a.exr").code, 0);
+    ASSERT_EQ(shadeval({"render", "scene.json", "-o", "out/a.exr"}).exit_code, 0);
     std::string bytes = read_text(work_ / "out" / "a.exr");
     for (const std::string& name :
          {std::string("dataWindow\0box2i\0", 17), std::string("displayWindow\0box2i\0", 20)}) {
@@ -923,10 +898,11 @@ TEST_F(FaultTest, LimitForgedExrHeaderIsRefusedBeforeAllocating) {
     }
     bytes += std::string(120000, '\0');
     spit(work_ / "forged.exr", bytes);
-    const std::string cap = "ulimit -v 2000000;";
-    for (const std::string args : {"forged.exr out/a.exr", "out/a.exr forged.exr"}) {
-        const Run r = shadeval("compare " + args, cap);
-        EXPECT_EQ(r.code, 2) << r.err;
+    const test::RunOptions cap{.max_address_bytes = kAddressCap};
+    for (const auto& [a, b] : {std::pair<std::string, std::string>{"forged.exr", "out/a.exr"},
+                               {"out/a.exr", "forged.exr"}}) {
+        const Run r = shadeval({"compare", a, b}, cap);
+        EXPECT_EQ(r.exit_code, 2) << r.err;
         EXPECT_TRUE(contains(r.err,
                              "forged.exr: the image is 16384 x 16384 = 268435456 pixels, over "
                              "the limit of 16777216"))
@@ -939,8 +915,8 @@ TEST_F(FaultTest, LimitForgedExrHeaderIsRefusedBeforeAllocating) {
 // A cached render whose file was cut short or altered in place is not reused: re-rendered.
 TEST_F(FaultTest, CacheCorruptedEntriesAreRerendered) {
     scene_file("scene.json", small_scene("cached"));
-    Run r = shadeval("validate scene.json --renderers reference,povray --out rep");
-    ASSERT_EQ(r.code, 0) << r.err;
+    Run r = shadeval({"validate", "scene.json", "--renderers", "reference,povray", "--out", "rep"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     auto entry = [&](const std::string& renderer) {
         for (const auto& e : fs::directory_iterator(work_ / "rep" / "cache"))
             if (e.path().filename().string().rfind(renderer + "-", 0) == 0)
@@ -953,7 +929,7 @@ TEST_F(FaultTest, CacheCorruptedEntriesAreRerendered) {
         EXPECT_EQ(res["status"], "pass") << res.dump(2);
         return res["cached"].get<bool>();
     };
-    r = shadeval("validate scene.json --renderers reference,povray --out rep");
+    r = shadeval({"validate", "scene.json", "--renderers", "reference,povray", "--out", "rep"});
     EXPECT_TRUE(cached(0) && cached(1)) << "the unchanged scene is reused";
 
     for (const std::string how : {"truncate", "flip"}) {
@@ -967,8 +943,9 @@ TEST_F(FaultTest, CacheCorruptedEntriesAreRerendered) {
             else
                 bytes[size - 10] = char(bytes[size - 10] ^ 0x5a);  // same size, other content
             spit(f, bytes);
-            r = shadeval("validate scene.json --renderers reference,povray --out rep");
-            EXPECT_EQ(r.code, 0) << how << " " << renderer << "\n" << r.err;
+            r = shadeval(
+                {"validate", "scene.json", "--renderers", "reference,povray", "--out", "rep"});
+            EXPECT_EQ(r.exit_code, 0) << how << " " << renderer << "\n" << r.err;
             EXPECT_FALSE(cached(renderer == "reference" ? 0 : 1)) << how << " " << renderer;
             EXPECT_EQ(fs::file_size(f), size) << "rewritten whole";
         }
@@ -982,8 +959,8 @@ TEST_F(FaultTest, AtomicRenderCommitsTheExrAndItsAuxTogether) {
     scene_file("scene.json", small_scene("pair"));
     spit(work_ / "out" / "o.exr", "OLD-EXR");
     spit(work_ / "out" / "o.aux.exr" / "keep.txt", "a folder");
-    Run r = shadeval("render scene.json -o out/o.exr");
-    EXPECT_EQ(r.code, 2) << r.err;
+    Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_TRUE(contains(r.err, "out/o.aux.exr: is a folder")) << r.err;
     EXPECT_EQ(read_text(work_ / "out" / "o.exr"), "OLD-EXR");
     EXPECT_EQ(listing(work_ / "out"),
@@ -992,8 +969,8 @@ TEST_F(FaultTest, AtomicRenderCommitsTheExrAndItsAuxTogether) {
     fs::remove_all(work_ / "out");
     spit(work_ / "out" / "o.aux.exr", "OLD-AUX");
     spit(work_ / "out" / "o.exr" / "keep.txt", "a folder");
-    r = shadeval("render scene.json -o out/o.exr");
-    EXPECT_EQ(r.code, 2) << r.err;
+    r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_EQ(read_text(work_ / "out" / "o.aux.exr"), "OLD-AUX");
     EXPECT_EQ(listing(work_ / "out"),
               (std::set<std::string>{"o.exr", "o.aux.exr", "o.exr/keep.txt"}));
@@ -1002,8 +979,8 @@ TEST_F(FaultTest, AtomicRenderCommitsTheExrAndItsAuxTogether) {
     fs::remove_all(work_ / "out");
     spit(work_ / "out" / "o.exr", "OLD-EXR");
     spit(work_ / "out" / "o.aux.exr", "OLD-AUX");
-    r = shadeval("render scene.json -o out/o.exr --png out/o.png");
-    ASSERT_EQ(r.code, 0) << r.err;
+    r = shadeval({"render", "scene.json", "-o", "out/o.exr", "--png", "out/o.png"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(read_text(work_ / "out" / "o.exr"), "OLD-EXR");
     EXPECT_NE(read_text(work_ / "out" / "o.aux.exr"), "OLD-AUX");
     EXPECT_EQ(listing(work_ / "out"), (std::set<std::string>{"o.exr", "o.aux.exr", "o.png"}));
@@ -1020,16 +997,17 @@ TEST_F(FaultTest, CacheKeyHasTheRenderersContentAndEnvironment) {
     ASSERT_LT(bad.size(), good.size());
     spit(wrapper, good);
     ::chmod(wrapper.c_str(), 0755);
-    const std::string cmd = "validate scene.json --renderers reference,povray --povray " +
-                            shell_quote(wrapper.string()) + " --out rep";
+    const std::vector<std::string> cmd = {
+        "validate", "scene.json",     "--renderers", "reference,povray",
+        "--povray", wrapper.string(), "--out",       "rep"};
     auto row = [&] {
         const json j = json::parse(read_text(work_ / "rep" / "report.json"));
         return j["scenes"][0]["results"][1];
     };
     Run r = shadeval(cmd);
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     r = shadeval(cmd);
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_TRUE(row()["cached"].get<bool>()) << "unchanged: reused";
 
     // Same size, same mtime (to the nanosecond), other behaviour.
@@ -1040,21 +1018,21 @@ TEST_F(FaultTest, CacheKeyHasTheRenderersContentAndEnvironment) {
     ASSERT_EQ(::utimensat(AT_FDCWD, wrapper.c_str(), times, 0), 0);
     ASSERT_EQ(fs::file_size(wrapper), uintmax_t(before.st_size));
     r = shadeval(cmd);
-    EXPECT_EQ(r.code, 3) << r.err;
+    EXPECT_EQ(r.exit_code, 3) << r.err;
     EXPECT_EQ(row()["status"], "error") << row().dump(2);
     EXPECT_FALSE(row()["cached"].get<bool>());
 
     spit(wrapper, good);
     ASSERT_EQ(::utimensat(AT_FDCWD, wrapper.c_str(), times, 0), 0);
     r = shadeval(cmd);
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_TRUE(row()["cached"].get<bool>()) << "the same content again: reused";
     // The environment that changes POV-Ray's output is part of the key.
     spit(work_ / "empty.ini", "");
-    r = shadeval(cmd, "POVINI=" + shell_quote((work_ / "empty.ini").string()));
-    ASSERT_EQ(r.code, 0) << r.err;
+    r = shadeval(cmd, {.env = {{"POVINI", (work_ / "empty.ini").string()}}});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_FALSE(row()["cached"].get<bool>()) << "POVINI set: rendered again";
-    r = shadeval(cmd, "POVINI=" + shell_quote((work_ / "empty.ini").string()));
+    r = shadeval(cmd, {.env = {{"POVINI", (work_ / "empty.ini").string()}}});
     EXPECT_TRUE(row()["cached"].get<bool>()) << "and then reused under that POVINI";
 }
 
@@ -1065,33 +1043,36 @@ TEST_F(FaultTest, AtomicInterruptedWritesLeaveNothingTrusted) {
     json j = small_scene("big");
     j["image"] = {{"width", 400}, {"height", 300}};
     scene_file("scene.json", j);
-    const std::string limit = "ulimit -f 64;";  // 64 blocks: well under one 400 x 300 EXR
+    // 64 blocks of 512 bytes (/bin/sh's `ulimit -f 64`): well under one 400 x 300 EXR.
+    const test::RunOptions limit{.max_file_bytes = 64 * 512};
     // SIGXFSZ does not kill shadeval (it ignores it): the write fails with EFBIG, is
     // reported with the file's name, and its temporary file is removed.
-    Run r = shadeval("render scene.json -o out/o.exr", limit);
-    EXPECT_EQ(r.code, 2) << r.err;
+    Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"}, limit);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_TRUE(contains(r.err, "shadeval render: ") && contains(r.err, "out/o.exr")) << r.err;
     EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
     scene_file("small.json", small_scene("small"));
-    r = shadeval("validate small.json --renderers reference --out rep-small", "ulimit -f 2;");
-    EXPECT_EQ(r.code, 2) << r.err;
+    r = shadeval({"validate", "small.json", "--renderers", "reference", "--out", "rep-small"},
+                 {.max_file_bytes = 2 * 512});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     for (const auto& f : listing(work_ / "rep-small")) EXPECT_FALSE(contains(f, ".tmp")) << f;
 
     fs::remove_all(work_ / "out");
     fs::create_directories(work_ / "out");
-    r = shadeval("render scene.json -o out/o.exr", limit + " trap '' XFSZ;");
-    EXPECT_EQ(r.code, 2) << r.err;
+    r = shadeval({"render", "scene.json", "-o", "out/o.exr"},
+                 {.max_file_bytes = limit.max_file_bytes, .ignore_sigxfsz = true});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_TRUE(contains(r.err, "out/o.exr")) << r.err;
     EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
 
-    r = shadeval("validate scene.json --renderers reference --out rep", limit);
-    EXPECT_NE(r.code, 0);
+    r = shadeval({"validate", "scene.json", "--renderers", "reference", "--out", "rep"}, limit);
+    EXPECT_NE(r.exit_code, 0);
     EXPECT_FALSE(
         fs::exists(work_ / "rep" / "report.json") &&
         json::parse(read_text(work_ / "rep" / "report.json"), nullptr, false).is_discarded())
         << "a report.json that exists is whole";
-    r = shadeval("validate scene.json --renderers reference --out rep");
-    ASSERT_EQ(r.code, 0) << r.err;
+    r = shadeval({"validate", "scene.json", "--renderers", "reference", "--out", "rep"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     const json rep = json::parse(read_text(work_ / "rep" / "report.json"));
     EXPECT_FALSE(rep["scenes"][0]["results"][0]["cached"].get<bool>());
     EXPECT_EQ(rep["scenes"][0]["results"][0]["status"], "pass");

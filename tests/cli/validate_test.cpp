@@ -3,13 +3,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
+
+#include "tests/test_util.h"
 
 namespace shadeval {
 namespace {
@@ -17,22 +17,10 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-struct CliRun {
-    int code;
-    std::string out, err;
-};
+using CliRun = test::RunResult;
 
-CliRun shadeval(const std::string& args, const fs::path& dir) {
-    const std::string cmd = std::string("cd '") + dir.string() + "' && '" SHADEVAL_BINARY "' " +
-                            args + " > out.txt 2> err.txt";
-    const int status = std::system(cmd.c_str());
-    auto slurp = [&](const char* name) {
-        std::ifstream in(dir / name);
-        std::stringstream ss;
-        ss << in.rdbuf();
-        return ss.str();
-    };
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp("out.txt"), slurp("err.txt")};
+CliRun shadeval(const std::vector<std::string>& args, const fs::path& dir) {
+    return test::run_shadeval(args, {.cwd = dir});
 }
 
 std::string scene(const std::string& name, double ks) {
@@ -69,8 +57,9 @@ class ValidateTest : public ::testing::Test {
 };
 
 TEST_F(ValidateTest, ReferenceOnlyReportAndCache) {
-    const CliRun first = shadeval("validate suite --renderers reference --out rep", dir_);
-    ASSERT_EQ(first.code, 0) << first.err;
+    const CliRun first =
+        shadeval({"validate", "suite", "--renderers", "reference", "--out", "rep"}, dir_);
+    ASSERT_EQ(first.exit_code, 0) << first.err;
     const json r = report("rep");
     ASSERT_EQ(r["scenes"].size(), 2u);
     EXPECT_EQ(r["scenes"][0]["name"], "alpha");
@@ -81,29 +70,33 @@ TEST_F(ValidateTest, ReferenceOnlyReportAndCache) {
     EXPECT_TRUE(fs::exists(dir_ / "rep" / "index.html"));
     EXPECT_TRUE(fs::exists(dir_ / "rep" / "img" / "alpha-reference.png"));
     // A second run of the unchanged suite renders nothing.
-    const CliRun second = shadeval("validate suite --renderers reference --out rep", dir_);
-    ASSERT_EQ(second.code, 0) << second.err;
+    const CliRun second =
+        shadeval({"validate", "suite", "--renderers", "reference", "--out", "rep"}, dir_);
+    ASSERT_EQ(second.exit_code, 0) << second.err;
     EXPECT_TRUE(report("rep")["scenes"][1]["results"][0]["cached"].get<bool>());
     // Changing a scene invalidates its render only.
     write("suite/beta.json", scene("beta", 0.31));
-    shadeval("validate suite --renderers reference --out rep", dir_);
+    shadeval({"validate", "suite", "--renderers", "reference", "--out", "rep"}, dir_);
     const json third = report("rep");
     EXPECT_TRUE(third["scenes"][0]["results"][0]["cached"].get<bool>());
     EXPECT_FALSE(third["scenes"][1]["results"][0]["cached"].get<bool>());
 }
 
 TEST_F(ValidateTest, RegressionGateCatchesAKsChangeOf002) {
-    const CliRun update = shadeval(
-        "validate suite --renderers reference --out rep --baseline base --update-baseline", dir_);
-    ASSERT_EQ(update.code, 0) << update.err;
+    const CliRun update = shadeval({"validate", "suite", "--renderers", "reference", "--out", "rep",
+                                    "--baseline", "base", "--update-baseline"},
+                                   dir_);
+    ASSERT_EQ(update.exit_code, 0) << update.err;
     ASSERT_TRUE(fs::exists(dir_ / "base" / "alpha.exr"));
-    const CliRun same =
-        shadeval("validate suite --renderers reference --out rep --baseline base", dir_);
-    EXPECT_EQ(same.code, 0) << same.err;
+    const CliRun same = shadeval(
+        {"validate", "suite", "--renderers", "reference", "--out", "rep", "--baseline", "base"},
+        dir_);
+    EXPECT_EQ(same.exit_code, 0) << same.err;
     write("suite/alpha.json", scene("alpha", 0.52));
-    const CliRun changed =
-        shadeval("validate suite --renderers reference --out rep --baseline base", dir_);
-    EXPECT_EQ(changed.code, 1) << changed.err;
+    const CliRun changed = shadeval(
+        {"validate", "suite", "--renderers", "reference", "--out", "rep", "--baseline", "base"},
+        dir_);
+    EXPECT_EQ(changed.exit_code, 1) << changed.err;
     EXPECT_NE(changed.err.find("alpha baseline: fail"), std::string::npos) << changed.err;
     EXPECT_EQ(changed.err.find("beta baseline: fail"), std::string::npos) << changed.err;
     const json r = report("rep");
@@ -119,11 +112,10 @@ TEST_F(ValidateTest, RegressionGateCatchesAKsChangeOf002) {
 }
 
 TEST_F(ValidateTest, MissingRendererIsAnErrorWithExitThree) {
-    const CliRun r = shadeval(
-        "validate suite/alpha.json --renderers reference,povray --povray "
-        "/nonexistent/povray --out rep",
-        dir_);
-    EXPECT_EQ(r.code, 3) << r.err;
+    const CliRun r = shadeval({"validate", "suite/alpha.json", "--renderers", "reference,povray",
+                               "--povray", "/nonexistent/povray", "--out", "rep"},
+                              dir_);
+    EXPECT_EQ(r.exit_code, 3) << r.err;
     const json j = report("rep");
     const json& res = j["scenes"][0]["results"];
     ASSERT_EQ(res.size(), 2u);
@@ -133,11 +125,15 @@ TEST_F(ValidateTest, MissingRendererIsAnErrorWithExitThree) {
 }
 
 TEST_F(ValidateTest, BadInputsExitTwo) {
-    EXPECT_EQ(shadeval("validate nowhere --out rep", dir_).code, 2);
-    EXPECT_EQ(shadeval("validate suite --renderers reference,nosuch --out rep", dir_).code, 2);
+    EXPECT_EQ(shadeval({"validate", "nowhere", "--out", "rep"}, dir_).exit_code, 2);
+    EXPECT_EQ(
+        shadeval({"validate", "suite", "--renderers", "reference,nosuch", "--out", "rep"}, dir_)
+            .exit_code,
+        2);
     write("suite/broken.json", "{");
-    const CliRun r = shadeval("validate suite --renderers reference --out rep", dir_);
-    EXPECT_EQ(r.code, 2);
+    const CliRun r =
+        shadeval({"validate", "suite", "--renderers", "reference", "--out", "rep"}, dir_);
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_EQ(report("rep")["scenes"].size(), 3u);  // the others are still reported
 }
 
@@ -148,11 +144,11 @@ namespace shadeval {
 namespace {
 
 TEST_F(ValidateTest, CompareExitCodesAndJson) {
-    ASSERT_EQ(shadeval("render suite/alpha.json -o a.exr", dir_).code, 0);
-    ASSERT_EQ(shadeval("render suite/beta.json -o b.exr", dir_).code, 0);
+    ASSERT_EQ(shadeval({"render", "suite/alpha.json", "-o", "a.exr"}, dir_).exit_code, 0);
+    ASSERT_EQ(shadeval({"render", "suite/beta.json", "-o", "b.exr"}, dir_).exit_code, 0);
     // Identical images: pass, SSIM 1, FLIP 0, PSNR null.
-    const CliRun same = shadeval("compare a.exr a.exr --json", dir_);
-    ASSERT_EQ(same.code, 0) << same.err;
+    const CliRun same = shadeval({"compare", "a.exr", "a.exr", "--json"}, dir_);
+    ASSERT_EQ(same.exit_code, 0) << same.err;
     const json j = json::parse(same.out);
     for (const char* key : {"max_abs", "mean_abs", "rmse", "psnr", "ssim", "flip", "fail_fraction"})
         EXPECT_TRUE(j.contains(key)) << key;
@@ -162,17 +158,19 @@ TEST_F(ValidateTest, CompareExitCodesAndJson) {
     EXPECT_EQ(j["flip"], 0.0);
     // ks 0.5 vs 0.3: the highlight differs, so the default idiff-like gate fails (exit 1),
     // and passes with a generous threshold.
-    const CliRun diff = shadeval("compare a.exr b.exr --json --heatmap heat.png", dir_);
-    EXPECT_EQ(diff.code, 1) << diff.err;
+    const CliRun diff =
+        shadeval({"compare", "a.exr", "b.exr", "--json", "--heatmap", "heat.png"}, dir_);
+    EXPECT_EQ(diff.exit_code, 1) << diff.err;
     EXPECT_GT(json::parse(diff.out)["max_abs"].get<double>(), 0.01);
     EXPECT_TRUE(fs::exists(dir_ / "heat.png"));
-    EXPECT_EQ(shadeval("compare a.exr b.exr --fail 10", dir_).code, 0);
+    EXPECT_EQ(shadeval({"compare", "a.exr", "b.exr", "--fail", "10"}, dir_).exit_code, 0);
     // Interior pixels only, with the reference's aux image as the mask.
-    const CliRun masked = shadeval("compare a.exr b.exr --json --mask a.aux.exr", dir_);
+    const CliRun masked =
+        shadeval({"compare", "a.exr", "b.exr", "--json", "--mask", "a.aux.exr"}, dir_);
     EXPECT_LT(json::parse(masked.out)["pixels"].get<int>(), 48 * 36);
     // Bad input: a missing file, a size mismatch.
-    const CliRun missing = shadeval("compare a.exr nothere.exr", dir_);
-    EXPECT_EQ(missing.code, 2);
+    const CliRun missing = shadeval({"compare", "a.exr", "nothere.exr"}, dir_);
+    EXPECT_EQ(missing.exit_code, 2);
     EXPECT_NE(missing.err.find("nothere.exr"), std::string::npos) << missing.err;
     write("suite/small.json", scene("small", 0.5));
     {
@@ -180,9 +178,9 @@ TEST_F(ValidateTest, CompareExitCodesAndJson) {
         t.replace(t.find("\"width\": 48"), 11, "\"width\": 40");
         write("suite/small.json", t);
     }
-    ASSERT_EQ(shadeval("render suite/small.json -o s.exr", dir_).code, 0);
-    const CliRun mismatch = shadeval("compare a.exr s.exr", dir_);
-    EXPECT_EQ(mismatch.code, 2);
+    ASSERT_EQ(shadeval({"render", "suite/small.json", "-o", "s.exr"}, dir_).exit_code, 0);
+    const CliRun mismatch = shadeval({"compare", "a.exr", "s.exr"}, dir_);
+    EXPECT_EQ(mismatch.exit_code, 2);
     EXPECT_NE(mismatch.err.find("sizes differ"), std::string::npos) << mismatch.err;
 }
 

@@ -8,8 +8,9 @@
 #include <limits>
 #include <string>
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <sys/wait.h>
+#include <sys/file.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
@@ -22,12 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 using test::read_text;
-using test::shell_quote;
 
-struct CliResult {
-    int code;
-    std::string out, err;
-};
+using CliResult = test::RunResult;
 
 class ValidateVerdict : public ::testing::Test {
   protected:
@@ -38,12 +35,8 @@ class ValidateVerdict : public ::testing::Test {
     }
     void TearDown() override { fs::remove_all(dir_); }
 
-    CliResult shadeval(const std::string& args) const {
-        const std::string cmd = "cd " + shell_quote(dir_.string()) + " && " +
-                                shell_quote(SHADEVAL_BINARY) + " " + args + " > out.txt 2> err.txt";
-        const int status = std::system(cmd.c_str());
-        return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, read_text(dir_ / "out.txt"),
-                read_text(dir_ / "err.txt")};
+    CliResult shadeval(const std::vector<std::string>& args) const {
+        return test::run_shadeval(args, {.cwd = dir_});
     }
     void write(const std::string& rel, const std::string& text, bool executable = false) const {
         fs::create_directories((dir_ / rel).parent_path());
@@ -55,7 +48,7 @@ class ValidateVerdict : public ::testing::Test {
         return json::parse(in);
     }
     static std::string suite(const std::string& name) {
-        return shell_quote(std::string(SHADEVAL_SOURCE_DIR) + "/scenes/" + name + ".json");
+        return std::string(SHADEVAL_SOURCE_DIR) + "/scenes/" + name + ".json";
     }
     // status of `renderer` in each scene of the report
     static std::vector<std::string> statuses(const json& r, const std::string& renderer) {
@@ -94,8 +87,9 @@ blender "$@" || exit $?
 TEST_F(ValidateVerdict, ScenesWithOneNameAreRefusedNamingBothFiles) {
     write("a/one.json", small_scene("same"));
     write("b/two.json", small_scene("same"));
-    const CliResult r = shadeval("validate a/one.json b/two.json --renderers reference --out rep");
-    EXPECT_EQ(r.code, 2);
+    const CliResult r = shadeval(
+        {"validate", "a/one.json", "b/two.json", "--renderers", "reference", "--out", "rep"});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("a/one.json and b/two.json both have the name 'same'"), std::string::npos)
         << r.err;
     EXPECT_FALSE(fs::exists(dir_ / "rep" / "report.json"));
@@ -103,40 +97,45 @@ TEST_F(ValidateVerdict, ScenesWithOneNameAreRefusedNamingBothFiles) {
 
 TEST_F(ValidateVerdict, ABadValidationObjectIsAnInputError) {
     write("s.json", small_scene("s", R"(, "validation": {"povray": {"tolerence": 1e-3}})"));
-    const CliResult r = shadeval("validate s.json --renderers reference --out rep");
-    EXPECT_EQ(r.code, 2);
+    const CliResult r =
+        shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("s.json: validation.povray.tolerence: unknown key"), std::string::npos)
         << r.err;
     write("t.json", small_scene("t", R"(, "validation": {"tolerance": "big"})"));
-    EXPECT_EQ(shadeval("render t.json -o t.exr").code, 2);
+    EXPECT_EQ(shadeval({"render", "t.json", "-o", "t.exr"}).exit_code, 2);
     EXPECT_FALSE(fs::exists(dir_ / "t.exr"));
 }
 
 TEST_F(ValidateVerdict, UpdateBaselineWithoutBaselineIsAUsageError) {
     write("s.json", small_scene("s"));
-    const CliResult r =
-        shadeval("validate s.json --renderers reference --out rep --update-baseline");
-    EXPECT_EQ(r.code, 2);
+    const CliResult r = shadeval(
+        {"validate", "s.json", "--renderers", "reference", "--out", "rep", "--update-baseline"});
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("--update-baseline needs --baseline"), std::string::npos) << r.err;
-    EXPECT_EQ(shadeval("validate s.json --renderers reference --out rep --baseline b "
-                       "--baseline-tolerance -1")
-                  .code,
+    EXPECT_EQ(shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep",
+                        "--baseline", "b", "--baseline-tolerance", "-1"})
+                  .exit_code,
               2);
 }
 
 TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
     write("s.json", small_scene("s"));
-    const std::pair<const char*, const char*> cases[] = {
-        {"--jobs 0", "--jobs must be >= 1, got 0"},
-        {"--timeout nan", "expected a finite number in (0, 1e+06], got nan"},
-        {"--timeout 0", "expected a finite number in (0, 1e+06], got 0"},
-        {"--povray /x", "--povray applies only when --renderers includes povray"},
-        {"--blender /x", "--blender applies only when --renderers includes blender"},
-        {"--timeout 5", "--timeout applies only to the external renderers"}};
-    for (const auto& [option, message] : cases) {
-        const CliResult r =
-            shadeval(std::string("validate s.json --renderers reference --out rep ") + option);
-        EXPECT_EQ(r.code, 2) << option;
+    struct Case {
+        const char *flag, *value, *message;
+    };
+    const Case cases[] = {
+        {"--jobs", "0", "--jobs must be >= 1, got 0"},
+        {"--timeout", "nan", "expected a finite number in (0, 1e+06], got nan"},
+        {"--timeout", "0", "expected a finite number in (0, 1e+06], got 0"},
+        {"--povray", "/x", "--povray applies only when --renderers includes povray"},
+        {"--blender", "/x", "--blender applies only when --renderers includes blender"},
+        {"--timeout", "5", "--timeout applies only to the external renderers"}};
+    for (const auto& [flag, value, message] : cases) {
+        const std::string option = std::string(flag) + " " + value;
+        const CliResult r = shadeval(
+            {"validate", "s.json", "--renderers", "reference", "--out", "rep", flag, value});
+        EXPECT_EQ(r.exit_code, 2) << option;
         EXPECT_NE(r.err.find(message), std::string::npos) << option << ": " << r.err;
         EXPECT_FALSE(fs::exists(dir_ / "rep")) << option;
     }
@@ -144,29 +143,34 @@ TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
 
 TEST_F(ValidateVerdict, OneWriterPerReportFolder) {
     write("s.json", small_scene("s"));
-    ASSERT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
-    // util-linux flock holds the folder's lock, as a running validate would, while a second
-    // validate into the same folder starts: refused, exit 2, the report left as it was.
+    ASSERT_EQ(
+        shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
+    // The test holds the folder's lock (flock(2), as util-linux flock would), as a running
+    // validate would, while a second validate into the same folder starts: refused, exit 2,
+    // the report left as it was.
     const std::string before = read_text(dir_ / "rep" / "report.json");
-    const std::string cmd = "cd " + shell_quote(dir_.string()) + " && flock rep/.shadeval-lock " +
-                            shell_quote(SHADEVAL_BINARY) +
-                            " validate s.json --renderers reference --out rep 2> err.txt";
-    const int status = std::system(cmd.c_str());
-    EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 2);
-    EXPECT_NE(read_text(dir_ / "err.txt").find("another validate is writing rep"),
-              std::string::npos)
-        << read_text(dir_ / "err.txt");
+    const int lock =
+        ::open((dir_ / "rep" / ".shadeval-lock").c_str(), O_RDONLY | O_CREAT | O_CLOEXEC, 0644);
+    ASSERT_GE(lock, 0);
+    ASSERT_EQ(::flock(lock, LOCK_EX), 0);
+    const CliResult locked =
+        shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"});
+    ::close(lock);
+    EXPECT_EQ(locked.exit_code, 2);
+    EXPECT_NE(locked.err.find("another validate is writing rep"), std::string::npos) << locked.err;
     EXPECT_EQ(read_text(dir_ / "rep" / "report.json"), before);
     // Once the lock is free, the folder is writable again.
-    EXPECT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
+    EXPECT_EQ(
+        shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
 }
 
 TEST_F(ValidateVerdict, PicturesThatCannotBeWrittenAreRowErrors) {
     write("s.json", small_scene("s"));
     write("t.json", small_scene("t"));
     fs::create_directories(dir_ / "rep" / "img" / "s-reference.png");  // a folder in the way
-    const CliResult r = shadeval("validate s.json t.json --renderers reference --out rep");
-    EXPECT_EQ(r.code, 2) << r.err;
+    const CliResult r =
+        shadeval({"validate", "s.json", "t.json", "--renderers", "reference", "--out", "rep"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     const json j = report("rep");
     EXPECT_EQ(j["scenes"][0]["results"][0]["status"], "error");
     EXPECT_NE(j["scenes"][0]["results"][0]["reason"].get<std::string>().find(
@@ -182,21 +186,24 @@ TEST_F(ValidateVerdict, PicturesThatCannotBeWrittenAreRowErrors) {
 
 TEST_F(ValidateVerdict, ATamperedCacheEntryIsRenderedAgainWithAWarning) {
     write("s.json", small_scene("s"));
-    ASSERT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
+    ASSERT_EQ(
+        shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
     size_t tampered = 0;
     for (const auto& e : fs::directory_iterator(dir_ / "rep" / "cache")) {
         std::ofstream(e.path() / "image.exr", std::ios::trunc) << "not an image";
         ++tampered;
     }
     ASSERT_EQ(tampered, 1u);
-    const CliResult r = shadeval("validate s.json --renderers reference --out rep");
-    EXPECT_EQ(r.code, 0) << r.err;
+    const CliResult r =
+        shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("failed verification; rendering it again"), std::string::npos) << r.err;
     const json res = report("rep")["scenes"][0]["results"][0];
     EXPECT_EQ(res["status"], "pass");
     EXPECT_FALSE(res["cached"].get<bool>());
     // ... and the entry is whole again: the next run reuses it.
-    ASSERT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
+    ASSERT_EQ(
+        shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
     EXPECT_TRUE(report("rep")["scenes"][0]["results"][0]["cached"].get<bool>());
 }
 
@@ -205,8 +212,9 @@ TEST_F(ValidateVerdict, AnUnwritableCacheOrBaselineIsARowErrorNotAnAbort) {
     write("t.json", small_scene("t"));
     // A file where the cache folder should be (as root, permissions would not stop us).
     write("rep/cache", "not a folder");
-    const CliResult r = shadeval("validate s.json t.json --renderers reference --out rep");
-    EXPECT_EQ(r.code, 2) << r.err;
+    const CliResult r =
+        shadeval({"validate", "s.json", "t.json", "--renderers", "reference", "--out", "rep"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
     const json j = report("rep");
     ASSERT_EQ(j["scenes"].size(), 2u);
@@ -218,17 +226,18 @@ TEST_F(ValidateVerdict, AnUnwritableCacheOrBaselineIsARowErrorNotAnAbort) {
     }
     // A baseline that cannot be written is an error too, never a silent exit 0.
     fs::create_directories(dir_ / "base" / "s.exr");  // a folder in its place
-    const CliResult b = shadeval(
-        "validate s.json --renderers reference --out rep2 --baseline base --update-baseline");
-    EXPECT_EQ(b.code, 2) << b.err;
+    const CliResult b = shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep2",
+                                  "--baseline", "base", "--update-baseline"});
+    EXPECT_EQ(b.exit_code, 2) << b.err;
     EXPECT_EQ(report("rep2")["scenes"][0]["results"][1]["status"], "error");
 }
 
 TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
     write("s.json", small_scene("s"));
     fs::create_directories(dir_ / "base");
-    const CliResult r = shadeval("validate s.json --renderers reference --out rep --baseline base");
-    EXPECT_EQ(r.code, 0) << r.err;
+    const CliResult r = shadeval(
+        {"validate", "s.json", "--renderers", "reference", "--out", "rep", "--baseline", "base"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
     const json j = report("rep");
     const json& res = j["scenes"][0]["results"];
     ASSERT_EQ(res.size(), 2u);
@@ -240,7 +249,8 @@ TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
 
 TEST_F(ValidateVerdict, TheReportRecordsItsProvenance) {
     write("s.json", small_scene("s"));
-    ASSERT_EQ(shadeval("validate s.json --renderers reference --out rep").code, 0);
+    ASSERT_EQ(
+        shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
     const json p = report("rep")["provenance"];
     EXPECT_EQ(p["shadeval"], "0.1.0");
     EXPECT_FALSE(p["commit"].get<std::string>().empty());
@@ -262,20 +272,21 @@ TEST_F(ValidateVerdict, CompareFailsOnNanPixelsAndRefusesAuxImages) {
     ASSERT_EQ(write_rgb_exr(dir_ / "a.exr", a), "");
     ASSERT_EQ(write_rgb_exr(dir_ / "b.exr", b), "");
     ASSERT_EQ(write_rgb_exr(dir_ / "nan.exr", all_nan), "");
-    const CliResult patch = shadeval("compare a.exr b.exr");
-    EXPECT_EQ(patch.code, 1) << patch.out;
+    const CliResult patch = shadeval({"compare", "a.exr", "b.exr"});
+    EXPECT_EQ(patch.exit_code, 1) << patch.out;
     EXPECT_NE(patch.out.find("16 NaN/Inf pixels"), std::string::npos) << patch.out;
     EXPECT_EQ(patch.out.find("nan"), std::string::npos) << patch.out;
-    const CliResult whole = shadeval("compare a.exr nan.exr --json --failpercent 100");
-    EXPECT_EQ(whole.code, 1) << whole.out;
+    const CliResult whole =
+        shadeval({"compare", "a.exr", "nan.exr", "--json", "--failpercent", "100"});
+    EXPECT_EQ(whole.exit_code, 1) << whole.out;
     const json j = json::parse(whole.out);
     EXPECT_EQ(j["pass"], false);
     EXPECT_EQ(j["nonfinite_pixels"], 256);
 
     write("s.json", small_scene("s"));
-    ASSERT_EQ(shadeval("render s.json -o s.exr").code, 0);
-    const CliResult aux = shadeval("compare s.exr s.aux.exr");
-    EXPECT_EQ(aux.code, 2);
+    ASSERT_EQ(shadeval({"render", "s.json", "-o", "s.exr"}).exit_code, 0);
+    const CliResult aux = shadeval({"compare", "s.exr", "s.aux.exr"});
+    EXPECT_EQ(aux.exit_code, 2);
     EXPECT_NE(aux.err.find("aux image"), std::string::npos) << aux.err;
 }
 
@@ -286,26 +297,29 @@ class BlenderVerdict : public ValidateVerdict {};
 
 TEST_F(PovVerdict, OnePercentTooBrightFailsTheRealOnePasses) {
     write("povray-bright", kPovBright, true);
-    const std::string scenes = suite("phong-lobe") + " " + suite("fresnel") + " " +
-                               suite("point-falloff") + " " + suite("boxes-and-samples");
-    const CliResult bright = shadeval("validate " + scenes +
-                                      " --renderers reference,povray --povray ./povray-bright "
-                                      "--out bright");
-    EXPECT_EQ(bright.code, 1) << bright.err;
+    const auto validate = [&](const std::vector<std::string>& options) {
+        std::vector<std::string> args = {"validate", suite("phong-lobe"), suite("fresnel"),
+                                         suite("point-falloff"), suite("boxes-and-samples")};
+        args.insert(args.end(), options.begin(), options.end());
+        return shadeval(args);
+    };
+    const CliResult bright = validate(
+        {"--renderers", "reference,povray", "--povray", "./povray-bright", "--out", "bright"});
+    EXPECT_EQ(bright.exit_code, 1) << bright.err;
     EXPECT_EQ(statuses(report("bright"), "povray"),
               (std::vector<std::string>{"fail", "fail", "fail", "fail"}))
         << bright.err;
-    const CliResult real =
-        shadeval("validate " + scenes + " --renderers reference,povray --out real");
-    EXPECT_EQ(real.code, 0) << real.err;
+    const CliResult real = validate({"--renderers", "reference,povray", "--out", "real"});
+    EXPECT_EQ(real.exit_code, 0) << real.err;
     EXPECT_EQ(statuses(report("real"), "povray"),
               (std::vector<std::string>{"pass", "difference", "pass", "pass"}))
         << real.err;
 }
 
 TEST_F(PovVerdict, StressJudgesExternalRendersWithTheScopedGate) {
-    const CliResult r = shadeval("stress --scale 0.01 --renderers reference,povray --out st");
-    ASSERT_EQ(r.code, 0) << r.err;
+    const CliResult r =
+        shadeval({"stress", "--scale", "0.01", "--renderers", "reference,povray", "--out", "st"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     std::ifstream in(dir_ / "st" / "stress.json");
     const json j = json::parse(in);
     size_t n = 0;
@@ -328,16 +342,18 @@ TEST_F(PovVerdict, StressJudgesExternalRendersWithTheScopedGate) {
 
 TEST_F(BlenderVerdict, OnePercentTooBrightFailsTheRealOnePasses) {
     write("blender-bright", kBlenderBright, true);
-    const std::string scenes = suite("phong-lobe") + " " + suite("plane-shadows");
-    const CliResult bright = shadeval("validate " + scenes +
-                                      " --renderers reference,blender --blender ./blender-bright "
-                                      "--out bright");
-    EXPECT_EQ(bright.code, 1) << bright.err;
+    const auto validate = [&](const std::vector<std::string>& options) {
+        std::vector<std::string> args = {"validate", suite("phong-lobe"), suite("plane-shadows")};
+        args.insert(args.end(), options.begin(), options.end());
+        return shadeval(args);
+    };
+    const CliResult bright = validate(
+        {"--renderers", "reference,blender", "--blender", "./blender-bright", "--out", "bright"});
+    EXPECT_EQ(bright.exit_code, 1) << bright.err;
     EXPECT_EQ(statuses(report("bright"), "blender"), (std::vector<std::string>{"fail", "fail"}))
         << bright.err;
-    const CliResult real =
-        shadeval("validate " + scenes + " --renderers reference,blender --out real");
-    EXPECT_EQ(real.code, 0) << real.err;
+    const CliResult real = validate({"--renderers", "reference,blender", "--out", "real"});
+    EXPECT_EQ(real.exit_code, 0) << real.err;
     EXPECT_EQ(statuses(report("real"), "blender"), (std::vector<std::string>{"pass", "pass"}));
 }
 
