@@ -22,7 +22,6 @@
 #include <string>
 #include <vector>
 
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
@@ -30,6 +29,8 @@
 #include <nlohmann/json.hpp>
 
 #include "compare/flip.h"
+
+#include "tests/test_util.h"
 
 namespace shadeval {
 namespace {
@@ -296,21 +297,13 @@ TEST(FlipTool, HdrMatchesNvidia) {
 // (code / 255, as idiff). Before the decode, compare fed code / 255 to flip_ldr as if linear.
 struct CompareJson {
     int code = -1;
-    nlohmann::json j;
+    nlohmann::json j;  // stdout
+    std::string err;
 };
 CompareJson run_compare(const fs::path& a, const fs::path& b) {
-    const std::string cmd = std::string("'") + SHADEVAL_BINARY + "' compare '" + a.string() +
-                            "' '" + b.string() + "' --json --failpercent 100";
-    CompareJson r;
-    FILE* p = ::popen(cmd.c_str(), "r");
-    if (!p) return r;
-    std::string out;
-    char buf[4096];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-    const int status = ::pclose(p);
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.j = nlohmann::json::parse(out, nullptr, false);
-    return r;
+    const test::RunResult run =
+        test::run_shadeval({"compare", a.string(), b.string(), "--json", "--failpercent", "100"});
+    return {run.exit_code, nlohmann::json::parse(run.out, nullptr, false), run.err};
 }
 
 void write_png(const fs::path& path, int w, int h, OIIO::TypeDesc type, const void* data) {
@@ -335,7 +328,7 @@ TEST(FlipTool, CompareOnPngFilesMatchesNvidia) {
         write_png(ra, kW, kH, OIIO::TypeDesc::UINT8, p.ref.code.data());
         write_png(tb, kW, kH, OIIO::TypeDesc::UINT8, p.test.code.data());
         const CompareJson r = run_compare(ra, tb);
-        ASSERT_EQ(r.code, 0);
+        ASSERT_EQ(r.code, 0) << r.err;
         ASSERT_TRUE(r.j.is_object());
         EXPECT_EQ(r.j["flip_mode"], "ldr");
         const double flip = r.j["flip"].get<double>();
@@ -368,7 +361,7 @@ TEST(FlipTool, CompareOnPngFilesMatchesNvidia) {
         write_png(ra16, kW, kH, OIIO::TypeDesc::UINT16, a16.data());
         write_png(tb16, kW, kH, OIIO::TypeDesc::UINT16, b16.data());
         const CompareJson r16 = run_compare(ra16, tb16);
-        ASSERT_EQ(r16.code, 0);
+        ASSERT_EQ(r16.code, 0) << r16.err;
         EXPECT_EQ(r16.j["flip_mode"], "ldr");
         EXPECT_NEAR(r16.j["flip"].get<double>(), flip, 1e-12);
         EXPECT_NE(r16.j["mean_abs"].get<double>(), r.j["mean_abs"].get<double>());

@@ -1,10 +1,7 @@
 // Every input the fuzz targets (tests/fuzz/) found a problem with in shadeval's own code,
 // replayed through the same API in the normal test run: each must give a clean error,
 // not a crash and not a silent success. Inputs live in tests/fuzz/regressions/<target>/.
-#include <sys/wait.h>
-
 #include <algorithm>
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -15,6 +12,8 @@
 #include "core/image_io.h"
 #include "scene/loader.h"
 #include "scene/obj.h"
+
+#include "tests/test_util.h"
 
 namespace fs = std::filesystem;
 using namespace shadeval;
@@ -107,10 +106,8 @@ TEST(FuzzRegressionImage, VolumeImagesAreRefused) {
 // The same through the CLI: an input error (exit 2), not an abort.
 TEST(FuzzRegressionImage, CompareExitsWithAnInputError) {
     for (const auto& f : Inputs("image")) {
-        const std::string cmd = std::string("'") + SHADEVAL_BINARY + "' compare '" + f.string() +
-                                "' '" + f.string() + "' >/dev/null 2>&1";
-        const int status = std::system(cmd.c_str());
-        ASSERT_TRUE(WIFEXITED(status)) << cmd;
-        EXPECT_EQ(WEXITSTATUS(status), 2) << cmd;
+        const test::RunResult r = test::run_shadeval({"compare", f.string(), f.string()});
+        ASSERT_EQ(r.signal, 0) << f << "\n" << r.err;
+        EXPECT_EQ(r.exit_code, 2) << f << "\n" << r.err;
     }
 }

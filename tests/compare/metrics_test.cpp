@@ -1,9 +1,7 @@
 // Pointwise metrics and SSIM against hand-computed values and against OpenImageIO's idiff;
 // the spec's edge masks.
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
-#include <memory>
 #include <random>
 #include <regex>
 #include <string>
@@ -16,6 +14,8 @@
 #include "core/image_io.h"
 #include "reference/render.h"
 #include "scene/loader.h"
+
+#include "tests/test_util.h"
 
 namespace shadeval {
 namespace {
@@ -110,15 +110,12 @@ TEST(Pointwise, AgreesWithIdiff) {
     for (auto& v : b.rgb) v += n(rng);
     ASSERT_EQ(write_rgb_exr(dir / "a.exr", a), "");
     ASSERT_EQ(write_rgb_exr(dir / "b.exr", b), "");
-    const std::string cmd = "idiff -v -fail 1 -warn 1 " + (dir / "a.exr").string() + " " +
-                            (dir / "b.exr").string() + " 2>&1";
-    std::string out;
-    {
-        std::unique_ptr<FILE, int (*)(FILE*)> p(::popen(cmd.c_str(), "r"), ::pclose);
-        ASSERT_TRUE(p);
-        char buf[512];
-        while (std::fgets(buf, sizeof buf, p.get())) out += buf;
-    }
+    std::string out;  // stdout and stderr
+    ASSERT_NE(test::run_shell("idiff -v -fail 1 -warn 1 " + (dir / "a.exr").string() + " " +
+                                  (dir / "b.exr").string(),
+                              out),
+              -1)
+        << out;
     const PointwiseStats s = pointwise(a, b);
     EXPECT_NEAR(s.mean_abs, idiff_value(out, "Mean error"), 1e-3 * s.mean_abs) << out;
     EXPECT_NEAR(s.rmse, idiff_value(out, "RMS error"), 1e-3 * s.rmse) << out;
@@ -152,7 +149,8 @@ TEST(EdgeMasks, SpecRuleOnARenderedScene) {
             for (int dy = -1; dy <= 1; ++dy)
                 for (int dx = -1; dx <= 1; ++dx) {
                     const size_t q = size_t((y + dy) * w + x + dx);
-                    uniform = uniform && img.aux.id[q] == img.aux.id[p] && img.aux.shadow[q] == img.aux.shadow[p];
+                    uniform = uniform && img.aux.id[q] == img.aux.id[p] &&
+                              img.aux.shadow[q] == img.aux.shadow[p];
                 }
             EXPECT_EQ(bool(m.interior[p]), uniform) << x << " " << y;
             interior += m.interior[p];

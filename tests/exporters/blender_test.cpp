@@ -215,13 +215,12 @@ TEST(BlenderExport, WithoutOutputBuildsAndSavesTheBlend) {
 }
 
 TEST(BlenderRunner, MissingBlenderIsExit3WithTheHint) {
-    std::string out;
-    const int code =
-        test::run_shell(std::string(SHADEVAL_BINARY) + " render --renderer blender " +
-                            SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json -o " +
-                            (fresh_dir("missing") / "o.exr").string() + " --blender /nonexistent",
-                        out);
-    EXPECT_EQ(code, 3);
+    const test::RunResult run = test::run_shadeval(
+        {"render", "--renderer", "blender", SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json", "-o",
+         (fresh_dir("missing") / "o.exr").string(), "--blender", "/nonexistent"},
+        {.merge_stderr = true});
+    const std::string& out = run.out;
+    EXPECT_EQ(run.exit_code, 3);
     // An explicit path: the path and the reason, not the package hint.
     EXPECT_NE(out.find("--blender /nonexistent: not found (No such file or directory)"),
               std::string::npos)
@@ -237,12 +236,12 @@ TEST(BlenderRunner, FailingBlenderIsExit3WithTheLogTail) {
         f << "#!/bin/sh\necho starting\necho 'Error: something broke in the scene' >&2\nexit 1\n";
     }
     fs::permissions(fake, fs::perms::owner_all);
-    std::string out;
-    const int code = test::run_shell(std::string(SHADEVAL_BINARY) + " render --renderer blender " +
-                                         SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json -o " +
-                                         (dir / "o.exr").string() + " --blender " + fake.string(),
-                                     out);
-    EXPECT_EQ(code, 3);
+    const test::RunResult run = test::run_shadeval(
+        {"render", "--renderer", "blender", SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json", "-o",
+         (dir / "o.exr").string(), "--blender", fake.string()},
+        {.merge_stderr = true});
+    const std::string& out = run.out;
+    EXPECT_EQ(run.exit_code, 3);
     EXPECT_NE(out.find("Error: something broke in the scene"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "o.exr"));
 }

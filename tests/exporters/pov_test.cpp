@@ -13,7 +13,6 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
@@ -313,16 +312,13 @@ TEST_F(PovRun, PovMissingExecutable) {
     // Through the CLI: exit 3, the message, no output file.
     const fs::path scene = dir_ / "small.json";
     std::ofstream(scene) << small_scene(kPerspective);
-    const std::string cmd = fmt::format(
-        "{} render --renderer povray {} -o {} --povray "
-        "/nonexistent > {} 2>&1",
-        SHADEVAL_BINARY, scene.string(), (dir_ / "out.exr").string(), (dir_ / "log").string());
-    const int status = std::system(cmd.c_str());
-    EXPECT_EQ(WEXITSTATUS(status), kExitRendererFailed);
-    std::stringstream log;
-    log << std::ifstream(dir_ / "log").rdbuf();
-    EXPECT_TRUE(contains(log.str(), "--povray /nonexistent: not found (No such file or directory)"))
-        << log.str();
+    const test::RunResult run =
+        test::run_shadeval({"render", "--renderer", "povray", scene.string(), "-o",
+                            (dir_ / "out.exr").string(), "--povray", "/nonexistent"},
+                           {.merge_stderr = true});
+    EXPECT_EQ(run.exit_code, kExitRendererFailed);
+    EXPECT_TRUE(contains(run.out, "--povray /nonexistent: not found (No such file or directory)"))
+        << run.out;
     EXPECT_FALSE(fs::exists(dir_ / "out.exr"));
 }
 
@@ -341,14 +337,12 @@ TEST_F(PovRun, PovFailureReportsTheLogTail) {
     // Through the CLI: exit 3 and the same lines on stderr, no output file.
     const fs::path scene = dir_ / "small.json";
     std::ofstream(scene) << small_scene(kPerspective);
-    const std::string cmd = fmt::format(
-        "{} render --renderer povray {} -o {} --povray {} > {} 2>&1", SHADEVAL_BINARY,
-        scene.string(), (dir_ / "out.exr").string(), fake.string(), (dir_ / "log").string());
-    const int status = std::system(cmd.c_str());
-    EXPECT_EQ(WEXITSTATUS(status), kExitRendererFailed);
-    std::stringstream log;
-    log << std::ifstream(dir_ / "log").rdbuf();
-    EXPECT_TRUE(contains(log.str(), "Parse Error: something broke\nlast line")) << log.str();
+    const test::RunResult run =
+        test::run_shadeval({"render", "--renderer", "povray", scene.string(), "-o",
+                            (dir_ / "out.exr").string(), "--povray", fake.string()},
+                           {.merge_stderr = true});
+    EXPECT_EQ(run.exit_code, kExitRendererFailed);
+    EXPECT_TRUE(contains(run.out, "Parse Error: something broke\nlast line")) << run.out;
     EXPECT_FALSE(fs::exists(dir_ / "out.exr"));
 }
 
@@ -391,12 +385,10 @@ TEST_F(PovRun, HandRunFromAnotherFolderReadsBackAsTheRender) {
     std::ofstream(dir_ / "small.json") << text;
     fs::create_directories(dir_ / "elsewhere");
 
-    std::string out;
-    ASSERT_EQ(test::run_shell(fmt::format("{} export {} --to povray -o {}", SHADEVAL_BINARY,
-                                          (dir_ / "small.json").string(), (dir_ / "exp").string()),
-                              out),
-              kExitOk)
-        << out;
+    test::RunResult run = test::run_shadeval(
+        {"export", (dir_ / "small.json").string(), "--to", "povray", "-o", (dir_ / "exp").string()},
+        {.merge_stderr = true});
+    ASSERT_EQ(run.exit_code, kExitOk) << run.out;
     std::ifstream side(dir_ / "exp" / "small.shadeval.json");
     const nlohmann::json j = nlohmann::json::parse(side);
     EXPECT_EQ(j["format"], "shadeval-povray-export/1");
@@ -426,18 +418,14 @@ TEST_F(PovRun, HandRunFromAnotherFolderReadsBackAsTheRender) {
         EXPECT_LT(max_value(img), 1.0f) << name << " reaches the PNG's maximum: clipped";
     }
 
-    ASSERT_EQ(test::run_shell(fmt::format("cd {} && {} readback {} -o {}",
-                                          (dir_ / "elsewhere").string(), SHADEVAL_BINARY,
-                                          (dir_ / "exp").string(), (dir_ / "hand.exr").string()),
-                              out),
-              kExitOk)
-        << out;
-    ASSERT_EQ(
-        test::run_shell(fmt::format("{} render --renderer povray {} -o {}", SHADEVAL_BINARY,
-                                    (dir_ / "small.json").string(), (dir_ / "render.exr").string()),
-                        out),
-        kExitOk)
-        << out;
+    run = test::run_shadeval(
+        {"readback", (dir_ / "exp").string(), "-o", (dir_ / "hand.exr").string()},
+        {.cwd = dir_ / "elsewhere", .merge_stderr = true});
+    ASSERT_EQ(run.exit_code, kExitOk) << run.out;
+    run = test::run_shadeval({"render", "--renderer", "povray", (dir_ / "small.json").string(),
+                              "-o", (dir_ / "render.exr").string()},
+                             {.merge_stderr = true});
+    ASSERT_EQ(run.exit_code, kExitOk) << run.out;
     RgbImage hand, rendered;
     ASSERT_EQ(read_rgb(dir_ / "hand.exr", hand), "");
     ASSERT_EQ(read_rgb(dir_ / "render.exr", rendered), "");
@@ -464,12 +452,12 @@ TEST_F(PovRun, HandRunFromAnotherFolderReadsBackAsTheRender) {
     ASSERT_EQ(write_png_preview(dir_ / "exp" / "small1.png",
                                 RgbImage{4, 3, std::vector<float>(36, 0.5f)}),
               "");
-    EXPECT_EQ(test::run_shell(fmt::format("{} readback {} -o {}", SHADEVAL_BINARY,
-                                          (dir_ / "exp").string(), (dir_ / "again.exr").string()),
-                              out),
-              kExitUsageOrInput);
-    EXPECT_TRUE(contains(out, (dir_ / "exp" / "small2.png").string() + ": missing")) << out;
-    EXPECT_TRUE(contains(out, "small1.png: the image is 4x3, expected 80x60")) << out;
+    run = test::run_shadeval(
+        {"readback", (dir_ / "exp").string(), "-o", (dir_ / "again.exr").string()},
+        {.merge_stderr = true});
+    EXPECT_EQ(run.exit_code, kExitUsageOrInput);
+    EXPECT_TRUE(contains(run.out, (dir_ / "exp" / "small2.png").string() + ": missing")) << run.out;
+    EXPECT_TRUE(contains(run.out, "small1.png: the image is 4x3, expected 80x60")) << run.out;
     EXPECT_FALSE(fs::exists(dir_ / "again.exr"));
 }
 

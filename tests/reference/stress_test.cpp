@@ -1,8 +1,6 @@
 // The stress engine at small scale: no NaN/Inf, no acne in double, the notes' claims, no
 // slipped rays; deterministic for any thread count; deliberately broken formulas are
 // caught; and `shadeval stress` end to end (exit codes, stress.json keys, index.html).
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -23,7 +21,6 @@ namespace shadeval {
 namespace {
 
 using shadeval::test::read_text;
-using shadeval::test::shell_quote;
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -175,19 +172,16 @@ fs::path temp_dir(const char* tag) {
     return tmpl;
 }
 
-int run_shadeval(const std::string& args, const fs::path& log) {
-    const std::string cmd =
-        shell_quote(SHADEVAL_BINARY) + " " + args + " >" + shell_quote(log.string()) + " 2>&1";
-    const int status = std::system(cmd.c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+// `shadeval ARGS`, its stdout and stderr together in `out`.
+test::RunResult run_cli(const std::vector<std::string>& args) {
+    return test::run_shadeval(args, {.merge_stderr = true});
 }
 
 TEST(StressCli, SmallRunExitsZeroAndWritesTheReport) {
     const fs::path dir = temp_dir("ok");
-    const int rc =
-        run_shadeval("stress --scale 0.01 --renderers reference --out " + shell_quote(dir.string()),
-                     dir / "log.txt");
-    EXPECT_EQ(rc, 0) << read_text(dir / "log.txt");
+    const auto r =
+        run_cli({"stress", "--scale", "0.01", "--renderers", "reference", "--out", dir.string()});
+    EXPECT_EQ(r.exit_code, 0) << r.out;
     const json j = json::parse(read_text(dir / "stress.json"));
     for (const char* k : {"cases", "nan", "inf", "acne_fraction", "acne", "max_rel_error", "errors",
                           "claims", "watertight", "leaking", "categories", "external", "bounds"})
@@ -207,12 +201,9 @@ TEST(StressCli, SmallRunExitsZeroAndWritesTheReport) {
 
 TEST(StressCli, MissingRendererIsAnErrorEntryAndExitThree) {
     const fs::path dir = temp_dir("missing");
-    const int rc = run_shadeval(
-        "stress --scale 0.01 --renderers reference,povray --povray "
-        "/nonexistent/povray --out " +
-            shell_quote(dir.string()),
-        dir / "log.txt");
-    EXPECT_EQ(rc, 3) << read_text(dir / "log.txt");
+    const auto r = run_cli({"stress", "--scale", "0.01", "--renderers", "reference,povray",
+                            "--povray", "/nonexistent/povray", "--out", dir.string()});
+    EXPECT_EQ(r.exit_code, 3) << r.out;
     const json j = json::parse(read_text(dir / "stress.json"));
     ASSERT_TRUE(j["external"].contains("povray"));
     EXPECT_TRUE(j["external"]["povray"].contains("error")) << j["external"].dump();
@@ -221,16 +212,13 @@ TEST(StressCli, MissingRendererIsAnErrorEntryAndExitThree) {
 
 TEST(StressCli, UsageErrorsExitTwoAndWriteNothing) {
     const fs::path dir = temp_dir("usage");
-    EXPECT_EQ(
-        run_shadeval("stress --renderers reference,nope --out " + shell_quote((dir / "o").string()),
-                     dir / "log.txt"),
-        2);
-    EXPECT_NE(read_text(dir / "log.txt").find("unknown renderer 'nope'"), std::string::npos);
+    const auto r =
+        run_cli({"stress", "--renderers", "reference,nope", "--out", (dir / "o").string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.out.find("unknown renderer 'nope'"), std::string::npos);
     EXPECT_FALSE(fs::exists(dir / "o" / "stress.json"));
-    EXPECT_EQ(run_shadeval("stress --scale 0 --out " + shell_quote((dir / "o").string()),
-                           dir / "log.txt"),
-              2);
-    EXPECT_EQ(run_shadeval("stress", dir / "log.txt"), 2);  // --out is required
+    EXPECT_EQ(run_cli({"stress", "--scale", "0", "--out", (dir / "o").string()}).exit_code, 2);
+    EXPECT_EQ(run_cli({"stress"}).exit_code, 2);  // --out is required
     fs::remove_all(dir);
 }
 
