@@ -145,9 +145,8 @@ TEST_F(ValidateVerdict, OneWriterPerReportFolder) {
     write("s.json", small_scene("s"));
     ASSERT_EQ(
         shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
-    // The test holds the folder's lock (flock(2), as util-linux flock would), as a running
-    // validate would, while a second validate into the same folder starts: refused, exit 2,
-    // the report left as it was.
+    // The test holds the folder's lock (flock(2)), as a running validate would, while a second
+    // validate into the same folder starts: refused, exit 2, the report left as it was.
     const std::string before = read_text(dir_ / "rep" / "report.json");
     const int lock =
         ::open((dir_ / "rep" / ".shadeval-lock").c_str(), O_RDONLY | O_CREAT | O_CLOEXEC, 0644);
