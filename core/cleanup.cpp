@@ -6,13 +6,13 @@
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <iterator>
 #include <map>
 #include <set>
 #include <thread>
 #include <vector>
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
@@ -45,6 +45,23 @@ struct ProcInfo {
     char state = '?';
 };
 
+// The whole of a small /proc file, or "" when it cannot be read (the process is gone).
+std::string read_proc_file(const fs::path& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return {};
+    std::string text;
+    char buf[1024];
+    for (;;) {
+        const ssize_t n = ::read(fd, buf, sizeof buf);
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) text.clear();
+        if (n <= 0) break;
+        text.append(buf, size_t(n));
+    }
+    ::close(fd);
+    return text;
+}
+
 // Every process on the machine that we can see: pid -> (ppid, pgrp, state), from /proc.
 std::map<pid_t, ProcInfo> scan_processes() {
     std::map<pid_t, ProcInfo> out;
@@ -53,9 +70,9 @@ std::map<pid_t, ProcInfo> scan_processes() {
          it.increment(ec)) {
         const std::string name = it->path().filename().string();
         if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
-        std::ifstream in(it->path() / "stat");
-        const std::string stat{std::istreambuf_iterator<char>(in),
-                               std::istreambuf_iterator<char>()};
+        // A process may exit while its stat is read (the read then fails with ESRCH, which
+        // an istream would throw as an exception): read it with read(2), and skip it.
+        const std::string stat = read_proc_file(it->path() / "stat");
         // "pid (comm) S ppid pgrp ...": comm may hold spaces and parentheses.
         const size_t close = stat.rfind(')');
         if (close == std::string::npos) continue;
