@@ -1,0 +1,525 @@
+// The ray queries and the shading of tracer.h for kLanes rays at once (structure of arrays,
+// branches turned into selects), so that the compiler runs several rays per SIMD instruction.
+// Every lane computes exactly what the scalar function computes for its ray, the same
+// operations in the same order (-ffp-contract=off), so the image is the scalar one bit for bit.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include <glm/geometric.hpp>
+
+#include "reference/detail/geometry.h"
+#include "reference/detail/hit.h"
+#include "reference/detail/intersect.h"
+#include "reference/detail/prepared.h"
+#include "reference/detail/primary_cull.h"
+#include "reference/detail/shading.h"
+#include "reference/detail/tracer.h"
+#include "reference/render.h"
+
+namespace shadeval::detail {
+
+template <typename T>
+class LaneTracer : public Tracer<T> {
+  public:
+    using V = vec3t<T>;
+    using Tracer<T>::Tracer;
+
+    // sample() for up to kLanes positions at once: the primary rays and their hits in lanes,
+    // then the shading in lanes too where they all hit one object (shade_lanes), else one
+    // lane at a time. Lane l's results are exactly sample(x[l], y[l]): out[l], aux[l] and
+    // bits + l * shadow_channels.
+    void sample_lanes(int n, const double* x, const double* y, const Candidates& cand,
+                      SampleAux* aux, uint32_t* bits, Occluder* last, uint64_t& shadow_rays,
+                      dvec3* out) const {
+        double px[kLanes], py[kLanes];
+        for (int l = 0; l < kLanes; ++l) {  // unused lanes repeat lane 0
+            px[l] = x[l < n ? l : 0];
+            py[l] = y[l < n ? l : 0];
+        }
+        CameraRays::Lanes w;
+        camera_.eye_relative(px, py, w);
+        RayLanes<T> rays;
+        for (int l = 0; l < kLanes; ++l) {
+            rays.ox[l] = T(w.ox[l]);
+            rays.oy[l] = T(w.oy[l]);
+            rays.oz[l] = T(w.oz[l]);
+            rays.dx[l] = T(w.dx[l]);
+            rays.dy[l] = T(w.dy[l]);
+            rays.dz[l] = T(w.dz[l]);
+        }
+        HitLanes<T> hits;
+        closest_lanes(n, rays, cand, hits);
+        const int nc = prep_.shadow_channels;
+        bool one_object = hits.object[0] != typename HitLanes<T>::I(kNoObject);
+        for (int l = 1; l < n; ++l) one_object = one_object && hits.object[l] == hits.object[0];
+        if (one_object) {  // the common case inside an object: shaded in lanes as well
+            shade_lanes(n, rays, hits, aux, bits, last, shadow_rays, out);
+            return;
+        }
+        const dvec3 background = scene_.background;
+        // Across a silhouette: misses directly (what shade() gives them, without the call:
+        // most of an empty span's time), hits one at a time.
+        for (int l = 0; l < n; ++l) {
+            uint32_t* b = bits + size_t(l) * size_t(nc);
+            if (hits.object[l] == typename HitLanes<T>::I(kNoObject)) {
+                clear_bits(b);
+                aux[l] = SampleAux{};
+                out[l] = background;
+            } else {
+                out[l] = shade(rays.ray(l), hits.hit(l), aux[l], b, last, shadow_rays);
+            }
+        }
+    }
+
+  private:
+    using Tracer<T>::scene_;
+    using Tracer<T>::prep_;
+    using Tracer<T>::camera_;
+    using Tracer<T>::clear_bits;
+    using Tracer<T>::shade;
+    using Tracer<T>::hit_point;
+    using Tracer<T>::surface_normal;
+
+    // closest() for kLanes rays at once. Every lane computes exactly what closest() computes
+    // for its ray (the same operations in the same order; -ffp-contract=off), with the
+    // branches turned into selects so that the loops over lanes vectorise. The order in which
+    // the primitives are tried does not matter: the winner is the least (t, object) pair.
+    // Lanes n and up repeat lane 0's ray (and get its hit).
+    void closest_lanes(int n, const RayLanes<T>& rays, const Candidates& cand,
+                       HitLanes<T>& out) const {
+        using I = typename HitLanes<T>::I;
+        constexpr T inf = std::numeric_limits<T>::infinity();
+        for (int l = 0; l < kLanes; ++l) {
+            out.t[l] = inf;
+            out.object[l] = I(kNoObject);
+            out.kind[l] = I(HitKind::None);
+            out.prim[l] = out.axis[l] = 0;
+        }
+        // Nearest t > 0; on equal t the object listed first wins (better(), branch-free).
+        auto better_lane = [&](T t, I object, int l) {
+            return (t > T(0)) & (t < inf) &
+                   ((t < out.t[l]) | ((t == out.t[l]) & (object < out.object[l])));
+        };
+        if (cand.bvh) {  // the lanes through the BVH together; unused lanes copy lane 0
+            bool active[kLanes], found[kLanes];
+            alignas(64) T t_max[kLanes], b1[kLanes], b2[kLanes];
+            uint32_t index[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+                active[l] = l < n;
+                t_max[l] = inf;
+            }
+            if (prep_.primary_grid.empty())
+                prep_.bvh.closest_lanes(rays, active, t_max, index, b1, b2, found);
+            else
+                prep_.primary_grid.closest_lanes(prep_.bvh, rays, active, t_max, index, b1, b2,
+                                                 found);
+            for (int l = 0; l < kLanes; ++l) {
+                const int from = l < n ? l : 0;
+                if (!found[from]) continue;
+                out.t[l] = t_max[from];
+                out.object[l] = I(prep_.bvh.triangles()[index[from]].object);
+                out.kind[l] = I(HitKind::Triangle);
+                out.prim[l] = I(index[from]);
+                out.b1[l] = b1[from];
+                out.b2[l] = b2[from];
+            }
+        }
+        for (const uint32_t i : cand.spheres) {
+            const auto& s = prep_.spheres[i];
+            const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
+            const I object = I(s.object);
+            for (int l = 0; l < kLanes; ++l) {  // sphere_roots, then t0 > 0 ? t0 : t1
+                T t0, t1;
+                const bool roots =
+                    sphere_roots_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
+                                      rays.dz[l], cx, cy, cz, r2, t0, t1);
+                const T t = t0 > T(0) ? t0 : t1;
+                const bool hit = roots & better_lane(t, object, l);
+                out.t[l] = hit ? t : out.t[l];
+                out.object[l] = hit ? object : out.object[l];
+                out.kind[l] = hit ? I(HitKind::Sphere) : out.kind[l];
+                out.prim[l] = hit ? I(i) : out.prim[l];
+            }
+        }
+        for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
+            const auto& p = prep_.planes[i];
+            const T nx = p.normal.x, ny = p.normal.y, nz = p.normal.z;
+            const I object = I(p.object);
+            for (int l = 0; l < kLanes; ++l) {
+                const T denom = rays.dx[l] * nx + rays.dy[l] * ny + rays.dz[l] * nz;
+                const T t = ((p.point.x - rays.ox[l]) * nx + (p.point.y - rays.oy[l]) * ny +
+                             (p.point.z - rays.oz[l]) * nz) /
+                            denom;
+                const bool hit = (denom != T(0)) & better_lane(t, object, l);
+                out.t[l] = hit ? t : out.t[l];
+                out.object[l] = hit ? object : out.object[l];
+                out.kind[l] = hit ? I(HitKind::Plane) : out.kind[l];
+                out.prim[l] = hit ? I(i) : out.prim[l];
+            }
+        }
+        for (const uint32_t i : cand.boxes) {
+            const auto& bx = prep_.boxes[i];
+            alignas(64) I missed[kLanes];
+            if (!box_bound_missed_lanes(rays, bx, missed)) continue;
+            const I object = I(bx.object);
+            for (int l = 0; l < kLanes; ++l) {  // box_span, then entering ? near : far
+                T tn, tf;
+                I an, af;
+                const bool span =
+                    box_span_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
+                                  rays.dz[l], bx.lo, bx.hi, tn, tf, an, af);
+                const bool entering = tn > T(0);
+                const T t = entering ? tn : tf;
+                const bool hit = (missed[l] == 0) & span & better_lane(t, object, l);
+                out.t[l] = hit ? t : out.t[l];
+                out.object[l] = hit ? object : out.object[l];
+                out.kind[l] = hit ? I(HitKind::Box) : out.kind[l];
+                out.prim[l] = hit ? I(i) : out.prim[l];
+                out.axis[l] = hit ? (entering ? an : af) : out.axis[l];
+            }
+        }
+    }
+
+    // occluded() for the lanes with pending[l], whose shadow rays all start on one object
+    // (shade_lanes): each sphere, plane and box tested for all lanes at once (branch-free,
+    // the same operations as occluded()), the shadow cache's primitive first, until every
+    // lane is occluded; then the BVH once for the lanes left. out[l] is set for the
+    // pending lanes.
+    void occluded_lanes(size_t light, const RayLanes<T>& rays, const T* t_max,
+                        const HitLanes<T>& at, const bool* pending, Occluder& last,
+                        bool* out) const {
+        using I = LaneInt<T>;
+        const uint32_t self = uint32_t(at.object[0]);
+        // The pending origins in the light's frame (LightCull), widened for their rounding.
+        const LightCull& cull = prep_.light_cull[light];
+        ShadowBound from{kHuge, -kHuge, kHuge, -kHuge, kHuge};
+        if (cull.enabled) {
+            double size = 0.0;
+            for (int l = 0; l < kLanes; ++l) {
+                if (!pending[l]) continue;
+                const dvec3 o(rays.ox[l], rays.oy[l], rays.oz[l]);
+                const double pa = glm::dot(o, cull.a), pb = glm::dot(o, cull.b);
+                from.a0 = std::min(from.a0, pa);
+                from.a1 = std::max(from.a1, pa);
+                from.b0 = std::min(from.b0, pb);
+                from.b1 = std::max(from.b1, pb);
+                from.far = std::min(from.far, glm::dot(o, cull.d));  // the nearest start
+                size = std::max(size, std::abs(o.x) + std::abs(o.y) + std::abs(o.z));
+            }
+            const double m = 1e-6 * size;
+            from = {from.a0 - m, from.a1 + m, from.b0 - m, from.b1 + m, from.far - m};
+        }
+        // False when no pending shadow ray can meet the primitive bounded by `b`.
+        auto reachable = [&](const ShadowBound& b) {
+            return b.a0 <= from.a1 && from.a0 <= b.a1 && b.b0 <= from.b1 && from.b0 <= b.b1 &&
+                   from.far <= b.far;
+        };
+        alignas(64) I left[kLanes], occ[kLanes];
+        int count = 0;
+        for (int l = 0; l < kLanes; ++l) {
+            left[l] = pending[l] ? 1 : 0;
+            count += pending[l] ? 1 : 0;
+            if (pending[l]) out[l] = false;
+        }
+        auto counts = [&](T t, int l) { return (t > T(0)) & (t < t_max[l]); };
+        // The lanes newly occluded by `occ`; true when there were any.
+        auto settle = [&]() {
+            I any = 0;
+            for (int l = 0; l < kLanes; ++l) any |= occ[l];
+            if (any == 0) return false;
+            for (int l = 0; l < kLanes; ++l)
+                if (occ[l]) {
+                    out[l] = true;
+                    left[l] = 0;
+                    --count;
+                }
+            return true;
+        };
+        auto sphere = [&](uint32_t i) {
+            if (cull.enabled && !reachable(cull.spheres[i])) return false;
+            const auto& s = prep_.spheres[i];
+            const bool own = s.object == self, other = !own;
+            const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
+            for (int l = 0; l < kLanes; ++l) {
+                T t0, t1;
+                const bool roots =
+                    sphere_roots_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
+                                      rays.dz[l], cx, cy, cz, r2, t0, t1);
+                const bool blocks = (own & counts(far_root_from_zero(t0, t1), l)) |
+                                    (other & (counts(t0, l) | counts(t1, l)));
+                occ[l] = I(roots & blocks) & left[l];
+            }
+            return settle();
+        };
+        auto plane = [&](uint32_t i) {
+            const auto& p = prep_.planes[i];
+            if (p.object == self) return false;  // a plane's only crossing is at P
+            const T nx = p.normal.x, ny = p.normal.y, nz = p.normal.z;
+            for (int l = 0; l < kLanes; ++l) {
+                const T denom = rays.dx[l] * nx + rays.dy[l] * ny + rays.dz[l] * nz;
+                const T t = ((p.point.x - rays.ox[l]) * nx + (p.point.y - rays.oy[l]) * ny +
+                             (p.point.z - rays.oz[l]) * nz) /
+                            denom;
+                occ[l] = I((denom != T(0)) & counts(t, l)) & left[l];
+            }
+            return settle();
+        };
+        auto box = [&](uint32_t i) {
+            if (cull.enabled && !reachable(cull.boxes[i])) return false;
+            const auto& b = prep_.boxes[i];
+            alignas(64) I missed[kLanes];
+            if (!box_bound_missed_lanes(rays, b, missed)) return false;
+            const bool own = b.object == self, other = !own;
+            for (int l = 0; l < kLanes; ++l) {
+                T tn, tf;
+                I an, af;
+                const bool span = box_span_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l],
+                                                rays.dy[l], rays.dz[l], b.lo, b.hi, tn, tf, an, af);
+                const bool blocks = (own & counts(far_root_from_zero(tn, tf), l)) |
+                                    (other & (counts(tn, l) | counts(tf, l)));
+                occ[l] = I((missed[l] == 0) & span & blocks) & left[l];
+            }
+            return settle();
+        };
+        auto test = [&](HitKind kind, uint32_t i) {
+            switch (kind) {
+                case HitKind::Sphere:
+                    return sphere(i);
+                case HitKind::Plane:
+                    return plane(i);
+                case HitKind::Box:
+                    return box(i);
+                case HitKind::Triangle:
+                case HitKind::None:
+                    break;
+            }
+            return false;
+        };
+        const Occluder cached = last;
+        if (count == 0) return;
+        if (test(cached.kind, cached.index) && count == 0) return;
+        auto each = [&](HitKind kind, size_t n) {
+            for (uint32_t i = 0; i < n && count > 0; ++i)
+                if (!(cached.kind == kind && cached.index == i) && test(kind, i)) last = {kind, i};
+        };
+        each(HitKind::Sphere, prep_.spheres.size());
+        each(HitKind::Plane, prep_.planes.size());
+        each(HitKind::Box, prep_.boxes.size());
+        if (count == 0 || prep_.bvh.empty() || (cull.enabled && !reachable(cull.triangles))) return;
+        bool unoccluded[kLanes];
+        uint32_t skip[kLanes];
+        for (int l = 0; l < kLanes; ++l) {
+            unoccluded[l] = left[l] != 0;
+            skip[l] = HitKind(at.kind[l]) == HitKind::Triangle ? uint32_t(at.prim[l]) : UINT32_MAX;
+        }
+        const TriangleGrid<T>& grid = prep_.light_grids[light];
+        if (grid.empty())
+            prep_.bvh.any_lanes(rays, unoccluded, t_max, skip, out);
+        else
+            grid.any_lanes(prep_.bvh, rays, unoccluded, t_max, skip, out);
+    }
+
+    // shade() for lanes 0..n-1 that all hit one object (so one material): every lane computes
+    // exactly what shade() computes, in the same order, with its branches turned into selects
+    // where they vary by lane. Shadow rays go through occluded_lanes; pow() (fractional
+    // exponents) and the triangles' P and N are computed one lane at a time.
+    void shade_lanes(int n, const RayLanes<T>& rays, const HitLanes<T>& hits, SampleAux* aux,
+                     uint32_t* bits, Occluder* last, uint64_t& shadow_rays, dvec3* out) const {
+        constexpr T inf = std::numeric_limits<T>::infinity();
+        const int nc = prep_.shadow_channels;
+        std::fill(bits, bits + size_t(n) * size_t(nc), 0u);
+        const uint32_t object = uint32_t(hits.object[0]);
+        const HitKind kind = HitKind(hits.kind[0]);
+        const bool flat = kind == HitKind::Triangle && !prep_.meshes[object].smooth;
+        for (int l = 0; l < n; ++l) {
+            aux[l].id = object;
+            aux[l].face = flat ? prep_.bvh.triangles()[uint32_t(hits.prim[l])].local : kNoObject;
+        }
+
+        // P and N (hit_point, surface_normal, then N turned toward the viewer).
+        alignas(64) T px[kLanes], py[kLanes], pz[kLanes], nx[kLanes], ny[kLanes], nz[kLanes];
+        if (kind == HitKind::Triangle) {  // gathers from the mesh: one lane at a time
+            for (int l = 0; l < kLanes; ++l) {
+                const Hit<T> h = hits.hit(l < n ? l : 0);
+                const V p = hit_point(rays.ray(l), h), nrm = surface_normal(h, p);
+                px[l] = p.x, py[l] = p.y, pz[l] = p.z;
+                nx[l] = nrm.x, ny[l] = nrm.y, nz[l] = nrm.z;
+            }
+        } else {
+            for (int l = 0; l < kLanes; ++l) {
+                const T t = hits.t[l];
+                px[l] = rays.ox[l] + t * rays.dx[l];
+                py[l] = rays.oy[l] + t * rays.dy[l];
+                pz[l] = rays.oz[l] + t * rays.dz[l];
+            }
+            const uint32_t prim = uint32_t(hits.prim[0]);
+            if (kind == HitKind::Sphere) {
+                const V c = prep_.spheres[prim].center;
+                for (int l = 0; l < kLanes; ++l) {
+                    const T sx = px[l] - c.x, sy = py[l] - c.y, sz = pz[l] - c.z;
+                    const T inv = T(1) / std::sqrt(sx * sx + sy * sy + sz * sz);
+                    nx[l] = sx * inv, ny[l] = sy * inv, nz[l] = sz * inv;
+                }
+            } else if (kind == HitKind::Plane) {
+                const V pn = prep_.planes[prim].normal;
+                for (int l = 0; l < kLanes; ++l) nx[l] = pn.x, ny[l] = pn.y, nz[l] = pn.z;
+            } else {  // a box face: P snapped onto it, N its axis
+                const auto& b = prep_.boxes[prim];
+                T* pc[3] = {px, py, pz};
+                T* nc3[3] = {nx, ny, nz};
+                for (int a = 0; a < 3; ++a)
+                    for (int l = 0; l < kLanes; ++l) {
+                        const bool on = hits.axis[l] == a;
+                        const T v = pc[a][l];
+                        const T snapped =
+                            std::abs(v - b.lo[a]) <= std::abs(v - b.hi[a]) ? b.lo[a] : b.hi[a];
+                        pc[a][l] = on ? snapped : v;
+                        nc3[a][l] = on ? T(1) : T(0);
+                    }
+            }
+        }
+        alignas(64) T vx[kLanes], vy[kLanes], vz[kLanes];
+        for (int l = 0; l < kLanes; ++l) {
+            const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
+            const bool away = nx[l] * dx + ny[l] * dy + nz[l] * dz > T(0);
+            nx[l] = away ? -nx[l] : nx[l];
+            ny[l] = away ? -ny[l] : ny[l];
+            nz[l] = away ? -nz[l] : nz[l];
+            vx[l] = prep_.orthographic ? prep_.view_dir.x : -dx;
+            vy[l] = prep_.orthographic ? prep_.view_dir.y : -dy;
+            vz[l] = prep_.orthographic ? prep_.view_dir.z : -dz;
+        }
+
+        const auto& mat = prep_.materials[size_t(prep_.object_material[object])];
+        alignas(64) T cr[kLanes], cg[kLanes], cb[kLanes];
+        for (int l = 0; l < kLanes; ++l)
+            cr[l] = mat.ambient_term.x, cg[l] = mat.ambient_term.y, cb[l] = mat.ambient_term.z;
+        for (size_t i = 0; i < prep_.lights.size(); ++i) {
+            const auto& light = prep_.lights[i];
+            alignas(64) T lx[kLanes], ly[kLanes], lz[kLanes], dist[kLanes], ndl[kLanes];
+            alignas(64) LaneInt<T> valid[kLanes];
+            if (light.directional) {
+                for (int l = 0; l < kLanes; ++l) {
+                    lx[l] = light.to_light.x, ly[l] = light.to_light.y, lz[l] = light.to_light.z;
+                    dist[l] = inf;
+                    valid[l] = 1;
+                }
+            } else {
+                const V at = light.position;
+                for (int l = 0; l < kLanes; ++l) {
+                    const T tx = at.x - px[l], ty = at.y - py[l], tz = at.z - pz[l];
+                    const T d = std::sqrt(tx * tx + ty * ty + tz * tz);
+                    valid[l] = d > T(0) ? 1 : 0;  // else the light sits on the surface
+                    lx[l] = tx / d, ly[l] = ty / d, lz[l] = tz / d;
+                    dist[l] = d;
+                }
+            }
+            bool lit[kLanes], attached[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+                ndl[l] = nx[l] * lx[l] + ny[l] * ly[l] + nz[l] * lz[l];
+                attached[l] = valid[l] && ndl[l] <= T(0);  // no light reaches
+                lit[l] = valid[l] && !(ndl[l] <= T(0));
+            }
+            const uint32_t bit = 1u << (i % 32);
+            if (light.shadows)
+                for (int l = 0; l < n; ++l)
+                    if (attached[l]) bits[size_t(l) * size_t(nc) + i / 32] |= bit;
+            if (light.trace) {
+                RayLanes<T> shadow;
+                bool pending[kLanes], occluded[kLanes];
+                for (int l = 0; l < kLanes; ++l) {
+                    shadow.ox[l] = px[l], shadow.oy[l] = py[l], shadow.oz[l] = pz[l];
+                    shadow.dx[l] = lx[l], shadow.dy[l] = ly[l], shadow.dz[l] = lz[l];
+                    pending[l] = l < n && lit[l];
+                    shadow_rays += pending[l] ? 1 : 0;
+                }
+                occluded_lanes(i, shadow, dist, hits, pending, last[i], occluded);
+                for (int l = 0; l < n; ++l)
+                    if (pending[l] && occluded[l]) {
+                        bits[size_t(l) * size_t(nc) + i / 32] |= bit;
+                        lit[l] = false;
+                    }
+            }
+            // term = kd (N.L) C + ks W S, as shade() sums it. The branches that are the same
+            // for every lane (model, material, light) stay outside the loops, so that the
+            // loops vectorise.
+            alignas(64) T spec[kLanes];
+            if (mat.do_specular) {
+                alignas(64) T cosine[kLanes];
+                if (mat.specular == SpecularModel::Phong) {
+                    for (int l = 0; l < kLanes; ++l)  // phong_cosine: R = 2 (N.L) N - L, R.V
+                        cosine[l] = phong_cosine(V(nx[l], ny[l], nz[l]), V(lx[l], ly[l], lz[l]),
+                                                 V(vx[l], vy[l], vz[l]), ndl[l]);
+                } else if (light.constant_half) {
+                    const V hv = light.half;
+                    for (int l = 0; l < kLanes; ++l)
+                        cosine[l] = nx[l] * hv.x + ny[l] * hv.y + nz[l] * hv.z;
+                } else {
+                    for (int l = 0; l < kLanes; ++l) {  // half_vector, then N.H
+                        const T sx = lx[l] + vx[l], sy = ly[l] + vy[l], sz = lz[l] + vz[l];
+                        const T len = std::sqrt(sx * sx + sy * sy + sz * sz);
+                        const bool ok = len > T(0);
+                        // Divided before the selects: a division in one arm only is not
+                        // vectorised (it might trap).
+                        const T qx = sx / len, qy = sy / len, qz = sz / len;
+                        const T hx = ok ? qx : nx[l], hy = ok ? qy : ny[l], hz = ok ? qz : nz[l];
+                        cosine[l] = nx[l] * hx + ny[l] * hy + nz[l] * hz;
+                    }
+                }
+                if (mat.int_shininess >= 0) {  // integer_power, the same squarings per lane
+                    alignas(64) T x[kLanes];
+                    for (int l = 0; l < kLanes; ++l) {
+                        x[l] = std::max(T(0), cosine[l]);
+                        spec[l] = T(1);
+                    }
+                    for (unsigned e = unsigned(mat.int_shininess); e;) {
+                        if (e & 1u)
+                            for (int l = 0; l < kLanes; ++l) spec[l] *= x[l];
+                        e >>= 1;
+                        if (e)
+                            for (int l = 0; l < kLanes; ++l) x[l] *= x[l];
+                    }
+                } else {
+                    for (int l = 0; l < kLanes; ++l)
+                        spec[l] = l < n ? specular_lobe(cosine[l], mat.shininess) : T(0);
+                }
+                const T ks = mat.ks, ior = mat.ior;
+                if (!mat.do_fresnel)
+                    for (int l = 0; l < kLanes; ++l) spec[l] = ks * T(1) * spec[l];
+                else if (mat.fresnel == FresnelModel::Schlick)
+                    for (int l = 0; l < kLanes; ++l)
+                        spec[l] = ks * fresnel_schlick(ndl[l], ior) * spec[l];
+                else if (mat.fresnel == FresnelModel::Exact)
+                    for (int l = 0; l < kLanes; ++l)
+                        spec[l] = ks * fresnel_exact(ndl[l], ior) * spec[l];
+                else
+                    for (int l = 0; l < kLanes; ++l) spec[l] = ks * T(1) * spec[l];
+            }
+            const V rad = light.radiance, c = mat.color;
+            const T kd = mat.kd;
+            const bool inverse_square = light.inverse_square, specular = mat.do_specular;
+            for (int l = 0; l < kLanes; ++l) {
+                const T d2 = dist[l] * dist[l];
+                const T fr = rad.x / d2, fg = rad.y / d2, fb = rad.z / d2;  // (see half_vector)
+                const T rr = inverse_square ? fr : rad.x, rg = inverse_square ? fg : rad.y,
+                        rb = inverse_square ? fb : rad.z;
+                const T diffuse = kd * ndl[l];
+                T tr = diffuse * c.x, tg = diffuse * c.y, tb = diffuse * c.z;
+                const T sp = specular ? spec[l] : T(0);
+                tr = specular ? tr + sp : tr;
+                tg = specular ? tg + sp : tg;
+                tb = specular ? tb + sp : tb;
+                cr[l] = lit[l] ? cr[l] + rr * tr : cr[l];
+                cg[l] = lit[l] ? cg[l] + rg * tg : cg[l];
+                cb[l] = lit[l] ? cb[l] + rb * tb : cb[l];
+            }
+        }
+        for (int l = 0; l < n; ++l) out[l] = dvec3(V(cr[l], cg[l], cb[l]));
+    }
+};
+
+}  // namespace shadeval::detail

@@ -1,0 +1,160 @@
+// Which bounded primitives a rectangle of pixels' primary rays can hit, decided once per
+// span of pixels from the camera alone (POV-Ray's vista buffer, made exact), so that the
+// closest-hit queries (detail/tracer.h, detail/lanes.h) test only those.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include <glm/geometric.hpp>
+
+#include "reference/detail/prepared.h"
+#include "scene/scene.h"
+
+namespace shadeval::detail {
+
+// The bounded primitives a group of primary rays can hit (indices into Prepared's arrays, in
+// increasing order, so the hit and its tie rule are exactly those of testing everything).
+struct Candidates {
+    std::vector<uint32_t> spheres, boxes;
+    bool bvh = true;
+};
+
+// Which bounded primitives the primary rays of a rectangle of pixels can hit, decided from
+// the camera alone: POV-Ray's "vista buffer" idea, made exact. Each primitive gets a
+// conservative rectangle on the image plane (perspective: in tan coordinates x/z, y/z of the
+// camera frame; orthographic: in lengths along right and up), widened by 1e-6 relative, far
+// above any rounding of a primary ray (float or double) or of the intersection tests; a
+// primitive whose rectangle misses the pixels' rectangle cannot be hit by their rays, so the
+// image is bit-identical to testing every primitive.
+class PrimaryCull {
+  public:
+    // enabled = false: every primitive is a candidate (Skips::primary_culling off).
+    template <typename T>
+    PrimaryCull(const Scene& scene, const Prepared<T>& prep, bool enabled)
+        : enabled_(enabled),
+          perspective_(scene.camera.type == CameraType::Perspective),
+          f_(scene.camera.forward()),
+          r_(scene.camera.right()),
+          u_(scene.camera.true_up()),
+          width_(scene.image.width),
+          height_(scene.image.height),
+          scale_(perspective_ ? std::tan(scene.camera.fov_y * (3.14159265358979323846 / 360.0))
+                              : scene.camera.height / 2.0),
+          aspect_(scene.image.aspect()) {
+        for (const auto& s : prep.spheres)
+            spheres_.push_back(sphere_rect(dvec3(s.center), double(s.radius)));
+        for (const auto& b : prep.boxes) boxes_.push_back(box_rect(dvec3(b.lo), dvec3(b.hi)));
+        has_bvh_ = !prep.bvh.empty();
+        if (has_bvh_) bvh_ = box_rect(dvec3(prep.bvh.nodes()[0].lo), dvec3(prep.bvh.nodes()[0].hi));
+    }
+
+    // Primary rays through pixel coordinates x in [x0, x1], y in [y0, y1].
+    void candidates(double x0, double x1, double y0, double y1, Candidates& out) const {
+        const Rect pixels{plane_x(x0), plane_x(x1), plane_y(y1), plane_y(y0)};
+        out.spheres.clear();
+        out.boxes.clear();
+        for (uint32_t i = 0; i < spheres_.size(); ++i)
+            if (!enabled_ || spheres_[i].overlaps(pixels)) out.spheres.push_back(i);
+        for (uint32_t i = 0; i < boxes_.size(); ++i)
+            if (!enabled_ || boxes_[i].overlaps(pixels)) out.boxes.push_back(i);
+        out.bvh = has_bvh_ && (!enabled_ || bvh_.overlaps(pixels));
+    }
+
+  private:
+    struct Rect {
+        double x0, x1, y0, y1;
+        bool overlaps(const Rect& o) const {
+            return x0 <= o.x1 && o.x0 <= x1 && y0 <= o.y1 && o.y0 <= y1;
+        }
+    };
+    static constexpr double kInf = std::numeric_limits<double>::infinity();
+    static constexpr Rect kEverywhere{-kInf, kInf, -kInf, kInf};
+    static constexpr Rect kNowhere{kInf, -kInf, kInf, -kInf};
+
+    // Image-plane coordinates of pixel coordinates (the spec's xs, ys times tan or h/2).
+    double plane_x(double x) const { return (2.0 * x / width_ - 1.0) * aspect_ * scale_; }
+    double plane_y(double y) const { return (1.0 - 2.0 * y / height_) * scale_; }
+
+    dvec3 camera_frame(const dvec3& p) const {
+        return {glm::dot(p, r_), glm::dot(p, u_), glm::dot(p, f_)};
+    }
+
+    static Rect widen(Rect r, double by) {
+        r.x0 -= by;
+        r.x1 += by;
+        r.y0 -= by;
+        r.y1 += by;
+        return r;
+    }
+
+    Rect sphere_rect(const dvec3& center, double radius) const {
+        const dvec3 c = camera_frame(center);
+        if (!perspective_) {
+            if (c.z + radius < 0.0) return kNowhere;  // wholly behind the image plane
+            return widen({c.x - radius, c.x + radius, c.y - radius, c.y + radius},
+                         1e-6 * (glm::length(c) + radius));
+        }
+        if (c.z + radius * (1.0 + 1e-6) < 0.0) return kNowhere;  // behind the eye
+        const double denom = c.z * c.z - radius * radius;
+        if (!(c.z > 0.0) || !(denom > 1e-6 * c.z * c.z)) return kEverywhere;  // around the eye
+        // The planes through the eye tangent to the sphere: x = t z with
+        // (c.x - t c.z)^2 = r^2 (1 + t^2), and likewise for y.
+        auto span = [&](double a, double& lo, double& hi) {
+            const double root = radius * std::sqrt(std::max(0.0, a * a + denom));
+            lo = (a * c.z - root) / denom;
+            hi = (a * c.z + root) / denom;
+        };
+        Rect r;
+        span(c.x, r.x0, r.x1);
+        span(c.y, r.y0, r.y1);
+        return tan_widen(r);
+    }
+
+    Rect box_rect(const dvec3& lo, const dvec3& hi) const {
+        Rect r = kNowhere;
+        bool behind = true;
+        for (int i = 0; i < 8; ++i) {
+            const dvec3 corner(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
+            const dvec3 c = camera_frame(corner);
+            behind = behind && c.z < 0.0;
+            double x = c.x, y = c.y;
+            if (perspective_) {
+                // A corner near or behind the eye plane: the projection is unbounded.
+                if (!(c.z > 1e-6 * glm::length(c))) {
+                    r = kEverywhere;
+                    continue;
+                }
+                x /= c.z;
+                y /= c.z;
+            }
+            r.x0 = std::min(r.x0, x);
+            r.x1 = std::max(r.x1, x);
+            r.y0 = std::min(r.y0, y);
+            r.y1 = std::max(r.y1, y);
+        }
+        if (behind) return kNowhere;  // every corner behind: the whole (convex) box is
+        if (!perspective_) return widen(r, 1e-6 * (glm::length(lo) + glm::length(hi) + 1.0));
+        if (r.x0 == -kInf) return kEverywhere;
+        return tan_widen(r);
+    }
+
+    // 1e-6 rad or more at every tan value (d(angle) = d(tan) / (1 + tan^2)).
+    static Rect tan_widen(const Rect& r) {
+        const double m = std::max({std::abs(r.x0), std::abs(r.x1), std::abs(r.y0), std::abs(r.y1)});
+        return widen(r, 1e-6 * (1.0 + m * m));
+    }
+
+    bool enabled_;
+    bool perspective_;
+    dvec3 f_, r_, u_;
+    double width_, height_, scale_, aspect_;
+    std::vector<Rect> spheres_, boxes_;
+    Rect bvh_ = kNowhere;
+    bool has_bvh_ = false;
+};
+
+}  // namespace shadeval::detail
