@@ -150,130 +150,8 @@ struct Builder {
     }
 };
 
-// Slab test against a node, conservative for rounding (pbrt's 1 + 2*gamma(3) on t_far),
-// so that a triangle is never lost to its box. NaNs (0 * inf) are ignored by the compares.
-template <typename T>
-SHADEVAL_INLINE bool hit_box(const vec3t<T>& lo, const vec3t<T>& hi, const vec3t<T>& origin,
-                             const vec3t<T>& inv_dir, T t_max) {
-    constexpr T eps = std::numeric_limits<T>::epsilon() * T(0.5);
-    constexpr T widen = T(1) + T(2) * (T(3) * eps / (T(1) - T(3) * eps));
-    T t0 = T(0), t1 = t_max;
-    for (int a = 0; a < 3; ++a) {
-        T near = (lo[a] - origin[a]) * inv_dir[a];
-        T far = (hi[a] - origin[a]) * inv_dir[a];
-        if (near > far) std::swap(near, far);
-        far *= widen;
-        t0 = near > t0 ? near : t0;
-        t1 = far < t1 ? far : t1;
-        if (t0 > t1) return false;
-    }
-    return true;
-}
-
-}  // namespace
-
-template <typename T>
-Bvh<T>::Bvh(const std::vector<BvhTriangle<double>>& source) {
-    // Round vertices to T first, so the boxes bound exactly the triangles we intersect.
-    std::vector<BvhTriangle<T>> converted;
-    converted.reserve(source.size());
-    for (const auto& s : source)
-        converted.push_back({vec3t<T>(s.p0), vec3t<T>(s.p1), vec3t<T>(s.p2), s.object, s.local});
-    if (converted.empty()) return;
-
-    std::vector<Item> items;
-    items.reserve(converted.size());
-    for (uint32_t i = 0; i < converted.size(); ++i) {
-        const glm::dvec3 a(converted[i].p0), b(converted[i].p1), c(converted[i].p2);
-        const glm::dvec3 lo = glm::min(a, glm::min(b, c)), hi = glm::max(a, glm::max(b, c));
-        items.push_back({lo, hi, 0.5 * (lo + hi), i});
-    }
-    nodes_.reserve(2 * items.size());
-    Builder<T>{items, nodes_}.build(0, uint32_t(items.size()), 0);
-    triangles_.reserve(items.size());
-    for (const auto& it : items) triangles_.push_back(converted[it.source]);
-}
-
-template <typename T>
-bool Bvh<T>::closest(const Ray<T>& ray, T& t_max, uint32_t& index, T& b1, T& b2) const {
-    if (nodes_.empty()) return false;
-    const vec3t<T> inv(T(1) / ray.dir.x, T(1) / ray.dir.y, T(1) / ray.dir.z);
-    const TriangleRay<T> tri_ray(ray);
-    uint32_t stack[128];
-    int top = 0;
-    uint32_t current = 0;
-    bool found = false;
-    constexpr T box_slack = kBoxSlack<T>;
-    for (;;) {
-        const Node& n = nodes_[current];
-        if (hit_box(n.lo, n.hi, ray.origin, inv, t_max * box_slack)) {
-            if (n.count > 0) {
-                for (uint32_t i = n.offset; i < n.offset + n.count; ++i) {
-                    const auto& tri = triangles_[i];
-                    T t, u, v;
-                    // Up to and including t_max, for the tie rule: on equal t the object
-                    // listed first wins, then (within a mesh) the lower triangle index.
-                    if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max * box_slack, t, u,
-                                           v) &&
-                        hit_wins(t, tri, found, t_max, index, triangles_)) {
-                        t_max = t;
-                        index = i;
-                        b1 = u;
-                        b2 = v;
-                        found = true;
-                    }
-                }
-                if (top == 0) break;
-                current = stack[--top];
-            } else if (ray.dir[n.axis] < T(0)) {  // visit the nearer child first
-                stack[top++] = current + 1;
-                current = n.offset;
-            } else {
-                stack[top++] = n.offset;
-                current = current + 1;
-            }
-        } else {
-            if (top == 0) break;
-            current = stack[--top];
-        }
-    }
-    return found;
-}
-
-template <typename T>
-bool Bvh<T>::any(const Ray<T>& ray, T t_max, uint32_t skip) const {
-    if (nodes_.empty()) return false;
-    const vec3t<T> inv(T(1) / ray.dir.x, T(1) / ray.dir.y, T(1) / ray.dir.z);
-    const TriangleRay<T> tri_ray(ray);
-    uint32_t stack[128];
-    int top = 0;
-    uint32_t current = 0;
-    for (;;) {
-        const Node& n = nodes_[current];
-        if (hit_box(n.lo, n.hi, ray.origin, inv, t_max)) {
-            if (n.count > 0) {
-                for (uint32_t i = n.offset; i < n.offset + n.count; ++i) {
-                    if (i == skip) continue;
-                    const auto& tri = triangles_[i];
-                    T t, u, v;
-                    if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max, t, u, v))
-                        return true;
-                }
-                if (top == 0) break;
-                current = stack[--top];
-            } else {
-                stack[top++] = n.offset;
-                current = current + 1;
-            }
-        } else {
-            if (top == 0) break;
-            current = stack[--top];
-        }
-    }
-    return false;
-}
-
-// One slab of hit_box: the same operations.
+// One slab of the box test below: the ray's span [t0, t1] narrowed to the slab [lo, hi] on
+// one axis (inv = 1 / the direction's component; the far crossing widened for rounding).
 template <typename T>
 SHADEVAL_INLINE void slab(T lo, T hi, T o, T inv, T widen, T& t0, T& t1) {
     const T n0 = (lo - o) * inv, f0 = (hi - o) * inv;
@@ -283,16 +161,35 @@ SHADEVAL_INLINE void slab(T lo, T hi, T o, T inv, T widen, T& t0, T& t1) {
     t1 = far < t1 ? far : t1;
 }
 
+// pbrt's 1 + 2*gamma(3), the widening of a slab's far crossing.
+template <typename T>
+constexpr T kSlabWiden = [] {
+    constexpr T eps = std::numeric_limits<T>::epsilon() * T(0.5);
+    return T(1) + T(2) * (T(3) * eps / (T(1) - T(3) * eps));
+}();
+
+// Slab test against a node, conservative for rounding (pbrt's 1 + 2*gamma(3) on t_far),
+// so that a triangle is never lost to its box. NaNs (0 * inf) are ignored by the compares.
+template <typename T>
+SHADEVAL_INLINE bool hit_box(const vec3t<T>& lo, const vec3t<T>& hi, const vec3t<T>& origin,
+                             const vec3t<T>& inv_dir, T t_max) {
+    T t0 = T(0), t1 = t_max;
+    for (int a = 0; a < 3; ++a) {
+        slab(lo[a], hi[a], origin[a], inv_dir[a], kSlabWiden<T>, t0, t1);
+        if (t0 > t1) return false;
+    }
+    return true;
+}
+
 // hit_box for every lane at once, with masks as integers of T's width so that the loop
-// vectorises: the same operations, so the same answer per lane (t0 only grows and t1 only
+// vectorises: the same slabs, so the same answer per lane (t0 only grows and t1 only
 // shrinks, so testing t0 > t1 once at the end is the early return's answer). `limit[l]`:
 // the lane's t_max; lanes with active[l] = 0 miss. True when any lane hits.
 template <typename T>
 SHADEVAL_INLINE bool hit_box_lanes(const vec3t<T>& lo, const vec3t<T>& hi, const T* ox, const T* oy,
                                    const T* oz, const T* ix, const T* iy, const T* iz,
                                    const T* limit, const LaneInt<T>* active, LaneInt<T>* hit) {
-    constexpr T eps = std::numeric_limits<T>::epsilon() * T(0.5);
-    constexpr T widen = T(1) + T(2) * (T(3) * eps / (T(1) - T(3) * eps));
+    constexpr T widen = kSlabWiden<T>;
     const T lx = lo.x, ly = lo.y, lz = lo.z, hx = hi.x, hy = hi.y, hz = hi.z;
     LaneInt<T> any = 0;
     for (int l = 0; l < kRayLanes; ++l) {
@@ -321,116 +218,287 @@ class LazyTriangleRays {
     std::optional<TriangleRay<T>> ray_[kRayLanes];
 };
 
+// The four queries of Bvh, as policies of Bvh::traverse (see there): closest hit and any hit,
+// for one ray and for lanes of rays.
+
+// Bvh::closest: boxes tested up to t_max (with slack, for the tie rule), the nearer child
+// first, the best hit kept in the caller's variables.
+template <typename T>
+struct ClosestQuery {
+    using Node = typename Bvh<T>::Node;
+    const std::vector<BvhTriangle<T>>& triangles;
+    const Ray<T>& ray;
+    const vec3t<T> inv;
+    const TriangleRay<T> tri_ray;
+    T& t_max;
+    uint32_t& index;
+    T& b1;
+    T& b2;
+    bool found = false;
+
+    SHADEVAL_INLINE bool enter(const Node& n) const {
+        return hit_box(n.lo, n.hi, ray.origin, inv, t_max * kBoxSlack<T>);
+    }
+    SHADEVAL_INLINE bool second_first(const Node& n) const { return ray.dir[n.axis] < T(0); }
+    SHADEVAL_INLINE bool leaf(uint32_t begin, uint32_t end) {
+        for (uint32_t i = begin; i < end; ++i)
+            closer_triangle(tri_ray, triangles, i, t_max * kBoxSlack<T>, found, t_max, index, b1,
+                            b2);
+        return false;
+    }
+};
+
+// Bvh::any: boxes tested up to t_max, children in stored order, the walk ended by the first
+// triangle met (other than `skip`).
+template <typename T>
+struct AnyQuery {
+    using Node = typename Bvh<T>::Node;
+    const std::vector<BvhTriangle<T>>& triangles;
+    const Ray<T>& ray;
+    const vec3t<T> inv;
+    const TriangleRay<T> tri_ray;
+    const T t_max;
+    const uint32_t skip;
+
+    SHADEVAL_INLINE bool enter(const Node& n) const {
+        return hit_box(n.lo, n.hi, ray.origin, inv, t_max);
+    }
+    static constexpr bool second_first(const Node&) { return false; }
+    SHADEVAL_INLINE bool leaf(uint32_t begin, uint32_t end) const {
+        for (uint32_t i = begin; i < end; ++i)
+            if (i != skip && meets_triangle(tri_ray, triangles[i], t_max)) return true;
+        return false;
+    }
+};
+
+// The per-lane inverse directions, for hit_box_lanes.
+template <typename T>
+struct InverseDirs {
+    alignas(64) T ix[kRayLanes], iy[kRayLanes], iz[kRayLanes];
+    explicit InverseDirs(const RayLanes<T>& rays) {
+        for (int l = 0; l < kRayLanes; ++l) {
+            ix[l] = T(1) / rays.dx[l];
+            iy[l] = T(1) / rays.dy[l];
+            iz[l] = T(1) / rays.dz[l];
+        }
+    }
+};
+
+// Bvh::closest_lanes: a node entered when any active lane's box test (up to its own best t,
+// with slack) passes; children ordered by the first active lane's direction; a leaf's
+// triangles tried by each lane that entered it.
+template <typename T>
+struct ClosestLanesQuery {
+    using Node = typename Bvh<T>::Node;
+    const std::vector<BvhTriangle<T>>& triangles;
+    const RayLanes<T>& rays;
+    const InverseDirs<T>& inv;
+    const T* dir;  // the first active lane's, by axis
+    T* t_max;
+    uint32_t* index;
+    T* b1;
+    T* b2;
+    bool* found;
+    T* limit;                // t_max[l] * kBoxSlack
+    const LaneInt<T>* mask;  // the active lanes
+    LaneInt<T>* hit;         // the lanes that entered the current node
+    LazyTriangleRays<T> lazy;
+
+    SHADEVAL_INLINE bool enter(const Node& n) {
+        return hit_box_lanes(n.lo, n.hi, rays.ox, rays.oy, rays.oz, inv.ix, inv.iy, inv.iz, limit,
+                             mask, hit);
+    }
+    SHADEVAL_INLINE bool second_first(const Node& n) const { return dir[n.axis] < T(0); }
+    SHADEVAL_INLINE bool leaf(uint32_t begin, uint32_t end) {
+        for (int l = 0; l < kRayLanes; ++l) {
+            if (!hit[l]) continue;
+            const TriangleRay<T>& tri_ray = lazy.get(l);
+            for (uint32_t i = begin; i < end; ++i)
+                if (closer_triangle(tri_ray, triangles, i, limit[l], found[l], t_max[l], index[l],
+                                    b1[l], b2[l]))
+                    limit[l] = t_max[l] * kBoxSlack<T>;
+        }
+        return false;
+    }
+};
+
+// Bvh::any_lanes: a node entered when any lane still unoccluded passes its box test; a lane
+// leaves at its first triangle met; the walk ends when no lane is left.
+template <typename T>
+struct AnyLanesQuery {
+    using Node = typename Bvh<T>::Node;
+    const std::vector<BvhTriangle<T>>& triangles;
+    const RayLanes<T>& rays;
+    const InverseDirs<T>& inv;
+    const T* t_max;
+    const T* limit;  // t_max, copied beside the other lane arrays
+    const uint32_t* skip;
+    bool* occluded;
+    LaneInt<T>* left;  // the lanes still unoccluded
+    LaneInt<T>* hit;   // the lanes that entered the current node
+    int& count;        // of left
+    LazyTriangleRays<T> lazy;
+
+    SHADEVAL_INLINE bool enter(const Node& n) {
+        return hit_box_lanes(n.lo, n.hi, rays.ox, rays.oy, rays.oz, inv.ix, inv.iy, inv.iz, limit,
+                             left, hit);
+    }
+    static constexpr bool second_first(const Node&) { return false; }
+    SHADEVAL_INLINE bool leaf(uint32_t begin, uint32_t end) {
+        for (int l = 0; l < kRayLanes; ++l) {
+            if (!hit[l]) continue;
+            const TriangleRay<T>& tri_ray = lazy.get(l);
+            for (uint32_t i = begin; i < end; ++i) {
+                if (i == skip[l]) continue;
+                if (meets_triangle(tri_ray, triangles[i], t_max[l])) {
+                    occluded[l] = true;
+                    left[l] = 0;
+                    --count;
+                    break;
+                }
+            }
+        }
+        return count == 0;
+    }
+};
+
+}  // namespace
+
+template <typename T>
+Bvh<T>::Bvh(const std::vector<BvhTriangle<double>>& source) {
+    // Round vertices to T first, so the boxes bound exactly the triangles we intersect.
+    std::vector<BvhTriangle<T>> converted;
+    converted.reserve(source.size());
+    for (const auto& s : source)
+        converted.push_back({vec3t<T>(s.p0), vec3t<T>(s.p1), vec3t<T>(s.p2), s.object, s.local});
+    if (converted.empty()) return;
+
+    std::vector<Item> items;
+    items.reserve(converted.size());
+    for (uint32_t i = 0; i < converted.size(); ++i) {
+        const glm::dvec3 a(converted[i].p0), b(converted[i].p1), c(converted[i].p2);
+        const glm::dvec3 lo = glm::min(a, glm::min(b, c)), hi = glm::max(a, glm::max(b, c));
+        items.push_back({lo, hi, 0.5 * (lo + hi), i});
+    }
+    nodes_.reserve(2 * items.size());
+    Builder<T>{items, nodes_}.build(0, uint32_t(items.size()), 0);
+    triangles_.reserve(items.size());
+    for (const auto& it : items) triangles_.push_back(converted[it.source]);
+}
+
+// The one walk of the tree, for every query (pbrt's BVH traversal, Mitsuba's kd-tree walker):
+// depth first, with a stack of the nodes still to visit. A node is entered when
+// query.enter(node) says its box may hold a hit; a leaf's triangles [begin, end) go to
+// query.leaf(begin, end), which returns true to end the walk (an any-hit query that found
+// one, or whose lanes are all settled); at an interior node query.second_first(node) says
+// whether to visit its second child first (a closest-hit query: the nearer one). Returns
+// whether query.leaf ended the walk. The depth is bounded (kMaxSahDepth, then median
+// splits), so the stack cannot overflow.
+template <typename T>
+template <typename Query>
+SHADEVAL_INLINE bool Bvh<T>::traverse(Query& query) const {
+    uint32_t stack[kStackSize];
+    int top = 0;
+    uint32_t current = 0;
+    for (;;) {
+        const Node& n = nodes_[current];
+        if (query.enter(n)) {
+            if (n.count == 0) {
+                if (query.second_first(n)) {
+                    stack[top++] = current + 1;
+                    current = n.offset;
+                } else {
+                    stack[top++] = n.offset;
+                    current = current + 1;
+                }
+                continue;
+            }
+            if (query.leaf(n.offset, n.offset + n.count)) return true;
+        }
+        if (top == 0) return false;
+        current = stack[--top];
+    }
+}
+
+template <typename T>
+bool Bvh<T>::closest(const Ray<T>& ray, T& t_max, uint32_t& index, T& b1, T& b2) const {
+    if (nodes_.empty()) return false;
+    ClosestQuery<T> query{triangles_,
+                          ray,
+                          vec3t<T>(T(1) / ray.dir.x, T(1) / ray.dir.y, T(1) / ray.dir.z),
+                          TriangleRay<T>(ray),
+                          t_max,
+                          index,
+                          b1,
+                          b2};
+    traverse(query);
+    return query.found;
+}
+
+template <typename T>
+bool Bvh<T>::any(const Ray<T>& ray, T t_max, uint32_t skip) const {
+    if (nodes_.empty()) return false;
+    AnyQuery<T> query{
+        triangles_,          ray,   vec3t<T>(T(1) / ray.dir.x, T(1) / ray.dir.y, T(1) / ray.dir.z),
+        TriangleRay<T>(ray), t_max, skip};
+    return traverse(query);
+}
+
 template <typename T>
 void Bvh<T>::closest_lanes(const RayLanes<T>& rays, const bool* active, T* t_max, uint32_t* index,
                            T* b1, T* b2, bool* found) const {
     for (int l = 0; l < kRayLanes; ++l) found[l] = false;
     if (nodes_.empty()) return;
-    alignas(64) T ix[kRayLanes], iy[kRayLanes], iz[kRayLanes], limit[kRayLanes];
-    for (int l = 0; l < kRayLanes; ++l) {
-        ix[l] = T(1) / rays.dx[l];
-        iy[l] = T(1) / rays.dy[l];
-        iz[l] = T(1) / rays.dz[l];
-        limit[l] = t_max[l] * kBoxSlack<T>;
-    }
+    const InverseDirs<T> inv(rays);
+    alignas(64) T limit[kRayLanes];
+    for (int l = 0; l < kRayLanes; ++l) limit[l] = t_max[l] * kBoxSlack<T>;
     int first = 0;  // the first active lane's direction orders the children
     while (first < kRayLanes && !active[first]) ++first;
     if (first == kRayLanes) return;
     const T dir[3] = {rays.dx[first], rays.dy[first], rays.dz[first]};
     alignas(64) LaneInt<T> mask[kRayLanes], hit[kRayLanes];
     for (int l = 0; l < kRayLanes; ++l) mask[l] = active[l] ? 1 : 0;
-    LazyTriangleRays<T> lazy(rays);
-    uint32_t stack[128];
-    int top = 0;
-    uint32_t current = 0;
-    for (;;) {
-        const Node& n = nodes_[current];
-        if (hit_box_lanes(n.lo, n.hi, rays.ox, rays.oy, rays.oz, ix, iy, iz, limit, mask, hit)) {
-            if (n.count > 0) {
-                for (int l = 0; l < kRayLanes; ++l) {
-                    if (!hit[l]) continue;
-                    const TriangleRay<T>& tri_ray = lazy.get(l);
-                    for (uint32_t i = n.offset; i < n.offset + n.count; ++i) {
-                        const auto& tri = triangles_[i];
-                        T t, u, v;
-                        if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, limit[l], t, u,
-                                               v) &&
-                            hit_wins(t, tri, found[l], t_max[l], index[l], triangles_)) {
-                            t_max[l] = t;
-                            limit[l] = t * kBoxSlack<T>;
-                            index[l] = i;
-                            b1[l] = u;
-                            b2[l] = v;
-                            found[l] = true;
-                        }
-                    }
-                }
-                if (top == 0) break;
-                current = stack[--top];
-            } else if (dir[n.axis] < T(0)) {
-                stack[top++] = current + 1;
-                current = n.offset;
-            } else {
-                stack[top++] = n.offset;
-                current = current + 1;
-            }
-        } else {
-            if (top == 0) break;
-            current = stack[--top];
-        }
-    }
+    ClosestLanesQuery<T> query{triangles_,
+                               rays,
+                               inv,
+                               dir,
+                               t_max,
+                               index,
+                               b1,
+                               b2,
+                               found,
+                               limit,
+                               mask,
+                               hit,
+                               LazyTriangleRays<T>(rays)};
+    traverse(query);
 }
 
 template <typename T>
 void Bvh<T>::any_lanes(const RayLanes<T>& rays, const bool* pending, const T* t_max,
                        const uint32_t* skip, bool* occluded) const {
     if (nodes_.empty()) return;
-    alignas(64) T ix[kRayLanes], iy[kRayLanes], iz[kRayLanes], limit[kRayLanes];
+    const InverseDirs<T> inv(rays);
+    alignas(64) T limit[kRayLanes];
     alignas(64) LaneInt<T> left[kRayLanes], hit[kRayLanes];  // left: lanes still unoccluded
-    LazyTriangleRays<T> lazy(rays);
     int count = 0;
     for (int l = 0; l < kRayLanes; ++l) {
-        ix[l] = T(1) / rays.dx[l];
-        iy[l] = T(1) / rays.dy[l];
-        iz[l] = T(1) / rays.dz[l];
         limit[l] = t_max[l];
         left[l] = pending[l] ? 1 : 0;
         count += pending[l] ? 1 : 0;
     }
-    uint32_t stack[128];
-    int top = 0;
-    uint32_t current = 0;
-    while (count > 0) {
-        const Node& n = nodes_[current];
-        if (hit_box_lanes(n.lo, n.hi, rays.ox, rays.oy, rays.oz, ix, iy, iz, limit, left, hit)) {
-            if (n.count > 0) {
-                for (int l = 0; l < kRayLanes; ++l) {
-                    if (!hit[l]) continue;
-                    const TriangleRay<T>& tri_ray = lazy.get(l);
-                    for (uint32_t i = n.offset; i < n.offset + n.count; ++i) {
-                        if (i == skip[l]) continue;
-                        const auto& tri = triangles_[i];
-                        T t, u, v;
-                        if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max[l], t, u,
-                                               v)) {
-                            occluded[l] = true;
-                            left[l] = 0;
-                            --count;
-                            break;
-                        }
-                    }
-                }
-                if (top == 0) break;
-                current = stack[--top];
-            } else {
-                stack[top++] = n.offset;
-                current = current + 1;
-            }
-        } else {
-            if (top == 0) break;
-            current = stack[--top];
-        }
-    }
+    AnyLanesQuery<T> query{triangles_,
+                           rays,
+                           inv,
+                           t_max,
+                           limit,
+                           skip,
+                           occluded,
+                           left,
+                           hit,
+                           count,
+                           LazyTriangleRays<T>(rays)};
+    if (count > 0) traverse(query);
     for (int l = 0; l < kRayLanes; ++l)
         if (pending[l] && left[l]) occluded[l] = false;
 }

@@ -28,6 +28,37 @@ SHADEVAL_INLINE bool hit_wins(T t, const BvhTriangle<T>& tri, bool found, T t_ma
            (tri.object < best.object || (tri.object == best.object && tri.local < best.local));
 }
 
+// The closest-hit test of triangle i (BVH order) for every closest-hit walk (Bvh::closest,
+// Bvh::closest_lanes, TriangleGrid::closest): the watertight test up to `limit` (t_max with
+// slack, kBoxSlack), then the tie rule; a winner becomes the best hit. True when it did.
+template <typename T>
+SHADEVAL_INLINE bool closer_triangle(const TriangleRay<T>& ray,
+                                     const std::vector<BvhTriangle<T>>& triangles, uint32_t i,
+                                     T limit, bool& found, T& t_max, uint32_t& index, T& b1,
+                                     T& b2) {
+    const auto& tri = triangles[i];
+    T t, u, v;
+    // Up to and including t_max, for the tie rule: on equal t the object listed first wins,
+    // then (within a mesh) the lower triangle index.
+    if (!(intersect_triangle(ray, tri.p0, tri.p1, tri.p2, limit, t, u, v) &&
+          hit_wins(t, tri, found, t_max, index, triangles)))
+        return false;
+    t_max = t;
+    index = i;
+    b1 = u;
+    b2 = v;
+    found = true;
+    return true;
+}
+
+// The any-hit test of one triangle for every shadow walk (Bvh::any, Bvh::any_lanes,
+// TriangleGrid::any): a crossing at 0 < t < t_max.
+template <typename T>
+SHADEVAL_INLINE bool meets_triangle(const TriangleRay<T>& ray, const BvhTriangle<T>& tri, T t_max) {
+    T t, u, v;
+    return intersect_triangle(ray, tri.p0, tri.p1, tri.p2, t_max, t, u, v);
+}
+
 // Boxes and triangles are tested a little beyond t_max: their own rounding (of a box's
 // slab, of a triangle's scaled t) may put a triangle at exactly t_max just past it, and
 // that triangle can still win the tie. The exact comparison (hit_wins) decides.
@@ -73,6 +104,11 @@ class Bvh {
                    const uint32_t* skip, bool* occluded) const;
 
   private:
+    // The one stack walk behind all four queries, templated on the query (bvh.cpp).
+    template <typename Query>
+    bool traverse(Query& query) const;
+    static constexpr int kStackSize = 128;
+
     std::vector<Node> nodes_;
     std::vector<BvhTriangle<T>> triangles_;
 };

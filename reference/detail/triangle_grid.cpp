@@ -251,9 +251,7 @@ bool TriangleGrid<T>::test(const Bvh<T>& bvh, const std::vector<Entry>& list, ui
         const Entry& e = list[k];
         if (e.key > key) break;  // this triangle and the rest lie wholly behind P
         if (e.triangle == skip) continue;
-        const auto& tri = triangles[e.triangle];
-        T t, b1, b2;
-        if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max, t, b1, b2)) return true;
+        if (meets_triangle(tri_ray, triangles[e.triangle], t_max)) return true;
     }
     return false;
 }
@@ -336,18 +334,9 @@ bool TriangleGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, ui
         for (uint32_t k = begin; k < end; ++k) {
             const Entry& e = list[k];
             if (e.key > limit) break;
-            const auto& tri = triangles[e.triangle];
-            T t, u1, u2;
-            if (intersect_triangle(tri_ray, tri.p0, tri.p1, tri.p2, t_max * kBoxSlack<T>, t, u1,
-                                   u2) &&
-                hit_wins(t, tri, found, t_max, index, triangles)) {
-                t_max = t;
-                index = e.triangle;
-                b1 = u1;
-                b2 = u2;
-                found = true;
+            if (closer_triangle(tri_ray, triangles, e.triangle, t_max * kBoxSlack<T>, found, t_max,
+                                index, b1, b2))
                 limit = limit_for(t_max);
-            }
         }
     };
     const auto [begin, end] = cell_range(*f, u, v);
