@@ -8,6 +8,7 @@
 
 #include "reference/detail/bvh.h"
 #include "reference/detail/geometry.h"
+#include "reference/detail/intersect.h"
 #include "reference/render.h"
 
 namespace shadeval {
@@ -66,14 +67,13 @@ class Tracer {
         };
         for (uint32_t i = 0; i < spheres_.size(); ++i) {
             double t0, t1;
-            if (sphere_roots(ray, spheres_[i].c, spheres_[i].r, t0, t1))
+            if (detail::intersect(ray, spheres_[i], t0, t1))
                 offer(Kind::Sphere, spheres_[i].object, i, t0 > 0.0 ? t0 : t1, 0);
         }
         for (uint32_t i = 0; i < planes_.size(); ++i) {
-            const double den = glm::dot(planes_[i].n, ray.dir);
-            if (den != 0.0)
-                offer(Kind::Plane, planes_[i].object, i,
-                      glm::dot(planes_[i].n, planes_[i].p - ray.origin) / den, 0);
+            double t;
+            if (detail::intersect(ray, planes_[i], t))
+                offer(Kind::Plane, planes_[i].object, i, t, 0);
         }
         for (uint32_t i = 0; i < boxes_.size(); ++i) {
             double tn, tf;
@@ -100,7 +100,7 @@ class Tracer {
         auto inside = [&](double t) { return t > 0.0 && t < t_max; };
         for (const auto& s : spheres_) {
             double t0, t1;
-            if (!sphere_roots(ray, s.c, s.r, t0, t1)) continue;
+            if (!detail::intersect(ray, s, t0, t1)) continue;
             if (at.kind == Kind::Sphere && at.object == s.object) {
                 if (inside(far_root_from_zero(t0, t1))) return true;
             } else if (inside(t0) || inside(t1)) {
@@ -109,8 +109,8 @@ class Tracer {
         }
         for (const auto& p : planes_) {
             if (at.kind == Kind::Plane && at.object == p.object) continue;
-            const double den = glm::dot(p.n, ray.dir);
-            if (den != 0.0 && inside(glm::dot(p.n, p.p - ray.origin) / den)) return true;
+            double t;
+            if (detail::intersect(ray, p, t) && inside(t)) return true;
         }
         for (const auto& b : boxes_) {
             double tn, tf;
@@ -130,9 +130,9 @@ class Tracer {
     V normal(const Hit& h, const V& p) const {
         switch (h.kind) {
             case Kind::Sphere:
-                return glm::normalize(p - spheres_[h.prim].c);
+                return glm::normalize(p - spheres_[h.prim].center);
             case Kind::Plane:
-                return planes_[h.prim].n;
+                return planes_[h.prim].normal;
             case Kind::Box: {
                 V n(0.0);
                 n[h.axis] = 1.0;
@@ -156,15 +156,10 @@ class Tracer {
     }
 
   private:
-    struct S {
-        V c;
-        double r;
-        uint32_t object;
-    };
-    struct P {
-        V p, n;
-        uint32_t object;
-    };
+    // Spheres and planes as the renderer holds them, for its kernels (detail/intersect.h);
+    // boxes without its bounding sphere, for box_span alone.
+    using S = detail::SphereP<double>;
+    using P = detail::PlaneP<double>;
     struct B {
         V lo, hi;
         uint32_t object;

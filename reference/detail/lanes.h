@@ -130,13 +130,11 @@ class LaneTracer : public Tracer<T> {
         }
         for (const uint32_t i : cand.spheres) {
             const auto& s = prep_.spheres[i];
-            const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
+            const SphereLane<T> sl = lane_form(s);
             const I object = I(s.object);
-            for (int l = 0; l < kLanes; ++l) {  // sphere_roots, then t0 > 0 ? t0 : t1
+            for (int l = 0; l < kLanes; ++l) {  // the crossings, then t0 > 0 ? t0 : t1
                 T t0, t1;
-                const bool roots =
-                    sphere_roots_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
-                                      rays.dz[l], cx, cy, cz, r2, t0, t1);
+                const bool roots = intersect_lane(rays, l, sl, t0, t1);
                 const T t = t0 > T(0) ? t0 : t1;
                 const bool hit = roots & better_lane(t, object, l);
                 out.t[l] = hit ? t : out.t[l];
@@ -147,14 +145,12 @@ class LaneTracer : public Tracer<T> {
         }
         for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
             const auto& p = prep_.planes[i];
-            const T nx = p.normal.x, ny = p.normal.y, nz = p.normal.z;
+            const PlaneLane<T> pl = lane_form(p);
             const I object = I(p.object);
             for (int l = 0; l < kLanes; ++l) {
-                const T denom = rays.dx[l] * nx + rays.dy[l] * ny + rays.dz[l] * nz;
-                const T t = ((p.point.x - rays.ox[l]) * nx + (p.point.y - rays.oy[l]) * ny +
-                             (p.point.z - rays.oz[l]) * nz) /
-                            denom;
-                const bool hit = (denom != T(0)) & better_lane(t, object, l);
+                T t;
+                const bool crosses = intersect_lane(rays, l, pl, t);
+                const bool hit = crosses & better_lane(t, object, l);
                 out.t[l] = hit ? t : out.t[l];
                 out.object[l] = hit ? object : out.object[l];
                 out.kind[l] = hit ? I(HitKind::Plane) : out.kind[l];
@@ -166,12 +162,10 @@ class LaneTracer : public Tracer<T> {
             alignas(64) I missed[kLanes];
             if (!box_bound_missed_lanes(rays, bx, missed)) continue;
             const I object = I(bx.object);
-            for (int l = 0; l < kLanes; ++l) {  // box_span, then entering ? near : far
+            for (int l = 0; l < kLanes; ++l) {  // the crossings, then entering ? near : far
                 T tn, tf;
                 I an, af;
-                const bool span =
-                    box_span_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
-                                  rays.dz[l], bx.lo, bx.hi, tn, tf, an, af);
+                const bool span = intersect_lane(rays, l, bx, tn, tf, an, af);
                 const bool entering = tn > T(0);
                 const T t = entering ? tn : tf;
                 const bool hit = (missed[l] == 0) & span & better_lane(t, object, l);
@@ -243,12 +237,10 @@ class LaneTracer : public Tracer<T> {
             if (cull.enabled && !reachable(cull.spheres[i])) return false;
             const auto& s = prep_.spheres[i];
             const bool own = s.object == self, other = !own;
-            const T cx = s.center.x, cy = s.center.y, cz = s.center.z, r2 = s.radius * s.radius;
+            const SphereLane<T> sl = lane_form(s);
             for (int l = 0; l < kLanes; ++l) {
                 T t0, t1;
-                const bool roots =
-                    sphere_roots_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
-                                      rays.dz[l], cx, cy, cz, r2, t0, t1);
+                const bool roots = intersect_lane(rays, l, sl, t0, t1);
                 const bool blocks = (own & counts(far_root_from_zero(t0, t1), l)) |
                                     (other & (counts(t0, l) | counts(t1, l)));
                 occ[l] = I(roots & blocks) & left[l];
@@ -258,13 +250,11 @@ class LaneTracer : public Tracer<T> {
         auto plane = [&](uint32_t i) {
             const auto& p = prep_.planes[i];
             if (p.object == self) return false;  // a plane's only crossing is at P
-            const T nx = p.normal.x, ny = p.normal.y, nz = p.normal.z;
+            const PlaneLane<T> pl = lane_form(p);
             for (int l = 0; l < kLanes; ++l) {
-                const T denom = rays.dx[l] * nx + rays.dy[l] * ny + rays.dz[l] * nz;
-                const T t = ((p.point.x - rays.ox[l]) * nx + (p.point.y - rays.oy[l]) * ny +
-                             (p.point.z - rays.oz[l]) * nz) /
-                            denom;
-                occ[l] = I((denom != T(0)) & counts(t, l)) & left[l];
+                T t;
+                const bool crosses = intersect_lane(rays, l, pl, t);
+                occ[l] = I(crosses & counts(t, l)) & left[l];
             }
             return settle();
         };
@@ -277,8 +267,7 @@ class LaneTracer : public Tracer<T> {
             for (int l = 0; l < kLanes; ++l) {
                 T tn, tf;
                 I an, af;
-                const bool span = box_span_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l],
-                                                rays.dy[l], rays.dz[l], b.lo, b.hi, tn, tf, an, af);
+                const bool span = intersect_lane(rays, l, b, tn, tf, an, af);
                 const bool blocks = (own & counts(far_root_from_zero(tn, tf), l)) |
                                     (other & (counts(tn, l) | counts(tf, l)));
                 occ[l] = I((missed[l] == 0) & span & blocks) & left[l];

@@ -70,22 +70,21 @@ class Tracer {
         for (const uint32_t i : cand.spheres) {
             const auto& s = prep_.spheres[i];
             T t0, t1;
-            if (!sphere_roots(ray, s.center, s.radius, t0, t1)) continue;
+            if (!intersect(ray, s, t0, t1)) continue;
             const T t = t0 > T(0) ? t0 : t1;
             if (better(t, s.object, h)) h = {t, s.object, HitKind::Sphere, i, 0, 0, 0};
         }
         for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
             const auto& p = prep_.planes[i];
-            const T denom = glm::dot(ray.dir, p.normal);
-            if (denom == T(0)) continue;
-            const T t = glm::dot(p.point - ray.origin, p.normal) / denom;
+            T t;
+            if (!intersect(ray, p, t)) continue;
             if (better(t, p.object, h)) h = {t, p.object, HitKind::Plane, i, 0, 0, 0};
         }
         for (const uint32_t i : cand.boxes) {
             const auto& b = prep_.boxes[i];
             T tn, tf;
             int an, af;
-            if (box_bound_missed(ray, b) || !box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
+            if (!intersect(ray, b, tn, tf, an, af)) continue;
             const bool entering = tn > T(0);
             const T t = entering ? tn : tf;
             if (better(t, b.object, h))
@@ -104,23 +103,21 @@ class Tracer {
         auto sphere = [&](uint32_t i) {
             const auto& s = prep_.spheres[i];
             T t0, t1;
-            if (!sphere_roots(ray, s.center, s.radius, t0, t1)) return false;
+            if (!intersect(ray, s, t0, t1)) return false;
             if (s.object == at.object) return counts(far_root_from_zero(t0, t1));
             return counts(t0) || counts(t1);
         };
         auto plane = [&](uint32_t i) {
             const auto& p = prep_.planes[i];
             if (p.object == at.object) return false;  // a plane's only crossing is at P
-            const T denom = glm::dot(ray.dir, p.normal);
-            if (denom == T(0)) return false;
-            return counts(glm::dot(p.point - ray.origin, p.normal) / denom);
+            T t;
+            return intersect(ray, p, t) && counts(t);
         };
         auto box = [&](uint32_t i) {
             const auto& b = prep_.boxes[i];
             T tn, tf;
             int an, af;
-            if (box_bound_missed(ray, b) || !box_span(ray, b.lo, b.hi, tn, tf, an, af))
-                return false;
+            if (!intersect(ray, b, tn, tf, an, af)) return false;
             if (b.object == at.object) return counts(far_root_from_zero(tn, tf));
             return counts(tn) || counts(tf);
         };
