@@ -1,6 +1,6 @@
 # scene: the shadeval-scene/1 model, its limits, the JSON and OBJ loaders and the typed
-# `validation` settings.
-add_library(shadeval_scene STATIC loader.cpp obj.cpp validation_settings.cpp)
+# `validation` settings, and finding the scene files of a run (discovery).
+add_library(shadeval_scene STATIC loader.cpp obj.cpp validation_settings.cpp discovery.cpp)
 target_include_directories(shadeval_scene PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shadeval_scene
   PUBLIC shadeval_core glm::glm nlohmann_json::nlohmann_json
