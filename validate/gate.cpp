@@ -9,12 +9,12 @@
 
 namespace shadeval {
 
-Gate default_gate(const std::string& renderer) {
-    return renderer == "povray" ? Gate{1e-4, true, 0.0} : Gate{1e-4, false, 0.1};
-}
+namespace {
 
-Gate gate_for(const Scene& scene, const std::string& renderer) {
-    Gate g = default_gate(renderer);
+const Gate kPovGate{1e-4, true, 0.0}, kBlenderGate{1e-4, false, 0.1};
+
+// `g` with the scene's `validation` overrides for the renderer `name` applied.
+Gate with_overrides(Gate g, const Scene& scene, const std::string& name) {
     ValidationSettings v;
     std::string error;
     if (!parse_validation_settings(scene.validation, v, error)) return g;  // loader-checked
@@ -23,8 +23,35 @@ Gate gate_for(const Scene& scene, const std::string& renderer) {
         if (o.fail_percent) g.fail_percent = *o.fail_percent;
     };
     apply(v.all);
-    if (auto it = v.renderer.find(renderer); it != v.renderer.end()) apply(it->second);
+    if (auto it = v.renderer.find(name); it != v.renderer.end()) apply(it->second);
     return g;
+}
+
+}  // namespace
+
+Gate default_gate(RendererId renderer) {
+    switch (renderer) {
+        case RendererId::Povray:
+            return kPovGate;
+        case RendererId::Reference:
+        case RendererId::Blender:
+        case RendererId::BlenderPhysical:
+            return kBlenderGate;
+    }
+    return kBlenderGate;
+}
+
+Gate gate_for(const Scene& scene, RendererId renderer) {
+    return with_overrides(default_gate(renderer), scene, std::string(renderer_name(renderer)));
+}
+
+Gate default_gate(const std::string& renderer) {
+    const std::optional<RendererId> id = parse_renderer(renderer);
+    return id ? default_gate(*id) : kBlenderGate;
+}
+
+Gate gate_for(const Scene& scene, const std::string& renderer) {
+    return with_overrides(default_gate(renderer), scene, renderer);
 }
 
 std::string describe(const Gate& g) {

@@ -10,6 +10,7 @@
 
 #include "compare/metrics.h"
 #include "core/image_io.h"
+#include "core/renderer_id.h"
 #include "scene/scene.h"
 #include "validate/differences.h"
 
@@ -23,6 +24,9 @@ struct Gate {
 
 // The renderer's default gate (POV-Ray: 1e-4 x max(1, |ref|) on every interior pixel;
 // Blender: 1e-4 on all but 0.1 %), with the scene's `validation` overrides applied.
+Gate default_gate(RendererId renderer);
+Gate gate_for(const Scene& scene, RendererId renderer);
+// The same by name (a name that is no renderer gets Blender's default and no override).
 Gate default_gate(const std::string& renderer);
 Gate gate_for(const Scene& scene, const std::string& renderer);
 // "max |delta| <= 0.0001 x max(1, |ref|) on interior pixels, 0 % allowed over"
