@@ -1,0 +1,617 @@
+#include "validate/run.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <sys/file.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <unistd.h>
+
+#include "compare/flip.h"
+#include "compare/masks.h"
+#include "compare/metrics.h"
+#include "core/cleanup.h"
+#include "core/image_io.h"
+#include "core/process.h"
+#include "exporters/common/external.h"
+#include "reference/render.h"
+#include "scene/discovery.h"
+#include "scene/loader.h"
+#include "validate/baseline.h"
+#include "validate/cache.h"
+#include "validate/differences.h"
+#include "validate/gate.h"
+#include "validate/renderers.h"
+
+namespace shadeval {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+MetricSet measure(const RgbImage& ref, const RgbImage& img, const Mask* mask, double threshold,
+                  const FlipResult& flip) {
+    MetricSet m;
+    m.pointwise = pointwise(ref, img, mask, threshold);
+    m.ssim = ssim(ref, img, mask);
+    m.flip = masked_mean(flip.error_map, mask);
+    return m;
+}
+
+// An SVG plot of luminance along the image row through the reference's brightest interior
+// pixel (the highlight), reference against the renderer: where physical mode moves, widens
+// or scales the highlight, it shows at a glance.
+std::string write_profile_svg(const fs::path& path, const RgbImage& ref, const RgbImage& img,
+                              const Mask& interior, const std::string& name) {
+    auto lum = [](const RgbImage& im, size_t p) {
+        return 0.2126 * im.rgb[p * 3] + 0.7152 * im.rgb[p * 3 + 1] + 0.0722 * im.rgb[p * 3 + 2];
+    };
+    size_t best = 0;
+    double best_v = -1.0;
+    for (size_t p = 0; p < interior.size(); ++p)
+        if (interior[p] && lum(ref, p) > best_v) {
+            best_v = lum(ref, p);
+            best = p;
+        }
+    const int w = ref.width, row = int(best / size_t(std::max(1, w)));
+    double top = 1e-6;
+    for (int x = 0; x < w; ++x) {
+        const size_t p = size_t(row) * size_t(w) + size_t(x);
+        top = std::max({top, lum(ref, p), lum(img, p)});
+    }
+    const double W = 480, H = 200, m = 30;
+    auto poly = [&](const RgbImage& im) {
+        std::string pts;
+        for (int x = 0; x < w; ++x) {
+            const double v = lum(im, size_t(row) * size_t(w) + size_t(x));
+            pts += fmt::format("{:.1f},{:.1f} ", m + (W - 2 * m) * x / std::max(1, w - 1),
+                               H - m - (H - 2 * m) * v / top);
+        }
+        return pts;
+    };
+    const std::string svg = fmt::format(
+        R"(<svg xmlns="http://www.w3.org/2000/svg" width="{0}" height="{1}" font-family="sans-serif" font-size="11">)"
+        R"(<rect width="{0}" height="{1}" fill="white"/>)"
+        R"(<line x1="{2}" y1="{3}" x2="{4}" y2="{3}" stroke="#999"/><line x1="{2}" y1="{2}" x2="{2}" y2="{3}" stroke="#999"/>)"
+        R"(<text x="{2}" y="14">luminance along row {5} (max {6:.3g})</text>)"
+        R"(<polyline fill="none" stroke="#222" stroke-width="1.5" points="{7}"/>)"
+        R"(<polyline fill="none" stroke="#d9480f" stroke-width="1.5" points="{8}"/>)"
+        R"(<text x="{4}" y="{9}" text-anchor="end">black: reference, orange: {10}</text></svg>)",
+        W, H, m, H - m, W - m, row, top, poly(ref), poly(img), H - 8, name);
+    return write_text_atomically(path, svg);
+}
+
+RendererResult make_result(std::string renderer, std::string status, std::string reason) {
+    RendererResult r;
+    r.renderer = std::move(renderer);
+    r.status = std::move(status);
+    r.reason = std::move(reason);
+    return r;
+}
+
+const std::string kReference(renderer_name(RendererId::Reference));
+
+// --- one scene ---------------------------------------------------------------------------
+
+class Validator {
+  public:
+    Validator(const ValidateOptions& options, const ProgressFn& progress)
+        : options_(options), out_(options.out), progress_fn_(progress) {}
+
+    SceneReport run(const fs::path& file, int index, int total, int& exit_code);
+
+  private:
+    const ValidateOptions& options_;
+    fs::path out_;
+    const ProgressFn& progress_fn_;
+    std::mutex log_mutex_;
+
+    void progress(const std::string& line) {
+        if (!progress_fn_) return;
+        std::lock_guard<std::mutex> lock(log_mutex_);
+        progress_fn_(line);
+    }
+    const std::string& program_of(RendererId id) const {
+        return runs_blender(id) ? options_.blender : options_.povray;
+    }
+    std::string judge_into(RendererResult& r, RendererId id, const Scene& scene,
+                           const RgbImage& ref, const RgbImage& img, const Mask& interior,
+                           const std::vector<ModelDifference>& named);
+};
+
+// Scopes the named differences (their regions and sizes), judges the render by the gate and
+// records, per difference, what it covered and explained; draws the regions over the heat map.
+// Returns the error of writing the regions' picture ("" when none).
+std::string Validator::judge_into(RendererResult& r, RendererId id, const Scene& scene,
+                                  const RgbImage& ref, const RgbImage& img, const Mask& interior,
+                                  const std::vector<ModelDifference>& named) {
+    ScopeInputs in;
+    in.scene = &scene;
+    in.renderer = r.renderer;
+    in.reference = &ref;
+    std::vector<ScopedDifference> scoped = scope_differences(in, named);
+    const Gate g = gate_for(scene, id);
+    const Verdict v = judge(ref, img, interior, g, scoped);
+    const auto& m = r.metrics->interior.pointwise;
+    r.status = v.status;
+    r.reason =
+        v.reason + fmt::format("; max abs {:.3g} at ({}, {})", m.max_abs, m.max_at[0], m.max_at[1]);
+    r.differences.clear();
+    std::vector<RegionLayer> layers;
+    for (const auto& d : scoped) {
+        NamedDifference nd;
+        nd.id = d.id;
+        nd.detail = d.detail;
+        nd.scope = d.kind == ScopedDifference::Kind::Region   ? "region"
+                   : d.kind == ScopedDifference::Kind::Global ? "global"
+                                                              : "measurement";
+        nd.pixels = d.pixels;
+        nd.explained = d.explained;
+        nd.max_error = d.max_error;
+        nd.mean_error = d.mean_error;
+        if (d.bounded()) nd.predicted = double(d.predicted);
+        r.differences.push_back(nd);
+        if (d.kind == ScopedDifference::Kind::Region) layers.push_back({&d.region, d.bounded()});
+    }
+    if (!layers.empty()) {
+        r.regions = fmt::format("img/{}-{}-regions.png", scene.name, r.renderer);
+        RgbImage shown = img;
+        zero_nonfinite(shown);
+        return write_region_overlay(out_ / r.regions, heatmap_image(ref, shown), layers);
+    }
+    return {};
+}
+
+SceneReport Validator::run(const fs::path& file, int index, int total, int& exit_code) {
+    SceneReport rep;
+    rep.file = file.string();
+    rep.name = file.stem().string();
+    // The cache key is the hash of the files as read before and after loading: a scene or
+    // OBJ replaced in between is caught instead of stored under the wrong key.
+    const std::string key = scene_hash(file);
+    LoadResult loaded = load_scene_file(file);
+    if (loaded && scene_hash(file) != key)
+        loaded = {std::nullopt, file.string() +
+                                    ": the scene or one of its OBJ files changed while it was "
+                                    "read; run again"};
+    if (!loaded) {
+        RendererResult r = make_result(kReference, "error", loaded.error);
+        rep.results.push_back(r);
+        exit_code = worst_exit(exit_code, kExitUsageOrInput);
+        progress(fmt::format("[{}/{}] {}: input error: {}", index, total, rep.name, loaded.error));
+        return rep;
+    }
+    const Scene& scene = *loaded.scene;
+    rep.name = scene.name;
+    rep.description = scene.description;
+    const fs::path img_dir = out_ / "img";
+    auto row_error = [&](std::string reason) {
+        RendererResult r = make_result(kReference, "error", std::move(reason));
+        progress(fmt::format("[{}/{}] {}: error: {}", index, total, rep.name, r.reason));
+        rep.results.push_back(r);
+        exit_code = worst_exit(exit_code, kExitUsageOrInput);
+        return rep;
+    };
+    std::error_code ec;
+    fs::create_directories(img_dir, ec);
+    if (ec) return row_error(fmt::format("cannot create {}: {}", img_dir.string(), ec.message()));
+
+    // The reference: image + aux, cached by scene and executable.
+    const fs::path ref_dir = cache_dir(out_, RendererId::Reference, reference_cache_key(key));
+    const auto t0 = std::chrono::steady_clock::now();
+    RendererResult ref_result =
+        make_result(kReference, "pass", "the accuracy reference (double precision)");
+    RgbImage ref;
+    EdgeMasks masks;
+    auto read_reference = [&]() -> std::string {
+        if (auto e = read_rgb(ref_dir / "image.exr", ref); !e.empty()) return e;
+        return read_edge_masks(ref_dir / "image.aux.exr", masks);
+    };
+    ref_result.cached = cache_valid(ref_dir);
+    if (ref_result.cached) {
+        if (auto e = read_reference(); !e.empty()) {
+            ref_result.cached = false;
+            progress(
+                fmt::format("[{}/{}] {}: the cached reference does not read back ({}); "
+                            "rendering it again",
+                            index, total, scene.name, e));
+        }
+    } else if (fs::exists(ref_dir / "meta.json", ec)) {
+        progress(
+            fmt::format("[{}/{}] {}: the cached reference {} failed verification; "
+                        "rendering it again",
+                        index, total, scene.name, ref_dir.string()));
+    }
+    if (!ref_result.cached) {
+        fs::create_directories(ref_dir, ec);
+        if (ec)
+            return row_error(fmt::format("cannot create the cache folder {}: {}", ref_dir.string(),
+                                         ec.message()));
+        const RenderResult img = render(scene);
+        if (auto err = write_render(img, img.aux, {ref_dir / "image.exr", true, {}}); !err.empty())
+            return row_error(err);
+        if (auto err =
+                write_cache_meta(ref_dir, {"image.exr", "image.aux.exr"}, {{"scene", rep.file}});
+            !err.empty())
+            progress(fmt::format("[{}/{}] {}: not cached: {}", index, total, scene.name, err));
+        if (auto e = read_reference(); !e.empty())
+            return row_error("cannot read the reference render back: " + e);
+    }
+    ref_result.time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (const size_t bad = zero_nonfinite(ref); bad > 0) {
+        // Radiance beyond float32 (the loader refuses what it can bound): nothing to compare.
+        ref_result.status = "error";
+        ref_result.reason = fmt::format(
+            "the reference render has {} NaN/Inf values: the scene's radiance overflows "
+            "float32 output",
+            bad);
+        rep.results.push_back(ref_result);
+        exit_code = worst_exit(exit_code, kExitUsageOrInput);
+        return rep;
+    }
+    rep.reference_image = fmt::format("img/{}-reference.png", scene.name);
+    if (auto err = write_png_preview(out_ / rep.reference_image, ref); !err.empty())
+        return row_error("cannot write the report's image: " + err);
+    ref_result.image = rep.reference_image;
+    ref_result.exr = fs::relative(ref_dir / "image.exr", out_).string();
+    rep.results.push_back(ref_result);
+    progress(fmt::format("[{}/{}] {} reference: {:.2f} s{}", index, total, scene.name,
+                         ref_result.time_s, ref_result.cached ? " (cached)" : ""));
+
+    // Metrics and the report's pictures (named `name`; physical mode adds its highlight
+    // profile); returns the first write error ("" when none).
+    auto compare_into = [&](RendererResult& r, const RgbImage& img, const std::string& name,
+                            bool profile) -> std::string {
+        const FlipResult flip = flip_hdr(ref, img);
+        RegionMetrics m;
+        m.interior = measure(ref, img, &masks.interior, 1e-4, flip);
+        m.edge = measure(ref, img, &masks.edge, 1e-4, flip);
+        m.all = measure(ref, img, nullptr, 1e-4, flip);
+        r.metrics = m;
+        r.image = fmt::format("img/{}-{}.png", scene.name, name);
+        r.heatmap = fmt::format("img/{}-{}-diff.png", scene.name, name);
+        std::string err = write_png_preview(out_ / r.image, img);
+        if (err.empty()) err = write_heatmap(out_ / r.heatmap, ref, img);
+        if (err.empty() && profile) {
+            r.profile = fmt::format("img/{}-{}-profile.svg", scene.name, name);
+            err = write_profile_svg(out_ / r.profile, ref, img, masks.interior, name);
+        }
+        return err;
+    };
+    // A picture the report could not write is an error of its row (the page would show a
+    // stale or missing image), whatever the comparison said.
+    auto picture_error = [&](RendererResult& r, const std::string& err) {
+        if (err.empty()) return;
+        r.status = "error";
+        r.reason = "cannot write the report's images: " + err;
+        exit_code = worst_exit(exit_code, kExitUsageOrInput);
+    };
+
+    if (!options_.baseline.empty()) {
+        BaselineCheck c = check_baseline(
+            {options_.baseline, options_.update_baseline, options_.baseline_tolerance}, scene.name,
+            rep.file, ref, [&](RendererResult& r, const RgbImage& b) {
+                return compare_into(r, b, "baseline", false);
+            });
+        RendererResult& r = c.result;
+        exit_code = worst_exit(exit_code, c.exit_code);
+        picture_error(r, c.picture_error);
+        progress(fmt::format("[{}/{}] {} baseline: {} {}", index, total, scene.name, r.status,
+                             r.reason));
+        rep.results.push_back(r);
+    }
+
+    for (const RendererId id : options_.renderers) {
+        if (!is_external(id)) continue;
+        const std::string name(renderer_name(id));
+        RendererResult r = make_result(name, "pass", "");
+        ExternalOptions opt;
+        opt.povray = options_.povray;
+        opt.blender = options_.blender;
+        opt.timeout_seconds = options_.timeout;
+        const fs::path dir = cache_dir(out_, id, external_cache_key(key, id, program_of(id)));
+        RgbImage img;
+        std::vector<ModelDifference> named;  // as the exporter named them
+        const auto start = std::chrono::steady_clock::now();
+        // A cached render is reused only when it verifies and reads back; anything else is
+        // said and rendered again, never blamed on the renderer.
+        bool reuse = cache_valid(dir);
+        if (reuse) {
+            if (auto e = read_rgb(dir / "image.exr", img); !e.empty()) {
+                reuse = false;
+                progress(
+                    fmt::format("[{}/{}] {} {}: the cached render does not read back ({}); "
+                                "rendering it again",
+                                index, total, scene.name, name, e));
+            }
+        } else if (std::error_code e2; fs::exists(dir / "meta.json", e2)) {
+            progress(
+                fmt::format("[{}/{}] {} {}: the cached render {} failed verification; "
+                            "rendering it again",
+                            index, total, scene.name, name, dir.string()));
+        }
+        if (reuse) {
+            r.cached = true;
+            std::ifstream in(dir / "meta.json");
+            const json meta = json::parse(in, nullptr, false);
+            if (meta.is_object() && meta.contains("differences"))
+                for (const auto& d : meta["differences"]) {
+                    ModelDifference md{d.value("id", ""), d.value("detail", ""), std::nullopt};
+                    if (d.contains("global_bound") && d["global_bound"].is_number())
+                        md.global_bound = d["global_bound"].get<double>();
+                    named.push_back(md);
+                }
+        } else {
+            const ExternalRender er = render_external(id, scene, opt);
+            named = er.differences;
+            if (er.exit_code != kExitOk) {
+                for (const auto& d : er.differences) {
+                    NamedDifference nd;
+                    nd.id = d.id;
+                    nd.detail = d.detail;
+                    r.differences.push_back(nd);
+                }
+                r.status = "error";
+                r.reason = er.error.substr(0, er.error.find('\n'));
+                r.log = er.error;
+                r.time_s =
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                exit_code = worst_exit(exit_code, er.exit_code);
+                progress(fmt::format("[{}/{}] {} {}: error: {}", index, total, scene.name, name,
+                                     r.reason));
+                rep.results.push_back(r);
+                continue;
+            }
+            img = er.image;
+            fs::create_directories(dir, ec);
+            json diffs = json::array();
+            for (const auto& d : er.differences) {
+                json jd = {{"id", d.id}, {"detail", d.detail}};
+                if (d.global_bound) jd["global_bound"] = *d.global_bound;
+                diffs.push_back(jd);
+            }
+            std::string err = write_rgb_exr(dir / "image.exr", img);
+            if (err.empty())
+                err = write_cache_meta(dir, {"image.exr"},
+                                       {{"scene", rep.file}, {"differences", diffs}});
+            if (!err.empty())
+                progress(fmt::format("[{}/{}] {} {}: not cached: {}", index, total, scene.name,
+                                     name, err));
+        }
+        r.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        r.exr = fs::relative(dir / "image.exr", out_).string();
+        if (img.width != ref.width || img.height != ref.height) {
+            r.status = "error";
+            r.reason = fmt::format("{} returned a {}x{} image; expected {}x{}", name, img.width,
+                                   img.height, ref.width, ref.height);
+            exit_code = worst_exit(exit_code, kExitRendererFailed);
+            rep.results.push_back(r);
+            continue;
+        }
+        RgbImage shown = img;
+        zero_nonfinite(shown);  // the gate counts them; metrics and pictures see 0
+        std::string picture = compare_into(r, shown, name, id == RendererId::BlenderPhysical);
+        if (auto e = judge_into(r, id, scene, ref, img, masks.interior, named); picture.empty())
+            picture = e;
+        if (r.status == "fail") exit_code = worst_exit(exit_code, kExitComparisonFailed);
+        picture_error(r, picture);
+        progress(fmt::format("[{}/{}] {} {}: {} ({:.2f} s{}) {}", index, total, scene.name, name,
+                             r.status, r.time_s, r.cached ? ", cached" : "", r.reason));
+        rep.results.push_back(r);
+    }
+    return rep;
+}
+
+// --- the run -----------------------------------------------------------------------------
+
+// The bench's plot and tables (DIR/bench-section.html, DIR/bench.svg) at the end of the
+// report page; the SVG is copied beside index.html, which refers to it by name.
+std::string embed_bench(const fs::path& dir, const fs::path& out, std::string& html) {
+    std::ifstream in(dir / "bench-section.html");
+    if (!in) return (dir / "bench-section.html").string() + ": cannot read (run shadeval bench)";
+    std::stringstream section;
+    section << in.rdbuf();
+    std::ifstream svg_in(dir / "bench.svg");
+    std::stringstream svg;
+    svg << svg_in.rdbuf();
+    if (!svg_in) return (dir / "bench.svg").string() + ": cannot read";
+    if (auto e = write_text_atomically(out / "bench.svg", svg.str()); !e.empty()) return e;
+    const size_t at = html.rfind("</body>");
+    html.insert(at == std::string::npos ? html.size() : at, section.str());
+    return {};
+}
+
+// The advisory lock (flock) of a report folder, held while the object lives.
+class FolderLock {
+  public:
+    FolderLock() = default;
+    FolderLock(const FolderLock&) = delete;
+    FolderLock& operator=(const FolderLock&) = delete;
+    ~FolderLock() {
+        if (fd_ >= 0) ::close(fd_);
+    }
+    // "" or why not.
+    std::string take(const fs::path& out) {
+        const fs::path path = out / ".shadeval-lock";
+        const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (fd < 0) return fmt::format("cannot open {}: {}", path.string(), std::strerror(errno));
+        if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+            char pid[32] = {0};
+            const ssize_t n = ::pread(fd, pid, sizeof pid - 1, 0);
+            ::close(fd);
+            return fmt::format(
+                "another validate is writing {} (pid {}); wait for it or choose "
+                "another --out",
+                out.string(), n > 0 ? std::string(pid, size_t(n)) : "unknown");
+        }
+        const std::string me = std::to_string(::getpid());
+        if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, me.data(), me.size(), 0) < 0) {
+            // The lock holds without the pid; only the message of a second run loses it.
+        }
+        fd_ = fd;
+        return {};
+    }
+
+  private:
+    int fd_ = -1;
+};
+
+// The first line of `program --version` that names it, or "unknown (...)". A short limit:
+// a renderer that hangs on --version only costs the report its version line.
+std::string renderer_version(const std::string& program, const std::string& word) {
+    std::string error;
+    const fs::path dir = cleanup::make_temp_dir("shadeval-version", error);
+    if (dir.empty()) return "unknown (" + error + ")";
+    const ProcessResult p = run_process({program, "--version"}, dir, dir / "log", 10.0, 40);
+    std::string version = "unknown (" + p.describe(program) + ")";
+    if (p.not_found) version = "not found";
+    std::istringstream lines(p.log_tail);
+    for (std::string line; std::getline(lines, line);)
+        if (line.find(word) != std::string::npos) {
+            version = line;
+            break;
+        }
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+    cleanup::remove_temp(dir);
+    return version;
+}
+
+// What produced the report: enough to reproduce it or to tell two reports apart.
+json provenance(const ValidateOptions& o) {
+    json p;
+    p["shadeval"] = o.version;
+    p["commit"] = o.commit;
+    p["command"] = o.command;
+    const std::time_t now = std::time(nullptr);
+    char date[64];
+    std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+    p["date"] = date;
+    p["generation"] = fmt::format("{}-{}", now, ::getpid());
+    auto uses = [&](RendererId id) {
+        return std::find(o.renderers.begin(), o.renderers.end(), id) != o.renderers.end();
+    };
+    if (uses(RendererId::Povray)) p["povray"] = renderer_version(o.povray, "POV-Ray");
+    if (uses(RendererId::Blender) || uses(RendererId::BlenderPhysical))
+        p["blender"] = renderer_version(o.blender, "Blender");
+    json gates;
+    for (const RendererId id : kAllRenderers)
+        if (is_external(id)) gates[std::string(renderer_name(id))] = describe(default_gate(id));
+    gates["scoping"] =
+        "pixels over the gate pass only inside a named difference's region, by at "
+        "most its predicted size (unbounded: any amount)";
+    gates["baseline"] = fmt::format("max |delta| <= {:.3g} on every pixel", o.baseline_tolerance);
+    gates["overrides"] = "a scene's validation object, per scene";
+    p["gates"] = gates;
+    return p;
+}
+
+ValidateResult stopped(std::string error) {
+    ValidateResult r;
+    r.exit_code = kExitUsageOrInput;
+    r.error = std::move(error);
+    return r;
+}
+
+}  // namespace
+
+std::string validate_options_error(const ValidateOptions& o) {
+    if (o.update_baseline && o.baseline.empty())
+        return "--update-baseline needs --baseline DIR (the folder of the baselines to write)";
+    if (!std::isfinite(o.baseline_tolerance) || o.baseline_tolerance < 0.0)
+        return fmt::format("--baseline-tolerance must be a finite number >= 0, got {:g}",
+                           o.baseline_tolerance);
+    if (!o.bench.empty())
+        for (const char* f : {"bench-section.html", "bench.svg"})
+            if (std::ifstream probe(fs::path(o.bench) / f); !probe)
+                return fmt::format("--bench {}: cannot read {} (run shadeval bench --out {} first)",
+                                   o.bench, (fs::path(o.bench) / f).string(), o.bench);
+    return {};
+}
+
+std::string parse_renderer_list(const std::string& list, std::vector<RendererId>& out) {
+    out.clear();
+    std::stringstream ss(list);
+    std::string r;
+    while (std::getline(ss, r, ','))
+        if (!r.empty()) {
+            const std::optional<RendererId> id = parse_renderer(r);
+            if (!id)
+                return fmt::format("unknown renderer '{}' (expected {})", r,
+                                   fmt::join(renderer_names(), ", "));
+            out.push_back(*id);
+        }
+    return {};
+}
+
+ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& progress) {
+    if (auto e = validate_options_error(options); !e.empty()) return stopped(e);
+    std::string error;
+    const std::vector<fs::path> files = collect_scenes(options.inputs, options.suite_root, error);
+    if (!error.empty()) return stopped(error);
+    if (auto e = duplicate_scene_names(files); !e.empty()) return stopped(e);
+    if (std::error_code ec; fs::create_directories(options.out, ec), ec)
+        return stopped(
+            fmt::format("--out {}: cannot create the folder: {}", options.out, ec.message()));
+    // One writer per report folder: a second run into it would mix its verdicts with this
+    // run's images. The lock (flock) is held until the report is written, and goes with the
+    // process however it ends.
+    FolderLock lock;
+    if (auto e = lock.take(options.out); !e.empty()) return stopped(e);
+    const json prov = provenance(options);
+
+    Validator v(options, progress);
+    ValidateResult result;
+    result.scenes.resize(files.size());
+    std::vector<int> codes(files.size(), kExitOk);
+    tbb::task_arena arena(std::max(1, options.jobs));
+    arena.execute([&] {
+        tbb::parallel_for(size_t(0), files.size(), [&](size_t i) {
+            // Isolated: a worker waiting inside the renderer's own parallel loops must not
+            // start another scene meanwhile, or more than --jobs scenes (and their images)
+            // would be in memory at once.
+            tbb::this_task_arena::isolate([&] {
+                result.scenes[i] = v.run(files[i], int(i) + 1, int(files.size()), codes[i]);
+            });
+        });
+    });
+    for (int c : codes) result.exit_code = worst_exit(result.exit_code, c);
+
+    result.report = report_json(result.scenes, prov);
+    const fs::path out(options.out);
+    std::string html = report_html(result.scenes, result.report["summary"], prov);
+    if (!options.bench.empty()) {
+        if (auto e = embed_bench(options.bench, out, html); !e.empty()) {
+            result.exit_code = kExitUsageOrInput;
+            result.error = "--bench: " + e;
+            return result;
+        }
+    }
+    // The pair is committed together, report.json moved last; both carry the run's
+    // generation (provenance.generation, and a meta tag in the page), so a reader can tell
+    // a page and a JSON of different runs apart.
+    if (auto e = write_texts_atomically(
+            {{out / "report.json", result.report.dump(2) + "\n"}, {out / "index.html", html}});
+        !e.empty()) {
+        result.exit_code = kExitUsageOrInput;
+        result.error = e;
+        return result;
+    }
+    result.index_html = out / "index.html";
+    return result;
+}
+
+}  // namespace shadeval

@@ -1,0 +1,60 @@
+// `shadeval validate` as a library call: render each scene with each renderer (reusing
+// unchanged renders from OUT/cache), compare against the reference on the spec's interior
+// pixels, judge by the gates, and write OUT/report.json and OUT/index.html. Nothing is
+// printed: progress lines go to a callback, the result carries the verdicts and the code.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/exit_codes.h"
+#include "core/renderer_id.h"
+#include "validate/report.h"
+
+namespace shadeval {
+
+struct ValidateOptions {
+    std::vector<std::string> inputs;  // scene files or folders; none: the suite (suite_root)
+    std::string out;                  // the report folder
+    std::vector<RendererId> renderers = {kAllRenderers.begin(), kAllRenderers.end()};
+    int jobs = 1;                  // scenes validated at once (>= 1)
+    std::string baseline;          // also compare the reference with baseline/<scene>.exr
+    bool update_baseline = false;  // ... or write those baselines
+    double baseline_tolerance = 1e-5;
+    std::string povray = "povray", blender = "blender";  // executables (PATH names or paths)
+    double timeout = 600.0;                              // seconds per external render
+    std::string bench;  // a `shadeval bench --out` folder to embed in index.html
+    // What only the caller knows (the binary's build and command line), for the report's
+    // provenance, and where the suite is when there are no inputs and no ./scenes.
+    std::string version = "unknown", commit = "unknown", command;
+    std::filesystem::path suite_root = ".";
+};
+
+struct ValidateResult {
+    int exit_code = kExitOk;  // exit_codes.h: the worst of every row, or a usage error
+    // Why the run stopped before or after the renders ("" when it did not); the CLI prints
+    // it as "shadeval validate: <error>" (exit_code is then kExitUsageOrInput).
+    std::string error;
+    std::vector<SceneReport> scenes;   // one per scene file, in input order
+    nlohmann::json report;             // report.json's content (null when no scene ran)
+    std::filesystem::path index_html;  // OUT/index.html once written ("" otherwise)
+};
+
+// One line of progress ("[1/3] alpha reference: 0.12 s"); called under a lock, so never
+// twice at once, but from the worker threads.
+using ProgressFn = std::function<void(const std::string& line)>;
+
+// The checks of `options` that need no scene ("" or the message), in the order the run makes
+// them: --update-baseline without --baseline, the baseline tolerance, the --bench folder.
+std::string validate_options_error(const ValidateOptions& options);
+
+// "reference,povray": the ids in order, or the message naming an unknown one.
+std::string parse_renderer_list(const std::string& list, std::vector<RendererId>& out);
+
+ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& progress);
+
+}  // namespace shadeval
