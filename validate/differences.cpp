@@ -8,6 +8,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "core/renderer_id.h"
 #include "exporters/pov/pov_writer.h"
 #include "reference/probe.h"
 #include "reference/render.h"
@@ -319,7 +320,7 @@ std::vector<ScopedDifference> scope_differences(const ScopeInputs& in,
                                                 const std::vector<ModelDifference>& named) {
     Scoper sc(in);
     std::vector<ModelDifference> todo;
-    const bool pov = in.renderer == "povray";
+    const bool pov = parse_renderer(in.renderer) == RendererId::Povray;
     for (const auto& d : named) {
         const bool geometric = pov && std::find_if(std::begin(kPovGeometric),
                                                    std::end(kPovGeometric), [&](const char* id) {

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "core/html.h"
+#include "core/renderer_id.h"
 
 namespace shadeval {
 
@@ -220,7 +221,7 @@ Hover over a render to see the reference in its place.</p>
                 "<div class=card><b>reference</b><img src=\"{}\" alt=\"reference\"></div>",
                 html_escape(s.reference_image));
         for (const auto& r : s.results) {
-            if (r.renderer == "reference") continue;
+            if (parse_renderer(r.renderer) == RendererId::Reference) continue;
             h += fmt::format("<div class=\"card {}\"><b>{}</b>: {}<br>", html_escape(r.status),
                              html_escape(r.renderer), html_escape(r.status));
             if (!r.image.empty())
