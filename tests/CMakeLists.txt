@@ -36,6 +36,35 @@ shadeval_test(scene scene)
 shadeval_test(reference reference)
 shadeval_test(exporters-povray exporters --gtest_filter=Pov*)
 shadeval_test(exporters-blender exporters --gtest_filter=Blender*)
+# The Blender script without Blender: the embedded source file parses and holds its one
+# placeholder; the scripts `shadeval export --to blender` writes parse and carry the scene.
+add_test(NAME exporters-blender-script
+  COMMAND /usr/bin/python3 -c "import ast,sys; ast.parse(open(sys.argv[1]).read(), sys.argv[1])"
+          ${PROJECT_SOURCE_DIR}/exporters/blender/shadeval_blender.py)
+add_test(NAME exporters-blender-script-template
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/exporters/blender_script_check.py
+          --template ${PROJECT_SOURCE_DIR}/exporters/blender/shadeval_blender.py)
+add_test(NAME exporters-blender-script-written
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/exporters/blender_script_check.py
+          --written $<TARGET_FILE:shadeval> ${CMAKE_BINARY_DIR}/blender-script-written
+          ${PROJECT_SOURCE_DIR}/scenes/far-offset.json
+          ${PROJECT_SOURCE_DIR}/scenes/camera-inside-sphere.json
+          ${PROJECT_SOURCE_DIR}/scenes/smooth-mesh-obj.json
+          ${PROJECT_SOURCE_DIR}/scenes/multi-light-colours.json)
+set_tests_properties(exporters-blender-script exporters-blender-script-template
+                     exporters-blender-script-written PROPERTIES LABELS exporters)
+# pyflakes (Debian's python3-pyflakes) on the script, where it is installed.
+execute_process(COMMAND /usr/bin/python3 -m pyflakes --version RESULT_VARIABLE _pyflakes
+                OUTPUT_QUIET ERROR_QUIET)
+if(_pyflakes EQUAL 0)
+  add_test(NAME exporters-blender-script-pyflakes
+    COMMAND /usr/bin/python3 -m pyflakes ${PROJECT_SOURCE_DIR}/exporters/blender/shadeval_blender.py
+            ${CMAKE_CURRENT_SOURCE_DIR}/exporters/blender_script_check.py)
+  set_tests_properties(exporters-blender-script-pyflakes PROPERTIES LABELS exporters)
+else()
+  message(STATUS "pyflakes not found (apt-get install python3-pyflakes): "
+                 "exporters-blender-script-pyflakes is not run")
+endif()
 shadeval_test(compare compare)
 shadeval_test(validate validate)
 shadeval_test(scenes scenes)

@@ -14,7 +14,7 @@ namespace shadeval::blender {
 // list, meshes as flat arrays, `k` the grid (render at k x the resolution, box-average).
 nlohmann::json scene_json(const Scene& scene, int k);
 
-// The standalone Python script: the fixed template (blender_script.cpp) plus one line that
+// The standalone Python script: the fixed template (shadeval_blender.py) plus one line that
 // holds scene_json as base64, so no scene string can reach Python as code.
 std::string script_text(const Scene& scene, int k);
 
@@ -27,7 +27,8 @@ bool camera_inside(const Sphere& s, const Camera& camera);
 std::string base64_encode(const std::string& bytes);
 std::string base64_decode(const std::string& text);
 
-// The Python template; "@SCENE_BASE64@" is replaced by the data.
+// The Python template: exporters/blender/shadeval_blender.py, embedded at build time
+// (exporters/CMakeLists.txt); "@SCENE_BASE64@", once in it, is replaced by the data.
 extern const char* const kScriptTemplate;
 
 }  // namespace shadeval::blender

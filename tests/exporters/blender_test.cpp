@@ -147,6 +147,23 @@ TEST(BlenderExport, Base64RoundTrips) {
     EXPECT_EQ(blender::base64_encode("Ma"), "TWE=");
 }
 
+// The script is exporters/blender/shadeval_blender.py, embedded byte for byte at build time,
+// with the one placeholder that script_text fills in (and nothing else changed).
+TEST(BlenderExport, TemplateIsTheEmbeddedSourceFile) {
+    const std::string source =
+        test::read_text(SHADEVAL_SOURCE_DIR "/exporters/blender/shadeval_blender.py");
+    ASSERT_FALSE(source.empty());
+    EXPECT_EQ(std::string(blender::kScriptTemplate), source);
+    const std::string marker = "@SCENE_BASE64@";
+    const size_t at = source.find(marker);
+    ASSERT_NE(at, std::string::npos);
+    EXPECT_EQ(source.find(marker, at + 1), std::string::npos) << "the placeholder is unique";
+    const Scene scene = load_text(kFarScene);
+    const std::string script = blender::script_text(scene, 2);
+    const std::string data = blender::base64_encode(blender::scene_json(scene, 2).dump());
+    EXPECT_EQ(script, source.substr(0, at) + data + source.substr(at + marker.size()));
+}
+
 // A scene string that would run code if it were spliced into the script as text.
 TEST(BlenderExport, SceneStringsCannotInjectPython) {
     const fs::path dir = fresh_dir("inject");
