@@ -36,6 +36,8 @@ shadeval_test(scene scene)
 shadeval_test(reference reference)
 shadeval_test(exporters-povray exporters --gtest_filter=Pov*)
 shadeval_test(exporters-blender exporters --gtest_filter=Blender*)
+# exporters/common/: the job folder and log timing shared by both runners.
+shadeval_test(exporters-common exporters --gtest_filter=Common*)
 # The Blender script without Blender: the embedded source file parses and holds its one
 # placeholder; the scripts `shadeval export --to blender` writes parse and carry the scene.
 add_test(NAME exporters-blender-script

@@ -2,19 +2,17 @@
 // the EXR back.
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <regex>
-#include <sstream>
-#include <system_error>
 
 #include <fmt/format.h>
 
-#include "core/cleanup.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
 #include "core/process.h"
 #include "exporters/blender/blender_export.h"
 #include "exporters/common/external.h"
+#include "exporters/common/job_dir.h"
+#include "exporters/common/log_timing.h"
 #include "exporters/common/readback.h"
 
 namespace shadeval {
@@ -76,39 +74,10 @@ std::vector<ModelDifference> model_differences(const Scene& scene, bool physical
     return out;
 }
 
-// The folder for the job: --keep DIR, or a fresh temporary one removed afterwards.
-struct JobDir {
-    fs::path path;
-    bool remove = false;
-    ~JobDir() {
-        std::error_code ec;
-        if (remove) {
-            fs::remove_all(path, ec);
-            cleanup::remove_temp(path);
-        }
-    }
-};
-
-std::string make_job_dir(const ExternalOptions& options, JobDir& dir) {
-    std::error_code ec;
-    if (!options.keep_dir.empty()) {
-        if (auto e = prepare_keep_dir(options.keep_dir); !e.empty()) return e;
-        // Absolute: Blender runs in this folder and is given paths inside it.
-        dir.path = fs::absolute(options.keep_dir, ec);
-        return ec ? fmt::format("--keep {}: {}", options.keep_dir.string(), ec.message()) : "";
-    }
-    std::string e;
-    dir.path = cleanup::make_temp_dir("shadeval-blender", e);
-    dir.remove = !dir.path.empty();
-    return e;
-}
-
 // The script prints "shadeval: NAME MODE: render X s, total Y s".
 double render_seconds_from_log(const fs::path& log) {
     static const std::regex line(R"(shadeval: \S+ \S+: render ([0-9.]+) s)");
-    std::smatch m;
-    const std::string s = log_end(log);
-    return std::regex_search(s, m, line) ? std::atof(m[1].str().c_str()) : 0.0;
+    return seconds_from_log(log, line);
 }
 
 ExternalRender fail(ExternalRender r, int code, std::string error) {
@@ -130,12 +99,17 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
     if (auto e = executable_problem("--blender", options.blender, "blender"); !e.empty())
         return fail(r, kExitRendererFailed, e);
     JobDir dir;
-    if (auto err = make_job_dir(options, dir); !err.empty()) return fail(r, kExitUsageOrInput, err);
+    if (auto err = dir.open(options.keep_dir, "blender"); !err.empty())
+        return fail(r, kJobDirExit, err);
 
-    const fs::path script = dir.path / (scene.name + ".py");
-    const fs::path exr = dir.path / (scene.name + (physical ? ".physical.exr" : ".matched.exr"));
+    const std::string exr_name = scene.name + (physical ? ".physical.exr" : ".matched.exr");
+    const std::string log_name = scene.name + ".blender.log";
+    const fs::path script = dir.path() / (scene.name + ".py");
+    const fs::path exr = dir.path() / exr_name;
     if (auto err = write_text_atomically(script, blender::script_text(scene, k)); !err.empty())
-        return fail(r, kExitUsageOrInput, err);
+        return fail(r, kJobDirExit, err);
+    if (auto err = dir.remove_outputs({log_name, exr_name}); !err.empty())
+        return fail(r, kJobDirExit, err);
     // -t and --python-exit-code must come before -P: flags after it are not seen in time.
     std::vector<std::string> argv = {
         options.blender,      "-b",     "--factory-startup",
@@ -148,8 +122,8 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
         const int samples = options.samples.value_or(std::max(16, (128 + k * k - 1) / (k * k)));
         argv.insert(argv.end(), {"--samples", std::to_string(samples)});
     }
-    const fs::path log = dir.path / (scene.name + ".blender.log");
-    const ProcessResult run = run_process(argv, dir.path, log, options.timeout_seconds);
+    const fs::path log = dir.path() / log_name;
+    const ProcessResult run = run_process(argv, dir.path(), log, options.timeout_seconds);
     if (!run.start_error.empty())
         return fail(r, kExitRendererFailed,
                     fmt::format("--blender {}: {}", options.blender, run.start_error));

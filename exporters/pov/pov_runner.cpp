@@ -2,18 +2,18 @@
 // headless once per pass, read the 16-bit linear PNGs back, rescale, sum and box-average.
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <regex>
 #include <sstream>
 
 #include <fmt/format.h>
 #include <unistd.h>
 
-#include "core/cleanup.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
 #include "core/process.h"
 #include "exporters/common/external.h"
+#include "exporters/common/job_dir.h"
+#include "exporters/common/log_timing.h"
 #include "exporters/common/readback.h"
 #include "exporters/pov/pov_writer.h"
 
@@ -75,55 +75,36 @@ std::string export_into(const Scene& scene, const fs::path& dir, int k, Hand han
 
 // POV-Ray's "Trace Time: ... (0.123 seconds)" from a log, 0 when absent.
 double trace_time(const fs::path& log) {
-    std::istringstream in(log_end(log));
-    const std::regex re(R"(Trace Time:.*\(([0-9.]+) seconds\))");
-    std::string line;
-    double t = 0.0;
-    std::smatch m;
-    while (std::getline(in, line))
-        if (std::regex_search(line, m, re)) t = std::atof(m[1].str().c_str());
-    return t;
+    static const std::regex line(R"(Trace Time:.*\(([0-9.]+) seconds\))");
+    return seconds_from_log(log, line);
 }
 
 double margin(double max) {
     return std::max(1e-3, 1.25 * max);
 }
 
-struct TempDir {
-    fs::path path;
-    bool remove = false;
-    ~TempDir() {
-        std::error_code ec;
-        if (remove && !path.empty()) {
-            fs::remove_all(path, ec);
-            cleanup::remove_temp(path);
-        }
-    }
-};
-
 // One povray run of pass `pass`: radiances scaled by 1/bound, the background by
 // 1/background_bound (0: none); read back and rescaled. bound = 0 is the background's own pass
 // (every other radiance 0). The image is k times the scene's size.
 struct PassResult {
     std::string error;
+    int exit_code = kExitRendererFailed;  // when error is set
     RgbImage image;
     double trace_seconds = 0.0;
     bool clipped = false;
 };
 
-PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const fs::path& dir, int k,
+PassResult run_pass(const Scene& scene, const ExternalOptions& opt, const JobDir& job, int k,
                     int pass, double bound, double background_bound) {
     PassResult r;
+    const fs::path& dir = job.path();
     const std::string tag = bound > 0 ? fmt::format("pass{}", pass) : "background";
     const fs::path log = dir / (tag + ".log");
     // Neither the log nor the image of an earlier attempt (the clipping retry reruns the
     // same pass) may be taken for this run's.
-    std::error_code ec;
-    fs::remove(log, ec);
-    fs::remove(dir / (tag + ".png"), ec);
-    if (fs::exists(dir / (tag + ".png"), ec)) {
-        r.error =
-            fmt::format("{}: cannot remove the earlier image", (dir / (tag + ".png")).string());
+    if (auto e = job.remove_outputs({tag + ".log", tag + ".png"}); !e.empty()) {
+        r.error = std::move(e);
+        r.exit_code = kJobDirExit;
         return r;
     }
     std::vector<std::string> argv = {
@@ -228,21 +209,12 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options,
         return fail(kExitUsageOrInput, e);
     if (auto e = povray_problem(options); !e.empty()) return fail(kExitRendererFailed, e);
 
-    TempDir dir;
-    if (!options.keep_dir.empty()) {
-        if (auto e = prepare_keep_dir(options.keep_dir); !e.empty())
-            return fail(kExitUsageOrInput, e);
-        dir.path = options.keep_dir;
-    } else {
-        std::string e;
-        dir.path = cleanup::make_temp_dir("shadeval-povray", e);
-        dir.remove = true;
-        if (dir.path.empty()) return fail(kExitUsageOrInput, e);
-    }
-    if (auto e = export_into(scene, dir.path, k,
-                             options.keep_dir.empty() ? Hand::None : Hand::IfPossible, hint);
+    JobDir dir;
+    if (auto e = dir.open(options.keep_dir, "povray"); !e.empty()) return fail(kJobDirExit, e);
+    if (auto e =
+            export_into(scene, dir.path(), k, dir.kept() ? Hand::IfPossible : Hand::None, hint);
         !e.empty())
-        return fail(kExitUsageOrInput, e);
+        return fail(kJobDirExit, e);
 
     const std::vector<pov::Pass> ps = pov::passes(scene);
     // Quantisation is absolute (about 7.6e-6 of the bound), but exact at 0: a background much
@@ -260,15 +232,15 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options,
         r.trace_seconds = 0.0;
         for (size_t p = 0; p < ps.size(); ++p) {
             PassResult pr =
-                run_pass(scene, options, dir.path, k, int(p) + 1, bound, separate ? 0.0 : bound);
-            if (!pr.error.empty()) return fail(kExitRendererFailed, pr.error);
+                run_pass(scene, options, dir, k, int(p) + 1, bound, separate ? 0.0 : bound);
+            if (!pr.error.empty()) return fail(pr.exit_code, pr.error);
             r.trace_seconds += pr.trace_seconds;
             clipped |= pr.clipped;
             accumulate(pr.image, scene.image.width, scene.image.height, k, sum);
         }
         if (separate) {
-            PassResult pr = run_pass(scene, options, dir.path, k, 1, 0.0, background_bound);
-            if (!pr.error.empty()) return fail(kExitRendererFailed, pr.error);
+            PassResult pr = run_pass(scene, options, dir, k, 1, 0.0, background_bound);
+            if (!pr.error.empty()) return fail(pr.exit_code, pr.error);
             r.trace_seconds += pr.trace_seconds;
             clipped |= pr.clipped;
             accumulate(pr.image, scene.image.width, scene.image.height, k, sum);

@@ -265,6 +265,34 @@ TEST(BlenderRunner, FailingBlenderIsExit3WithTheLogTail) {
     EXPECT_FALSE(fs::exists(dir / "o.exr"));
 }
 
+// A relative TMPDIR: Blender runs inside the job folder and is handed the script's path, so
+// the folder is absolute (exporters/common/job_dir.h); before, the script was not found.
+TEST(BlenderRunner, RelativeTmpdirStillHandsBlenderTheScript) {
+    const fs::path dir = fresh_dir("relative-tmpdir");
+    fs::create_directories(dir / "reltmp");
+    const fs::path fake = dir / "fake-blender";
+    {
+        std::ofstream f(fake);
+        f << "#!/bin/sh\nprev=\nfor a in \"$@\"; do\n"
+             "  if [ \"$prev\" = -P ]; then [ -f \"$a\" ] || { echo \"no script $a\"; exit 1; }; "
+             "fi\n"
+             "  prev=$a\ndone\necho \"script found\"\nexit 0\n";
+    }
+    fs::permissions(fake, fs::perms::owner_all);
+    std::string out;
+    const int code = test::run_shell(
+        "cd " + test::shell_quote(dir.string()) + " && TMPDIR=reltmp " +
+            SHADEVAL_BINARY " render --renderer blender " +
+            SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json -o o.exr " + "--blender " + fake.string(),
+        out);
+    // The fake writes no image: exit 3 for that, not for a missing script.
+    EXPECT_EQ(code, 3) << out;
+    EXPECT_EQ(out.find("no script"), std::string::npos) << out;
+    EXPECT_NE(out.find("script found"), std::string::npos) << out;
+    EXPECT_NE(out.find("no image was written"), std::string::npos) << out;
+    EXPECT_TRUE(fs::is_empty(dir / "reltmp")) << "the job folder is removed";
+}
+
 // Interior pixels (the spec's "Interior and edge pixels"): off the border, the same object,
 // face and shadow bits over the 3 x 3 neighbourhood, and (k > 1) no mixed samples.
 std::vector<bool> interior_mask(const RenderResult& ref) {
