@@ -147,6 +147,23 @@ TEST(BlenderExport, Base64RoundTrips) {
     EXPECT_EQ(blender::base64_encode("Ma"), "TWE=");
 }
 
+// The script is exporters/blender/shadeval_blender.py, embedded byte for byte at build time,
+// with the one placeholder that script_text fills in (and nothing else changed).
+TEST(BlenderExport, TemplateIsTheEmbeddedSourceFile) {
+    const std::string source =
+        test::read_text(SHADEVAL_SOURCE_DIR "/exporters/blender/shadeval_blender.py");
+    ASSERT_FALSE(source.empty());
+    EXPECT_EQ(std::string(blender::kScriptTemplate), source);
+    const std::string marker = "@SCENE_BASE64@";
+    const size_t at = source.find(marker);
+    ASSERT_NE(at, std::string::npos);
+    EXPECT_EQ(source.find(marker, at + 1), std::string::npos) << "the placeholder is unique";
+    const Scene scene = load_text(kFarScene);
+    const std::string script = blender::script_text(scene, 2);
+    const std::string data = blender::base64_encode(blender::scene_json(scene, 2).dump());
+    EXPECT_EQ(script, source.substr(0, at) + data + source.substr(at + marker.size()));
+}
+
 // A scene string that would run code if it were spliced into the script as text.
 TEST(BlenderExport, SceneStringsCannotInjectPython) {
     const fs::path dir = fresh_dir("inject");
@@ -245,6 +262,34 @@ TEST(BlenderRunner, FailingBlenderIsExit3WithTheLogTail) {
     EXPECT_EQ(run.exit_code, 3);
     EXPECT_NE(out.find("Error: something broke in the scene"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "o.exr"));
+}
+
+// A relative TMPDIR: Blender runs inside the job folder and is handed the script's path, so
+// the folder is absolute (exporters/common/job_dir.h); before, the script was not found.
+TEST(BlenderRunner, RelativeTmpdirStillHandsBlenderTheScript) {
+    const fs::path dir = fresh_dir("relative-tmpdir");
+    fs::create_directories(dir / "reltmp");
+    const fs::path fake = dir / "fake-blender";
+    {
+        std::ofstream f(fake);
+        f << "#!/bin/sh\nprev=\nfor a in \"$@\"; do\n"
+             "  if [ \"$prev\" = -P ]; then [ -f \"$a\" ] || { echo \"no script $a\"; exit 1; }; "
+             "fi\n"
+             "  prev=$a\ndone\necho \"script found\"\nexit 0\n";
+    }
+    fs::permissions(fake, fs::perms::owner_all);
+    std::string out;
+    const int code = test::run_shell(
+        "cd " + test::shell_quote(dir.string()) + " && TMPDIR=reltmp " +
+            SHADEVAL_BINARY " render --renderer blender " +
+            SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json -o o.exr " + "--blender " + fake.string(),
+        out);
+    // The fake writes no image: exit 3 for that, not for a missing script.
+    EXPECT_EQ(code, 3) << out;
+    EXPECT_EQ(out.find("no script"), std::string::npos) << out;
+    EXPECT_NE(out.find("script found"), std::string::npos) << out;
+    EXPECT_NE(out.find("no image was written"), std::string::npos) << out;
+    EXPECT_TRUE(fs::is_empty(dir / "reltmp")) << "the job folder is removed";
 }
 
 // Interior pixels (the spec's "Interior and edge pixels"): off the border, the same object,
