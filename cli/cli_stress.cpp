@@ -41,33 +41,36 @@ struct StressArgs {
 };
 
 int run_stress_command(const StressArgs& a) {
-    std::vector<std::string> renderers;
+    // Stress runs the matched Blender mode only: the physical mode is not exact by design.
+    std::vector<RendererId> renderers;
     {
         std::stringstream ss(a.renderers);
         std::string r;
         while (std::getline(ss, r, ','))
             if (!r.empty()) {
-                if (r != "reference" && r != "povray" && r != "blender") {
+                const auto id = parse_renderer(r);
+                if (!id || *id == RendererId::BlenderPhysical) {
                     std::fprintf(stderr,
                                  "shadeval stress: unknown renderer '%s' (expected reference, "
                                  "povray, blender)\n",
                                  r.c_str());
                     return kExitUsageOrInput;
                 }
-                renderers.push_back(r);
+                renderers.push_back(*id);
             }
     }
     {
-        const auto has = [&](const char* r) {
+        const auto has = [&](RendererId r) {
             return std::find(renderers.begin(), renderers.end(), r) != renderers.end();
         };
         std::string e = check_threads(a.threads);
         if (e.empty()) e = check_timeout(a.timeout);
-        if (e.empty() && given(a.cmd, "--povray") && !has("povray"))
+        if (e.empty() && given(a.cmd, "--povray") && !has(RendererId::Povray))
             e = "--povray does not apply: povray is not in --renderers";
-        if (e.empty() && given(a.cmd, "--blender") && !has("blender"))
+        if (e.empty() && given(a.cmd, "--blender") && !has(RendererId::Blender))
             e = "--blender does not apply: blender is not in --renderers";
-        if (e.empty() && given(a.cmd, "--timeout") && !has("povray") && !has("blender"))
+        if (e.empty() && given(a.cmd, "--timeout") && !has(RendererId::Povray) &&
+            !has(RendererId::Blender))
             e = "--timeout does not apply: no external renderer in --renderers";
         if (!e.empty()) {
             std::fprintf(stderr, "shadeval stress: %s\n", e.c_str());
@@ -121,9 +124,10 @@ int run_stress_command(const StressArgs& a) {
     ext.timeout_seconds = a.timeout;
     ext.threads = a.threads;
     bool external_failed = false;
-    for (const auto& r : renderers)
-        if (r != "reference")
-            j["external"][r] = stress_external(*parse_renderer(r), ext, warn, external_failed);
+    for (RendererId r : renderers)
+        if (is_external(r))
+            j["external"][std::string(renderer_name(r))] =
+                stress_external(r, ext, warn, external_failed);
     j["wall_seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 

@@ -4,9 +4,16 @@
 
 #include <fmt/format.h>
 
+#include "core/renderer_id.h"
+
 namespace shadeval {
 
 namespace {
+
+bool is_external_name(const std::string& key) {
+    const auto id = parse_renderer(key);
+    return id && is_external(*id);
+}
 
 using json = nlohmann::json;
 
@@ -46,7 +53,7 @@ bool parse_gate(const json& v, const std::string& path, GateOverride& out, std::
             if (!parse_number(*it, at, 0.0, INFINITY, out.tolerance, error)) return false;
         } else if (key == "fail_percent") {
             if (!parse_number(*it, at, 0.0, 100.0, out.fail_percent, error)) return false;
-        } else if (!top || (key != "povray" && key != "blender" && key != "blender-physical")) {
+        } else if (!top || !is_external_name(key)) {
             error = fmt::format("{}: unknown key (expected {})", at,
                                 top ? "tolerance, fail_percent, povray, blender or blender-physical"
                                     : "tolerance or fail_percent");
@@ -63,9 +70,9 @@ bool parse_validation_settings(const json& validation, ValidationSettings& out,
     out = {};
     if (validation.is_null()) return true;
     if (!parse_gate(validation, "validation", out.all, error, true)) return false;
-    for (const char* r : {"povray", "blender", "blender-physical"})
-        if (validation.contains(r) && !parse_gate(validation[r], std::string("validation.") + r,
-                                                  out.renderer[r], error, false))
+    for (const std::string& r : renderer_names(/*external_only=*/true))
+        if (validation.contains(r) &&
+            !parse_gate(validation[r], "validation." + r, out.renderer[r], error, false))
             return false;
     return true;
 }

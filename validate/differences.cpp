@@ -320,7 +320,7 @@ std::vector<ScopedDifference> scope_differences(const ScopeInputs& in,
                                                 const std::vector<ModelDifference>& named) {
     Scoper sc(in);
     std::vector<ModelDifference> todo;
-    const bool pov = parse_renderer(in.renderer) == RendererId::Povray;
+    const bool pov = in.renderer == RendererId::Povray;
     for (const auto& d : named) {
         const bool geometric = pov && std::find_if(std::begin(kPovGeometric),
                                                    std::end(kPovGeometric), [&](const char* id) {

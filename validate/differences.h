@@ -14,6 +14,7 @@
 
 #include "compare/metrics.h"
 #include "core/image_io.h"
+#include "core/renderer_id.h"
 #include "exporters/common/external.h"
 #include "scene/scene.h"
 
@@ -42,8 +43,8 @@ struct ScopedDifference {
 
 struct ScopeInputs {
     const Scene* scene = nullptr;
-    std::string renderer;                 // povray | blender | blender-physical
-    const RgbImage* reference = nullptr;  // the reference render of `scene` (double)
+    RendererId renderer = RendererId::Povray;  // an external renderer
+    const RgbImage* reference = nullptr;       // the reference render of `scene` (double)
     int threads = 0;
 };
 

@@ -45,15 +45,6 @@ Gate gate_for(const Scene& scene, RendererId renderer) {
     return with_overrides(default_gate(renderer), scene, std::string(renderer_name(renderer)));
 }
 
-Gate default_gate(const std::string& renderer) {
-    const std::optional<RendererId> id = parse_renderer(renderer);
-    return id ? default_gate(*id) : kBlenderGate;
-}
-
-Gate gate_for(const Scene& scene, const std::string& renderer) {
-    return with_overrides(default_gate(renderer), scene, renderer);
-}
-
 std::string describe(const Gate& g) {
     return fmt::format("max |delta| <= {:.3g}{} on interior pixels, {:.3g} % allowed over",
                        g.tolerance, g.relative ? " x max(1, |ref|)" : "", g.fail_percent);

@@ -26,9 +26,6 @@ struct Gate {
 // Blender: 1e-4 on all but 0.1 %), with the scene's `validation` overrides applied.
 Gate default_gate(RendererId renderer);
 Gate gate_for(const Scene& scene, RendererId renderer);
-// The same by name (a name that is no renderer gets Blender's default and no override).
-Gate default_gate(const std::string& renderer);
-Gate gate_for(const Scene& scene, const std::string& renderer);
 // "max |delta| <= 0.0001 x max(1, |ref|) on interior pixels, 0 % allowed over"
 std::string describe(const Gate& gate);
 

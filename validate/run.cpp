@@ -139,7 +139,7 @@ std::string Validator::judge_into(RendererResult& r, RendererId id, const Scene&
                                   const std::vector<ModelDifference>& named) {
     ScopeInputs in;
     in.scene = &scene;
-    in.renderer = r.renderer;
+    in.renderer = id;
     in.reference = &ref;
     std::vector<ScopedDifference> scoped = scope_differences(in, named);
     const Gate g = gate_for(scene, id);

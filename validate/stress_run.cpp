@@ -60,9 +60,9 @@ json stress_external(RendererId id, const ExternalOptions& opt, const StressWarn
             pointwise(ref_rgb, ext.image, &masks.interior, kExternalTolerance);
         // The same verdict as validate: over the gate only inside a scoped difference's
         // region and by its predicted size.
-        ScopeInputs in{&scene, name, &ref_rgb, opt.threads};
+        ScopeInputs in{&scene, id, &ref_rgb, opt.threads};
         std::vector<ScopedDifference> scoped = scope_differences(in, ext.differences);
-        const Verdict v = judge(ref_rgb, ext.image, masks.interior, gate_for(scene, name), scoped);
+        const Verdict v = judge(ref_rgb, ext.image, masks.interior, gate_for(scene, id), scoped);
         s["verdict"] = v.status;
         s["verdict_reason"] = v.reason;
         json sized = json::array();

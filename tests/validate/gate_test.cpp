@@ -173,7 +173,7 @@ class FresnelScope : public ::testing::Test {
         Scene off = scene;
         for (Material& m : off.materials) m.fresnel = FresnelModel::None;
         pov_model = image_of(render(off));
-        ScopeInputs in{&scene, "povray", &ref, 0};
+        ScopeInputs in{&scene, RendererId::Povray, &ref, 0};
         scoped = scope_differences(in, {{"fresnel-highlights", "no Fresnel in POV-Ray 3.7"}});
     }
     Scene scene;
@@ -272,7 +272,7 @@ TEST(GeometricScope, ContactShadowsOnlyWhereAShadowRayPassesWithinTheBand) {
     const Scene touching = load(box_on_floor(-1.0));
     const RenderResult rt = render(touching);
     const RgbImage ref_t = image_of(rt);
-    ScopeInputs in{&touching, "povray", &ref_t, 0};
+    ScopeInputs in{&touching, RendererId::Povray, &ref_t, 0};
     const auto ds = scope_differences(in, {});
     const ScopedDifference* c = find(ds, "contact-shadows");
     ASSERT_NE(c, nullptr);
@@ -291,7 +291,7 @@ TEST(GeometricScope, ContactShadowsOnlyWhereAShadowRayPassesWithinTheBand) {
     // even when the exporter guessed them.
     const Scene lifted = load(box_on_floor(-0.5));
     const RgbImage ref_l = image_of(render(lifted));
-    ScopeInputs in2{&lifted, "povray", &ref_l, 0};
+    ScopeInputs in2{&lifted, RendererId::Povray, &ref_l, 0};
     const auto ds2 = scope_differences(in2, {{"contact-shadows", "exporter guess"}});
     EXPECT_EQ(find(ds2, "contact-shadows"), nullptr);
 }
@@ -318,7 +318,7 @@ std::string box_room(double eye_z, double radius) {
 TEST(GeometricScope, NearGeometryOnlyWhenACameraRayHitsWithinTheBand) {
     const Scene room = load(box_room(1.5, 0.3));
     const RgbImage ref = image_of(render(room));
-    ScopeInputs in{&room, "povray", &ref, 0};
+    ScopeInputs in{&room, RendererId::Povray, &ref, 0};
     const auto ds = scope_differences(in, {{"near-geometry", "exporter guess"}});
     EXPECT_EQ(find(ds, "near-geometry"), nullptr);
     EXPECT_EQ(find(ds, "contact-shadows"), nullptr);
@@ -326,7 +326,7 @@ TEST(GeometricScope, NearGeometryOnlyWhenACameraRayHitsWithinTheBand) {
     // The eye 5e-5 in front of the sphere's surface: the middle rays hit it within 1e-4.
     const Scene close = load(box_room(0.30005, 0.3));
     const RgbImage ref_c = image_of(render(close));
-    ScopeInputs in2{&close, "povray", &ref_c, 0};
+    ScopeInputs in2{&close, RendererId::Povray, &ref_c, 0};
     const auto ds2 = scope_differences(in2, {});
     const ScopedDifference* near = find(ds2, "near-geometry");
     ASSERT_NE(near, nullptr);
@@ -336,7 +336,7 @@ TEST(GeometricScope, NearGeometryOnlyWhenACameraRayHitsWithinTheBand) {
 TEST(GeometricScope, QuantisationIsGlobalAndBounded) {
     const Scene floating = load(sphere_above_plane(0.5));
     const RgbImage ref = image_of(render(floating));
-    ScopeInputs in{&floating, "povray", &ref, 0};
+    ScopeInputs in{&floating, RendererId::Povray, &ref, 0};
     const auto ds = scope_differences(in, {{"png16-quantisation", "16-bit", 1.5e-5}});
     const ScopedDifference* q = find(ds, "png16-quantisation");
     ASSERT_NE(q, nullptr);
@@ -349,7 +349,7 @@ TEST(GeometricScope, QuantisationIsGlobalAndBounded) {
 TEST(GeometricScope, UnknownIdsExcuseNothing) {
     const Scene floating = load(sphere_above_plane(0.5));
     const RgbImage ref = image_of(render(floating));
-    ScopeInputs in{&floating, "blender", &ref, 0};
+    ScopeInputs in{&floating, RendererId::Blender, &ref, 0};
     auto ds = scope_differences(in, {{"some-new-difference", "not scoped"}});
     ASSERT_EQ(ds.size(), 1u);
     EXPECT_EQ(ds[0].kind, ScopedDifference::Kind::Measurement);
