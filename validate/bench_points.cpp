@@ -1,5 +1,6 @@
 #include "validate/bench_points.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include <fmt/format.h>
@@ -10,72 +11,83 @@ namespace shadeval {
 
 namespace fs = std::filesystem;
 
-std::string bench_family(const std::string& renderer, const nlohmann::json& params) {
-    if (renderer == "reference")
-        return fmt::format("reference {}{}", params.value("precision", std::string("?")),
-                           params.value("adaptive", false) ? " adaptive" : "");
-    if (renderer == "povray")
-        return params.value("antialias", std::string()) == "adaptive" ? "povray adaptive (+AM2)"
-                                                                      : "povray -A";
-    if (renderer == "blender") return "blender matched";
-    if (renderer == "blender-physical") return "blender physical";
-    return renderer;
+std::string bench_family(RendererId renderer, const nlohmann::json& params) {
+    switch (renderer) {
+        case RendererId::Reference:
+            return fmt::format("reference {}{}", params.value("precision", std::string("?")),
+                               params.value("adaptive", false) ? " adaptive" : "");
+        case RendererId::Povray:
+            return params.value("antialias", std::string()) == "adaptive" ? "povray adaptive (+AM2)"
+                                                                          : "povray -A";
+        case RendererId::Blender:
+            return "blender matched";
+        case RendererId::BlenderPhysical:
+            return "blender physical";
+    }
+    return std::string(renderer_name(renderer));
 }
 
 std::vector<BenchPoint> bench_points(const BenchSettings& s) {
     std::vector<BenchPoint> out;
-    auto wants = [&](const char* r) {
-        for (const auto& x : s.renderers)
-            if (x == r) return true;
-        return false;
+    const auto wants = [&](RendererId r) {
+        return std::find(s.renderers.begin(), s.renderers.end(), r) != s.renderers.end();
     };
-    if (wants("reference"))
-        for (const auto& prec : s.precisions)
-            for (int spp : s.spp)
-                for (bool adaptive : {false, true}) {
-                    if (adaptive && spp <= 1) continue;
-                    BenchPoint p;
-                    p.renderer = "reference";
-                    p.setting = fmt::format("{} {} spp{}", prec, spp, adaptive ? " adaptive" : "");
-                    p.render_args = {"--renderer", "reference", "--precision",
-                                     prec,         "--spp",     std::to_string(spp)};
-                    if (adaptive) p.render_args.push_back("--adaptive");
-                    p.params = {{"precision", prec}, {"spp", spp}, {"adaptive", adaptive}};
-                    out.push_back(p);
+    for (RendererId id : kAllRenderers) {
+        if (!wants(id)) continue;
+        switch (id) {
+            case RendererId::Reference:
+                for (const auto& prec : s.precisions)
+                    for (int spp : s.spp)
+                        for (bool adaptive : {false, true}) {
+                            if (adaptive && spp <= 1) continue;
+                            BenchPoint p;
+                            p.renderer = id;
+                            p.setting =
+                                fmt::format("{} {} spp{}", prec, spp, adaptive ? " adaptive" : "");
+                            p.render_args = {"--renderer", "reference", "--precision",
+                                             prec,         "--spp",     std::to_string(spp)};
+                            if (adaptive) p.render_args.push_back("--adaptive");
+                            p.params = {{"precision", prec}, {"spp", spp}, {"adaptive", adaptive}};
+                            out.push_back(p);
+                        }
+                break;
+            case RendererId::Povray:
+                for (int spp : s.spp) {
+                    if (spp > 16) continue;
+                    out.push_back({id,
+                                   fmt::format("-A {} spp", spp),
+                                   {"--renderer", "povray", "--spp", std::to_string(spp)},
+                                   {{"spp", spp}, {"antialias", "none"}}});
                 }
-    if (wants("povray")) {
-        for (int spp : s.spp) {
-            if (spp > 16) continue;
-            out.push_back({"povray",
-                           fmt::format("-A {} spp", spp),
-                           {"--renderer", "povray", "--spp", std::to_string(spp)},
-                           {{"spp", spp}, {"antialias", "none"}}});
+                for (const auto& [threshold, depth] : s.pov_aa)
+                    out.push_back({id,
+                                   fmt::format("+AM2 +A{:g} +R{}", threshold, depth),
+                                   {"--renderer", "povray", "--spp", "1", "--pov-aa",
+                                    fmt::format("{:.17g}:{}", threshold, depth)},
+                                   {{"spp", 1},
+                                    {"antialias", "adaptive"},
+                                    {"threshold", threshold},
+                                    {"depth", depth}}});
+                break;
+            case RendererId::Blender:
+                for (int spp : s.spp) {
+                    if (spp > 16) continue;
+                    out.push_back({id,
+                                   fmt::format("matched {} spp", spp),
+                                   {"--renderer", "blender", "--spp", std::to_string(spp)},
+                                   {{"spp", spp}}});
+                }
+                break;
+            case RendererId::BlenderPhysical:
+                for (int n : s.physical_samples)
+                    out.push_back({id,
+                                   fmt::format("physical {} samples", n),
+                                   {"--renderer", "blender-physical", "--spp", "1", "--samples",
+                                    std::to_string(n)},
+                                   {{"spp", 1}, {"samples", n}}});
+                break;
         }
-        for (const auto& [threshold, depth] : s.pov_aa)
-            out.push_back({"povray",
-                           fmt::format("+AM2 +A{:g} +R{}", threshold, depth),
-                           {"--renderer", "povray", "--spp", "1", "--pov-aa",
-                            fmt::format("{:.17g}:{}", threshold, depth)},
-                           {{"spp", 1},
-                            {"antialias", "adaptive"},
-                            {"threshold", threshold},
-                            {"depth", depth}}});
     }
-    if (wants("blender"))
-        for (int spp : s.spp) {
-            if (spp > 16) continue;
-            out.push_back({"blender",
-                           fmt::format("matched {} spp", spp),
-                           {"--renderer", "blender", "--spp", std::to_string(spp)},
-                           {{"spp", spp}}});
-        }
-    if (wants("blender-physical"))
-        for (int n : s.physical_samples)
-            out.push_back(
-                {"blender-physical",
-                 fmt::format("physical {} samples", n),
-                 {"--renderer", "blender-physical", "--spp", "1", "--samples", std::to_string(n)},
-                 {{"spp", 1}, {"samples", n}}});
     return out;
 }
 

@@ -8,18 +8,20 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/renderer_id.h"
+
 namespace shadeval {
 
 struct BenchSettings {
-    std::vector<std::string> renderers;          // reference, povray, blender, blender-physical
-    std::vector<std::string> precisions;         // reference: float, double
-    std::vector<int> spp;                        // reference (all), POV-Ray -A and Blender (<= 16)
+    std::vector<RendererId> renderers;    // points in kAllRenderers order, whatever this order
+    std::vector<std::string> precisions;  // reference: float, double
+    std::vector<int> spp;                 // reference (all), POV-Ray -A and Blender (<= 16)
     std::vector<std::pair<double, int>> pov_aa;  // POV-Ray adaptive: threshold, depth
     std::vector<int> physical_samples;           // Blender physical, at 1 spp (k = 1)
 };
 
 struct BenchPoint {
-    std::string renderer;
+    RendererId renderer = RendererId::Reference;
     std::string setting;  // readable, unique per renderer: "double 16 spp adaptive"
     std::vector<std::string> render_args;  // after `shadeval render SCENE -o OUT.exr`
     nlohmann::json params;                 // the same, as fields (spp, precision, ...)
@@ -27,7 +29,7 @@ struct BenchPoint {
 
 // The plot's series a point belongs to, from its renderer and params: "reference double
 // adaptive", "povray -A", "povray adaptive (+AM2)", "blender matched", "blender physical".
-std::string bench_family(const std::string& renderer, const nlohmann::json& params);
+std::string bench_family(RendererId renderer, const nlohmann::json& params);
 
 // Reference: precision x spp x adaptive off/on (adaptive only where spp > 1: at one sample
 // there is nothing to refine, so it would repeat the non-adaptive point). POV-Ray: -A on the
