@@ -17,11 +17,9 @@
 #include "core/exit_codes.h"
 #include "core/image.h"
 #include "validate/bench_points.h"
+#include "validate/progress.h"
 
 namespace shadeval {
-
-// One line of progress (no trailing newline): what the command prints on stderr.
-using ProgressFn = std::function<void(const std::string& line)>;
 
 struct BenchOptions {
     std::vector<std::filesystem::path> scenes;  // scene files or folders (scene_files)

@@ -13,6 +13,7 @@
 
 #include "core/exit_codes.h"
 #include "core/renderer_id.h"
+#include "validate/progress.h"
 #include "validate/report.h"
 
 namespace shadeval {
@@ -43,10 +44,6 @@ struct ValidateResult {
     nlohmann::json report;             // report.json's content (null when no scene ran)
     std::filesystem::path index_html;  // OUT/index.html once written ("" otherwise)
 };
-
-// One line of progress ("[1/3] alpha reference: 0.12 s"); called under a lock, so never
-// twice at once, but from the worker threads.
-using ProgressFn = std::function<void(const std::string& line)>;
 
 // The checks of `options` that need no scene ("" or the message), in the order the run makes
 // them: --update-baseline without --baseline, the baseline tolerance, the --bench folder.
