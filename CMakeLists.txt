@@ -45,7 +45,7 @@ if(SHADEVAL_FUZZ)
 endif()
 
 # std::fma is a libm call on baseline x86-64 and one instruction with FMA (the watertight
-# triangle test calls it six times), and the renderer's loops over ray lanes (render.cpp)
+# triangle test calls it six times), and the renderer's loops over ray lanes (reference/detail/lanes.h)
 # run 4 doubles per instruction with AVX2 instead of 2 with baseline SSE2. The results are
 # the same either way (IEEE operations round the same in every lane and width, fma rounds
 # once by definition, and -ffp-contract=off keeps the compiler from fusing anything else),

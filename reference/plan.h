@@ -1,13 +1,20 @@
 // What a scene needs, decided once before rendering, so the hot loop skips the rest.
-// Every skip leaves the image bit-identical to the unskipped render (tests/plan_test.cpp).
+// Every skip leaves the image bit-identical to the unskipped render
+// (tests/reference/render_test.cpp, RenderPlanSkips).
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
 #include "scene/scene.h"
 
 namespace shadeval {
+
+// Below this many triangles the BVH in lanes is the faster (detail/lanes.h): a span's rays
+// cross its few boxes together. Measured, interleaved A/B (light grids): flat-mesh's 20
+// triangles x0.95 with grids; a 60-triangle torus x1.06, 3,200 x1.20, 51,200 x1.31.
+inline constexpr size_t kTriangleGridMinTriangles = 32;
 
 struct RenderPlan {
     struct LightPlan {
@@ -31,14 +38,15 @@ struct RenderPlan {
 // Which skips may be taken, one switch each (all on by default), so each can be timed and
 // checked against its absence (`shadeval bench`).
 struct Skips {
-    bool shadow_rays = true;      // no shadow rays where nothing can occlude (lone object...)
-    bool constant_half = true;    // Blinn H precomputed (orthographic camera, directional light)
-    bool material_terms = true;   // no specular term where ks = 0, no Fresnel where none
-    bool bvh = true;              // no BVH without meshes
-    bool primary_culling = true;  // primary rays test only what their span can hit (render.cpp)
-    bool ray_batches = true;      // rays 16 at a time in SIMD lanes: hits, shading, shadows
-    bool triangle_grids = true;   // rays meet the meshes through the camera's and lights'
-                                  // grids of triangles (triangle_grid.h), not the BVH
+    bool shadow_rays = true;     // no shadow rays where nothing can occlude (lone object...)
+    bool constant_half = true;   // Blinn H precomputed (orthographic camera, directional light)
+    bool material_terms = true;  // no specular term where ks = 0, no Fresnel where none
+    bool bvh = true;             // no BVH without meshes
+    bool primary_culling =
+        true;  // primary rays test only what their span can hit (detail/primary_cull.h)
+    bool ray_batches = true;     // rays 16 at a time in SIMD lanes: hits, shading, shadows
+    bool triangle_grids = true;  // rays meet the meshes through the camera's and lights'
+                                 // grids of triangles (triangle_grid.h), not the BVH
     static Skips none() { return {false, false, false, false, false, false, false}; }
 };
 

@@ -2,7 +2,8 @@
 """The layering rule: each folder of the pipeline includes only from the folders below it.
 
     core <- scene <- reference (detail, stress), exporters;  core <- compare;
-    validate uses all of those; cli uses validate (and below); nothing includes cli/.
+    validate uses all of those; cli uses validate (and below); nothing includes cli/;
+    reference/detail/ is included only from reference/, tests/ and perf/.
 
 Usage: layering_test.py ROOT [FILE...]. With FILE arguments only those files are checked
 (the self-test feeds it a deliberately bad include). Exit 1 and one line per bad include.
@@ -25,6 +26,10 @@ ALLOWED = {
 }
 # Inside reference/: stress/ may use the renderer; the renderer never uses stress/.
 SUBFOLDER_RULES = [("reference/detail/", "reference/stress/"), ("reference/", "reference/stress/")]
+# The renderer's internals are its own (and its tests' and benchmarks'): others use its
+# public headers (render.h, plan.h, probe.h).
+DETAIL = "reference/detail/"
+DETAIL_USERS = ("reference/", "tests/", "perf/")
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 
@@ -46,6 +51,9 @@ def check(root, files):
             if dst != src and dst not in ALLOWED[src]:
                 bad.append(f"{rel}: includes \"{inc}\": {src}/ may include only from "
                            f"{', '.join(sorted(ALLOWED[src])) or 'nothing of ours'}")
+            if inc.startswith(DETAIL) and not rel.startswith(DETAIL_USERS):
+                bad.append(f"{rel}: includes \"{inc}\": only reference/ (and its tests and "
+                           f"benchmarks) may include {DETAIL}")
             for low, high in SUBFOLDER_RULES:
                 if rel.startswith(low) and not rel.startswith(high) and inc.startswith(high):
                     bad.append(f"{rel}: includes \"{inc}\": {low} may not include {high}")
@@ -63,6 +71,7 @@ def self_test():
                  "core/bad.h": '#include "scene/scene.h"\n',
                  "validate/bad.cpp": '#include "cli/cli.h"\n',
                  "reference/render.cpp": '#include "reference/stress/stress.h"\n',
+                 "validate/bad_detail.cpp": '#include "reference/detail/bvh.h"\n',
                  "scene/good.cpp": '#include "core/image.h"\n#include <vector>\n'}
         for rel, text in cases.items():
             (root / rel).parent.mkdir(parents=True, exist_ok=True)

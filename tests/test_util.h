@@ -171,24 +171,35 @@ class Running {
             return r;
         }
         int status = 0;
+        pid_t got = 0;  // < 0: waitpid failed, and the status means nothing
+        const auto reap = [&] {
+            do {
+                got = ::waitpid(pid_, &status, 0);
+            } while (got < 0 && errno == EINTR);
+        };
         if (opt_.timeout_s > 0) {
             const auto deadline =
                 std::chrono::steady_clock::now() + std::chrono::duration<double>(opt_.timeout_s);
-            while (::waitpid(pid_, &status, WNOHANG) == 0) {
+            for (;;) {
+                got = ::waitpid(pid_, &status, WNOHANG);
+                if (got < 0 && errno == EINTR) continue;
+                if (got != 0) break;
                 if (std::chrono::steady_clock::now() >= deadline) {
                     r.timed_out = true;
                     ::kill(pid_, SIGKILL);
-                    ::waitpid(pid_, &status, 0);
+                    reap();
                     break;
                 }
                 std::this_thread::sleep_for(std::chrono::milliseconds(5));
             }
         } else {
-            while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
-            }
+            reap();
         }
         pid_ = -1;
-        if (WIFEXITED(status)) {
+        if (got < 0) {
+            // Never a pass: -1 is "could not run or reap", which no test expects.
+            r.exit_code = -1;
+        } else if (WIFEXITED(status)) {
             r.exit_code = WEXITSTATUS(status);
         } else if (WIFSIGNALED(status)) {
             r.signal = WTERMSIG(status);

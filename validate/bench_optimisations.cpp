@@ -10,7 +10,6 @@
 #include <fmt/format.h>
 
 #include "compare/metrics.h"
-#include "reference/detail/triangle_grid.h"
 #include "reference/plan.h"
 #include "reference/render.h"
 #include "validate/bench.h"

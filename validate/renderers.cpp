@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <chrono>
 
 #include <fmt/format.h>
 
@@ -37,21 +38,27 @@ void add_highlight_measurement(const Scene& scene, std::optional<int> grid_k, Ex
 
 }  // namespace
 
-PovScaleHint pov_scale_hint(const Scene& scene, int threads, std::optional<int> sample_grid_k) {
+PovScaleHint pov_scale_hint(const Scene& scene, int threads) {
     PovScaleHint hint;
-    const RenderResult r = render(scene, float_one_sample(threads));
-    for (size_t i = 0; i < r.aux.id.size(); ++i) {
-        double& into = r.aux.id[i] == kNoObject ? hint.background_max : hint.surface_max;
-        for (size_t c = 0; c < 3; ++c) into = std::max(into, double(r.rgb[i * 3 + c]));
-    }
-    if (sample_grid_k && pov::needs_sample_maximum(scene)) {
+    hint.image_maxima = [&scene, threads] {
+        ImageMaxima m;
+        const RenderResult r = render(scene, float_one_sample(threads));
+        for (size_t i = 0; i < r.aux.id.size(); ++i) {
+            double& into = r.aux.id[i] == kNoObject ? m.background : m.surfaces;
+            for (size_t c = 0; c < 3; ++c) into = std::max(into, double(r.rgb[i * 3 + c]));
+        }
+        return m;
+    };
+    hint.sample_maximum = [&scene](int k) {
         Scene samples = scene;
-        samples.image.width *= *sample_grid_k;
-        samples.image.height *= *sample_grid_k;
+        samples.image.width *= k;
+        samples.image.height *= k;
         samples.image.k = 1;
-        const RenderResult s = render(samples, float_one_sample(0));
-        for (float v : s.rgb) hint.sample_max = std::max(hint.sample_max, double(v));
-    }
+        const RenderResult r = render(samples, float_one_sample(0));
+        double max = 0.0;
+        for (float v : r.rgb) max = std::max(max, double(v));
+        return max;
+    };
     return hint;
 }
 
@@ -65,18 +72,17 @@ RenderResult diffuse_reference(const Scene& scene, std::optional<int> grid_k) {
 
 ExternalRender render_external(RendererId id, const Scene& scene, const ExternalOptions& options) {
     switch (id) {
-        case RendererId::Povray: {
-            // The sample-grid maximum only serves the hand files of a --keep folder.
-            const int k = options.grid_k.value_or(scene.image.k);
-            const std::optional<int> grid =
-                options.keep_dir.empty() ? std::nullopt : std::optional<int>(k);
-            return render_povray(scene, options, pov_scale_hint(scene, options.threads, grid));
-        }
+        case RendererId::Povray:
+            return render_povray(scene, options, pov_scale_hint(scene, options.threads));
         case RendererId::Blender:
             return render_blender(scene, options, false);
         case RendererId::BlenderPhysical: {
+            // The measurement is part of the job's wall time, as the exporter's own work is.
+            const auto start = std::chrono::steady_clock::now();
             ExternalRender r = render_blender(scene, options, true);
             if (r.exit_code == 0) add_highlight_measurement(scene, options.grid_k, r);
+            r.wall_seconds =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             return r;
         }
         case RendererId::Reference:
@@ -92,7 +98,7 @@ ExternalRender render_external(RendererId id, const Scene& scene, const External
 std::string export_scene(RendererId id, const Scene& scene, const std::filesystem::path& dir) {
     switch (id) {
         case RendererId::Povray:
-            return export_povray(scene, dir, pov_scale_hint(scene, 0, scene.image.k));
+            return export_povray(scene, dir, pov_scale_hint(scene, 0));
         case RendererId::Blender:
             return export_blender(scene, dir);
         case RendererId::BlenderPhysical:

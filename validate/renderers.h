@@ -14,9 +14,10 @@
 
 namespace shadeval {
 
-// POV-Ray's hint from float reference renders (1 spp; with `sample_grid_k`, also at the
-// k-times-larger sample grid when pov::needs_sample_maximum(scene)).
-PovScaleHint pov_scale_hint(const Scene& scene, int threads, std::optional<int> sample_grid_k);
+// POV-Ray's hint: float reference renders of `scene` (which must outlive the hint), at one
+// sample per pixel for the image maxima, and at the k-times-larger grid for the sample
+// maximum.
+PovScaleHint pov_scale_hint(const Scene& scene, int threads);
 
 // The reference of `scene` without its specular terms (every ks = 0), at grid k.
 RenderResult diffuse_reference(const Scene& scene, std::optional<int> grid_k);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -55,16 +56,22 @@ struct ExternalRender {
     double trace_seconds = 0.0;  // the renderer's own reported render time, when it has one
 };
 
-// What POV-Ray's runner needs from the reference to scale radiance into its 16-bit PNG
-// (the caller computes it, validate/renderers.h: exporters never run the reference).
+// What POV-Ray's runner needs from the reference to scale radiance into its 16-bit PNGs.
+// The caller supplies it (validate/renderers.h: exporters never run the reference) as two
+// questions the runner asks only when it needs the answer: after its input checks pass, and
+// the second only for hand-run files (export, or a --keep folder) of a scene where
+// pov::needs_sample_maximum holds. Each may render the reference, so neither is asked
+// twice.
+struct ImageMaxima {
+    double surfaces = 0.0, background = 0.0;
+};
 struct PovScaleHint {
     // The largest value of the reference image (float, one sample per pixel) over surface
     // pixels and over background pixels.
-    double surface_max = 0.0, background_max = 0.0;
-    // Only where pov::needs_sample_maximum(scene) and hand files are written (export, or a
-    // --keep folder): the largest value at the sample positions POV-Ray traces (the
-    // k-times-larger image, one ray per pixel centre).
-    double sample_max = 0.0;
+    std::function<ImageMaxima()> image_maxima;
+    // The largest value at the sample positions POV-Ray traces at grid k (the k-times-larger
+    // image, one ray per pixel centre).
+    std::function<double(int k)> sample_maximum;
 };
 
 // exporters/pov/

@@ -41,8 +41,9 @@ std::string JobDir::open(const fs::path& keep, const std::string& renderer) {
         if (ec)
             return fmt::format("{}: cannot make the path absolute: {}", made.string(),
                                ec.message());
-        cleanup::remove_temp(made);
+        // The new name first: a signal in between finds the folder under one name or both.
         cleanup::add_temp(abs);
+        cleanup::remove_temp(made);
         path_ = abs;
     }
     return {};

@@ -30,12 +30,12 @@ std::string povray_problem(const ExternalOptions& opt) {
 
 // The scale K a hand run of the .ini uses (Shadeval_Scale = 1/K): the analytic bound; with
 // inverse_square lights (which it does not bound) at least 1.25 x the largest value the
-// reference computes at the very sample positions POV-Ray traces (the hint's sample_max),
+// reference computes at the very sample positions POV-Ray traces (hint.sample_maximum),
 // since POV-Ray's I / (d^2 + fd^2) is below the reference's I / d^2.
-double hand_scale(const Scene& scene, const PovScaleHint& hint) {
+double hand_scale(const Scene& scene, int k, const PovScaleHint& hint) {
     const double scale = pov::analytic_bound(scene);
     if (!pov::needs_sample_maximum(scene)) return scale;
-    return std::max(scale, 1.25 * hint.sample_max);
+    return std::max(scale, 1.25 * hint.sample_maximum(k));
 }
 
 // The standalone files in `dir` at grid k: NAME.pov, and for a hand run NAME.ini (absolute
@@ -55,7 +55,7 @@ std::string export_into(const Scene& scene, const fs::path& dir, int k, Hand han
     if (!ini_problem.empty() && hand == Hand::Required) return ini_problem;
     Scene sized = scene;
     sized.image.k = k;
-    const double scale = ini_problem.empty() ? hand_scale(sized, hint) : 0.0;
+    const double scale = ini_problem.empty() ? hand_scale(sized, k, hint) : 0.0;
     std::ostringstream pov, ini;
     pov::write(scene, pov, scale);
     const std::string stem = pov::file_stem(scene);
@@ -220,12 +220,13 @@ ExternalRender render_povray(const Scene& scene, const ExternalOptions& options,
     // Quantisation is absolute (about 7.6e-6 of the bound), but exact at 0: a background much
     // brighter than every surface gets a pass of its own (surfaces 0 there), so it does not
     // cost the surfaces precision.
-    // The hint's maxima are the reference image's (float, one sample per pixel); a render
-    // that still clips is redone with the bound that cannot clip (analytic_bound).
-    const bool separate = hint.background_max > 2.0 * hint.surface_max;
+    // The maxima are the reference image's (float, one sample per pixel); a render that
+    // still clips is redone with the bound that cannot clip (analytic_bound).
+    const ImageMaxima maxima = hint.image_maxima();
+    const bool separate = maxima.background > 2.0 * maxima.surfaces;
     double bound =
-        margin(separate ? hint.surface_max : std::max(hint.surface_max, hint.background_max));
-    double background_bound = separate ? margin(hint.background_max) : bound;
+        margin(separate ? maxima.surfaces : std::max(maxima.surfaces, maxima.background));
+    double background_bound = separate ? margin(maxima.background) : bound;
     for (int attempt = 0;; ++attempt) {
         std::vector<double> sum(size_t(scene.image.width) * size_t(scene.image.height) * 3, 0.0);
         bool clipped = false;

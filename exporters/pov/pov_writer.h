@@ -63,7 +63,7 @@ std::string file_stem(const Scene& scene);
 // unless an inverse_square light comes closer than distance 1 to a surface.
 double analytic_bound(const Scene& scene);
 // Whether the hand-run scale needs the reference's maximum at POV-Ray's sample positions
-// (PovScaleHint::sample_max): the analytic bound does not bound inverse-square lights.
+// (PovScaleHint::sample_maximum): the analytic bound does not bound inverse-square lights.
 bool needs_sample_maximum(const Scene& scene);
 
 // The .pov text (see the top of this file). `hand_scale` > 0 is the K the .ini renders with,

@@ -23,7 +23,7 @@ struct Ray {
 };
 
 // Rays kRayLanes at a time, as structure of arrays, so that loops over lanes compile to SIMD
-// instructions (render.cpp, Bvh::closest_lanes).
+// instructions (detail/lanes.h, Bvh::closest_lanes).
 inline constexpr int kRayLanes = 16;
 // Lane masks and indices as integers of T's width, so that loops mixing them with T keep one
 // vector length.

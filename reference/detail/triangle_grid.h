@@ -27,13 +27,11 @@
 
 #include "reference/detail/bvh.h"
 #include "reference/detail/geometry.h"
+#include "reference/plan.h"
 
 namespace shadeval {
 
-// Below this many triangles the BVH in lanes is the faster (render.cpp): a span's rays cross
-// its few boxes together. Measured, interleaved A/B (light grids): flat-mesh's 20 triangles
-// x0.95 with grids; a 60-triangle torus x1.06, 3,200 x1.20, 51,200 x1.31.
-inline constexpr size_t kTriangleGridMinTriangles = 32;
+// kTriangleGridMinTriangles: reference/plan.h (which meshes get grids is part of the plan).
 // All the grids of one render together hold at most this many triangle references (16 bytes
 // each: 1 GiB); a grid that would not fit is not built, and its rays walk the BVH.
 inline constexpr size_t kTriangleGridMaxReferences = size_t(1) << 26;

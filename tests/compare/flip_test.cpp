@@ -4,7 +4,7 @@
 // reproduce the recorded numbers, write the pairs out and run NVIDIA's CPU tool (NVlabs/flip
 // at 1eb247c, src/cpp/tool/FLIP-tool.cpp built with
 // `g++ -O2 -std=c++17 -fopenmp -I src/cpp src/cpp/tool/FLIP-tool.cpp -o flip`):
-//   SHADEVAL_FLIP_DUMP_DIR=/tmp/flipdata shadeval_tests --gtest_filter=FlipTool.WriteInputs
+//   SHADEVAL_FLIP_DUMP_DIR=/tmp/flipdata shadeval_compare_tests --gtest_filter=FlipTool.WriteInputs
 //   flip -r /tmp/flipdata/NAME_ref.png -t /tmp/flipdata/NAME_test.png -v 2 -nerm   (LDR)
 //   flip -r /tmp/flipdata/NAME_ref.exr -t /tmp/flipdata/NAME_test.exr -v 2 -nerm   (HDR)
 // The tool reads the 8-bit PNGs as sRGB and decodes them to linear (code / 255, sRGB EOTF in

@@ -37,7 +37,7 @@ void check_mask(const std::filesystem::path& path) {
 // rightly accepts: it is the largest render), and under AddressSanitizer a 5000 x 5000 PNG
 // takes two minutes to decode. So the fuzzer explores small images only (OpenImageIO 2.4's
 // "limits:imagesize_MB" is not checked by its PNG reader); the size limits themselves are
-// covered by FuzzRegressionImage in the unit tests.
+// covered by FuzzRegressionImage (tests/compare/fuzz_regression_test.cpp).
 constexpr int64_t kFuzzMaxPixels = 256 * 256;
 
 bool declares_large_image(const std::filesystem::path& path) {
