@@ -22,6 +22,7 @@
 #include "validate/bench_report.h"
 #include "validate/plot.h"
 #include "validate/printf_string.h"
+#include "validate/timing.h"
 
 namespace shadeval {
 
@@ -49,20 +50,6 @@ json bench_errors_json(const BenchErrors& e) {
 }
 
 namespace {
-
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    const size_t n = v.size();
-    return n == 0 ? 0.0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-RgbImage to_rgb(const RenderResult& r) {
-    return {r.width, r.height, r.rgb};
-}
 
 // "shadeval render exited 2:\n<log tail>" on one line, for progress and the JSON's "error".
 std::string one_line(const std::string& s) {
@@ -183,13 +170,13 @@ SceneBench Bench::run(const fs::path& file, std::vector<BenchPointResult>& all, 
     auto t0 = std::chrono::steady_clock::now();
     const RenderResult truth_r = render(scene, topt);
     const double truth_s = seconds_since(t0);
-    const RgbImage truth = to_rgb(truth_r);
+    const RgbImage truth = truth_r;
     const EdgeMasks masks = edge_masks(truth_r.aux);
     topt.grid_k = k_half;
     t0 = std::chrono::steady_clock::now();
     const RenderResult half_r = render(scene, topt);
     const double half_s = seconds_since(t0);
-    const BenchErrors conv = bench_errors(truth, to_rgb(half_r), masks);
+    const BenchErrors conv = bench_errors(truth, half_r, masks);
     size_t interior = 0;
     for (auto m : masks.interior) interior += m;
     out.scene = {{"scene", scene.name},

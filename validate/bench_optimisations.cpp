@@ -13,26 +13,13 @@
 #include "reference/plan.h"
 #include "reference/render.h"
 #include "validate/bench.h"
+#include "validate/timing.h"
 
 namespace shadeval {
 
 using json = nlohmann::json;
 
 namespace {
-
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    const size_t n = v.size();
-    return n == 0 ? 0.0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-RgbImage to_rgb(const RenderResult& r) {
-    return {r.width, r.height, r.rgb};
-}
 
 // The skips of make_plan that apply to this scene (against the plan that skips nothing).
 std::vector<std::string> applicable_skips(const Scene& scene) {
@@ -158,7 +145,7 @@ json bench_optimisations_json(const Scene& scene, const RgbImage& truth, const E
     auto time_skip = [&](const std::string& name, const RenderOptions& without,
                          const json& details) {
         const AB r = time_ab(scene, without, base, runs);
-        const PointwiseStats d = pointwise(to_rgb(r.a), to_rgb(r.b));
+        const PointwiseStats d = pointwise(r.a, r.b);
         out.push_back({{"name", name},
                        {"skips", details},
                        {"setting", "double 16 spp"},
@@ -186,7 +173,7 @@ json bench_optimisations_json(const Scene& scene, const RgbImage& truth, const E
         grid.grid_k = adaptive.grid_k = k;
         adaptive.adaptive = true;
         const AB r = time_ab(scene, grid, adaptive, runs);
-        const RgbImage g = to_rgb(r.a), ad = to_rgb(r.b);
+        const RgbImage g = r.a, ad = r.b;
         const BenchErrors eg = bench_errors(truth, g, masks), ea = bench_errors(truth, ad, masks);
         out.push_back({{"name", "adaptive AA"},
                        {"setting", fmt::format("double {} spp", k * k)},
