@@ -23,7 +23,7 @@
 #include <limits>
 #include <vector>
 
-#include "core/image_io.h"
+#include "core/image.h"
 
 namespace shadeval {
 

@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "core/image_io.h"
+
 namespace shadeval {
 
 namespace {

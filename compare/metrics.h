@@ -7,11 +7,12 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "core/image_io.h"
+#include "core/image.h"
 
 namespace shadeval {
 

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "compare/metrics.h"
-#include "core/image_io.h"
+#include "core/image.h"
 #include "core/renderer_id.h"
 #include "exporters/common/external.h"
 #include "scene/scene.h"

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "compare/metrics.h"
-#include "core/image_io.h"
+#include "core/image.h"
 #include "core/renderer_id.h"
 #include "scene/scene.h"
 #include "validate/differences.h"
