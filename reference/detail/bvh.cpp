@@ -9,11 +9,6 @@ namespace shadeval {
 
 namespace {
 
-struct Item {
-    glm::dvec3 lo, hi, centroid;
-    uint32_t source;
-};
-
 struct Bounds {
     glm::dvec3 lo{std::numeric_limits<double>::infinity()};
     glm::dvec3 hi{-std::numeric_limits<double>::infinity()};
@@ -40,8 +35,8 @@ constexpr int kMaxSahDepth = 48;
 
 template <typename T>
 struct Builder {
-    std::vector<Item>& items;
-    std::vector<typename Bvh<T>::Node>& nodes;
+    std::vector<BvhBuildItem>& items;
+    std::vector<BvhNode<T>>& nodes;
 
     uint32_t build(uint32_t begin, uint32_t end, int depth) {
         const auto node_index = uint32_t(nodes.size());
@@ -119,7 +114,7 @@ struct Builder {
             const double extent = centroids.hi[best_axis] - centroids.lo[best_axis];
             const double scale = kBins / extent;
             auto* first = items.data() + begin;
-            auto* split = std::partition(first, items.data() + end, [&](const Item& it) {
+            auto* split = std::partition(first, items.data() + end, [&](const BvhBuildItem& it) {
                 int b = int((it.centroid[best_axis] - centroids.lo[best_axis]) * scale);
                 return std::clamp(b, 0, kBins - 1) < best_split;
             });
@@ -130,7 +125,7 @@ struct Builder {
             best_axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
             mid = begin + count / 2;
             std::nth_element(items.data() + begin, items.data() + mid, items.data() + end,
-                             [&](const Item& a, const Item& b) {
+                             [&](const BvhBuildItem& a, const BvhBuildItem& b) {
                                  if (a.centroid[best_axis] != b.centroid[best_axis])
                                      return a.centroid[best_axis] < b.centroid[best_axis];
                                  return a.source < b.source;
@@ -149,59 +144,6 @@ struct Builder {
         return node_index;
     }
 };
-
-// One slab of the box test below: the ray's span [t0, t1] narrowed to the slab [lo, hi] on
-// one axis (inv = 1 / the direction's component; the far crossing widened for rounding).
-template <typename T>
-SHADEVAL_INLINE void slab(T lo, T hi, T o, T inv, T widen, T& t0, T& t1) {
-    const T n0 = (lo - o) * inv, f0 = (hi - o) * inv;
-    const T near = n0 > f0 ? f0 : n0;
-    const T far = (n0 > f0 ? n0 : f0) * widen;
-    t0 = near > t0 ? near : t0;
-    t1 = far < t1 ? far : t1;
-}
-
-// pbrt's 1 + 2*gamma(3), the widening of a slab's far crossing.
-template <typename T>
-constexpr T kSlabWiden = [] {
-    constexpr T eps = std::numeric_limits<T>::epsilon() * T(0.5);
-    return T(1) + T(2) * (T(3) * eps / (T(1) - T(3) * eps));
-}();
-
-// Slab test against a node, conservative for rounding (pbrt's 1 + 2*gamma(3) on t_far),
-// so that a triangle is never lost to its box. NaNs (0 * inf) are ignored by the compares.
-template <typename T>
-SHADEVAL_INLINE bool hit_box(const vec3t<T>& lo, const vec3t<T>& hi, const vec3t<T>& origin,
-                             const vec3t<T>& inv_dir, T t_max) {
-    T t0 = T(0), t1 = t_max;
-    for (int a = 0; a < 3; ++a) {
-        slab(lo[a], hi[a], origin[a], inv_dir[a], kSlabWiden<T>, t0, t1);
-        if (t0 > t1) return false;
-    }
-    return true;
-}
-
-// hit_box for every lane at once, with masks as integers of T's width so that the loop
-// vectorises: the same slabs, so the same answer per lane (t0 only grows and t1 only
-// shrinks, so testing t0 > t1 once at the end is the early return's answer). `limit[l]`:
-// the lane's t_max; lanes with active[l] = 0 miss. True when any lane hits.
-template <typename T>
-SHADEVAL_INLINE bool hit_box_lanes(const vec3t<T>& lo, const vec3t<T>& hi, const T* ox, const T* oy,
-                                   const T* oz, const T* ix, const T* iy, const T* iz,
-                                   const T* limit, const LaneInt<T>* active, LaneInt<T>* hit) {
-    constexpr T widen = kSlabWiden<T>;
-    const T lx = lo.x, ly = lo.y, lz = lo.z, hx = hi.x, hy = hi.y, hz = hi.z;
-    LaneInt<T> any = 0;
-    for (int l = 0; l < kRayLanes; ++l) {
-        T t0 = T(0), t1 = limit[l];
-        slab(lx, hx, ox[l], ix[l], widen, t0, t1);
-        slab(ly, hy, oy[l], iy[l], widen, t0, t1);
-        slab(lz, hz, oz[l], iz[l], widen, t0, t1);
-        hit[l] = t0 > t1 ? LaneInt<T>(0) : active[l];
-        any |= hit[l];
-    }
-    return any != 0;
-}
 
 // Each lane's TriangleRay, set up when the lane first reaches a leaf (many never do).
 template <typename T>
@@ -268,19 +210,6 @@ struct AnyQuery {
         for (uint32_t i = begin; i < end; ++i)
             if (i != skip && meets_triangle(tri_ray, triangles[i], t_max)) return true;
         return false;
-    }
-};
-
-// The per-lane inverse directions, for hit_box_lanes.
-template <typename T>
-struct InverseDirs {
-    alignas(64) T ix[kRayLanes], iy[kRayLanes], iz[kRayLanes];
-    explicit InverseDirs(const RayLanes<T>& rays) {
-        for (int l = 0; l < kRayLanes; ++l) {
-            ix[l] = T(1) / rays.dx[l];
-            iy[l] = T(1) / rays.dy[l];
-            iz[l] = T(1) / rays.dz[l];
-        }
     }
 };
 
@@ -365,6 +294,17 @@ struct AnyLanesQuery {
 }  // namespace
 
 template <typename T>
+std::vector<BvhNode<T>> build_bvh_nodes(std::vector<BvhBuildItem>& items) {
+    std::vector<BvhNode<T>> nodes;
+    if (items.empty()) return nodes;
+    nodes.reserve(2 * items.size());
+    Builder<T>{items, nodes}.build(0, uint32_t(items.size()), 0);
+    return nodes;
+}
+template std::vector<BvhNode<float>> build_bvh_nodes<float>(std::vector<BvhBuildItem>&);
+template std::vector<BvhNode<double>> build_bvh_nodes<double>(std::vector<BvhBuildItem>&);
+
+template <typename T>
 Bvh<T>::Bvh(const std::vector<BvhTriangle<double>>& source) {
     // Round vertices to T first, so the boxes bound exactly the triangles we intersect.
     std::vector<BvhTriangle<T>> converted;
@@ -373,51 +313,16 @@ Bvh<T>::Bvh(const std::vector<BvhTriangle<double>>& source) {
         converted.push_back({vec3t<T>(s.p0), vec3t<T>(s.p1), vec3t<T>(s.p2), s.object, s.local});
     if (converted.empty()) return;
 
-    std::vector<Item> items;
+    std::vector<BvhBuildItem> items;
     items.reserve(converted.size());
     for (uint32_t i = 0; i < converted.size(); ++i) {
         const glm::dvec3 a(converted[i].p0), b(converted[i].p1), c(converted[i].p2);
         const glm::dvec3 lo = glm::min(a, glm::min(b, c)), hi = glm::max(a, glm::max(b, c));
         items.push_back({lo, hi, 0.5 * (lo + hi), i});
     }
-    nodes_.reserve(2 * items.size());
-    Builder<T>{items, nodes_}.build(0, uint32_t(items.size()), 0);
+    nodes_ = build_bvh_nodes<T>(items);
     triangles_.reserve(items.size());
     for (const auto& it : items) triangles_.push_back(converted[it.source]);
-}
-
-// The one walk of the tree, for every query (pbrt's BVH traversal, Mitsuba's kd-tree walker):
-// depth first, with a stack of the nodes still to visit. A node is entered when
-// query.enter(node) says its box may hold a hit; a leaf's triangles [begin, end) go to
-// query.leaf(begin, end), which returns true to end the walk (an any-hit query that found
-// one, or whose lanes are all settled); at an interior node query.second_first(node) says
-// whether to visit its second child first (a closest-hit query: the nearer one). Returns
-// whether query.leaf ended the walk. The depth is bounded (kMaxSahDepth, then median
-// splits), so the stack cannot overflow.
-template <typename T>
-template <typename Query>
-SHADEVAL_INLINE bool Bvh<T>::traverse(Query& query) const {
-    uint32_t stack[kStackSize];
-    int top = 0;
-    uint32_t current = 0;
-    for (;;) {
-        const Node& n = nodes_[current];
-        if (query.enter(n)) {
-            if (n.count == 0) {
-                if (query.second_first(n)) {
-                    stack[top++] = current + 1;
-                    current = n.offset;
-                } else {
-                    stack[top++] = n.offset;
-                    current = current + 1;
-                }
-                continue;
-            }
-            if (query.leaf(n.offset, n.offset + n.count)) return true;
-        }
-        if (top == 0) return false;
-        current = stack[--top];
-    }
 }
 
 template <typename T>
@@ -431,7 +336,7 @@ bool Bvh<T>::closest(const Ray<T>& ray, T& t_max, uint32_t& index, T& b1, T& b2)
                           index,
                           b1,
                           b2};
-    traverse(query);
+    bvh_traverse(nodes_, query);
     return query.found;
 }
 
@@ -441,7 +346,7 @@ bool Bvh<T>::any(const Ray<T>& ray, T t_max, uint32_t skip) const {
     AnyQuery<T> query{
         triangles_,          ray,   vec3t<T>(T(1) / ray.dir.x, T(1) / ray.dir.y, T(1) / ray.dir.z),
         TriangleRay<T>(ray), t_max, skip};
-    return traverse(query);
+    return bvh_traverse(nodes_, query);
 }
 
 template <typename T>
@@ -471,7 +376,7 @@ void Bvh<T>::closest_lanes(const RayLanes<T>& rays, const bool* active, T* t_max
                                mask,
                                hit,
                                LazyTriangleRays<T>(rays)};
-    traverse(query);
+    bvh_traverse(nodes_, query);
 }
 
 template <typename T>
@@ -498,7 +403,7 @@ void Bvh<T>::any_lanes(const RayLanes<T>& rays, const bool* pending, const T* t_
                            hit,
                            count,
                            LazyTriangleRays<T>(rays)};
-    if (count > 0) traverse(query);
+    if (count > 0) bvh_traverse(nodes_, query);
     for (int l = 0; l < kRayLanes; ++l)
         if (pending[l] && left[l]) occluded[l] = false;
 }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "reference/detail/bvh_walk.h"
 #include "reference/detail/geometry.h"
 
 namespace shadeval {
@@ -73,12 +74,7 @@ struct TriangleHit {
 template <typename T>
 class Bvh {
   public:
-    struct Node {
-        vec3t<T> lo, hi;
-        uint32_t offset;  // leaf: first triangle; interior: index of the second child
-        uint16_t count;   // leaf: triangle count (> 0); interior: 0
-        uint16_t axis;    // interior: split axis, for front-to-back traversal
-    };
+    using Node = BvhNode<T>;
 
     Bvh() = default;
     // Triangles in double precision (eye-relative); converted to T after the build.
@@ -104,11 +100,6 @@ class Bvh {
                    const uint32_t* skip, bool* occluded) const;
 
   private:
-    // The one stack walk behind all four queries, templated on the query (bvh.cpp).
-    template <typename Query>
-    bool traverse(Query& query) const;
-    static constexpr int kStackSize = 128;
-
     std::vector<Node> nodes_;
     std::vector<BvhTriangle<T>> triangles_;
 };
