@@ -66,9 +66,13 @@ RenderPlan make_plan(const Scene& scene, const Skips& skips) {
         plan.materials.push_back({!skips.material_terms || m.ks > 0.0,
                                   !skips.material_terms || m.fresnel != FresnelModel::None});
     bool any_mesh = false;
-    for (const auto& o : scene.objects)
+    size_t bounded = 0;  // spheres and boxes
+    for (const auto& o : scene.objects) {
         any_mesh = any_mesh || std::holds_alternative<Mesh>(o.shape);
+        bounded += std::holds_alternative<Sphere>(o.shape) || std::holds_alternative<Box>(o.shape);
+    }
     plan.build_bvh = !skips.bvh || any_mesh;
+    plan.object_bvh = skips.object_bvh && bounded >= kObjectBvhMinPrimitives;
     return plan;
 }
 
@@ -88,6 +92,10 @@ std::string RenderPlan::explain(const Scene& scene) const {
                            m.fresnel ? "computed" : "skipped (none: W = 1)");
     }
     out += fmt::format("  BVH: {}\n", build_bvh ? "built" : "skipped (no meshes)");
+    out += fmt::format("  spheres and boxes: {}\n",
+                       object_bvh ? fmt::format("in a BVH ({} or more)", kObjectBvhMinPrimitives)
+                                  : fmt::format("tested one by one (fewer than {}, or disabled)",
+                                                kObjectBvhMinPrimitives));
     return out;
 }
 

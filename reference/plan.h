@@ -16,6 +16,10 @@ namespace shadeval {
 // triangles x0.95 with grids; a 60-triangle torus x1.06, 3,200 x1.20, 51,200 x1.31.
 inline constexpr size_t kTriangleGridMinTriangles = 32;
 
+// From this many spheres and boxes on, they are walked in a BVH of their own
+// (detail/object_bvh.h); fewer are tested one by one, cheaper than a walk.
+inline constexpr size_t kObjectBvhMinPrimitives = 8;
+
 struct RenderPlan {
     struct LightPlan {
         bool trace_shadows = true;  // shadow rays toward this light
@@ -29,7 +33,8 @@ struct RenderPlan {
     };
     std::vector<LightPlan> lights;
     std::vector<MaterialPlan> materials;
-    bool build_bvh = true;  // the scene has triangles
+    bool build_bvh = true;    // the scene has triangles
+    bool object_bvh = false;  // spheres and boxes in a BVH (kObjectBvhMinPrimitives or more)
 
     // A readable summary, one decision a line.
     std::string explain(const Scene& scene) const;
@@ -47,7 +52,9 @@ struct Skips {
     bool ray_batches = true;     // rays 16 at a time in SIMD lanes: hits, shading, shadows
     bool triangle_grids = true;  // rays meet the meshes through the camera's and lights'
                                  // grids of triangles (triangle_grid.h), not the BVH
-    static Skips none() { return {false, false, false, false, false, false, false}; }
+    bool object_bvh = true;      // spheres and boxes walked in a BVH (kObjectBvhMinPrimitives
+                                 // or more), not tested one by one
+    static Skips none() { return {false, false, false, false, false, false, false, false}; }
 };
 
 RenderPlan make_plan(const Scene& scene, const Skips& skips);

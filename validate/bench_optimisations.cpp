@@ -93,6 +93,14 @@ std::vector<std::string> grids_apply(const Scene& scene, const Skips&) {
         "light's grid (triangle_grid.h) instead of walking the BVH"};
 }
 
+std::vector<std::string> objects_apply(const Scene& scene, const Skips&) {
+    if (!make_plan(scene).object_bvh) return {};
+    return {fmt::format(
+        "primary and shadow rays walk a BVH of the spheres and boxes ({} or more) instead of "
+        "testing each",
+        kObjectBvhMinPrimitives)};
+}
+
 const std::vector<SkipSwitch>& skip_switches() {
     static const std::vector<SkipSwitch> switches = {
         {"shadow rays skipped", &Skips::shadow_rays, plan_changes},
@@ -101,7 +109,8 @@ const std::vector<SkipSwitch>& skip_switches() {
         {"no BVH", &Skips::bvh, plan_changes},
         {"primary-ray culling", &Skips::primary_culling, culling_applies},
         {"rays in lanes", &Skips::ray_batches, lanes_apply},
-        {"triangle grids", &Skips::triangle_grids, grids_apply}};
+        {"triangle grids", &Skips::triangle_grids, grids_apply},
+        {"sphere and box BVH", &Skips::object_bvh, objects_apply}};
     return switches;
 }
 

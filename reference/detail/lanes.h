@@ -14,6 +14,7 @@
 #include "reference/detail/geometry.h"
 #include "reference/detail/hit.h"
 #include "reference/detail/intersect.h"
+#include "reference/detail/object_bvh.h"
 #include "reference/detail/prepared.h"
 #include "reference/detail/primary_cull.h"
 #include "reference/detail/shading.h"
@@ -30,8 +31,8 @@ class LaneTracer : public Tracer<T> {
 
     // sample() for up to kLanes positions at once: the primary rays and their hits in lanes,
     // then the shading in lanes too where they all hit one object (shade_lanes), else one
-    // lane at a time. Lane l's results are exactly sample(x[l], y[l]): out[l], aux[l] and
-    // bits + l * shadow_channels.
+    // lane at a time with the shadow rays in lanes (shade_mixed). Lane l's results are exactly
+    // sample(x[l], y[l]): out[l], aux[l] and bits + l * shadow_channels.
     void sample_lanes(int n, const double* x, const double* y, const Candidates& cand,
                       SampleAux* aux, uint32_t* bits, Occluder* last, uint64_t& shadow_rays,
                       dvec3* out) const {
@@ -53,26 +54,14 @@ class LaneTracer : public Tracer<T> {
         }
         HitLanes<T> hits;
         closest_lanes(n, rays, cand, hits);
-        const int nc = prep_.shadow_channels;
         bool one_object = hits.object[0] != typename HitLanes<T>::I(kNoObject);
         for (int l = 1; l < n; ++l) one_object = one_object && hits.object[l] == hits.object[0];
         if (one_object) {  // the common case inside an object: shaded in lanes as well
             shade_lanes(n, rays, hits, aux, bits, last, shadow_rays, out);
             return;
         }
-        const dvec3 background = scene_.background;
-        // Across a silhouette: misses directly (what shade() gives them, without the call:
-        // most of an empty span's time), hits one at a time.
-        for (int l = 0; l < n; ++l) {
-            uint32_t* b = bits + size_t(l) * size_t(nc);
-            if (hits.object[l] == typename HitLanes<T>::I(kNoObject)) {
-                clear_bits(b);
-                aux[l] = SampleAux{};
-                out[l] = background;
-            } else {
-                out[l] = shade(rays.ray(l), hits.hit(l), aux[l], b, last, shadow_rays);
-            }
-        }
+        // Across a silhouette: one lane at a time, but the shadow rays in lanes.
+        shade_mixed(n, rays, hits, aux, bits, last, shadow_rays, out);
     }
 
   private:
@@ -83,6 +72,10 @@ class LaneTracer : public Tracer<T> {
     using Tracer<T>::shade;
     using Tracer<T>::hit_point;
     using Tracer<T>::surface_normal;
+    using Tracer<T>::surface;
+    using Tracer<T>::light_direction;
+    using Tracer<T>::light_term;
+    using Surface = typename Tracer<T>::Surface;
 
     // closest() for kLanes rays at once. Every lane computes exactly what closest() computes
     // for its ray (the same operations in the same order; -ffp-contract=off), with the
@@ -128,7 +121,7 @@ class LaneTracer : public Tracer<T> {
                 out.b2[l] = b2[from];
             }
         }
-        for (const uint32_t i : cand.spheres) {
+        auto sphere = [&](uint32_t i) {
             const auto& s = prep_.spheres[i];
             const SphereLane<T> sl = lane_form(s);
             const I object = I(s.object);
@@ -142,25 +135,11 @@ class LaneTracer : public Tracer<T> {
                 out.kind[l] = hit ? I(HitKind::Sphere) : out.kind[l];
                 out.prim[l] = hit ? I(i) : out.prim[l];
             }
-        }
-        for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
-            const auto& p = prep_.planes[i];
-            const PlaneLane<T> pl = lane_form(p);
-            const I object = I(p.object);
-            for (int l = 0; l < kLanes; ++l) {
-                T t;
-                const bool crosses = intersect_lane(rays, l, pl, t);
-                const bool hit = crosses & better_lane(t, object, l);
-                out.t[l] = hit ? t : out.t[l];
-                out.object[l] = hit ? object : out.object[l];
-                out.kind[l] = hit ? I(HitKind::Plane) : out.kind[l];
-                out.prim[l] = hit ? I(i) : out.prim[l];
-            }
-        }
-        for (const uint32_t i : cand.boxes) {
+        };
+        auto box = [&](uint32_t i) {
             const auto& bx = prep_.boxes[i];
             alignas(64) I missed[kLanes];
-            if (!box_bound_missed_lanes(rays, bx, missed)) continue;
+            if (!box_bound_missed_lanes(rays, bx, missed)) return;
             const I object = I(bx.object);
             for (int l = 0; l < kLanes; ++l) {  // the crossings, then entering ? near : far
                 T tn, tf;
@@ -175,19 +154,50 @@ class LaneTracer : public Tracer<T> {
                 out.prim[l] = hit ? I(i) : out.prim[l];
                 out.axis[l] = hit ? (entering ? an : af) : out.axis[l];
             }
+        };
+        for (const uint32_t i : cand.spheres) sphere(i);
+        for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
+            const auto& p = prep_.planes[i];
+            const PlaneLane<T> pl = lane_form(p);
+            const I object = I(p.object);
+            for (int l = 0; l < kLanes; ++l) {
+                T t;
+                const bool crosses = intersect_lane(rays, l, pl, t);
+                const bool hit = crosses & better_lane(t, object, l);
+                out.t[l] = hit ? t : out.t[l];
+                out.object[l] = hit ? object : out.object[l];
+                out.kind[l] = hit ? I(HitKind::Plane) : out.kind[l];
+                out.prim[l] = hit ? I(i) : out.prim[l];
+            }
+        }
+        for (const uint32_t i : cand.boxes) box(i);
+        if (cand.objects) {  // the spheres and boxes in their BVH, each lane up to its best t
+            alignas(64) T limit[kLanes];
+            alignas(64) I all[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+                limit[l] = out.t[l] * kBoxSlack<T>;
+                all[l] = 1;  // lanes n and up repeat lane 0: the same walk
+            }
+            walk_lanes(prep_.objects, rays, limit, all, true,
+                       [&](const typename ObjectBvh<T>::Item& it) {
+                           it.kind == HitKind::Sphere ? sphere(it.index) : box(it.index);
+                           for (int l = 0; l < kLanes; ++l) limit[l] = out.t[l] * kBoxSlack<T>;
+                           return false;
+                       });
         }
     }
 
-    // occluded() for the lanes with pending[l], whose shadow rays all start on one object
-    // (shade_lanes): each sphere, plane and box tested for all lanes at once (branch-free,
-    // the same operations as occluded()), the shadow cache's primitive first, until every
-    // lane is occluded; then the BVH once for the lanes left. out[l] is set for the
+    // occluded() for the lanes with pending[l], lane l's shadow ray starting on the object
+    // at.object[l] (whose crossing at P it ignores): each sphere, plane and box tested for all
+    // lanes at once (branch-free, the same operations as occluded()), the shadow cache's
+    // primitive first, until every lane is occluded; then the BVH once for the lanes left.
+    // A directional light's rays test only what their origins' rectangle in its frame can
+    // reach (LightCull: per primitive, and per node of the object BVH). out[l] is set for the
     // pending lanes.
     void occluded_lanes(size_t light, const RayLanes<T>& rays, const T* t_max,
                         const HitLanes<T>& at, const bool* pending, Occluder& last,
                         bool* out) const {
         using I = LaneInt<T>;
-        const uint32_t self = uint32_t(at.object[0]);
         // The pending origins in the light's frame (LightCull), widened for their rounding.
         const LightCull& cull = prep_.light_cull[light];
         ShadowBound from{kHuge, -kHuge, kHuge, -kHuge, kHuge};
@@ -233,12 +243,14 @@ class LaneTracer : public Tracer<T> {
                 }
             return true;
         };
+        const bool bounds = cull.enabled;
         auto sphere = [&](uint32_t i) {
-            if (cull.enabled && !reachable(cull.spheres[i])) return false;
+            if (bounds && !reachable(cull.spheres[i])) return false;
             const auto& s = prep_.spheres[i];
-            const bool own = s.object == self, other = !own;
+            const I object = I(s.object);
             const SphereLane<T> sl = lane_form(s);
             for (int l = 0; l < kLanes; ++l) {
+                const bool own = at.object[l] == object, other = !own;
                 T t0, t1;
                 const bool roots = intersect_lane(rays, l, sl, t0, t1);
                 const bool blocks = (own & counts(far_root_from_zero(t0, t1), l)) |
@@ -249,22 +261,24 @@ class LaneTracer : public Tracer<T> {
         };
         auto plane = [&](uint32_t i) {
             const auto& p = prep_.planes[i];
-            if (p.object == self) return false;  // a plane's only crossing is at P
+            const I object = I(p.object);
             const PlaneLane<T> pl = lane_form(p);
             for (int l = 0; l < kLanes; ++l) {
                 T t;
                 const bool crosses = intersect_lane(rays, l, pl, t);
-                occ[l] = I(crosses & counts(t, l)) & left[l];
+                const bool other = at.object[l] != object;  // a plane's only crossing is at P
+                occ[l] = I(other & crosses & counts(t, l)) & left[l];
             }
             return settle();
         };
         auto box = [&](uint32_t i) {
-            if (cull.enabled && !reachable(cull.boxes[i])) return false;
+            if (bounds && !reachable(cull.boxes[i])) return false;
             const auto& b = prep_.boxes[i];
             alignas(64) I missed[kLanes];
             if (!box_bound_missed_lanes(rays, b, missed)) return false;
-            const bool own = b.object == self, other = !own;
+            const I object = I(b.object);
             for (int l = 0; l < kLanes; ++l) {
+                const bool own = at.object[l] == object, other = !own;
                 T tn, tf;
                 I an, af;
                 const bool span = intersect_lane(rays, l, b, tn, tf, an, af);
@@ -295,9 +309,25 @@ class LaneTracer : public Tracer<T> {
             for (uint32_t i = 0; i < n && count > 0; ++i)
                 if (!(cached.kind == kind && cached.index == i) && test(kind, i)) last = {kind, i};
         };
-        each(HitKind::Sphere, prep_.spheres.size());
-        each(HitKind::Plane, prep_.planes.size());
-        each(HitKind::Box, prep_.boxes.size());
+        if (prep_.objects.empty()) {
+            each(HitKind::Sphere, prep_.spheres.size());
+            each(HitKind::Plane, prep_.planes.size());
+            each(HitKind::Box, prep_.boxes.size());
+        } else {  // the spheres and boxes in their BVH, for the lanes still left
+            auto visit = [&](const auto& it) {
+                if (!(cached.kind == it.kind && cached.index == it.index) &&
+                    test(it.kind, it.index))
+                    last = {it.kind, it.index};
+                return count == 0;
+            };
+            if (cull.enabled)  // a directional light: the nodes its rays can reach, in its frame
+                walk_nodes(
+                    prep_.objects, [&](uint32_t node) { return reachable(cull.nodes[node]); },
+                    visit);
+            else
+                walk_lanes(prep_.objects, rays, t_max, left, false, visit);
+            each(HitKind::Plane, prep_.planes.size());
+        }
         if (count == 0 || prep_.bvh.empty() || (cull.enabled && !reachable(cull.triangles))) return;
         bool unoccluded[kLanes];
         uint32_t skip[kLanes];
@@ -310,6 +340,68 @@ class LaneTracer : public Tracer<T> {
             prep_.bvh.any_lanes(rays, unoccluded, t_max, skip, out);
         else
             grid.any_lanes(prep_.bvh, rays, unoccluded, t_max, skip, out);
+    }
+
+    // shade() for lanes 0..n-1 that hit different objects (or nothing): each lane shaded by
+    // shade()'s own steps (surface, light_direction, light_term, in its order), but the
+    // shadow rays toward each light traced for all lanes at once (occluded_lanes, which
+    // gives occluded()'s answers), as across a crowd's silhouettes most spans are.
+    void shade_mixed(int n, const RayLanes<T>& rays, const HitLanes<T>& hits, SampleAux* aux,
+                     uint32_t* bits, Occluder* last, uint64_t& shadow_rays, dvec3* out) const {
+        using I = typename HitLanes<T>::I;
+        const int nc = prep_.shadow_channels;
+        Surface surf[kLanes];
+        V color[kLanes];
+        bool hit[kLanes];
+        for (int l = 0; l < n; ++l) {
+            clear_bits(bits + size_t(l) * size_t(nc));
+            hit[l] = hits.object[l] != I(kNoObject);
+            if (!hit[l]) {
+                aux[l] = SampleAux{};
+                continue;
+            }
+            surf[l] = surface(rays.ray(l), hits.hit(l), aux[l]);
+            color[l] = surf[l].mat->ambient_term;
+        }
+        for (size_t i = 0; i < prep_.lights.size(); ++i) {
+            const auto& light = prep_.lights[i];
+            const uint32_t bit = 1u << (i % 32);
+            RayLanes<T> shadow;
+            alignas(64) T dist[kLanes];
+            T ndl[kLanes];
+            V to_light[kLanes];
+            bool lit[kLanes], pending[kLanes], occluded[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+                lit[l] = pending[l] = false;
+                V d(T(0));
+                V p(T(0));
+                dist[l] = T(0);
+                if (l < n && hit[l] && light_direction(light, surf[l].p, d, dist[l])) {
+                    p = surf[l].p;
+                    ndl[l] = glm::dot(surf[l].n, d);
+                    if (ndl[l] <= T(0)) {  // no light reaches: attached shadow
+                        if (light.shadows) bits[size_t(l) * size_t(nc) + i / 32] |= bit;
+                    } else {
+                        lit[l] = true;
+                        pending[l] = light.trace;
+                        shadow_rays += light.trace ? 1 : 0;
+                    }
+                }
+                to_light[l] = d;
+                shadow.ox[l] = p.x, shadow.oy[l] = p.y, shadow.oz[l] = p.z;
+                shadow.dx[l] = d.x, shadow.dy[l] = d.y, shadow.dz[l] = d.z;
+            }
+            if (light.trace) occluded_lanes(i, shadow, dist, hits, pending, last[i], occluded);
+            for (int l = 0; l < n; ++l) {
+                if (!lit[l]) continue;
+                if (pending[l] && occluded[l]) {
+                    bits[size_t(l) * size_t(nc) + i / 32] |= bit;
+                    continue;
+                }
+                color[l] += light_term(surf[l], light, to_light[l], ndl[l], dist[l]);
+            }
+        }
+        for (int l = 0; l < n; ++l) out[l] = hit[l] ? dvec3(color[l]) : scene_.background;
     }
 
     // shade() for lanes 0..n-1 that all hit one object (so one material): every lane computes

@@ -17,6 +17,7 @@
 #include "reference/detail/bvh.h"
 #include "reference/detail/geometry.h"
 #include "reference/detail/intersect.h"
+#include "reference/detail/object_bvh.h"
 #include "reference/detail/shading.h"
 #include "reference/detail/triangle_grid.h"
 #include "reference/plan.h"
@@ -39,7 +40,8 @@ struct LightCull {
     bool enabled = false;
     dvec3 a, b, d;
     std::vector<ShadowBound> spheres, boxes;
-    ShadowBound triangles{};  // the BVH's root box (when there are triangles)
+    std::vector<ShadowBound> nodes;  // of the object BVH, by node (each holds its subtree's)
+    ShadowBound triangles{};         // the BVH's root box (when there are triangles)
 };
 
 // The scene, eye-relative, in precision T: built once, then read by every thread.
@@ -77,6 +79,7 @@ struct Prepared {
     std::vector<SphereP> spheres;
     std::vector<PlaneP> planes;
     std::vector<BoxP> boxes;
+    ObjectBvh<T> objects;  // the spheres and boxes, where the plan walks them in a BVH
     std::vector<LightP> lights;
     std::vector<LightCull> light_cull;  // by light
     // By light; empty where its shadow rays walk the BVH (kTriangleGridMinTriangles).
@@ -131,6 +134,7 @@ struct Prepared {
             }
         }
         if (plan.build_bvh) bvh = Bvh<T>(triangles);
+        if (plan.object_bvh) objects = ObjectBvh<T>(spheres, boxes);
         // The camera's grid: around the eye (perspective; eye-relative, so at 0) or along
         // the view direction (orthographic: its rays carry f exactly).
         if (use_triangle_grids && bvh.triangles().size() >= kTriangleGridMinTriangles) {
@@ -207,6 +211,14 @@ struct Prepared {
         }
         for (const auto& bx : boxes)
             c.boxes.push_back(box_shadow_bound(c, dvec3(bx.lo), dvec3(bx.hi)));
+        // A node's box holds its primitives' widened bounds (ObjectBvh), so its light-space
+        // bound holds theirs; widened ten times more, for the rounding of the projections.
+        for (const auto& n : objects.nodes) {
+            const dvec3 lo(n.lo), hi(n.hi);
+            const ShadowBound b = box_shadow_bound(c, lo, hi);
+            const double m = 1e-5 * (glm::length(lo) + glm::length(hi) + 1.0);
+            c.nodes.push_back({b.a0 - m, b.a1 + m, b.b0 - m, b.b1 + m, b.far + m});
+        }
         if (!bvh.empty())
             c.triangles = box_shadow_bound(c, dvec3(bvh.nodes()[0].lo), dvec3(bvh.nodes()[0].hi));
         return c;

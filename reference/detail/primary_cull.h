@@ -18,9 +18,12 @@ namespace shadeval::detail {
 
 // The bounded primitives a group of primary rays can hit (indices into Prepared's arrays, in
 // increasing order, so the hit and its tie rule are exactly those of testing everything).
+// With the object BVH (Prepared::objects) the lists come from a walk of its nodes' rectangles;
+// with culling off they stay empty and `objects` says the rays walk the BVH themselves.
 struct Candidates {
     std::vector<uint32_t> spheres, boxes;
     bool bvh = true;
+    bool objects = false;
 };
 
 // Which bounded primitives the primary rays of a rectangle of pixels can hit, decided from
@@ -30,12 +33,18 @@ struct Candidates {
 // above any rounding of a primary ray (float or double) or of the intersection tests; a
 // primitive whose rectangle misses the pixels' rectangle cannot be hit by their rays, so the
 // image is bit-identical to testing every primitive.
+//
+// With the object BVH the lists come from walking its nodes, each with the rectangle of its
+// box (widened ten times more than a primitive's): a node's box holds its primitives'
+// widened bounds, so its rectangle holds theirs, and a walk that skips the nodes whose
+// rectangles miss the pixels' lists exactly the primitives a test of every one would list.
+template <typename T>
 class PrimaryCull {
   public:
     // enabled = false: every primitive is a candidate (Skips::primary_culling off).
-    template <typename T>
     PrimaryCull(const Scene& scene, const Prepared<T>& prep, bool enabled)
         : enabled_(enabled),
+          objects_bvh_(prep.objects),
           perspective_(scene.camera.type == CameraType::Perspective),
           f_(scene.camera.forward()),
           r_(scene.camera.right()),
@@ -48,6 +57,16 @@ class PrimaryCull {
         for (const auto& s : prep.spheres)
             spheres_.push_back(sphere_rect(dvec3(s.center), double(s.radius)));
         for (const auto& b : prep.boxes) boxes_.push_back(box_rect(dvec3(b.lo), dvec3(b.hi)));
+        has_objects_ = !prep.objects.empty();
+        for (const auto& n : prep.objects.nodes) {
+            const dvec3 lo(n.lo), hi(n.hi);
+            const Rect r = box_rect(lo, hi);
+            const double m =
+                std::max({std::abs(r.x0), std::abs(r.x1), std::abs(r.y0), std::abs(r.y1)});
+            const double extra = perspective_ ? 1e-5 * (1.0 + m * m)  // as tan_widen, x10
+                                              : 1e-5 * (glm::length(lo) + glm::length(hi) + 1.0);
+            nodes_.push_back(std::isfinite(m) ? widen(r, extra) : r);
+        }
         has_bvh_ = !prep.bvh.empty();
         if (has_bvh_) bvh_ = box_rect(dvec3(prep.bvh.nodes()[0].lo), dvec3(prep.bvh.nodes()[0].hi));
     }
@@ -57,11 +76,24 @@ class PrimaryCull {
         const Rect pixels{plane_x(x0), plane_x(x1), plane_y(y1), plane_y(y0)};
         out.spheres.clear();
         out.boxes.clear();
+        out.bvh = has_bvh_ && (!enabled_ || bvh_.overlaps(pixels));
+        out.objects = has_objects_ && !enabled_;  // the rays walk the object BVH
+        if (has_objects_) {
+            if (enabled_)
+                walk_nodes(
+                    objects_bvh_, [&](uint32_t node) { return nodes_[node].overlaps(pixels); },
+                    [&](const typename ObjectBvh<T>::Item& it) {
+                        const bool sphere = it.kind == HitKind::Sphere;
+                        if ((sphere ? spheres_ : boxes_)[it.index].overlaps(pixels))
+                            (sphere ? out.spheres : out.boxes).push_back(it.index);
+                        return false;
+                    });
+            return;
+        }
         for (uint32_t i = 0; i < spheres_.size(); ++i)
             if (!enabled_ || spheres_[i].overlaps(pixels)) out.spheres.push_back(i);
         for (uint32_t i = 0; i < boxes_.size(); ++i)
             if (!enabled_ || boxes_[i].overlaps(pixels)) out.boxes.push_back(i);
-        out.bvh = has_bvh_ && (!enabled_ || bvh_.overlaps(pixels));
     }
 
   private:
@@ -149,12 +181,14 @@ class PrimaryCull {
     }
 
     bool enabled_;
+    const ObjectBvh<T>& objects_bvh_;
     bool perspective_;
     dvec3 f_, r_, u_;
     double width_, height_, scale_, aspect_;
     std::vector<Rect> spheres_, boxes_;
+    std::vector<Rect> nodes_;  // the object BVH's, by node
     Rect bvh_ = kNowhere;
-    bool has_bvh_ = false;
+    bool has_bvh_ = false, has_objects_ = false;
 };
 
 }  // namespace shadeval::detail

@@ -14,6 +14,7 @@
 #include "reference/detail/geometry.h"
 #include "reference/detail/hit.h"
 #include "reference/detail/intersect.h"
+#include "reference/detail/object_bvh.h"
 #include "reference/detail/prepared.h"
 #include "reference/detail/primary_cull.h"
 #include "reference/detail/shading.h"
@@ -67,29 +68,37 @@ class Tracer {
                 h.b2 = b2;
             }
         }
-        for (const uint32_t i : cand.spheres) {
+        auto sphere = [&](uint32_t i) {
             const auto& s = prep_.spheres[i];
             T t0, t1;
-            if (!intersect(ray, s, t0, t1)) continue;
+            if (!intersect(ray, s, t0, t1)) return;
             const T t = t0 > T(0) ? t0 : t1;
             if (better(t, s.object, h)) h = {t, s.object, HitKind::Sphere, i, 0, 0, 0};
-        }
+        };
+        auto box = [&](uint32_t i) {
+            const auto& b = prep_.boxes[i];
+            T tn, tf;
+            int an, af;
+            if (!intersect(ray, b, tn, tf, an, af)) return;
+            const bool entering = tn > T(0);
+            const T t = entering ? tn : tf;
+            if (better(t, b.object, h))
+                h = {t, b.object, HitKind::Box, i, 0, 0, entering ? an : af};
+        };
+        for (const uint32_t i : cand.spheres) sphere(i);
         for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
             const auto& p = prep_.planes[i];
             T t;
             if (!intersect(ray, p, t)) continue;
             if (better(t, p.object, h)) h = {t, p.object, HitKind::Plane, i, 0, 0, 0};
         }
-        for (const uint32_t i : cand.boxes) {
-            const auto& b = prep_.boxes[i];
-            T tn, tf;
-            int an, af;
-            if (!intersect(ray, b, tn, tf, an, af)) continue;
-            const bool entering = tn > T(0);
-            const T t = entering ? tn : tf;
-            if (better(t, b.object, h))
-                h = {t, b.object, HitKind::Box, i, 0, 0, entering ? an : af};
-        }
+        for (const uint32_t i : cand.boxes) box(i);
+        if (cand.objects)  // the spheres and boxes in their BVH, up to the best t (with slack)
+            walk_closest(
+                prep_.objects, ray, [&] { return h.t * kBoxSlack<T>; },
+                [&](const typename ObjectBvh<T>::Item& it) {
+                    it.kind == HitKind::Sphere ? sphere(it.index) : box(it.index);
+                });
         return h;
     }
 
@@ -148,13 +157,19 @@ class Tracer {
             last = {kind, i};
             return true;
         };
-        for (uint32_t i = 0; i < prep_.spheres.size(); ++i)
+        const bool walk = !prep_.objects.empty();  // spheres and boxes in their BVH
+        if (walk && walk_any(prep_.objects, ray, t_max, [&](const auto& it) {
+                return !(cached.kind == it.kind && cached.index == it.index) &&
+                       test(it.kind, it.index) && found(it.kind, it.index);
+            }))
+            return true;
+        for (uint32_t i = 0; !walk && i < prep_.spheres.size(); ++i)
             if (!(cached.kind == HitKind::Sphere && cached.index == i) && sphere(i))
                 return found(HitKind::Sphere, i);
         for (uint32_t i = 0; i < prep_.planes.size(); ++i)
             if (!(cached.kind == HitKind::Plane && cached.index == i) && plane(i))
                 return found(HitKind::Plane, i);
-        for (uint32_t i = 0; i < prep_.boxes.size(); ++i)
+        for (uint32_t i = 0; !walk && i < prep_.boxes.size(); ++i)
             if (!(cached.kind == HitKind::Box && cached.index == i) && box(i))
                 return found(HitKind::Box, i);
         if (cached.kind != HitKind::Triangle && triangles()) return found(HitKind::Triangle, 0);
@@ -213,36 +228,82 @@ class Tracer {
         return V(T(0));
     }
 
+    // Where a primary ray met its object, as the shading needs it: P, N turned toward the
+    // viewer, V, and the object's material. Sets aux (the edge mask's id and face).
+    struct Surface {
+        V p, n, v;
+        const typename Prepared<T>::MaterialP* mat;
+    };
+    Surface surface(const Ray<T>& ray, const Hit<T>& hit, SampleAux& aux) const {
+        aux.id = hit.object;
+        aux.face = kNoObject;
+        if (hit.kind == HitKind::Triangle && !prep_.meshes[hit.object].smooth)
+            aux.face = prep_.bvh.triangles()[hit.prim].local;
+        Surface s;
+        s.p = hit_point(ray, hit);
+        s.n = surface_normal(hit, s.p);
+        if (glm::dot(s.n, ray.dir) > T(0)) s.n = -s.n;
+        s.v = prep_.orthographic ? prep_.view_dir : -ray.dir;
+        s.mat = &prep_.materials[size_t(prep_.object_material[hit.object])];
+        return s;
+    }
+
+    // L and the distance to light i from P; false when the light sits on the surface (no
+    // direction: the light adds nothing there).
+    bool light_direction(const typename Prepared<T>::LightP& light, const V& p, V& l,
+                         T& dist) const {
+        dist = std::numeric_limits<T>::infinity();
+        if (light.directional) {
+            l = light.to_light;
+            return true;
+        }
+        const V to = light.position - p;
+        dist = glm::length(to);
+        if (!(dist > T(0))) return false;
+        l = to / dist;
+        return true;
+    }
+
+    // What an unshadowed light adds at a surface point with N.L > 0: I (kd (N.L) C + ks W S).
+    V light_term(const Surface& s, const typename Prepared<T>::LightP& light, const V& l, T n_dot_l,
+                 T dist) const {
+        const auto& mat = *s.mat;
+        V radiance = light.radiance;
+        if (light.inverse_square) radiance = radiance / (dist * dist);
+        V term = (mat.kd * n_dot_l) * mat.color;
+        if (mat.do_specular) {
+            T cosine;
+            if (mat.specular == SpecularModel::Phong) {
+                cosine = phong_cosine(s.n, l, s.v, n_dot_l);
+            } else {
+                const V h = light.constant_half ? light.half : half_vector(s.n, l, s.v);
+                cosine = glm::dot(s.n, h);
+            }
+            const T sp = mat.int_shininess >= 0
+                             ? integer_power(std::max(T(0), cosine), unsigned(mat.int_shininess))
+                             : specular_lobe(cosine, mat.shininess);
+            const T weight = mat.do_fresnel ? fresnel(mat.fresnel, n_dot_l, mat.ior) : T(1);
+            term += V(mat.ks * weight * sp);
+        }
+        return radiance * term;
+    }
+
     // The radiance along a primary ray that met `hit` (or nothing).
     dvec3 shade(const Ray<T>& ray, const Hit<T>& hit, SampleAux& aux, uint32_t* bits,
                 Occluder* last, uint64_t& shadow_rays) const {
         clear_bits(bits);
-        aux.id = hit.object;
-        aux.face = kNoObject;
-        if (hit.kind == HitKind::None) return scene_.background;
-        if (hit.kind == HitKind::Triangle && !prep_.meshes[hit.object].smooth)
-            aux.face = prep_.bvh.triangles()[hit.prim].local;
-
-        const V p = hit_point(ray, hit);
-        V n = surface_normal(hit, p);
-        if (glm::dot(n, ray.dir) > T(0)) n = -n;
-        const V v = prep_.orthographic ? prep_.view_dir : -ray.dir;
-        const auto& mat = prep_.materials[size_t(prep_.object_material[hit.object])];
-
-        V color = mat.ambient_term;
+        if (hit.kind == HitKind::None) {
+            aux = SampleAux{};
+            return scene_.background;
+        }
+        const Surface s = surface(ray, hit, aux);
+        V color = s.mat->ambient_term;
         for (size_t i = 0; i < prep_.lights.size(); ++i) {
             const auto& light = prep_.lights[i];
             V l;
-            T dist = std::numeric_limits<T>::infinity();
-            if (light.directional) {
-                l = light.to_light;
-            } else {
-                const V to = light.position - p;
-                dist = glm::length(to);
-                if (!(dist > T(0))) continue;  // the light sits on the surface: no direction
-                l = to / dist;
-            }
-            const T n_dot_l = glm::dot(n, l);
+            T dist;
+            if (!light_direction(light, s.p, l, dist)) continue;
+            const T n_dot_l = glm::dot(s.n, l);
             const uint32_t bit = 1u << (i % 32);
             if (n_dot_l <= T(0)) {  // no light reaches: attached shadow
                 if (light.shadows) bits[i / 32] |= bit;
@@ -250,29 +311,12 @@ class Tracer {
             }
             if (light.trace) {
                 ++shadow_rays;
-                if (occluded(i, Ray<T>{p, l}, dist, hit, last[i])) {
+                if (occluded(i, Ray<T>{s.p, l}, dist, hit, last[i])) {
                     bits[i / 32] |= bit;
                     continue;
                 }
             }
-            V radiance = light.radiance;
-            if (light.inverse_square) radiance = radiance / (dist * dist);
-            V term = (mat.kd * n_dot_l) * mat.color;
-            if (mat.do_specular) {
-                T cosine;
-                if (mat.specular == SpecularModel::Phong) {
-                    cosine = phong_cosine(n, l, v, n_dot_l);
-                } else {
-                    const V h = light.constant_half ? light.half : half_vector(n, l, v);
-                    cosine = glm::dot(n, h);
-                }
-                const T s = mat.int_shininess >= 0
-                                ? integer_power(std::max(T(0), cosine), unsigned(mat.int_shininess))
-                                : specular_lobe(cosine, mat.shininess);
-                const T weight = mat.do_fresnel ? fresnel(mat.fresnel, n_dot_l, mat.ior) : T(1);
-                term += V(mat.ks * weight * s);
-            }
-            color += radiance * term;
+            color += light_term(s, light, l, n_dot_l, dist);
         }
         return dvec3(color);
     }

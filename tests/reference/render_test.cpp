@@ -368,7 +368,8 @@ TEST(RenderPlanSkips, EachSkipAloneIsBitIdentical) {
          {lone, scene_from(mixed_scene(0.0)), scene_from(mixed_scene(1e5, "orthographic"))})
         for (bool Skips::*member :
              {&Skips::shadow_rays, &Skips::constant_half, &Skips::material_terms, &Skips::bvh,
-              &Skips::primary_culling, &Skips::ray_batches, &Skips::triangle_grids})
+              &Skips::primary_culling, &Skips::ray_batches, &Skips::triangle_grids,
+              &Skips::object_bvh})
             for (Precision p : {Precision::Double, Precision::Float}) {
                 RenderOptions all, one;
                 all.precision = one.precision = p;
@@ -448,6 +449,64 @@ TEST(RenderPlanSkips, PrimaryCullingIsExactOnRandomScenes) {
                                              type, lens, objects),
                                  offset));
         expect_skips_bit_identical(s, fmt::format("trial {} ({}, offset {})", trial, type, offset));
+    }
+}
+
+// The spheres and boxes' BVH (detail/object_bvh.h) must give exactly what testing them one
+// by one gives: dense random crowds (hundreds of small spheres and boxes, many touching, some
+// listed twice so that equal t must go to the object listed first, boxes sharing faces),
+// both cameras, point and directional shadowed lights, near and far from the origin, rays one
+// at a time and in lanes, both precisions.
+TEST(RenderObjectBvh, BitIdenticalToTestingEachPrimitive) {
+    Uniform uniform(20261217);
+    for (int trial = 0; trial < 6; ++trial) {
+        const double offset = trial % 3 == 0 ? 0.0 : (trial % 3 == 1 ? 1e4 : 1e6);
+        const char* type = trial % 2 ? "orthographic" : "perspective";
+        const std::string lens = trial % 2 ? R"("height": 7)" : R"("fov_y": 55)";
+        std::string objects =
+            R"({"type": "plane", "point": [@, @-1, @], "normal": [0, 1, 0], "material": "m0"})";
+        for (int i = 0; i < 240; ++i) {
+            const double x = uniform(-3, 3), z = uniform(-3, 3), r = uniform(0.05, 0.35);
+            const double y = -1 + (i % 5 == 0 ? 0.0 : uniform(0, 0.5));
+            std::string o;
+            if (i % 3)
+                o = fmt::format(
+                    R"({{"type": "sphere", "center": [@{:+}, @{:+}, @{:+}], "radius": {}, "material": "m{}"}})",
+                    x, y + r, z, r, i % 2);
+            else  // boxes on a lattice of 0.25: many share faces or edges
+                o = fmt::format(
+                    R"({{"type": "box", "min": [@{:+}, @{:+}, @{:+}], "max": [@{:+}, @{:+}, @{:+}], "material": "m{}"}})",
+                    0.25 * std::floor(4 * x), -1.0, 0.25 * std::floor(4 * z),
+                    0.25 * std::floor(4 * x) + 0.25, -1.0 + 0.25 * (1 + i % 3),
+                    0.25 * std::floor(4 * z) + 0.25, i % 2);
+            objects += ", " + o;
+            if (i % 17 == 0) objects += ", " + o;  // listed twice: equal t everywhere
+        }
+        const Scene s =
+            scene_from(at_offset(fmt::format(R"({{"format": "shadeval-scene/1", "name": "crowd",
+          "image": {{"width": 61, "height": 43, "samples_per_pixel": {}}},
+          "camera": {{"type": "{}", "position": [@+0.5, @+4, @+6], "look_at": [@, @-1, @], {}}},
+          "lights": [{{"type": "directional", "direction": [-1, -2, -0.5]}},
+                     {{"type": "point", "position": [@+2, @+3, @+1]}}],
+          "materials": {{"m0": {{"kd": 0.6, "ks": 0.4, "shininess": 25}},
+                        "m1": {{"color": [0.9, 0.3, 0.2], "kd": 0.7, "ks": 0.3, "shininess": 40, "specular": "blinn"}}}},
+          "objects": [{}]}})",
+                                             trial % 3 == 2 ? 4 : 1, type, lens, objects),
+                                 offset));
+        ASSERT_TRUE(make_plan(s).object_bvh);
+        for (Precision p : {Precision::Double, Precision::Float})
+            for (bool lanes : {true, false}) {
+                RenderOptions with, without;
+                with.precision = without.precision = p;
+                with.skip.ray_batches = without.skip.ray_batches = lanes;
+                without.skip.object_bvh = false;
+                EXPECT_FALSE(make_plan(s, without.skip).object_bvh);
+                const RenderResult a = render(s, with), b = render(s, without);
+                EXPECT_TRUE(same_output(a, b))
+                    << "trial " << trial << " " << type << " offset " << offset
+                    << (p == Precision::Float ? " float" : " double") << (lanes ? " lanes" : "");
+                EXPECT_EQ(a.stats.shadow_rays, b.stats.shadow_rays);
+            }
     }
 }
 
