@@ -128,16 +128,17 @@ std::string panel_svg(const PlotPanel& panel, const PlotAxes& axes, double ox, d
         kTop + ph / 2, xml_escape(axes.y_label));
 
     // The Pareto front under everything else: a step line through the ringed points.
-    const std::vector<size_t> front = pareto_front(all);
+    const std::vector<size_t> front = axes.pareto_front ? pareto_front(all) : std::vector<size_t>{};
     std::string steps;
     for (size_t i = 0; i < front.size(); ++i) {
         const PlotPoint& p = all[front[i]];
         if (i > 0) steps += fmt::format("{:.1f},{:.1f} ", sx(p.x), sy(all[front[i - 1]].y));
         steps += fmt::format("{:.1f},{:.1f} ", sx(p.x), sy(p.y));
     }
-    out += fmt::format(
-        R"(<polyline class="front" fill="none" stroke="#999" stroke-width="6" stroke-opacity="0.35" points="{}"/>)",
-        steps);
+    if (axes.pareto_front)
+        out += fmt::format(
+            R"(<polyline class="front" fill="none" stroke="#999" stroke-width="6" stroke-opacity="0.35" points="{}"/>)",
+            steps);
     for (size_t i : front)
         out += fmt::format(
             R"(<circle cx="{:.1f}" cy="{:.1f}" r="6.5" fill="none" stroke="#555" stroke-width="1.2"/>)",
@@ -173,7 +174,8 @@ std::string loglog_svg(const std::vector<PlotPanel>& panels, const PlotAxes& axe
                              [&](const PlotSeries* l) { return l->name == s.name; }))
                 legend.push_back(&s);
     const size_t legend_cols = std::max<size_t>(1, size_t(kPanelW * double(cols) / 230.0));
-    const double legend_rows = double((legend.size() + legend_cols - 1) / legend_cols) + 1;
+    const double legend_rows =
+        double((legend.size() + legend_cols - 1) / legend_cols) + (axes.pareto_front ? 1 : 0);
     const double width = kPanelW * double(cols),
                  height = kPanelH * double(rows) + 18 * legend_rows + 10;
     std::string out = fmt::format(
@@ -193,6 +195,7 @@ std::string loglog_svg(const std::vector<PlotPanel>& panels, const PlotAxes& axe
             x + 14, x + 34, y + 4, xml_escape(legend[i]->name));
     }
     const double fy = ly + 18.0 * double((legend.size() + legend_cols - 1) / legend_cols);
+    if (!axes.pareto_front) return out + "</svg>\n";
     out += fmt::format(
         R"(<line x1="20" y1="{0}" x2="48" y2="{0}" stroke="#999" stroke-width="6" stroke-opacity="0.35"/>)"
         R"(<circle cx="34" cy="{0}" r="6.5" fill="none" stroke="#555"/><text x="54" y="{1}">Pareto front (no other point is as fast and as accurate)</text>)",

@@ -33,11 +33,15 @@ struct PlotPanel {
 struct PlotAxes {
     std::string x_label = "wall time of the whole job (s)";
     std::string y_label = "RMSE against the ground truth (all pixels)";
+    // The Pareto front and its legend entry; off for plots where lower-left is not "better
+    // on both counts" (e.g. time per ray against scene size).
+    bool pareto_front = true;
 };
 
 // One self-contained SVG (no scripts, no external references): panels side by side (up to
 // two a row), each with decade ticks on both axes, its own range, the Pareto front over all
-// its series as a grey step line with ringed points, and a shared legend.
+// its series as a grey step line with ringed points (unless axes.pareto_front is false), and a
+// shared legend.
 std::string loglog_svg(const std::vector<PlotPanel>& panels, const PlotAxes& axes = {});
 
 }  // namespace shadeval
