@@ -19,3 +19,9 @@ add_executable(trace_ratio trace_ratio.cpp)
 target_link_libraries(trace_ratio PRIVATE shadeval_validate fmt::fmt
                       nlohmann_json::nlohmann_json shadeval_warnings)
 target_compile_definitions(trace_ratio PRIVATE SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# POV-Ray's command line and statistics as trace_ratio and scale_sweep read them.
+add_library(shadeval_perf_pov STATIC pov_stats.cpp)
+target_include_directories(shadeval_perf_pov PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shadeval_perf_pov PUBLIC shadeval_core PRIVATE fmt::fmt shadeval_warnings)
+target_link_libraries(trace_ratio PRIVATE shadeval_perf_pov)

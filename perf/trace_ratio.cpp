@@ -21,8 +21,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <regex>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,9 +32,11 @@
 #include "core/process.h"
 #include "exporters/common/external.h"
 #include "exporters/pov/pov_writer.h"
+#include "perf/pov_stats.h"
 #include "reference/render.h"
 #include "scene/loader.h"
 #include "validate/renderers.h"
+#include "validate/timing.h"
 
 namespace {
 
@@ -52,22 +52,7 @@ struct Args {
     fs::path json;
 };
 
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    const size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double trace_time(const fs::path& log) {
-    std::ifstream in(log);
-    const std::regex re(R"(Trace Time:.*\(([0-9.]+) seconds\))");
-    std::string line;
-    std::smatch m;
-    double t = -1.0;
-    while (std::getline(in, line))
-        if (std::regex_search(line, m, re)) t = std::atof(m[1].str().c_str());
-    return t;
-}
+using shadeval::median;
 
 // POV-Ray's summed Trace Time over the scene's passes, or an error message.
 struct PovTime {
@@ -86,19 +71,10 @@ PovTime pov_trace(const shadeval::Scene& scene, const Args& a, const fs::path& d
         const fs::path log = dir / fmt::format("pass{}.log", p);
         std::error_code ec;
         fs::remove(log, ec);
-        std::vector<std::string> argv = {a.povray,
-                                         "-D",
-                                         "-V",
-                                         "-A",
-                                         "+FN16",
-                                         "File_Gamma=1.0",
-                                         fmt::format("+W{}", scene.image.width),
-                                         fmt::format("+H{}", scene.image.height),
-                                         fmt::format("+WT{}", a.threads),
-                                         "+I" + stem + ".pov",
-                                         fmt::format("+Opass{}.png", p)};
-        if (passes > 1) argv.push_back(fmt::format("Declare=Shadeval_Pass={}", p));
-        const shadeval::ProcessResult r = shadeval::run_process(argv, dir, log, 3600.0);
+        const shadeval::ProcessResult r = shadeval::run_process(
+            shadeval::perf::pov_pass_argv(a.povray, stem, scene.image.width, scene.image.height,
+                                          a.threads, int(p), passes),
+            dir, log, 3600.0);
         if (r.not_found) {
             t.error = "povray not found (install the Debian package povray)";
             return t;
@@ -107,7 +83,7 @@ PovTime pov_trace(const shadeval::Scene& scene, const Args& a, const fs::path& d
             t.error = r.describe("povray");
             return t;
         }
-        const double s = trace_time(log);
+        const double s = shadeval::perf::read_pov_stats(log).trace_seconds;
         if (s < 0) {
             t.error = "no Trace Time in " + log.string();
             return t;
