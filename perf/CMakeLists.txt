@@ -25,3 +25,14 @@ add_library(shadeval_perf_pov STATIC pov_stats.cpp)
 target_include_directories(shadeval_perf_pov PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shadeval_perf_pov PUBLIC shadeval_core PRIVATE fmt::fmt shadeval_warnings)
 target_link_libraries(trace_ratio PRIVATE shadeval_perf_pov)
+
+# scale_sweep: POV-Ray and the reference on generated scenes of growing size (issue 16). Each
+# measured process is started by measured_exec, which links nothing of ours, so that its
+# ru_maxrss is its own (see measured_exec.cpp).
+add_executable(measured_exec measured_exec.cpp)
+target_link_libraries(measured_exec PRIVATE shadeval_warnings)
+add_executable(scale_sweep scale_sweep.cpp scale_scenes.cpp)
+target_link_libraries(scale_sweep PRIVATE shadeval_validate shadeval_perf_pov CLI11::CLI11
+                      fmt::fmt nlohmann_json::nlohmann_json shadeval_warnings)
+add_dependencies(scale_sweep measured_exec)
+
