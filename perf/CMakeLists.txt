@@ -36,3 +36,11 @@ target_link_libraries(scale_sweep PRIVATE shadeval_validate shadeval_perf_pov CL
                       fmt::fmt nlohmann_json::nlohmann_json shadeval_warnings)
 add_dependencies(scale_sweep measured_exec)
 
+# Its smoke test, when the tests are built too: the two smallest points at half size, one run
+# (a few seconds), and POV-Ray missing is exit 3.
+if(SHADEVAL_BUILD_TESTS)
+  add_test(NAME perf-scale-sweep-smoke
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/perf/scale_sweep_smoke.py
+            $<TARGET_FILE:scale_sweep> ${CMAKE_BINARY_DIR}/perf-scale-sweep-smoke)
+  set_tests_properties(perf-scale-sweep-smoke PROPERTIES TIMEOUT 300 LABELS perf)
+endif()
