@@ -395,6 +395,8 @@ json point_json(const Point& p, const Args& a) {
         pov_trace && ref_loop ? json(*pov_trace / std::max(*ref_loop, 1e-9)) : json(nullptr);
     j["setup_ratio"] =
         pov_setup && ref_setup ? json(*pov_setup / std::max(*ref_setup, 1e-9)) : json(nullptr);
+    // A reference that timed out bounds the ratio: its loop took longer than the timeout.
+    if (pov_trace && p.ref_timed_out) j["trace_ratio_below"] = *pov_trace / a.timeout;
     return j;
 }
 
@@ -433,17 +435,20 @@ std::string table(const json& rows, const json& meta) {
         const json& pov = r.at("povray");
         const json& ref = r.at("reference");
         std::string ref_loop = cell(ref, "{:.4f}", "loop_s");
-        if (ref.value("timed_out", false))
+        std::string ratio = cell(r, "{:.3g}", "trace_ratio");
+        if (ref.value("timed_out", false)) {
             ref_loop = fmt::format(">{:g}", ref.at("timeout_s").get<double>());
+            if (r.contains("trace_ratio_below"))
+                ratio = fmt::format("<{:.3g}", r.at("trace_ratio_below").get<double>());
+        }
         t += fmt::format(
             "{:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} "
             "{:>8}\n",
             r.at("name").get<std::string>(),
             fmt::format("{}x{}", r.at("width").get<int>(), r.at("height").get<int>()),
             cell(pov, "{:.3f}", "parse_bounding_s"), cell(pov, "{:.3f}", "trace_s"),
-            cell(ref, "{:.4f}", "setup_s"), ref_loop, cell(r, "{:.2f}", "trace_ratio"),
-            cell(r, "{:.2f}", "setup_ratio"), cell(pov, "{:.1f}", "peak_rss_mb"),
-            cell(ref, "{:.1f}", "peak_rss_mb"),
+            cell(ref, "{:.4f}", "setup_s"), ref_loop, ratio, cell(r, "{:.3g}", "setup_ratio"),
+            cell(pov, "{:.1f}", "peak_rss_mb"), cell(ref, "{:.1f}", "peak_rss_mb"),
             pov.contains("rays") ? si(pov.at("rays").get<double>()) : "-",
             ref.contains("rays") ? si(ref.at("rays").get<double>()) : "-",
             cell(pov, "{:.0f}", "ns_per_ray"), cell(ref, "{:.0f}", "ns_per_ray"));
