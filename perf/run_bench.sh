@@ -14,6 +14,12 @@
 # median of TRACE_RUNS (default 5) runs each, 1 spp, TRACE_THREADS threads (default 1)) into
 # OUT_DIR/trace_ratio.json and .txt; POV-Ray missing or failing makes the run fail.
 #
+# Then scale_sweep (issue 16: POV-Ray and the reference on generated crowd-N and mesh-N scenes,
+# 1 thread, 1 spp, median of SWEEP_RUNS (default 3) runs) into OUT_DIR/scale_sweep.json, .txt
+# and .svg; it takes tens of minutes while the reference tests spheres and boxes linearly.
+#   SKIP_SWEEP=1  leave it out
+#   SWEEP_ARGS    extra flags, e.g. "--points crowd:1000,mesh:1e5 --timeout 600"
+#
 # Writes OUT_DIR/render_bench.json, OUT_DIR/bvh_bench.json (Google Benchmark JSON), the console
 # output and stderr of each run (*.txt, *.stderr.txt; bvh_bench's correctness check lines are in
 # bvh_bench.stderr.txt), and OUT_DIR/summary.txt. Exits non-zero if a run or the BVH/Embree
@@ -24,6 +30,7 @@ repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="${1:-$repo/out/bench}"
 build="${BUILD_DIR:-$repo/build}"
 read -r -a extra <<<"${BENCH_ARGS:-}"
+read -r -a sweep_extra <<<"${SWEEP_ARGS:-}"
 
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
@@ -35,7 +42,7 @@ if [[ "${SKIP_BUILD:-0}" != 1 ]]; then
   fi
   cmake -S "$repo" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
     -DSHADEVAL_BUILD_BENCH=ON >/dev/null
-  cmake --build "$build" --target shadeval_bench bvh_bench trace_ratio -j "$(nproc)"
+  cmake --build "$build" --target shadeval_bench bvh_bench trace_ratio scale_sweep -j "$(nproc)"
 fi
 
 status=0
@@ -65,6 +72,18 @@ set -e
 if [[ $rc -ne 0 ]]; then
   echo "run_bench: trace_ratio exited with $rc" >&2
   status=1
+fi
+
+if [[ "${SKIP_SWEEP:-0}" != 1 ]]; then
+  echo "== scale_sweep"
+  set +e
+  "$build/perf/scale_sweep" --out "$out" --runs "${SWEEP_RUNS:-3}" "${sweep_extra[@]}"
+  rc=$?
+  set -e
+  if [[ $rc -ne 0 ]]; then
+    echo "run_bench: scale_sweep exited with $rc" >&2
+    status=1
+  fi
 fi
 
 python3 - "$out" <<'EOF' | tee "$out/summary.txt"
