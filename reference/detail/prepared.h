@@ -134,7 +134,10 @@ struct Prepared {
             }
         }
         if (plan.build_bvh) bvh = Bvh<T>(triangles);
-        if (plan.object_bvh) objects = ObjectBvh<T>(spheres, boxes);
+        if (plan.object_bvh) {
+            objects = ObjectBvh<T>(spheres, boxes);
+            leaf_order();
+        }
         // The camera's grid: around the eye (perspective; eye-relative, so at 0) or along
         // the view direction (orthographic: its rays carry f exactly).
         if (use_triangle_grids && bvh.triangles().size() >= kTriangleGridMinTriangles) {
@@ -185,6 +188,27 @@ struct Prepared {
             mp.do_fresnel = plan.materials[i].fresnel;
             materials.push_back(mp);
         }
+    }
+
+    // The spheres and boxes renumbered in the object BVH's leaf order, so that a walk reads
+    // them (and the culls' per-primitive bounds, built after this) from memory in order; the
+    // order of these arrays changes no hit (the tie rule compares object indices).
+    void leaf_order() {
+        std::vector<SphereP> s;
+        std::vector<BoxP> b;
+        s.reserve(spheres.size());
+        b.reserve(boxes.size());
+        for (auto& item : objects.items) {
+            if (item.kind == HitKind::Sphere) {
+                s.push_back(spheres[item.index]);
+                item.index = uint32_t(s.size() - 1);
+            } else {
+                b.push_back(boxes[item.index]);
+                item.index = uint32_t(b.size() - 1);
+            }
+        }
+        spheres = std::move(s);
+        boxes = std::move(b);
     }
 
     // The light's grid, where its shadow rays meet enough triangles to gain from one.
