@@ -165,37 +165,51 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             std::copy(b, b + nc, shadow_out + pix * size_t(nc));
     };
 
-    // The centre samples of row j (k = 1, or adaptive pass 1), a span at a time.
-    auto centre_row = [&](Worker& wk, int j) {
-        for (int i0 = 0; i0 < w; i0 += kSpan) {
-            const int n = std::min(kSpan, w - i0);
-            const Candidates& cand = candidates(wk, i0, j);
-            const size_t row = size_t(j) * size_t(w);
-            if (!lanes) {
-                for (int i = i0; i < i0 + n; ++i) {
+    // The centre samples of rows [j0, j1) (k = 1, or adaptive pass 1). In lanes, a block of
+    // kBlock x (j1 - j0) pixels at a time: a square of 16 pixels keeps the rays of a batch,
+    // and their shadow rays' origins, closer together than a row of 16 (fewer candidates
+    // across a crowd of small objects); the candidate list is the block's.
+    constexpr int kBlock = 4;
+    auto centre_rows = [&](Worker& wk, int j0, int j1) {
+        if (!lanes) {
+            for (int j = j0; j < j1; ++j) {
+                wk.span = -1;
+                const size_t row = size_t(j) * size_t(w);
+                for (int i = 0; i < w; ++i) {
+                    const Candidates& cand = candidates(wk, i, j);
                     SampleAux aux;
                     store(row + size_t(i),
                           tracer.sample(i + 0.5, j + 0.5, cand, aux, wk.centre_bits.data(),
                                         wk.last.data(), wk.shadow_rays));
                     write_aux(row + size_t(i), aux, wk.centre_bits.data());
                 }
-            } else {
-                double x[kLanes], y[kLanes];
-                for (int l = 0; l < n; ++l) {
-                    x[l] = (i0 + l) + 0.5;
-                    y[l] = j + 0.5;
+                wk.primary_rays += uint64_t(w);
+            }
+            return;
+        }
+        for (int i0 = 0; i0 < w; i0 += kBlock) {
+            const int i1 = std::min(w, i0 + kBlock);
+            cull.candidates(i0, i1, j0, j1, wk.cand);
+            double x[kLanes], y[kLanes];
+            size_t pix[kLanes];
+            int n = 0;
+            for (int j = j0; j < j1; ++j)
+                for (int i = i0; i < i1; ++i) {
+                    x[n] = i + 0.5;
+                    y[n] = j + 0.5;
+                    pix[n++] = size_t(j) * size_t(w) + size_t(i);
                 }
-                tracer.sample_lanes(n, x, y, cand, wk.lane_aux, wk.lane_bits.data(), wk.last.data(),
-                                    wk.shadow_rays, wk.lane_rgb);
-                for (int l = 0; l < n; ++l) {
-                    store(row + size_t(i0 + l), wk.lane_rgb[l]);
-                    write_aux(row + size_t(i0 + l), wk.lane_aux[l],
-                              wk.lane_bits.data() + size_t(l) * size_t(nc));
-                }
+            tracer.sample_lanes(n, x, y, wk.cand, wk.lane_aux, wk.lane_bits.data(), wk.last.data(),
+                                wk.shadow_rays, wk.lane_rgb);
+            for (int l = 0; l < n; ++l) {
+                store(pix[l], wk.lane_rgb[l]);
+                write_aux(pix[l], wk.lane_aux[l], wk.lane_bits.data() + size_t(l) * size_t(nc));
             }
             wk.primary_rays += uint64_t(n);
         }
+        wk.span = -1;  // wk.cand is the last block's now
     };
+    static_assert(kBlock * kBlock == kLanes);
 
     // The k x k grid of one pixel: mean radiance, centre-sample aux, mixed flag. The centre
     // sample first, so every other sample compares against it; the sum in that order.
@@ -272,12 +286,32 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         });
     };
 
+    // Bands of kBlock rows in parallel, for centre_rows.
+    auto run_bands = [&] {
+        const int bands = (h + kBlock - 1) / kBlock;
+        tbb::parallel_for(tbb::blocked_range<int>(0, bands, 1),
+                          [&](const tbb::blocked_range<int>& r) {
+                              Worker wk;
+                              wk.centre_bits.resize(size_t(nc));
+                              wk.last.resize(prep.lights.size());
+                              wk.lane_bits.resize(size_t(kLanes) * size_t(nc));
+                              for (int b = r.begin(); b < r.end(); ++b) {
+                                  const int j0 = b * kBlock, j1 = std::min(h, j0 + kBlock);
+                                  centre_rows(wk, j0, j1);
+                                  const int done = (rows_done += j1 - j0);
+                                  if (opt.progress) opt.progress(done, total_rows);
+                              }
+                              shadow += wk.shadow_rays;
+                              primary += wk.primary_rays;
+                          });
+    };
+
     tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
     const auto loop_start = std::chrono::steady_clock::now();
     arena.execute([&] {
         if (!adaptive) {
             if (k == 1) {
-                run_rows(centre_row);
+                run_bands();
                 return;
             }
             run_rows([&](Worker& wk, int j) {
@@ -293,7 +327,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             return;
         }
         // Adaptive, pass 1: the pixel centre only.
-        run_rows(centre_row);
+        run_bands();
         // Which pixels need the grid: any aux difference or a value spread in the 3x3.
         refine.assign(npix, 0);
         const std::vector<float> centre_rgb = out.rgb;
