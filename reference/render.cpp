@@ -264,9 +264,19 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         return std::make_tuple(acc / double(k * k), centre_aux, mixed);
     };
 
+    // body(range) over [0, n) in parallel, or on this thread alone for a one-thread render
+    // (which then never starts TBB's scheduler: a millisecond or two of set-up).
+    const bool serial = opt.threads == 1;
+    auto for_range = [&](int n, auto&& body) {
+        if (serial)
+            body(tbb::blocked_range<int>(0, n, 1));
+        else
+            tbb::parallel_for(tbb::blocked_range<int>(0, n, 1), body);
+    };
+
     // Rows run in parallel, each chunk of rows with its own Worker.
     auto run_rows = [&](auto&& body) {
-        tbb::parallel_for(tbb::blocked_range<int>(0, h, 1), [&](const tbb::blocked_range<int>& r) {
+        for_range(h, [&](const tbb::blocked_range<int>& r) {
             Worker wk;
             wk.bits.resize(size_t(nc));
             wk.centre_bits.resize(size_t(nc));
@@ -289,26 +299,24 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     // Bands of kBlock rows in parallel, for centre_rows.
     auto run_bands = [&] {
         const int bands = (h + kBlock - 1) / kBlock;
-        tbb::parallel_for(tbb::blocked_range<int>(0, bands, 1),
-                          [&](const tbb::blocked_range<int>& r) {
-                              Worker wk;
-                              wk.centre_bits.resize(size_t(nc));
-                              wk.last.resize(prep.lights.size());
-                              wk.lane_bits.resize(size_t(kLanes) * size_t(nc));
-                              for (int b = r.begin(); b < r.end(); ++b) {
-                                  const int j0 = b * kBlock, j1 = std::min(h, j0 + kBlock);
-                                  centre_rows(wk, j0, j1);
-                                  const int done = (rows_done += j1 - j0);
-                                  if (opt.progress) opt.progress(done, total_rows);
-                              }
-                              shadow += wk.shadow_rays;
-                              primary += wk.primary_rays;
-                          });
+        for_range(bands, [&](const tbb::blocked_range<int>& r) {
+            Worker wk;
+            wk.centre_bits.resize(size_t(nc));
+            wk.last.resize(prep.lights.size());
+            wk.lane_bits.resize(size_t(kLanes) * size_t(nc));
+            for (int b = r.begin(); b < r.end(); ++b) {
+                const int j0 = b * kBlock, j1 = std::min(h, j0 + kBlock);
+                centre_rows(wk, j0, j1);
+                const int done = (rows_done += j1 - j0);
+                if (opt.progress) opt.progress(done, total_rows);
+            }
+            shadow += wk.shadow_rays;
+            primary += wk.primary_rays;
+        });
     };
 
-    tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
     const auto loop_start = std::chrono::steady_clock::now();
-    arena.execute([&] {
+    auto loops = [&] {
         if (!adaptive) {
             if (k == 1) {
                 run_bands();
@@ -331,28 +339,30 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         // Which pixels need the grid: any aux difference or a value spread in the 3x3.
         refine.assign(npix, 0);
         const std::vector<float> centre_rgb = out.rgb;
-        tbb::parallel_for(0, h, [&](int j) {
-            for (int i = 0; i < w; ++i) {
-                const size_t p = size_t(j) * size_t(w) + size_t(i);
-                bool need = false;
-                for (int dj = -1; dj <= 1 && !need; ++dj)
-                    for (int di = -1; di <= 1 && !need; ++di) {
-                        const int x = i + di, y = j + dj;
-                        if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                        const size_t q = size_t(y) * size_t(w) + size_t(x);
-                        need = out.aux.id[q] != out.aux.id[p] ||
-                               out.aux.face[q] != out.aux.face[p] ||
-                               !std::equal(
-                                   out.aux.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
-                                   out.aux.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
-                                   out.aux.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
-                        for (int ch = 0; ch < 3 && !need; ++ch)
+        for_range(h, [&](const tbb::blocked_range<int>& rows) {
+            for (int j = rows.begin(); j < rows.end(); ++j)
+                for (int i = 0; i < w; ++i) {
+                    const size_t p = size_t(j) * size_t(w) + size_t(i);
+                    bool need = false;
+                    for (int dj = -1; dj <= 1 && !need; ++dj)
+                        for (int di = -1; di <= 1 && !need; ++di) {
+                            const int x = i + di, y = j + dj;
+                            if (x < 0 || y < 0 || x >= w || y >= h) continue;
+                            const size_t q = size_t(y) * size_t(w) + size_t(x);
                             need =
-                                std::abs(centre_rgb[q * 3 + size_t(ch)] -
-                                         centre_rgb[p * 3 + size_t(ch)]) > opt.adaptive_threshold;
-                    }
-                refine[p] = need ? 1 : 0;
-            }
+                                out.aux.id[q] != out.aux.id[p] ||
+                                out.aux.face[q] != out.aux.face[p] ||
+                                !std::equal(
+                                    out.aux.shadow.begin() + std::ptrdiff_t(q * size_t(nc)),
+                                    out.aux.shadow.begin() + std::ptrdiff_t((q + 1) * size_t(nc)),
+                                    out.aux.shadow.begin() + std::ptrdiff_t(p * size_t(nc)));
+                            for (int ch = 0; ch < 3 && !need; ++ch)
+                                need = std::abs(centre_rgb[q * 3 + size_t(ch)] -
+                                                centre_rgb[p * 3 + size_t(ch)]) >
+                                       opt.adaptive_threshold;
+                        }
+                    refine[p] = need ? 1 : 0;
+                }
         });
         // Pass 2: the full grid where needed (aux from pass 1 stays: the centre sample).
         run_rows([&](Worker& wk, int j) {
@@ -367,7 +377,13 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                 ++wk.refined;
             }
         });
-    });
+    };
+    if (serial) {
+        loops();
+    } else {
+        tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+        arena.execute(loops);
+    }
     out.stats.loop_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
     out.stats.primary_rays = primary;
