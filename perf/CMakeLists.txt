@@ -19,3 +19,8 @@ add_executable(trace_ratio trace_ratio.cpp)
 target_link_libraries(trace_ratio PRIVATE shadeval_validate fmt::fmt
                       nlohmann_json::nlohmann_json shadeval_warnings)
 target_compile_definitions(trace_ratio PRIVATE SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# mesh_setup: a mesh scene's load and set-up (BVH, grids), time and peak RSS by phase; scenes
+# from perf/bumpy_sphere.py.
+add_executable(mesh_setup mesh_setup.cpp)
+target_link_libraries(mesh_setup PRIVATE shadeval_reference TBB::tbb shadeval_warnings)
