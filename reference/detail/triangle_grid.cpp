@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include <tbb/parallel_for.h>
 #include <glm/geometric.hpp>
 
 namespace shadeval {
@@ -16,10 +17,6 @@ namespace {
 template <typename T>
 constexpr double kWiden = 256.0 * double(std::numeric_limits<T>::epsilon());
 
-// Cells per stored triangle, and the references per triangle above which the grid is made
-// coarser (large triangles cover many cells).
-constexpr double kCellsPerTriangle = 2.0;
-constexpr size_t kMaxReferencesPerTriangle = 32;
 constexpr int kMaxCellsPerAxis = 1024;
 
 double l1(const dvec3& p) {
@@ -45,20 +42,41 @@ int cell(double x, double x0, double scale, int n) {
     return !(c > 0.0) ? 0 : (c >= double(n - 1) ? n - 1 : int(c));  // NaN: cell 0
 }
 
+// x as a float no greater (below) or no less (above) than x: a footprint or key rounded to
+// float stays conservative, so the grid keeps a superset of what the query can accept.
+float below(double x) {
+    const float f = float(x);
+    return double(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity()) : f;
+}
+float above(double x) {
+    const float f = float(x);
+    return double(f) < x ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
+}
+
 }  // namespace
 
+// 24 bytes: a face holds one per triangle it sees while it is built.
 template <typename T>
 struct TriangleGrid<T>::Footprint {
-    double u_lo = std::numeric_limits<double>::max(), u_hi = std::numeric_limits<double>::lowest();
-    double v_lo = std::numeric_limits<double>::max(), v_hi = std::numeric_limits<double>::lowest();
+    float u_lo, u_hi, v_lo, v_hi;  // the widened bounds, rounded outward
     Entry entry;
-    void extend(double u, double v) {
-        u_lo = std::min(u_lo, u);
-        u_hi = std::max(u_hi, u);
-        v_lo = std::min(v_lo, v);
-        v_hi = std::max(v_hi, v);
-    }
+    // From the bounds in double (relative to the grid's reference point).
+    Footprint(double ul, double uh, double vl, double vh, Entry e)
+        : u_lo(below(ul)), u_hi(above(uh)), v_lo(below(vl)), v_hi(above(vh)), entry(e) {}
 };
+
+// The cells of a face's footprints at one resolution: counting (how many references) and
+// filling both walk the same rectangles.
+template <typename Footprint, typename Visit>
+void for_each_cell(const std::vector<Footprint>& footprints, double u0, double su, int nu,
+                   double v0, double sv, int nv, Visit&& visit) {
+    for (const auto& p : footprints) {
+        const int i0 = cell(p.u_lo, u0, su, nu), i1 = cell(p.u_hi, u0, su, nu);
+        const int j0 = cell(p.v_lo, v0, sv, nv), j1 = cell(p.v_hi, v0, sv, nv);
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) visit(size_t(j) * size_t(nu) + size_t(i), p.entry);
+    }
+}
 
 template <typename T>
 SHADEVAL_INLINE const typename TriangleGrid<T>::Face* TriangleGrid<T>::cube_face(const dvec3& q,
@@ -87,6 +105,10 @@ TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& 
     g.a_ = glm::normalize(glm::cross(helper, g.d_));
     g.b_ = glm::cross(g.d_, g.a_);
     g.query_limit_ = origin_limit(bvh, 0.0);
+    const auto& root = bvh.nodes()[0];
+    const dvec3 centre = 0.5 * (dvec3(root.lo) + dvec3(root.hi));
+    g.ru_ = glm::dot(centre, g.a_);
+    g.rv_ = glm::dot(centre, g.b_);
 
     const auto& triangles = bvh.triangles();
     std::vector<Footprint> footprints;
@@ -95,19 +117,21 @@ TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& 
         const auto& t = triangles[i];
         const double widen = kWiden<T> * (magnitude(t) + g.query_limit_);
         const dvec3 p[3] = {dvec3(t.p0), dvec3(t.p1), dvec3(t.p2)};
-        Footprint f;
-        f.entry = {0.0, i};
+        double u_lo = std::numeric_limits<double>::max(), u_hi = -u_lo, v_lo = u_lo, v_hi = -u_lo;
         double far = std::numeric_limits<double>::lowest();
         for (const dvec3& v : p) {
-            f.extend(glm::dot(v, g.a_), glm::dot(v, g.b_));
+            const double u = glm::dot(v, g.a_) - g.ru_, w = glm::dot(v, g.b_) - g.rv_;
+            u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u);
+            v_lo = std::min(v_lo, w), v_hi = std::max(v_hi, w);
             far = std::max(far, glm::dot(v, g.d_));
         }
-        f.u_lo -= widen, f.u_hi += widen, f.v_lo -= widen, f.v_hi += widen;
         // The ray runs from P toward +d: the triangle must reach beyond P's depth.
-        f.entry.key = -(far + widen);
-        footprints.push_back(f);
+        footprints.emplace_back(u_lo - widen, u_hi + widen, v_lo - widen, v_hi + widen,
+                                Entry{below(-(far + widen)), i});
     }
-    if (!g.add_face(footprints, {}, triangles.size(), max_references)) return {};
+    std::vector<Face> faces;
+    faces.push_back(make_face(std::move(footprints), {}));
+    if (!g.keep_faces(std::move(faces), max_references)) return {};
     return g;
 }
 
@@ -120,125 +144,127 @@ TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& positi
     g.light_ = dvec3(position);
     const double light = l1(g.light_);
     g.query_limit_ = origin_limit(bvh, light);
-
-    const auto& triangles = bvh.triangles();
-    for (int axis = 0; axis < 3; ++axis)
-        for (const double sign : {1.0, -1.0}) {  // face 2 * axis + (sign < 0)
-            const int ia = (axis + 1) % 3, ib = (axis + 2) % 3;
-            std::vector<Footprint> footprints;
-            std::vector<Entry> everywhere;
-            for (uint32_t i = 0; i < triangles.size(); ++i) {
-                const auto& t = triangles[i];
-                const double widen = kWiden<T> * (magnitude(t) + g.query_limit_ + light);
-                const dvec3 q[3] = {dvec3(t.p0) - g.light_, dvec3(t.p1) - g.light_,
-                                    dvec3(t.p2) - g.light_};
-                double z_lo = std::numeric_limits<double>::max(),
-                       z_hi = std::numeric_limits<double>::lowest();
-                for (const dvec3& v : q) {
-                    z_lo = std::min(z_lo, sign * v[axis]);
-                    z_hi = std::max(z_hi, sign * v[axis]);
-                }
-                if (z_hi <= -widen) continue;  // wholly behind the face's plane
-                // The ray runs from P toward the light: the triangle must come nearer to the
-                // light than P does.
-                const Entry entry{z_lo - widen, i};
-                if (z_lo <= 2.0 * widen) {  // reaches the plane: its projection is unbounded
-                    everywhere.push_back(entry);
-                    continue;
-                }
-                Footprint f;
-                f.entry = entry;
-                double extent = 0.0;
-                for (const dvec3& v : q) {
-                    const double z = sign * v[axis], u = v[ia] / z, w = v[ib] / z;
-                    f.extend(u, w);
-                    extent = std::max({extent, std::abs(u), std::abs(w)});
-                }
-                // A point at depth z >= z_lo moved by up to `widen` in each coordinate moves
-                // by at most widen (1 + |u|) / (z - widen) in u (and likewise in v); the
-                // projection is convex, so |u| <= extent over the triangle. The last term
-                // covers this computation's own rounding.
-                const double m =
-                    widen * (1.0 + extent) / (z_lo - widen) * (1.0 + 1e-6) + 1e-12 * (1.0 + extent);
-                f.u_lo -= m, f.u_hi += m, f.v_lo -= m, f.v_hi += m;
-                // The face sees only directions with |u|, |v| <= 1 (a query's u, v are the
-                // ratio of smaller to larger components, so within [-1, 1] exactly).
-                if (f.u_hi < -1.0 || f.u_lo > 1.0 || f.v_hi < -1.0 || f.v_lo > 1.0) continue;
-                f.u_lo = std::max(f.u_lo, -1.0), f.u_hi = std::min(f.u_hi, 1.0);
-                f.v_lo = std::max(f.v_lo, -1.0), f.v_hi = std::min(f.v_hi, 1.0);
-                footprints.push_back(f);
-            }
-            if (!g.add_face(footprints, std::move(everywhere), triangles.size(), max_references))
-                return {};
-        }
+    // The six faces are independent: built side by side (face 2 * axis + (sign < 0)).
+    std::vector<Face> faces(6);
+    tbb::parallel_for(0, 6, [&](int f) {
+        faces[size_t(f)] = g.point_face(bvh, f / 2, f % 2 ? -1.0 : 1.0, light);
+    });
+    if (!g.keep_faces(std::move(faces), max_references)) return {};
     return g;
 }
 
 template <typename T>
-bool TriangleGrid<T>::add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
-                               size_t triangles, size_t& budget) {
+typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Bvh<T>& bvh, int axis, double sign,
+                                                           double light) const {
+    const int ia = (axis + 1) % 3, ib = (axis + 2) % 3;
+    const auto& triangles = bvh.triangles();
+    std::vector<Footprint> footprints;
+    std::vector<Entry> everywhere;
+    for (uint32_t i = 0; i < triangles.size(); ++i) {
+        const auto& t = triangles[i];
+        const double widen = kWiden<T> * (magnitude(t) + query_limit_ + light);
+        const dvec3 q[3] = {dvec3(t.p0) - light_, dvec3(t.p1) - light_, dvec3(t.p2) - light_};
+        double z_lo = std::numeric_limits<double>::max(),
+               z_hi = std::numeric_limits<double>::lowest();
+        for (const dvec3& v : q) {
+            z_lo = std::min(z_lo, sign * v[axis]);
+            z_hi = std::max(z_hi, sign * v[axis]);
+        }
+        if (z_hi <= -widen) continue;  // wholly behind the face's plane
+        // The ray runs from P toward the light: the triangle must come nearer to the light
+        // than P does.
+        const Entry entry{below(z_lo - widen), i};
+        if (z_lo <= 2.0 * widen) {  // reaches the plane: its projection is unbounded
+            everywhere.push_back(entry);
+            continue;
+        }
+        double u_lo = std::numeric_limits<double>::max(), u_hi = -u_lo, v_lo = u_lo, v_hi = -u_lo;
+        double extent = 0.0;
+        for (const dvec3& v : q) {
+            const double z = sign * v[axis], u = v[ia] / z, w = v[ib] / z;
+            u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u);
+            v_lo = std::min(v_lo, w), v_hi = std::max(v_hi, w);
+            extent = std::max({extent, std::abs(u), std::abs(w)});
+        }
+        // A point at depth z >= z_lo moved by up to `widen` in each coordinate moves by at
+        // most widen (1 + |u|) / (z - widen) in u (and likewise in v); the projection is
+        // convex, so |u| <= extent over the triangle. The last term covers this
+        // computation's own rounding.
+        const double m =
+            widen * (1.0 + extent) / (z_lo - widen) * (1.0 + 1e-6) + 1e-12 * (1.0 + extent);
+        u_lo -= m, u_hi += m, v_lo -= m, v_hi += m;
+        // The face sees only directions with |u|, |v| <= 1 (a query's u, v are the ratio of
+        // smaller to larger components, so within [-1, 1] exactly).
+        if (u_hi < -1.0 || u_lo > 1.0 || v_hi < -1.0 || v_lo > 1.0) continue;
+        footprints.emplace_back(std::max(u_lo, -1.0), std::min(u_hi, 1.0), std::max(v_lo, -1.0),
+                                std::min(v_hi, 1.0), entry);
+    }
+    return make_face(std::move(footprints), std::move(everywhere));
+}
+
+template <typename T>
+typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint> footprints,
+                                                          std::vector<Entry> everywhere) {
     auto by_key = [](const Entry& x, const Entry& y) {
         return x.key < y.key || (x.key == y.key && x.triangle < y.triangle);
     };
     Face f;
-    if (everywhere.size() > budget) return false;
-    budget -= everywhere.size();
     std::sort(everywhere.begin(), everywhere.end(), by_key);
     f.everywhere = std::move(everywhere);
-    if (!footprints.empty()) {
-        f.u0 = f.v0 = std::numeric_limits<double>::max();
-        f.u1 = f.v1 = std::numeric_limits<double>::lowest();
-        for (const auto& p : footprints) {
-            f.u0 = std::min(f.u0, p.u_lo);
-            f.u1 = std::max(f.u1, p.u_hi);
-            f.v0 = std::min(f.v0, p.v_lo);
-            f.v1 = std::max(f.v1, p.v_hi);
-        }
-        const double wu = f.u1 - f.u0, wv = f.v1 - f.v0;
-        const double cells = kCellsPerTriangle * double(footprints.size());
-        const double aspect = wu > 0.0 && wv > 0.0 ? wu / wv : 1.0;
-        auto axis_cells = [](double c) {
-            return int(std::clamp(std::ceil(c), 1.0, double(kMaxCellsPerAxis)));
-        };
-        f.nu = axis_cells(std::sqrt(cells * aspect));
-        f.nv = axis_cells(std::sqrt(cells / aspect));
-        std::vector<uint32_t> count;
-        size_t total = 0;
-        for (;;) {  // coarser until the references fit
-            f.su = wu > 0.0 ? double(f.nu) / wu : 0.0;
-            f.sv = wv > 0.0 ? double(f.nv) / wv : 0.0;
-            count.assign(size_t(f.nu) * size_t(f.nv), 0u);
-            total = 0;
-            for (const auto& p : footprints) {
-                const int i0 = cell(p.u_lo, f.u0, f.su, f.nu), i1 = cell(p.u_hi, f.u0, f.su, f.nu);
-                const int j0 = cell(p.v_lo, f.v0, f.sv, f.nv), j1 = cell(p.v_hi, f.v0, f.sv, f.nv);
-                for (int j = j0; j <= j1; ++j)
-                    for (int i = i0; i <= i1; ++i) ++count[size_t(j) * size_t(f.nu) + size_t(i)];
-                total += size_t(i1 - i0 + 1) * size_t(j1 - j0 + 1);
-            }
-            if (total <= kMaxReferencesPerTriangle * triangles + 4096 || (f.nu == 1 && f.nv == 1))
-                break;
-            f.nu = std::max(1, f.nu / 2);
-            f.nv = std::max(1, f.nv / 2);
-        }
-        if (total > budget) return false;
-        budget -= total;
-        f.start.assign(count.size() + 1, 0u);
-        for (size_t c = 0; c < count.size(); ++c) f.start[c + 1] = f.start[c] + count[c];
-        f.entries.resize(f.start.back());
-        std::vector<uint32_t> fill(f.start.begin(), f.start.end() - 1);
-        for (const auto& p : footprints) {
-            const int i0 = cell(p.u_lo, f.u0, f.su, f.nu), i1 = cell(p.u_hi, f.u0, f.su, f.nu);
-            const int j0 = cell(p.v_lo, f.v0, f.sv, f.nv), j1 = cell(p.v_hi, f.v0, f.sv, f.nv);
-            for (int j = j0; j <= j1; ++j)
-                for (int i = i0; i <= i1; ++i)
-                    f.entries[fill[size_t(j) * size_t(f.nu) + size_t(i)]++] = p.entry;
-        }
-        for (size_t c = 0; c < count.size(); ++c)
-            std::sort(f.entries.begin() + std::ptrdiff_t(f.start[c]),
-                      f.entries.begin() + std::ptrdiff_t(f.start[c + 1]), by_key);
+    if (footprints.empty()) return f;
+    f.u0 = f.v0 = std::numeric_limits<double>::max();
+    f.u1 = f.v1 = std::numeric_limits<double>::lowest();
+    for (const auto& p : footprints) {
+        f.u0 = std::min(f.u0, double(p.u_lo));
+        f.u1 = std::max(f.u1, double(p.u_hi));
+        f.v0 = std::min(f.v0, double(p.v_lo));
+        f.v1 = std::max(f.v1, double(p.v_hi));
     }
-    faces_.push_back(std::move(f));
+    // The finest cells (kGridCellsPerTriangle per triangle, the face's aspect) whose
+    // references keep to kGridReferencesPerTriangle per triangle (the cost model, in the
+    // header), or one cell.
+    const double wu = f.u1 - f.u0, wv = f.v1 - f.v0, n = double(footprints.size());
+    const double aspect = wu > 0.0 && wv > 0.0 ? wu / wv : 1.0;
+    auto axis_cells = [](double c) {
+        return int(std::clamp(std::ceil(c), 1.0, double(kMaxCellsPerAxis)));
+    };
+    f.nu = axis_cells(std::sqrt(kGridCellsPerTriangle * n * aspect));
+    f.nv = axis_cells(std::sqrt(kGridCellsPerTriangle * n / aspect));
+    for (;;) {
+        f.su = wu > 0.0 ? double(f.nu) / wu : 0.0;
+        f.sv = wv > 0.0 ? double(f.nv) / wv : 0.0;
+        size_t total = 0;
+        for (const auto& p : footprints)
+            total += size_t(cell(p.u_hi, f.u0, f.su, f.nu) - cell(p.u_lo, f.u0, f.su, f.nu) + 1) *
+                     size_t(cell(p.v_hi, f.v0, f.sv, f.nv) - cell(p.v_lo, f.v0, f.sv, f.nv) + 1);
+        if (double(total) <= kGridReferencesPerTriangle * n + 4096.0 || (f.nu == 1 && f.nv == 1))
+            break;
+        f.nu = std::max(1, f.nu * 3 / 4);
+        f.nv = std::max(1, f.nv * 3 / 4);
+    }
+    // Count, then fill cell by cell (start[c] is where cell c's entries begin).
+    f.start.assign(size_t(f.nu) * size_t(f.nv) + 1, 0u);
+    for_each_cell(footprints, f.u0, f.su, f.nu, f.v0, f.sv, f.nv,
+                  [&](size_t c, const Entry&) { ++f.start[c + 1]; });
+    for (size_t c = 1; c < f.start.size(); ++c) f.start[c] += f.start[c - 1];
+    f.entries.resize(f.start.back());
+    std::vector<uint32_t> fill(f.start.begin(), f.start.end() - 1);
+    for_each_cell(footprints, f.u0, f.su, f.nu, f.v0, f.sv, f.nv,
+                  [&](size_t c, const Entry& e) { f.entries[fill[c]++] = e; });
+    footprints = {};
+    fill = {};
+    for (size_t c = 0; c + 1 < f.start.size(); ++c)
+        std::sort(f.entries.begin() + std::ptrdiff_t(f.start[c]),
+                  f.entries.begin() + std::ptrdiff_t(f.start[c + 1]), by_key);
+    return f;
+}
+
+template <typename T>
+bool TriangleGrid<T>::keep_faces(std::vector<Face> faces, size_t budget) {
+    size_t total = 0;
+    for (const Face& f : faces) total += f.references();
+    if (total > budget) return false;
+    faces_ = std::move(faces);
     return true;
 }
 
@@ -273,8 +299,8 @@ bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_
     double u, v, key;
     if (directional_) {
         f = &faces_[0];
-        u = glm::dot(p, a_);
-        v = glm::dot(p, b_);
+        u = glm::dot(p, a_) - ru_;
+        v = glm::dot(p, b_) - rv_;
         key = -glm::dot(p, d_);
     } else {
         f = cube_face(p - light_, u, v, key);                // key: P's depth toward the light
@@ -311,8 +337,8 @@ bool TriangleGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, ui
     double u, v, base, scale;
     if (directional_) {
         f = &faces_[0];
-        u = glm::dot(o, a_);
-        v = glm::dot(o, b_);
+        u = glm::dot(o, a_) - ru_;
+        v = glm::dot(o, b_) - rv_;
         base = -glm::dot(o, d_);
         scale = 1.0;
     } else {
@@ -355,7 +381,7 @@ void TriangleGrid<T>::closest_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, 
 template <typename T>
 size_t TriangleGrid<T>::entries() const {
     size_t n = 0;
-    for (const auto& f : faces_) n += f.entries.size() + f.everywhere.size();
+    for (const auto& f : faces_) n += f.references();
     return n;
 }
 

@@ -31,9 +31,24 @@
 
 namespace shadeval {
 
+// Memory (the cost model). A grid costs 8 bytes per reference (a cell's entry: a triangle and
+// its depth key) and 4 bytes per cell; a triangle is referenced by every cell that its widened
+// projection's bounding rectangle overlaps, about (1 + w)(1 + h) cells for a footprint w x h
+// cells wide. Larger cells mean fewer references per triangle but more triangles per cell for
+// a ray to test. A face starts at kGridCellsPerTriangle cells per triangle it holds and is made
+// coarser (3/4 per axis at a time) until it holds at most kGridReferencesPerTriangle
+// references per triangle (+ 4096): a grid costs at most about 8 * 4 + 4 * 2 = 40 bytes per
+// triangle per face that sees it (a point grid's six faces share the triangles out; one
+// across faces counts in each). Measured (1 thread, loop CPU time, min of 7, against the
+// earlier 16-byte entries at up to 32 references per triangle): 1e5- and 1e6-triangle smooth
+// spheres x1.16 and x1.32 faster, smooth-mesh-obj x1.05 (fewer bytes per ray); at 2
+// references and 1 cell per triangle the 1e5 sphere is x0.69 (slower).
+inline constexpr double kGridCellsPerTriangle = 2.0;
+inline constexpr double kGridReferencesPerTriangle = 4.0;
+
 // kTriangleGridMinTriangles: reference/plan.h (which meshes get grids is part of the plan).
-// All the grids of one render together hold at most this many triangle references (16 bytes
-// each: 1 GiB); a grid that would not fit is not built, and its rays walk the BVH.
+// All the grids of one render together hold at most this many triangle references (8 bytes
+// each: 512 MiB); a grid that would not fit is not built, and its rays walk the BVH.
 inline constexpr size_t kTriangleGridMaxReferences = size_t(1) << 26;
 
 template <typename T>
@@ -73,11 +88,14 @@ class TriangleGrid {
     size_t entries() const;  // triangle references over all cells (for tests and tuning)
 
   private:
-    // `key` orders a cell's triangles: a query stops at the first key above its own.
+    // `key` orders a cell's triangles: a query stops at the first key above its own. It is a
+    // lower bound of the triangle's depth (below), rounded down to float, which only makes a
+    // query stop later: 8 bytes an entry.
     struct Entry {
-        double key;
+        float key;
         uint32_t triangle;
     };
+    // (u, v) on a face are taken relative to the grid's reference point (ru_, rv_).
     struct Face {
         double u0 = 0, v0 = 0, su = 0, sv = 0;  // cell (floor((u - u0) su), floor((v - v0) sv))
         double u1 = 0, v1 = 0;                  // the stored triangles' extent
@@ -85,13 +103,17 @@ class TriangleGrid {
         std::vector<uint32_t> start;  // nu * nv + 1 offsets into entries, cell by cell
         std::vector<Entry> entries;
         std::vector<Entry> everywhere;  // point lights: triangles reaching the face's plane
+        size_t references() const { return entries.size() + everywhere.size(); }
     };
     struct Footprint;  // one triangle's widened projection, while building
 
-    // False, with nothing added, when the face would need more than `budget` references;
-    // else the face is added and `budget` reduced by its references.
-    bool add_face(std::vector<Footprint>& footprints, std::vector<Entry> everywhere,
-                  size_t triangles, size_t& budget);
+    // The face of these footprints (the finest cells within the cost model) and triangles
+    // reaching its plane everywhere.
+    static Face make_face(std::vector<Footprint> footprints, std::vector<Entry> everywhere);
+    // The face for direction axis `axis`, sign `sign` (+1 or -1) of a point grid.
+    Face point_face(const Bvh<T>& bvh, int axis, double sign, double light) const;
+    // False, with nothing kept, when the faces hold more than `budget` references.
+    bool keep_faces(std::vector<Face> faces, size_t budget);
     bool test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin, uint32_t end,
               double key, const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
 
@@ -102,9 +124,11 @@ class TriangleGrid {
     std::pair<uint32_t, uint32_t> cell_range(const Face& f, double u, double v) const;
 
     bool directional_ = true;
-    dvec3 a_{}, b_{}, d_{};  // directional: the frame across d (the direction to the light)
-    vec3t<T> to_light_{};    // directional: d as given
-    dvec3 light_{};          // point: the position
+    dvec3 a_{}, b_{}, d_{};   // directional: the frame across d (the direction to the light)
+    vec3t<T> to_light_{};     // directional: d as given
+    double ru_ = 0, rv_ = 0;  // directional: the triangles' centre in (a, b), so that the
+                              // footprints' floats keep their precision; point: 0
+    dvec3 light_{};           // point: the position
     double query_limit_ = 0;
     std::vector<Face> faces_;  // directional: 1; point: 6, indexed 2 * axis + (q[axis] < 0)
 };

@@ -286,11 +286,14 @@ TEST(TriangleGrid, NearestHitAgreesWithTheBvhInFloat) {
 }
 
 // The grid does less work than the BVH would for the same answers only if cells stay small:
-// every triangle lands in a few cells, not in all of them. And grids keep to a memory budget.
+// every triangle lands in a few cells, not in all of them. And grids keep to a memory budget:
+// the cost model's references per triangle, and a budget for all grids of a render.
 TEST(TriangleGrid, CellsStaySmallWithinABudget) {
     Uniform uniform(5);
     const Bvh<double> bvh(soup(uniform, dvec3(0, 0, -10), 64, 24, 0));
     const auto directional = TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0));
+    EXPECT_LE(double(directional.entries()),
+              kGridReferencesPerTriangle * double(bvh.triangles().size()) + 4096.0);
     EXPECT_LT(directional.entries(), 24 * bvh.triangles().size());
     EXPECT_GE(directional.entries(), bvh.triangles().size());
     const auto point = TriangleGrid<double>::point(bvh, dvec3(0, 5, -10));
