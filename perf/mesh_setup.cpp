@@ -88,12 +88,44 @@ struct Args {
     int runs = 1;
 };
 
+// FNV-1a over the BVH: its nodes and its triangles in BVH order (vertices and ids), so that
+// two builds can be checked to give the same tree.
+struct Fnv {
+    uint64_t h = 1469598103934665603ull;
+    template <typename X>
+    void add(const X& x) {
+        const auto* b = reinterpret_cast<const unsigned char*>(&x);
+        for (size_t i = 0; i < sizeof(X); ++i) h = (h ^ b[i]) * 1099511628211ull;
+    }
+};
+template <typename T>
+uint64_t bvh_hash(const shadeval::Bvh<T>& bvh) {
+    Fnv f;
+    for (const auto& n : bvh.nodes()) {
+        f.add(n.lo);
+        f.add(n.hi);
+        f.add(n.offset);
+        f.add(n.count);
+        f.add(n.axis);
+    }
+    for (size_t i = 0; i < bvh.triangles().size(); ++i) {
+        const shadeval::BvhTriangle<T> t = bvh.triangles()[i];
+        f.add(t.p0);
+        f.add(t.p1);
+        f.add(t.p2);
+        f.add(t.object);
+        f.add(t.local);
+    }
+    return f.h;
+}
+
 template <typename T>
 void measure(const shadeval::Scene& scene, const Args& a) {
     const shadeval::RenderPlan plan = shadeval::make_plan(scene);
     tbb::task_arena arena(a.threads > 0 ? a.threads : tbb::task_arena::automatic);
     std::vector<double> times;
     size_t triangles = 0, nodes = 0, primary = 0;
+    uint64_t hash = 0;
     std::vector<size_t> lights;
     for (int run = 0; run < a.runs; ++run) {
         const auto start = Clock::now();
@@ -102,14 +134,15 @@ void measure(const shadeval::Scene& scene, const Args& a) {
             times.push_back(seconds_since(start));
             triangles = prep.bvh.triangles().size();
             nodes = prep.bvh.nodes().size();
+            hash = bvh_hash(prep.bvh);
             primary = prep.primary_grid.entries();
             lights.clear();
             for (const auto& g : prep.light_grids) lights.push_back(g.entries());
         });
     }
     line("set-up (prepared)", times);
-    std::printf("  triangles %zu, BVH nodes %zu (%zu bytes each)\n", triangles, nodes,
-                sizeof(shadeval::BvhNode<T>));
+    std::printf("  triangles %zu, BVH nodes %zu (%zu bytes each), BVH hash %016llx\n", triangles,
+                nodes, sizeof(shadeval::BvhNode<T>), (unsigned long long)hash);
     std::printf("  grid references: camera %zu", primary);
     for (size_t i = 0; i < lights.size(); ++i) std::printf(", light %zu %zu", i, lights[i]);
     std::printf("\n");

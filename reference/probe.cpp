@@ -31,7 +31,7 @@ struct Hit {
 class Tracer {
   public:
     explicit Tracer(const Scene& scene) : eye_(scene.camera.position) {
-        std::vector<BvhTriangle<double>> triangles;
+        std::vector<BvhMesh> bvh_meshes;
         meshes_.resize(scene.objects.size(), nullptr);
         for (uint32_t i = 0; i < scene.objects.size(); ++i) {
             const Shape& shape = scene.objects[i].shape;
@@ -43,16 +43,10 @@ class Tracer {
                 boxes_.push_back({b->min - eye_, b->max - eye_, i});
             } else if (const auto* m = std::get_if<Mesh>(&shape)) {
                 meshes_[i] = m;
-                for (uint32_t t = 0; t < m->triangles.size(); ++t) {
-                    const auto& tri = m->triangles[t];
-                    const V p0 = m->positions[tri[0]], p1 = m->positions[tri[1]],
-                            p2 = m->positions[tri[2]];
-                    if (glm::cross(p1 - p0, p2 - p0) == V(0.0)) continue;  // never hit
-                    triangles.push_back({p0 - eye_, p1 - eye_, p2 - eye_, i, t});
-                }
+                bvh_meshes.push_back({m->positions, m->triangles, i});  // zero-area: dropped
             }
         }
-        if (!triangles.empty()) bvh_ = Bvh<double>(triangles);
+        bvh_ = Bvh<double>(bvh_meshes, eye_);
     }
 
     V eye_relative(const V& world) const { return world - eye_; }

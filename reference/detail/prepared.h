@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <variant>
 #include <vector>
 
@@ -70,8 +71,14 @@ struct Prepared {
     };
     struct MeshP {
         bool smooth = false;
-        std::vector<V> normals;
+        // Smooth: the world corner normals in T: the scene's own (double), or rounded copies
+        // (float, in `rounded`).
+        const V* normals = nullptr;
+        std::vector<V> rounded;
         const std::vector<std::array<uint32_t, 3>>* normal_indices = nullptr;
+        MeshP() = default;
+        MeshP(MeshP&&) = default;  // `normals` may point into `rounded`: moves keep it valid
+        MeshP& operator=(MeshP&&) = default;
     };
 
     std::vector<SphereP> spheres;
@@ -98,7 +105,7 @@ struct Prepared {
         view_dir = V(-scene.camera.forward());
         shadow_channels = std::max<int>(1, int((scene.lights.size() + 31) / 32));
 
-        std::vector<BvhTriangle<double>> triangles;
+        std::vector<BvhMesh> bvh_meshes;
         meshes.resize(scene.objects.size());
         for (uint32_t i = 0; i < scene.objects.size(); ++i) {
             const Object& o = scene.objects[i];
@@ -114,23 +121,11 @@ struct Prepared {
                 boxes.push_back(
                     {lo, hi, i, V(centre), T(half + 1e-5 * (half + glm::length(centre)))});
             } else if (const auto* m = std::get_if<Mesh>(&o.shape)) {
-                for (uint32_t t = 0; t < m->triangles.size(); ++t) {
-                    const auto& tri = m->triangles[t];
-                    const dvec3 p0 = m->positions[tri[0]], p1 = m->positions[tri[1]],
-                                p2 = m->positions[tri[2]];
-                    // Zero-area triangles are never hit (spec, "Meshes").
-                    if (glm::cross(p1 - p0, p2 - p0) == dvec3(0.0)) continue;
-                    triangles.push_back({p0 - eye, p1 - eye, p2 - eye, i, t});
-                }
-                MeshP& mp = meshes[i];
-                mp.smooth = m->smooth;
-                if (m->smooth) {
-                    for (const auto& n : m->normals) mp.normals.push_back(V(n));
-                    mp.normal_indices = &m->normal_indices;
-                }
+                bvh_meshes.push_back({m->positions, m->triangles, i});
+                meshes[i] = mesh_normals(*m);
             }
         }
-        if (plan.build_bvh) bvh = Bvh<T>(triangles);
+        if (plan.build_bvh) bvh = Bvh<T>(bvh_meshes, eye);
         // The camera's grid: around the eye (perspective; eye-relative, so at 0) or along
         // the view direction (orthographic: its rays carry f exactly).
         if (use_triangle_grids && bvh.triangles().size() >= kTriangleGridMinTriangles) {
@@ -181,6 +176,22 @@ struct Prepared {
             mp.do_fresnel = plan.materials[i].fresnel;
             materials.push_back(mp);
         }
+    }
+
+    // A mesh's shading normals: in double the scene's own, in float rounded copies.
+    static MeshP mesh_normals(const Mesh& m) {
+        MeshP mp;
+        mp.smooth = m.smooth;
+        if (!m.smooth) return mp;
+        if constexpr (std::is_same_v<V, dvec3>) {
+            mp.normals = m.normals.data();
+        } else {
+            mp.rounded.reserve(m.normals.size());
+            for (const auto& n : m.normals) mp.rounded.push_back(V(n));
+            mp.normals = mp.rounded.data();
+        }
+        mp.normal_indices = &m.normal_indices;
+        return mp;
     }
 
     // The light's grid, where its shadow rays meet enough triangles to gain from one.

@@ -277,7 +277,7 @@ bool TriangleGrid<T>::test(const Bvh<T>& bvh, const std::vector<Entry>& list, ui
         const Entry& e = list[k];
         if (e.key > key) break;  // this triangle and the rest lie wholly behind P
         if (e.triangle == skip) continue;
-        if (meets_triangle(tri_ray, triangles[e.triangle], t_max)) return true;
+        if (meets_triangle(tri_ray, triangles, e.triangle, t_max)) return true;
     }
     return false;
 }
