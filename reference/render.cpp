@@ -96,7 +96,10 @@ template <typename T>
 RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const Skips skips = opt.skips ? opt.skip : Skips::none();
     const RenderPlan plan = make_plan(scene, skips);
-    const Prepared<T> prep(scene, plan, skips.triangle_grids);
+    // The set-up (the BVH and the grids build in parallel) runs on the render's threads too.
+    tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+    const Prepared<T> prep =
+        arena.execute([&] { return Prepared<T>(scene, plan, skips.triangle_grids); });
     const LaneTracer<T> tracer(scene, prep);
 
     const int w = scene.image.width, h = scene.image.height;
@@ -272,7 +275,6 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         });
     };
 
-    tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
     const auto loop_start = std::chrono::steady_clock::now();
     arena.execute([&] {
         if (!adaptive) {

@@ -14,11 +14,11 @@ namespace {
 struct Bounds {
     glm::dvec3 lo{std::numeric_limits<double>::infinity()};
     glm::dvec3 hi{-std::numeric_limits<double>::infinity()};
-    void grow(const glm::dvec3& p) {
+    SHADEVAL_INLINE void grow(const glm::dvec3& p) {
         lo = glm::min(lo, p);
         hi = glm::max(hi, p);
     }
-    void grow(const Bounds& b) {
+    SHADEVAL_INLINE void grow(const Bounds& b) {
         lo = glm::min(lo, b.lo);
         hi = glm::max(hi, b.hi);
     }
@@ -69,18 +69,20 @@ template <typename T, typename Record>
 struct TriangleItems {
     using Item = Record;
     const std::vector<vec3t<T>>& vertices;
-    void bounds(const Item& it, Bounds& b, glm::dvec3& centroid) const {
+    SHADEVAL_INLINE void bounds(const Item& it, Bounds& b, glm::dvec3& centroid) const {
         const glm::dvec3 p0(vertices[it.corners[0]]), p1(vertices[it.corners[1]]),
             p2(vertices[it.corners[2]]);
         b.lo = glm::min(p0, glm::min(p1, p2));
         b.hi = glm::max(p0, glm::max(p1, p2));
         centroid = 0.5 * (b.lo + b.hi);
     }
-    double centroid(const Item& it, int axis) const {
-        Bounds b;
-        glm::dvec3 c;
-        bounds(it, b, c);
-        return c[axis];
+    // bounds()' centroid on one axis: glm's vector min and max are its scalar ones per
+    // component, so this is the same value.
+    SHADEVAL_INLINE double centroid(const Item& it, int axis) const {
+        const double p0 = double(vertices[it.corners[0]][axis]),
+                     p1 = double(vertices[it.corners[1]][axis]),
+                     p2 = double(vertices[it.corners[2]][axis]);
+        return 0.5 * (glm::min(p0, glm::min(p1, p2)) + glm::max(p0, glm::max(p1, p2)));
     }
     static bool before(const Item& a, const Item& b) { return a.id < b.id; }
 };

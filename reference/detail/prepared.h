@@ -13,6 +13,7 @@
 #include <variant>
 #include <vector>
 
+#include <tbb/parallel_for.h>
 #include <glm/geometric.hpp>
 
 #include "reference/detail/bvh.h"
@@ -89,7 +90,6 @@ struct Prepared {
     // By light; empty where its shadow rays walk the BVH (kTriangleGridMinTriangles).
     std::vector<TriangleGrid<T>> light_grids;
     TriangleGrid<T> primary_grid;  // the camera's (empty: primary rays walk the BVH)
-    size_t grid_budget = kTriangleGridMaxReferences;  // references left for more grids
     std::vector<MaterialP> materials;
     std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
     std::vector<int> object_material;
@@ -126,14 +126,6 @@ struct Prepared {
             }
         }
         if (plan.build_bvh) bvh = Bvh<T>(bvh_meshes, eye);
-        // The camera's grid: around the eye (perspective; eye-relative, so at 0) or along
-        // the view direction (orthographic: its rays carry f exactly).
-        if (use_triangle_grids && bvh.triangles().size() >= kTriangleGridMinTriangles) {
-            primary_grid = orthographic ? TriangleGrid<T>::directional(
-                                              bvh, V(-scene.camera.forward()), grid_budget)
-                                        : TriangleGrid<T>::point(bvh, V(0), grid_budget);
-            grid_budget -= primary_grid.entries();
-        }
 
         for (size_t i = 0; i < scene.lights.size(); ++i) {
             const Light& l = scene.lights[i];
@@ -157,9 +149,9 @@ struct Prepared {
             lights.push_back(lp);
             light_cull.push_back(lp.directional && lp.trace ? make_light_cull(dvec3(lp.to_light))
                                                             : LightCull{});
-            light_grids.push_back(use_triangle_grids ? make_light_grid(lp) : TriangleGrid<T>{});
-            grid_budget -= light_grids.back().entries();
         }
+        light_grids.resize(lights.size());
+        if (use_triangle_grids) make_grids();
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
             MaterialP mp{};
@@ -194,11 +186,38 @@ struct Prepared {
         return mp;
     }
 
-    // The light's grid, where its shadow rays meet enough triangles to gain from one.
-    TriangleGrid<T> make_light_grid(const LightP& lp) const {
-        if (!lp.trace || bvh.triangles().size() < kTriangleGridMinTriangles) return {};
-        return lp.directional ? TriangleGrid<T>::directional(bvh, lp.to_light, grid_budget)
-                              : TriangleGrid<T>::point(bvh, lp.position, grid_budget);
+    // The camera's grid and each light's, where their rays meet enough triangles to gain from
+    // one, built side by side (tbb). Then kept in that order while they fit in
+    // kTriangleGridMaxReferences together (a grid past it is dropped, its rays walk the BVH):
+    // the grids one at a time, each within what the ones before it left, would be the same.
+    void make_grids() {
+        if (bvh.triangles().size() < kTriangleGridMinTriangles) return;
+        tbb::parallel_for(size_t(0), lights.size() + 1, [&](size_t i) {
+            if (i == 0)
+                primary_grid = camera_grid();
+            else
+                light_grids[i - 1] = light_grid(lights[i - 1]);
+        });
+        size_t budget = kTriangleGridMaxReferences;
+        auto keep = [&](TriangleGrid<T>& g) {
+            if (g.entries() > budget)
+                g = {};
+            else
+                budget -= g.entries();
+        };
+        keep(primary_grid);
+        for (auto& g : light_grids) keep(g);
+    }
+    // Around the eye (perspective; eye-relative, so at 0) or along the view direction
+    // (orthographic: its rays carry f exactly).
+    TriangleGrid<T> camera_grid() const {
+        return orthographic ? TriangleGrid<T>::directional(bvh, view_dir)
+                            : TriangleGrid<T>::point(bvh, V(0));
+    }
+    TriangleGrid<T> light_grid(const LightP& lp) const {
+        if (!lp.trace) return {};
+        return lp.directional ? TriangleGrid<T>::directional(bvh, lp.to_light)
+                              : TriangleGrid<T>::point(bvh, lp.position);
     }
 
     LightCull make_light_cull(const dvec3& to_light) const {
