@@ -44,3 +44,8 @@ if(SHADEVAL_BUILD_TESTS)
             $<TARGET_FILE:scale_sweep> ${CMAKE_BINARY_DIR}/perf-scale-sweep-smoke)
   set_tests_properties(perf-scale-sweep-smoke PROPERTIES TIMEOUT 300 LABELS perf)
 endif()
+
+# mesh_setup: a mesh scene's load and set-up (BVH, grids), time and peak RSS by phase; scenes
+# from perf/bumpy_sphere.py.
+add_executable(mesh_setup mesh_setup.cpp)
+target_link_libraries(mesh_setup PRIVATE shadeval_reference TBB::tbb shadeval_warnings)

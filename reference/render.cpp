@@ -96,7 +96,10 @@ template <typename T>
 RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const Skips skips = opt.skips ? opt.skip : Skips::none();
     const RenderPlan plan = make_plan(scene, skips);
-    const Prepared<T> prep(scene, plan, skips.triangle_grids);
+    // The set-up (the BVH and the grids build in parallel) runs on the render's threads too.
+    tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+    const Prepared<T> prep =
+        arena.execute([&] { return Prepared<T>(scene, plan, skips.triangle_grids); });
     const LaneTracer<T> tracer(scene, prep);
 
     const int w = scene.image.width, h = scene.image.height;
@@ -264,8 +267,8 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         return std::make_tuple(acc / double(k * k), centre_aux, mixed);
     };
 
-    // body(range) over [0, n) in parallel, or on this thread alone for a one-thread render
-    // (which then never starts TBB's scheduler: a millisecond or two of set-up).
+    // body(range) over [0, n) in parallel, or as one range on this thread for a one-thread
+    // render (no tasks to split and steal).
     const bool serial = opt.threads == 1;
     auto for_range = [&](int n, auto&& body) {
         if (serial)
@@ -378,12 +381,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             }
         });
     };
-    if (serial) {
-        loops();
-    } else {
-        tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
-        arena.execute(loops);
-    }
+    arena.execute(loops);
     out.stats.loop_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
     out.stats.primary_rays = primary;

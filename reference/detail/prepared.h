@@ -9,9 +9,11 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <variant>
 #include <vector>
 
+#include <tbb/parallel_for.h>
 #include <glm/geometric.hpp>
 
 #include "reference/detail/bvh.h"
@@ -72,8 +74,14 @@ struct Prepared {
     };
     struct MeshP {
         bool smooth = false;
-        std::vector<V> normals;
+        // Smooth: the world corner normals in T: the scene's own (double), or rounded copies
+        // (float, in `rounded`).
+        const V* normals = nullptr;
+        std::vector<V> rounded;
         const std::vector<std::array<uint32_t, 3>>* normal_indices = nullptr;
+        MeshP() = default;
+        MeshP(MeshP&&) = default;  // `normals` may point into `rounded`: moves keep it valid
+        MeshP& operator=(MeshP&&) = default;
     };
 
     std::vector<SphereP> spheres;
@@ -85,7 +93,6 @@ struct Prepared {
     // By light; empty where its shadow rays walk the BVH (kTriangleGridMinTriangles).
     std::vector<TriangleGrid<T>> light_grids;
     TriangleGrid<T> primary_grid;  // the camera's (empty: primary rays walk the BVH)
-    size_t grid_budget = kTriangleGridMaxReferences;  // references left for more grids
     std::vector<MaterialP> materials;
     std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
     std::vector<int> object_material;
@@ -101,7 +108,7 @@ struct Prepared {
         view_dir = V(-scene.camera.forward());
         shadow_channels = std::max<int>(1, int((scene.lights.size() + 31) / 32));
 
-        std::vector<BvhTriangle<double>> triangles;
+        std::vector<BvhMesh> bvh_meshes;
         meshes.resize(scene.objects.size());
         for (uint32_t i = 0; i < scene.objects.size(); ++i) {
             const Object& o = scene.objects[i];
@@ -117,34 +124,14 @@ struct Prepared {
                 boxes.push_back(
                     {lo, hi, i, V(centre), T(half + 1e-5 * (half + glm::length(centre)))});
             } else if (const auto* m = std::get_if<Mesh>(&o.shape)) {
-                for (uint32_t t = 0; t < m->triangles.size(); ++t) {
-                    const auto& tri = m->triangles[t];
-                    const dvec3 p0 = m->positions[tri[0]], p1 = m->positions[tri[1]],
-                                p2 = m->positions[tri[2]];
-                    // Zero-area triangles are never hit (spec, "Meshes").
-                    if (glm::cross(p1 - p0, p2 - p0) == dvec3(0.0)) continue;
-                    triangles.push_back({p0 - eye, p1 - eye, p2 - eye, i, t});
-                }
-                MeshP& mp = meshes[i];
-                mp.smooth = m->smooth;
-                if (m->smooth) {
-                    for (const auto& n : m->normals) mp.normals.push_back(V(n));
-                    mp.normal_indices = &m->normal_indices;
-                }
+                bvh_meshes.push_back({m->positions, m->triangles, i});
+                meshes[i] = mesh_normals(*m);
             }
         }
-        if (plan.build_bvh) bvh = Bvh<T>(triangles);
+        if (plan.build_bvh) bvh = Bvh<T>(bvh_meshes, eye);
         if (plan.object_bvh) {
             objects = ObjectBvh<T>(spheres, boxes);
             leaf_order();
-        }
-        // The camera's grid: around the eye (perspective; eye-relative, so at 0) or along
-        // the view direction (orthographic: its rays carry f exactly).
-        if (use_triangle_grids && bvh.triangles().size() >= kTriangleGridMinTriangles) {
-            primary_grid = orthographic ? TriangleGrid<T>::directional(
-                                              bvh, V(-scene.camera.forward()), grid_budget)
-                                        : TriangleGrid<T>::point(bvh, V(0), grid_budget);
-            grid_budget -= primary_grid.entries();
         }
 
         for (size_t i = 0; i < scene.lights.size(); ++i) {
@@ -169,9 +156,9 @@ struct Prepared {
             lights.push_back(lp);
             light_cull.push_back(lp.directional && lp.trace ? make_light_cull(dvec3(lp.to_light))
                                                             : LightCull{});
-            light_grids.push_back(use_triangle_grids ? make_light_grid(lp) : TriangleGrid<T>{});
-            grid_budget -= light_grids.back().entries();
         }
+        light_grids.resize(lights.size());
+        if (use_triangle_grids) make_grids();
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
             MaterialP mp{};
@@ -211,11 +198,54 @@ struct Prepared {
         boxes = std::move(b);
     }
 
-    // The light's grid, where its shadow rays meet enough triangles to gain from one.
-    TriangleGrid<T> make_light_grid(const LightP& lp) const {
-        if (!lp.trace || bvh.triangles().size() < kTriangleGridMinTriangles) return {};
-        return lp.directional ? TriangleGrid<T>::directional(bvh, lp.to_light, grid_budget)
-                              : TriangleGrid<T>::point(bvh, lp.position, grid_budget);
+    // A mesh's shading normals: in double the scene's own, in float rounded copies.
+    static MeshP mesh_normals(const Mesh& m) {
+        MeshP mp;
+        mp.smooth = m.smooth;
+        if (!m.smooth) return mp;
+        if constexpr (std::is_same_v<V, dvec3>) {
+            mp.normals = m.normals.data();
+        } else {
+            mp.rounded.reserve(m.normals.size());
+            for (const auto& n : m.normals) mp.rounded.push_back(V(n));
+            mp.normals = mp.rounded.data();
+        }
+        mp.normal_indices = &m.normal_indices;
+        return mp;
+    }
+
+    // The camera's grid and each light's, where their rays meet enough triangles to gain from
+    // one, built side by side (tbb). Then kept in that order while they fit in
+    // kTriangleGridMaxReferences together (a grid past it is dropped, its rays walk the BVH):
+    // the grids one at a time, each within what the ones before it left, would be the same.
+    void make_grids() {
+        if (bvh.triangles().size() < kTriangleGridMinTriangles) return;
+        tbb::parallel_for(size_t(0), lights.size() + 1, [&](size_t i) {
+            if (i == 0)
+                primary_grid = camera_grid();
+            else
+                light_grids[i - 1] = light_grid(lights[i - 1]);
+        });
+        size_t budget = kTriangleGridMaxReferences;
+        auto keep = [&](TriangleGrid<T>& g) {
+            if (g.entries() > budget)
+                g = {};
+            else
+                budget -= g.entries();
+        };
+        keep(primary_grid);
+        for (auto& g : light_grids) keep(g);
+    }
+    // Around the eye (perspective; eye-relative, so at 0) or along the view direction
+    // (orthographic: its rays carry f exactly).
+    TriangleGrid<T> camera_grid() const {
+        return orthographic ? TriangleGrid<T>::directional(bvh, view_dir)
+                            : TriangleGrid<T>::point(bvh, V(0));
+    }
+    TriangleGrid<T> light_grid(const LightP& lp) const {
+        if (!lp.trace) return {};
+        return lp.directional ? TriangleGrid<T>::directional(bvh, lp.to_light)
+                              : TriangleGrid<T>::point(bvh, lp.position);
     }
 
     LightCull make_light_cull(const dvec3& to_light) const {
