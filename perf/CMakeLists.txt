@@ -48,4 +48,4 @@ endif()
 # mesh_setup: a mesh scene's load and set-up (BVH, grids), time and peak RSS by phase; scenes
 # from perf/bumpy_sphere.py.
 add_executable(mesh_setup mesh_setup.cpp)
-target_link_libraries(mesh_setup PRIVATE shadeval_reference TBB::tbb shadeval_warnings)
+target_link_libraries(mesh_setup PRIVATE shadeval_reference TBB::tbb fmt::fmt shadeval_warnings)

@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include <fmt/format.h>
 #include <tbb/task_arena.h>
 
 #include "reference/detail/prepared.h"
@@ -119,6 +120,36 @@ uint64_t bvh_hash(const shadeval::Bvh<T>& bvh) {
     return f.h;
 }
 
+template <typename V>
+double mb(const std::vector<V>& v) {
+    return double(v.capacity() * sizeof(V)) / 1e6;
+}
+
+// What the scene's meshes and the prepared scene hold, part by part, in MB (capacities).
+template <typename T>
+std::string breakdown(const shadeval::Scene& scene, const shadeval::detail::Prepared<T>& prep) {
+    double positions = 0, triangles = 0, normals = 0, normal_indices = 0, shading = 0;
+    for (const auto& o : scene.objects)
+        if (const auto* m = std::get_if<shadeval::Mesh>(&o.shape)) {
+            positions += mb(m->positions);
+            triangles += mb(m->triangles);
+            normals += mb(m->normals);
+            normal_indices += mb(m->normal_indices);
+        }
+    for (const auto& m : prep.meshes) shading += mb(m.rounded);
+    std::string out = fmt::format(
+        "  MB: scene meshes: positions {:.1f}, triangles {:.1f}, normals {:.1f}, normal indices "
+        "{:.1f}\n  MB: BVH: nodes {:.1f} ({:.1f} used), triangles {:.1f}; shading normals "
+        "{:.1f}\n  MB: grids: camera {:.1f}",
+        positions, triangles, normals, normal_indices, mb(prep.bvh.nodes()),
+        double(prep.bvh.nodes().size() * sizeof(prep.bvh.nodes()[0])) / 1e6,
+        double(prep.bvh.triangles().bytes()) / 1e6, shading,
+        double(prep.primary_grid.bytes()) / 1e6);
+    for (size_t i = 0; i < prep.light_grids.size(); ++i)
+        out += fmt::format(", light {} {:.1f}", i, double(prep.light_grids[i].bytes()) / 1e6);
+    return out + "\n";
+}
+
 template <typename T>
 void measure(const shadeval::Scene& scene, const Args& a) {
     const shadeval::RenderPlan plan = shadeval::make_plan(scene);
@@ -126,6 +157,7 @@ void measure(const shadeval::Scene& scene, const Args& a) {
     std::vector<double> times;
     size_t triangles = 0, nodes = 0, primary = 0;
     uint64_t hash = 0;
+    std::string parts;
     std::vector<size_t> lights;
     for (int run = 0; run < a.runs; ++run) {
         const auto start = Clock::now();
@@ -135,6 +167,7 @@ void measure(const shadeval::Scene& scene, const Args& a) {
             triangles = prep.bvh.triangles().size();
             nodes = prep.bvh.nodes().size();
             hash = bvh_hash(prep.bvh);
+            parts = breakdown(scene, prep);
             primary = prep.primary_grid.entries();
             lights.clear();
             for (const auto& g : prep.light_grids) lights.push_back(g.entries());
@@ -145,7 +178,7 @@ void measure(const shadeval::Scene& scene, const Args& a) {
                 nodes, sizeof(shadeval::BvhNode<T>), (unsigned long long)hash);
     std::printf("  grid references: camera %zu", primary);
     for (size_t i = 0; i < lights.size(); ++i) std::printf(", light %zu %zu", i, lights[i]);
-    std::printf("\n");
+    std::printf("\n%s", parts.c_str());
 
     shadeval::RenderOptions opt;
     opt.precision = a.is_float ? shadeval::Precision::Float : shadeval::Precision::Double;

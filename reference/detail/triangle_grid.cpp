@@ -385,6 +385,15 @@ size_t TriangleGrid<T>::entries() const {
     return n;
 }
 
+template <typename T>
+size_t TriangleGrid<T>::bytes() const {
+    size_t n = faces_.capacity() * sizeof(Face);
+    for (const auto& f : faces_)
+        n += f.start.capacity() * sizeof(uint32_t) +
+             (f.entries.capacity() + f.everywhere.capacity()) * sizeof(Entry);
+    return n;
+}
+
 template class TriangleGrid<float>;
 template class TriangleGrid<double>;
 

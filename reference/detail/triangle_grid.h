@@ -86,6 +86,7 @@ class TriangleGrid {
     // Origins with |x| + |y| + |z| above this are answered by the BVH.
     double query_limit() const { return query_limit_; }
     size_t entries() const;  // triangle references over all cells (for tests and tuning)
+    size_t bytes() const;    // memory held (for measurements)
 
   private:
     // `key` orders a cell's triangles: a query stops at the first key above its own. It is a
