@@ -195,67 +195,74 @@ ObjResult read_obj(const std::filesystem::path& path) {
 
     if (auto err = check_text(path); !err.empty()) return {std::nullopt, err};
 
-    tinyobj::ObjReaderConfig config;
-    config.triangulate = false;  // the spec fixes the fan (c0, ci, ci+1); do it ourselves
-    config.vertex_color = false;
-    config.mtl_search_path = "/nonexistent-shadeval";  // materials are ignored; never read them
-    tinyobj::ObjReader reader;
-    if (!reader.ParseFromFile(path.string(), config)) {
-        std::string err = reader.Error();
+    // tinyobjloader's callback reader: the statements stream straight into the mesh, without
+    // its attrib_t, shape_t and per-face arrays (for a 10^6-triangle file those held about
+    // 150 MB beside the mesh, all of it in the peak). Its line splitting and number parsing are
+    // those of its ObjReader; the face indices come raw (1-based, or negative relative to the
+    // statements read so far), resolved here as ObjReader resolves them. Materials (mtllib,
+    // usemtl) are ignored: no material reader is given, so none is ever opened.
+    struct Reader {
+        ObjMesh mesh;
+        std::string error;
+        size_t faces = 0;
+    } r;
+    tinyobj::callback_t cb;
+    cb.vertex_cb = [](void* u, tinyobj::real_t x, tinyobj::real_t y, tinyobj::real_t z,
+                      tinyobj::real_t) {
+        static_cast<Reader*>(u)->mesh.positions.emplace_back(x, y, z);
+    };
+    cb.normal_cb = [](void* u, tinyobj::real_t x, tinyobj::real_t y, tinyobj::real_t z) {
+        static_cast<Reader*>(u)->mesh.normals.emplace_back(x, y, z);
+    };
+    cb.index_cb = [](void* u, tinyobj::index_t* idx, int corners) {
+        auto& rd = *static_cast<Reader*>(u);
+        if (!rd.error.empty()) return;
+        ObjMesh& mesh = rd.mesh;
+        const size_t f = ++rd.faces;
+        const auto npos = int64_t(mesh.positions.size());
+        const auto nnrm = int64_t(mesh.normals.size());
+        // OBJ indices: i > 0 the i-th so far, i < 0 counted back from the last; 0 is none (a
+        // missing vn) here, as check_text has refused a written 0.
+        auto resolve = [](int i, int64_t count) -> int64_t {
+            return i > 0 ? int64_t(i) - 1 : (i < 0 ? count + i : -1);
+        };
+        for (int c = 0; c < corners; ++c) {
+            const int64_t v = resolve(idx[c].vertex_index, npos);
+            const int64_t n = resolve(idx[c].normal_index, nnrm);
+            if (v < 0 || v >= npos) {
+                rd.error = fmt::format(
+                    "face {}: vertex index out of range (the file has {} vertices)", f, npos);
+                return;
+            }
+            if (n < -1 || n >= nnrm || (idx[c].normal_index < 0 && n < 0)) {
+                rd.error = fmt::format(
+                    "face {}: normal index out of range (the file has {} normals)", f, nnrm);
+                return;
+            }
+            idx[c].vertex_index = int(v);
+            idx[c].normal_index = int(n);
+        }
+        for (int i = 1; i + 1 < corners; ++i) {
+            const tinyobj::index_t* c[3] = {&idx[0], &idx[i], &idx[i + 1]};
+            mesh.triangles.push_back({uint32_t(c[0]->vertex_index), uint32_t(c[1]->vertex_index),
+                                      uint32_t(c[2]->vertex_index)});
+            mesh.normal_index.push_back(
+                {c[0]->normal_index, c[1]->normal_index, c[2]->normal_index});
+            if (int64_t(mesh.triangles.size()) > kMaxTriangles) {
+                rd.error = fmt::format("more than {} triangles", kMaxTriangles);
+                return;
+            }
+        }
+    };
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return {std::nullopt, "cannot open the file"};
+    std::string warn, err;
+    if (!tinyobj::LoadObjWithCallback(in, cb, &r, nullptr, &warn, &err)) {
         while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
         return {std::nullopt, err.empty() ? "not a readable OBJ file" : err};
     }
-
-    const auto& attrib = reader.GetAttrib();
-    ObjMesh mesh;
-    mesh.positions.reserve(attrib.vertices.size() / 3);
-    for (size_t i = 0; i + 2 < attrib.vertices.size(); i += 3)
-        mesh.positions.emplace_back(attrib.vertices[i], attrib.vertices[i + 1],
-                                    attrib.vertices[i + 2]);
-    for (size_t i = 0; i + 2 < attrib.normals.size(); i += 3)
-        mesh.normals.emplace_back(attrib.normals[i], attrib.normals[i + 1], attrib.normals[i + 2]);
-
-    const auto npos = int64_t(mesh.positions.size());
-    const auto nnrm = int64_t(mesh.normals.size());
-    for (const auto& shape : reader.GetShapes()) {
-        // tinyobjloader counts a face's corners in an unsigned char: a face of 256 or more
-        // wraps, and every later face would be read from the wrong indices. Reject it.
-        size_t corners_total = 0;
-        for (const unsigned char n : shape.mesh.num_face_vertices) corners_total += n;
-        if (corners_total != shape.mesh.indices.size())
-            return {std::nullopt,
-                    "a face has more than 255 corners; expected polygons of at most 255 corners"};
-        size_t offset = 0;
-        for (size_t f = 0; f < shape.mesh.num_face_vertices.size(); ++f) {
-            const size_t corners = shape.mesh.num_face_vertices[f];
-            const auto* idx = &shape.mesh.indices[offset];
-            offset += corners;
-            for (size_t c = 0; c < corners; ++c) {
-                if (idx[c].vertex_index < 0 || idx[c].vertex_index >= npos)
-                    return {std::nullopt,
-                            fmt::format("face {}: vertex index out of range (the file has {} "
-                                        "vertices)",
-                                        f + 1, npos)};
-                // tinyobj resolves a relative index past the start to a negative value
-                // other than its "none" (-1), e.g. "f 1//-5" with one vn gives -4.
-                if (idx[c].normal_index < -1 || idx[c].normal_index >= nnrm)
-                    return {std::nullopt,
-                            fmt::format("face {}: normal index out of range (the file has {} "
-                                        "normals)",
-                                        f + 1, nnrm)};
-            }
-            for (size_t i = 1; i + 1 < corners; ++i) {
-                const tinyobj::index_t* c[3] = {&idx[0], &idx[i], &idx[i + 1]};
-                mesh.triangles.push_back({uint32_t(c[0]->vertex_index),
-                                          uint32_t(c[1]->vertex_index),
-                                          uint32_t(c[2]->vertex_index)});
-                mesh.normal_index.push_back(
-                    {c[0]->normal_index, c[1]->normal_index, c[2]->normal_index});
-                if (int64_t(mesh.triangles.size()) > kMaxTriangles)
-                    return {std::nullopt, fmt::format("more than {} triangles", kMaxTriangles)};
-            }
-        }
-    }
+    if (!r.error.empty()) return {std::nullopt, r.error};
+    ObjMesh& mesh = r.mesh;
     if (mesh.triangles.empty())
         return {std::nullopt, "the file has no faces; expected at least one triangle (f line)"};
     return {std::move(mesh), {}};

@@ -26,6 +26,7 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include "scene/obj.h"
 #include "scene/scene.h"
 
 #include "tests/test_util.h"
@@ -832,21 +833,30 @@ TEST_F(FaultTest, LimitTriangleCount) {
         << r.err;
 }
 
-// tinyobjloader stores a face's corner count in a byte: 256 or more would wrap and shift every
-// later face, so such a face is an input error rather than a silently different mesh.
-TEST_F(FaultTest, LimitFaceCorners) {
+// A face of any number of corners is fanned (c0, ci, ci+1), as the format says: the reader
+// streams the corners (tinyobjloader's callback API), so nothing counts them in a byte and a
+// face of 300 corners neither wraps nor shifts the faces after it. The fan of the 300-corner
+// face (corners 1 2 3 1 2 3 ...) covers the same triangle as the last face, so the image is
+// that of the last face alone, and the triangle count is exact.
+TEST_F(FaultTest, WideFacesAreFanned) {
     std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf";
     for (int i = 0; i < 300; ++i) obj += i % 3 == 0 ? " 1" : i % 3 == 1 ? " 2" : " 3";
     spit(work_ / "wide.obj", obj + "\nf 1 2 3\n");
+    const shadeval::ObjResult wide = shadeval::read_obj(work_ / "wide.obj");
+    ASSERT_TRUE(wide.mesh) << wide.error;
+    EXPECT_EQ(wide.mesh->triangles.size(), 298u + 1u);
+    // Corner i + 1 of the fan is corner (i + 1) % 3 of the cycle 1 2 3.
+    for (size_t t = 0; t < 298; ++t) {
+        EXPECT_EQ(wide.mesh->triangles[t][0], 0u);
+        EXPECT_EQ(wide.mesh->triangles[t][1], uint32_t((t + 1) % 3));
+        EXPECT_EQ(wide.mesh->triangles[t][2], uint32_t((t + 2) % 3));
+    }
+    EXPECT_EQ(wide.mesh->triangles[298], (std::array<uint32_t, 3>{0, 1, 2}));
     json j = small_scene("wide");
     j["objects"][0] = {{"type", "mesh"}, {"file", "wide.obj"}, {"material", "m"}};
     scene_file("scene.json", j);
     const Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
-    EXPECT_EQ(r.exit_code, 2);
-    EXPECT_TRUE(contains(r.err,
-                         "scene.json: objects[0].file: cannot load OBJ file ./wide.obj: a "
-                         "face has more than 255 corners"))
-        << r.err;
+    EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
 // ---- image inputs ------------------------------------------------------------------------
