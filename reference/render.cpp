@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <type_traits>
 
 #include <tbb/blocked_range.h>
@@ -12,6 +13,7 @@
 #include <glm/geometric.hpp>
 
 #include "reference/detail/lanes.h"
+#include "reference/detail/parallel.h"
 #include "reference/detail/prepared.h"
 #include "reference/detail/primary_cull.h"
 
@@ -97,9 +99,14 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const Skips skips = opt.skips ? opt.skip : Skips::none();
     const RenderPlan plan = make_plan(scene, skips);
     // The set-up (the BVH and the grids build in parallel) runs on the render's threads too.
-    tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+    // One thread: no oneTBB at all, set-up and loops on this thread (detail/parallel.h).
+    const bool serial = opt.threads == 1;
+    const detail::SerialScope serial_scope(serial);
+    std::optional<tbb::task_arena> arena;
+    if (!serial) arena.emplace(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+    auto in_arena = [&](auto&& f) { return serial ? f() : arena->execute(f); };
     const Prepared<T> prep =
-        arena.execute([&] { return Prepared<T>(scene, plan, skips.triangle_grids); });
+        in_arena([&] { return Prepared<T>(scene, plan, skips.triangle_grids); });
     const LaneTracer<T> tracer(scene, prep);
 
     const int w = scene.image.width, h = scene.image.height;
@@ -269,7 +276,6 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
 
     // body(range) over [0, n) in parallel, or as one range on this thread for a one-thread
     // render (no tasks to split and steal).
-    const bool serial = opt.threads == 1;
     auto for_range = [&](int n, auto&& body) {
         if (serial)
             body(tbb::blocked_range<int>(0, n, 1));
@@ -381,7 +387,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             }
         });
     };
-    arena.execute(loops);
+    in_arena(loops);
     out.stats.loop_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
     out.stats.primary_rays = primary;

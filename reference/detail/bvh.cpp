@@ -5,7 +5,7 @@
 #include <limits>
 #include <optional>
 
-#include <tbb/parallel_invoke.h>
+#include "reference/detail/parallel.h"
 
 namespace shadeval {
 
@@ -235,11 +235,11 @@ struct Builder {
             // The second half into nodes of its own, then after the first half's: the same
             // tree, node for node, as built one after the other.
             std::vector<BvhNode<T>> second_nodes;
-            tbb::parallel_invoke([&] { build(begin, mid, depth + 1, nodes); },
-                                 [&] {
-                                     second_nodes.reserve(2 * size_t(end - mid));
-                                     build(mid, end, depth + 1, second_nodes);
-                                 });
+            detail::parallel_pair([&] { build(begin, mid, depth + 1, nodes); },
+                                  [&] {
+                                      second_nodes.reserve(2 * size_t(end - mid));
+                                      build(mid, end, depth + 1, second_nodes);
+                                  });
             second = uint32_t(nodes.size());
             for (BvhNode<T> n : second_nodes) {
                 if (n.count == 0) n.offset += second;

@@ -13,13 +13,13 @@
 #include <variant>
 #include <vector>
 
-#include <tbb/parallel_for.h>
 #include <glm/geometric.hpp>
 
 #include "reference/detail/bvh.h"
 #include "reference/detail/geometry.h"
 #include "reference/detail/intersect.h"
 #include "reference/detail/object_bvh.h"
+#include "reference/detail/parallel.h"
 #include "reference/detail/shading.h"
 #include "reference/detail/triangle_grid.h"
 #include "reference/plan.h"
@@ -220,7 +220,7 @@ struct Prepared {
     // the grids one at a time, each within what the ones before it left, would be the same.
     void make_grids() {
         if (bvh.triangles().size() < kTriangleGridMinTriangles) return;
-        tbb::parallel_for(size_t(0), lights.size() + 1, [&](size_t i) {
+        parallel_for_each_index(size_t(0), lights.size() + 1, [&](size_t i) {
             if (i == 0)
                 primary_grid = camera_grid();
             else

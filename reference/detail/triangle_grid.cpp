@@ -4,8 +4,9 @@
 #include <cmath>
 #include <limits>
 
-#include <tbb/parallel_for.h>
 #include <glm/geometric.hpp>
+
+#include "reference/detail/parallel.h"
 
 namespace shadeval {
 
@@ -146,7 +147,7 @@ TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& positi
     g.query_limit_ = origin_limit(bvh, light);
     // The six faces are independent: built side by side (face 2 * axis + (sign < 0)).
     std::vector<Face> faces(6);
-    tbb::parallel_for(0, 6, [&](int f) {
+    detail::parallel_for_each_index(0, 6, [&](int f) {
         faces[size_t(f)] = g.point_face(bvh, f / 2, f % 2 ? -1.0 : 1.0, light);
     });
     if (!g.keep_faces(std::move(faces), max_references)) return {};

@@ -12,6 +12,7 @@
 #include <glm/geometric.hpp>
 
 #include "reference/detail/bvh.h"
+#include "reference/detail/parallel.h"
 
 namespace shadeval {
 namespace {
@@ -72,13 +73,20 @@ void one_tree() {
     const std::vector<BvhMesh> meshes = {{a.positions, a.triangles, 1},
                                          {b.positions, b.triangles, 3}};
 
-    Bvh<T> serial, parallel;
+    Bvh<T> serial, parallel, no_tbb;
     tbb::task_arena(1).execute([&] { serial = Bvh<T>(meshes, eye); });
     tbb::task_arena(2).execute([&] { parallel = Bvh<T>(meshes, eye); });
+    {  // a one-thread render's set-up: the halves one after the other, without oneTBB
+        const detail::SerialScope scope(true);
+        no_tbb = Bvh<T>(meshes, eye);
+    }
     const size_t expected = a.triangles.size() - 1 + b.triangles.size() - 1;
     ASSERT_EQ(serial.triangles().size(), expected);
     EXPECT_TRUE(same_nodes(serial, parallel));
     EXPECT_TRUE(same_triangles(serial, parallel));
+    EXPECT_TRUE(same_nodes(serial, no_tbb));
+    EXPECT_TRUE(same_triangles(serial, no_tbb));
+    EXPECT_FALSE(detail::serial_flag());  // the scope ended
 
     // The soup of the same triangles (eye-relative, each with vertices of its own).
     std::vector<BvhTriangle<double>> soup;

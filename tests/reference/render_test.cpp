@@ -314,6 +314,59 @@ TEST(RenderGuarantees, BitIdenticalAcrossThreadCounts) {
     }
 }
 
+// A bumpy sphere of 2 * 128 * 127 triangles: over 2^14, so that the BVH builds in halves
+// side by side, with the camera's and the lights' grids built side by side too. On one
+// thread all of that runs without oneTBB (detail/parallel.h): the same output.
+std::string big_mesh_scene() {
+    std::string vertices, triangles;
+    constexpr int nu = 128, nv = 128;
+    for (int j = 0; j <= nv; ++j)
+        for (int i = 0; i < nu; ++i) {
+            const double th = 3.14159265358979 * j / nv, ph = 2 * 3.14159265358979 * i / nu;
+            const double r = 1.0 + 0.05 * std::sin(7 * ph) * std::sin(5 * th);
+            vertices += fmt::format("{}[{:.9g}, {:.9g}, {:.9g}]", vertices.empty() ? "" : ", ",
+                                    r * std::sin(th) * std::cos(ph), r * std::cos(th),
+                                    r * std::sin(th) * std::sin(ph) - 4.0);
+        }
+    for (int j = 0; j < nv; ++j)
+        for (int i = 0; i < nu; ++i) {
+            const int a = j * nu + i, b = j * nu + (i + 1) % nu, c = a + nu, d = b + nu;
+            if (j > 0)
+                triangles += fmt::format("{}[{}, {}, {}]", triangles.empty() ? "" : ", ", a, b, c);
+            if (j + 1 < nv)
+                triangles += fmt::format("{}[{}, {}, {}]", triangles.empty() ? "" : ", ", b, d, c);
+        }
+    return fmt::format(R"({{"format": "shadeval-scene/1", "name": "big-mesh",
+      "image": {{"width": 40, "height": 30, "samples_per_pixel": 1}},
+      "camera": {{"type": "perspective", "position": [0.3, 0.4, 0], "look_at": [0, 0, -4],
+                  "up": [0, 1, 0], "fov_y": 40}},
+      "ambient": [0.1, 0.1, 0.1],
+      "lights": [{{"type": "point", "position": [3, 4, 1], "color": [1, 1, 1]}},
+                 {{"type": "directional", "direction": [-1, -1, -0.5], "color": [0.5, 0.5, 0.5]}}],
+      "materials": {{"m": {{"color": [0.8, 0.5, 0.3], "ka": 0.2, "kd": 0.6, "ks": 0.4,
+                           "shininess": 30, "specular": "phong"}}}},
+      "objects": [{{"type": "mesh", "smooth": true, "material": "m", "vertices": [{}],
+                   "triangles": [{}]}},
+                  {{"type": "plane", "point": [0, -1.2, 0], "normal": [0, 1, 0], "material": "m"}}]}})",
+                       vertices, triangles);
+}
+
+TEST(RenderGuarantees, OneThreadSetUpWithoutTbbIsBitIdentical) {
+    const Scene s = scene_from(big_mesh_scene());
+    for (Precision p : {Precision::Double, Precision::Float}) {
+        RenderOptions one, two;
+        one.precision = two.precision = p;
+        one.threads = 1;
+        two.threads = 2;
+        const RenderResult a = render(s, one), b = render(s, two);
+        EXPECT_TRUE(same_output(a, b));
+        EXPECT_GT(a.stats.shadow_rays, 0u);
+        size_t lit = 0;  // the mesh covers the image's centre: not a blank render
+        for (const uint32_t id : a.aux.id) lit += id == 0 ? 1 : 0;
+        EXPECT_GT(lit, a.aux.id.size() / 4);
+    }
+}
+
 // Each skip of the plan must leave the output bit-identical.
 void expect_skips_bit_identical(const Scene& s, const std::string& what) {
     for (Precision p : {Precision::Double, Precision::Float}) {
