@@ -167,6 +167,204 @@ std::string start_failure_text(const StartFailure& f, const fs::path& exe, const
     return "exec failed: " + reason;
 }
 
+// What the keeper tells shadeval through its pipe: first kStarted (the renderer's exec
+// succeeded) or kStartFailed, and, when the renderer has ended, kExited with its status.
+struct KeeperMessage {
+    enum Kind : int { kStarted = 1, kStartFailed = 2, kExited = 3 };
+    int kind = 0;
+    StartFailure failure;
+    int status = 0;
+};
+
+bool read_message(int fd, KeeperMessage& m) {
+    size_t got = 0;
+    auto* p = reinterpret_cast<char*>(&m);
+    while (got < sizeof m) {
+        const ssize_t n = ::read(fd, p + got, sizeof m - got);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return false;
+        got += size_t(n);
+    }
+    return true;
+}
+
+// From here to the end of keeper_main: code that runs in the forked child of a threaded
+// process, so system calls only (async-signal-safe): no allocation, no locks, no stdio.
+
+void send(int fd, const KeeperMessage& m) {
+    const ssize_t n = ::write(fd, &m, sizeof m);  // 20 bytes: one atomic pipe write
+    (void)n;
+}
+
+void pause_ms(long ms) {
+    timespec ts{0, ms * 1000000L};
+    while (::nanosleep(&ts, &ts) != 0 && errno == EINTR) {
+    }
+}
+
+// Kills every process below the keeper. It is a child subreaper, so a descendant whose
+// parent dies is reparented to it: killing its children, reaping, and reading its children
+// again reaches every level, also processes that left the group with setsid. Bounded (2 s).
+void kill_descendants_of_self() {
+    char path[64] = "/proc/self/task/";
+    {  // "/proc/self/task/<tid>/children", the keeper being single-threaded
+        char digits[16];
+        int n = 0;
+        for (pid_t t = ::getpid(); t > 0; t /= 10) digits[n++] = char('0' + t % 10);
+        size_t at = 16;
+        while (n > 0) path[at++] = digits[--n];
+        const char tail[] = "/children";
+        for (size_t i = 0; i < sizeof tail; ++i) path[at + i] = tail[i];
+    }
+    for (int round = 0; round < 2000; ++round) {
+        bool any = false;
+        const int fd = ::open(path, O_RDONLY | O_CLOEXEC);
+        if (fd >= 0) {
+            char buf[4096];
+            long value = -1;
+            for (;;) {
+                const ssize_t n = ::read(fd, buf, sizeof buf);
+                if (n < 0 && errno == EINTR) continue;
+                if (n <= 0) break;
+                for (ssize_t i = 0; i < n; ++i) {
+                    if (buf[i] >= '0' && buf[i] <= '9') {
+                        value = (value < 0 ? 0 : value * 10) + (buf[i] - '0');
+                    } else if (value > 0) {
+                        ::kill(pid_t(value), SIGKILL);
+                        any = true;
+                        value = -1;
+                    }
+                }
+            }
+            if (value > 0) {
+                ::kill(pid_t(value), SIGKILL);
+                any = true;
+            }
+            ::close(fd);
+        }
+        int st = 0;
+        bool reaped = false;
+        pid_t w;
+        while ((w = ::waitpid(-1, &st, WNOHANG)) > 0) reaped = true;
+        if (w < 0 && errno == ECHILD) return;  // nothing left below
+        if (!any && !reaped) pause_ms(1);
+    }
+}
+
+// The keeper: a small process between shadeval and the renderer, so that nothing the
+// renderer starts outlives shadeval even when shadeval is killed with SIGKILL (which no
+// handler sees). It starts the renderer, waits for it, and polls its own parent: when
+// shadeval is gone it kills every descendant (kill_descendants_of_self) and exits; when the
+// renderer ends it does the same for what the renderer left behind, reports the status and
+// exits. A timeout or shadeval's signal handlers kill its whole group (keeper and renderer)
+// at once; descendants that left the group are then reparented to shadeval, which finds
+// them (cleanup::kill_orphans).
+[[noreturn]] void keeper_main(pid_t shadeval, int report_fd, const char* exe, char* const* argv,
+                              const char* log, const char* cwd) {
+    ::prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0);
+    // Only the report pipe and 0, 1, 2: a copy of another run's pipe here would keep that
+    // run from seeing its keeper's end.
+    if (report_fd > 3) ::syscall(SYS_close_range, 3u, unsigned(report_fd - 1), 0u);
+    ::syscall(SYS_close_range, unsigned(report_fd + 1), ~0u, 0u);
+    struct sigaction dfl {};
+    dfl.sa_handler = SIG_DFL;
+    for (int sig : {SIGPIPE, SIGXFSZ, SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGCHLD})
+        ::sigaction(sig, &dfl, nullptr);
+    // SIGCHLD blocked here and waited for (sigtimedwait), so that the keeper wakes when the
+    // renderer ends; the renderer gets an empty mask.
+    sigset_t none, chld;
+    sigemptyset(&none);
+    sigemptyset(&chld);
+    sigaddset(&chld, SIGCHLD);
+    ::sigprocmask(SIG_SETMASK, &chld, nullptr);
+    int exec_pipe[2];
+    KeeperMessage m;
+    if (::pipe2(exec_pipe, O_CLOEXEC) != 0) {
+        m.kind = KeeperMessage::kStartFailed;
+        m.failure = {3, errno};
+        send(report_fd, m);
+        ::_exit(127);
+    }
+    const pid_t keeper = ::getpid();
+    const pid_t renderer = ::fork();
+    if (renderer == 0) {
+        StartFailure f;
+        ::sigprocmask(SIG_SETMASK, &none, nullptr);
+        // Dies with the keeper; if the keeper died before this line, do not run at all.
+        ::prctl(PR_SET_PDEATHSIG, SIGKILL, 0, 0, 0);
+        if (::getppid() != keeper) ::_exit(127);
+        // No descriptor of shadeval's but 0, 1, 2 reaches the renderer.
+        ::syscall(SYS_close_range, 3u, ~0u, CLOSE_RANGE_CLOEXEC);
+        const int null_fd = ::open("/dev/null", O_RDONLY);
+        if (null_fd >= 0) ::dup2(null_fd, 0);
+        const int log_fd = ::open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (log_fd < 0) {
+            f = {1, errno};
+        } else {
+            ::dup2(log_fd, 1);
+            ::dup2(log_fd, 2);
+            if (cwd[0] != '\0' && ::chdir(cwd) != 0) {
+                f = {2, errno};
+            } else {
+                ::execve(exe, argv, environ);
+                f = {3, errno};
+            }
+        }
+        const ssize_t n = ::write(exec_pipe[1], &f, sizeof f);
+        (void)n;
+        ::_exit(127);
+    }
+    ::close(exec_pipe[1]);
+    if (renderer < 0) {
+        m.kind = KeeperMessage::kStartFailed;
+        m.failure = {3, errno};
+        send(report_fd, m);
+        ::_exit(127);
+    }
+    // The exec pipe closes on exec (nothing read) or carries the reason it failed.
+    StartFailure f;
+    ssize_t n = 0;
+    do {
+        n = ::read(exec_pipe[0], &f, sizeof f);
+    } while (n < 0 && errno == EINTR);
+    ::close(exec_pipe[0]);
+    int status = 0;
+    if (n == ssize_t(sizeof f)) {
+        ::waitpid(renderer, &status, 0);
+        m.kind = KeeperMessage::kStartFailed;
+        m.failure = f;
+        send(report_fd, m);
+        ::_exit(127);
+    }
+    m.kind = KeeperMessage::kStarted;
+    send(report_fd, m);
+    for (;;) {
+        // Reap whatever ended (orphans reparented here included), noting the renderer.
+        bool renderer_done = false;
+        for (;;) {
+            int st = 0;
+            const pid_t w = ::waitpid(-1, &st, WNOHANG);
+            if (w <= 0) break;
+            if (w == renderer) {
+                status = st;
+                renderer_done = true;
+            }
+        }
+        if (renderer_done) break;
+        if (::getppid() != shadeval) {  // shadeval is gone (SIGKILL): take everything along
+            kill_descendants_of_self();
+            ::_exit(137);
+        }
+        timespec wait{0, 5 * 1000000L};  // a child's end, or 5 ms to look at shadeval again
+        ::sigtimedwait(&chld, nullptr, &wait);
+    }
+    kill_descendants_of_self();
+    m.kind = KeeperMessage::kExited;
+    m.status = status;
+    send(report_fd, m);
+    ::_exit(0);
+}
+
 }  // namespace
 
 std::string executable_problem(const std::string& option, const std::string& program,
@@ -236,38 +434,11 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
         auto lock = cleanup::child_lock();
         pid = ::fork();
         if (pid == 0) {
-            StartFailure f;
-            ::setpgid(0, 0);  // its own group, so a timeout kills its children too
-            // Dies with shadeval; if shadeval died before this line, do not run at all.
-            ::prctl(PR_SET_PDEATHSIG, SIGKILL, 0, 0, 0);
+            // The keeper (keeper_main): the group leader, the renderer's parent.
+            ::setpgid(0, 0);  // its own group, so a timeout kills the renderer and its children
             if (::getppid() != parent) ::_exit(127);
-            sigset_t none;
-            sigemptyset(&none);
-            ::sigprocmask(SIG_SETMASK, &none, nullptr);
-            struct sigaction dfl {};
-            dfl.sa_handler = SIG_DFL;
-            for (int sig : {SIGPIPE, SIGXFSZ, SIGINT, SIGTERM, SIGHUP, SIGQUIT})
-                ::sigaction(sig, &dfl, nullptr);
-            // No descriptor of shadeval's but 0, 1, 2 reaches the renderer.
-            ::syscall(SYS_close_range, 3u, ~0u, CLOSE_RANGE_CLOEXEC);
-            const int null_fd = ::open("/dev/null", O_RDONLY);
-            if (null_fd >= 0) ::dup2(null_fd, 0);
-            const int log_fd = ::open(log_s.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-            if (log_fd < 0) {
-                f = {1, errno};
-            } else {
-                ::dup2(log_fd, 1);
-                ::dup2(log_fd, 2);
-                if (!cwd_s.empty() && ::chdir(cwd_s.c_str()) != 0) {
-                    f = {2, errno};
-                } else {
-                    ::execve(exe_s.c_str(), args.data(), environ);
-                    f = {3, errno};
-                }
-            }
-            const ssize_t n = ::write(pipe_fds[1], &f, sizeof f);
-            (void)n;
-            ::_exit(127);
+            keeper_main(parent, pipe_fds[1], exe_s.c_str(), args.data(), log_s.c_str(),
+                        cwd_s.c_str());
         }
         if (pid > 0) {
             ::setpgid(pid, pid);  // as the child does: whichever runs first
@@ -280,21 +451,18 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
         r.start_error = fmt::format("cannot start a process: {}", std::strerror(errno));
         return r;
     }
-    // The pipe closes on exec (nothing read) or carries the reason the child could not exec.
-    StartFailure f;
-    ssize_t n = 0;
-    do {
-        n = ::read(pipe_fds[0], &f, sizeof f);
-    } while (n < 0 && errno == EINTR);
-    ::close(pipe_fds[0]);
+    // The keeper's first message: the renderer runs, or why it could not start.
+    KeeperMessage m;
+    const bool got = read_message(pipe_fds[0], m);
     int status = 0;
-    if (n == ssize_t(sizeof f)) {
+    if (!got || m.kind == KeeperMessage::kStartFailed) {
         ::waitpid(pid, &status, 0);
         cleanup::unregister_child(pid);
-        r.start_error = start_failure_text(f, exe, cwd, log);
+        ::close(pipe_fds[0]);
+        r.start_error = got ? start_failure_text(m.failure, exe, cwd, log)
+                            : "cannot start a process: the keeper process ended first";
         return r;
     }
-
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
     for (;;) {
@@ -313,15 +481,24 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     // Whatever it left running goes with it: its group, and descendants that left the group
-    // (setsid) and were reparented to us when their parent died.
+    // (setsid) and were reparented to us when the keeper died (a timeout).
     ::kill(-pid, SIGKILL);
     cleanup::unregister_child(pid);
     cleanup::kill_orphans();
+    // The renderer's own status, from the keeper's last message (the keeper exits 0 after
+    // it); a keeper that died without one (killed) reads as killed by its signal.
+    // Non-blocking: the keeper has ended, so its message is there or will never be.
+    ::fcntl(pipe_fds[0], F_SETFL, O_NONBLOCK);
+    const bool reported =
+        !r.timed_out && read_message(pipe_fds[0], m) && m.kind == KeeperMessage::kExited;
+    ::close(pipe_fds[0]);
+    if (reported) status = m.status;
     if (!r.timed_out) {
         if (WIFEXITED(status))
             r.exit_code = WEXITSTATUS(status);
         else if (WIFSIGNALED(status))
             r.signal = WTERMSIG(status);
+        if (!reported && r.signal == 0) r.signal = SIGKILL;
     }
     r.log_tail = tail_of(log, tail_lines);
     return r;

@@ -48,9 +48,10 @@ std::string log_end(const std::filesystem::path& log, size_t max_bytes = 64 * 10
 
 // Runs argv[0] with argv in `cwd`, stdout and stderr appended to `log`, in its own process
 // group; kills the group after `timeout_seconds`. Never throws for the child's failures.
-// Nothing it starts outlives it or shadeval (core/cleanup.h): the child dies with
-// shadeval (PR_SET_PDEATHSIG), and when it ends (or times out) its process group and every
-// descendant it left behind, also one that called setsid, are killed and reaped.
+// Nothing it starts outlives it or shadeval (core/cleanup.h): argv[0] runs under a small
+// keeper process (the group leader, a child subreaper) that kills every descendant of the
+// renderer, also one that called setsid, when the renderer ends and when shadeval is gone,
+// even killed with SIGKILL; a timeout kills the whole group and shadeval reaps the rest.
 ProcessResult run_process(const std::vector<std::string>& argv, const std::filesystem::path& cwd,
                           const std::filesystem::path& log, double timeout_seconds,
                           int tail_lines = 15);

@@ -154,6 +154,9 @@ class FaultTest : public ::testing::Test {
             body = "sleep " + sleep_ + " &\necho 'FAKE-LOG: about to crash'\nkill -SEGV $$";
         else if (mode == "hang")
             body = "sleep " + sleep_ + " &\necho 'FAKE-LOG: hanging'\nsleep " + sleep_;
+        else if (mode == "forkhang")  // grandchildren in its group and out of it (setsid)
+            body = "sleep " + sleep_ + " &\nsetsid sleep " + sleep_ + " &\nsetsid sh -c 'sleep " +
+                   sleep_ + " & sleep " + sleep_ + "' &\necho 'FAKE-LOG: hanging'\nsleep " + sleep_;
         else if (mode == "exechang")  // the renderer process itself hangs (no grandchild)
             body = "exec sleep " + sleep_;
         else if (mode == "nofile")
@@ -857,6 +860,37 @@ TEST_F(FaultTest, WideFacesAreFanned) {
     scene_file("scene.json", j);
     const Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
     EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
+// SIGKILL of shadeval while a forking renderer runs: the keeper process between shadeval and
+// the renderer (core/process.cpp) sees shadeval gone and kills every descendant, those that
+// left the group with setsid included (they are reparented to the keeper). Before the
+// keeper, the wrapper died (PR_SET_PDEATHSIG) but its children lived on.
+TEST_F(FaultTest, SigkillLeavesNoGrandchildren) {
+    scene_file("scene.json", small_scene("killfork"));
+    for (const std::string renderer : {"povray", "blender"}) {
+        test::Running run =
+            start_shadeval({"render", "scene.json", "--renderer", renderer, "--" + renderer,
+                            fake(renderer, "forkhang").string(), "-o", "out/o.exr"});
+        ASSERT_TRUE(stand_in_running()) << run.err_so_far();
+        // All five sleeps (the wrapper's own, one in its group, three out of it) and the
+        // setsid sh -c (its command line holds "sleep" too) are running.
+        std::vector<std::string> live;
+        for (int i = 0; i < 400 && live.size() < 6; ++i) {
+            live = test::live_processes_with("sleep " + sleep_);
+            if (live.size() < 6) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
+        ASSERT_EQ(live.size(), 6u) << renderer;
+        ::kill(run.pid(), SIGKILL);
+        EXPECT_EQ(run.wait().exit_code, 128 + SIGKILL);
+        for (int i = 0; i < 300 && !live.empty(); ++i) {  // the keeper polls every 5 ms
+            live = test::live_processes_with(sleep_);
+            if (!live.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
+        EXPECT_EQ(live, std::vector<std::string>{}) << renderer;
+        EXPECT_EQ(test::live_processes_with((work_ / "fakes").string()), std::vector<std::string>{})
+            << renderer;
+    }
 }
 
 // ---- image inputs ------------------------------------------------------------------------
