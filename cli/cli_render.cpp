@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -21,6 +22,8 @@
 #include "validate/renderers.h"
 
 namespace shadeval {
+
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -140,6 +143,25 @@ int run_external(const RenderArgs& a, const Scene& scene, std::optional<int> gri
     if (r.exit_code != kExitOk) {
         std::fprintf(stderr, "shadeval render: %s\n", r.error.c_str());
         return r.exit_code;
+    }
+    // An external render has no aux file: one beside OUT.exr is an earlier (reference)
+    // render's, which `compare` would take as this image's mask. Removed first, so that the
+    // new image is never seen beside it.
+    const fs::path stale_aux = aux_path_for(a.out);
+    std::error_code ec;
+    if (fs::is_regular_file(stale_aux, ec)) {
+        fs::remove(stale_aux, ec);
+        if (ec) {
+            std::fprintf(stderr,
+                         "shadeval render: cannot remove %s, an earlier render's aux file that "
+                         "this %s image has none of: %s\n",
+                         stale_aux.c_str(), a.renderer.c_str(), ec.message().c_str());
+            return kExitUsageOrInput;
+        }
+        std::fprintf(stderr,
+                     "shadeval render: removed %s (an earlier render's aux file; %s writes "
+                     "none)\n",
+                     stale_aux.c_str(), a.renderer.c_str());
     }
     if (auto err = write_rgb_exr(a.out, r.image); !err.empty()) {
         std::fprintf(stderr, "shadeval render: %s\n", err.c_str());

@@ -14,6 +14,7 @@
 
 #include "compare/flip.h"
 #include "compare/metrics.h"
+#include "core/cleanup.h"
 #include "core/image_io.h"
 #include "core/process.h"
 #include "reference/render.h"
@@ -338,10 +339,14 @@ BenchResult run_bench(const BenchOptions& o, const ProgressFn& progress) {
     const fs::path out = fs::absolute(o.out);  // the children run in a folder of their own
     std::error_code ec;
     fs::create_directories(out, ec);
-    std::string tmpl = (out / "tmp-XXXXXX").string();
-    if (ec || ::mkdtemp(tmpl.data()) == nullptr)
-        return usage_error(fmt::format("{}: cannot create the folder", o.out.string()));
-    const fs::path tmp = tmpl;
+    if (ec)
+        return usage_error(
+            fmt::format("{}: cannot create the folder: {}", o.out.string(), ec.message()));
+    // The renders' scratch folder, TMPDIR/shadeval-bench-PID-XXXXXX: removed at the end or by
+    // a signal, and, after a SIGKILL, by the next run that finds PID gone.
+    std::string tmp_error;
+    const fs::path tmp = cleanup::make_temp_dir("shadeval-bench", tmp_error);
+    if (tmp.empty()) return usage_error(tmp_error);
 
     BenchResult result;
     Bench bench(o, threads, tmp, progress);
@@ -361,6 +366,7 @@ BenchResult run_bench(const BenchOptions& o, const ProgressFn& progress) {
         j["scenes"].push_back(sb.scene);
     }
     fs::remove_all(tmp, ec);
+    cleanup::remove_temp(tmp);
     j["machine"]["load_average_end"] = load_average();
 
     if (auto e = write_bench_outputs(j, out, true); !e.empty()) {

@@ -1,8 +1,9 @@
 // `shadeval bench`: the Pareto front and dominance ratios on known points, and end-to-end runs
 // of the command (bench.json keys and numbers, the SVG, a missing renderer, usage errors,
 // the bench embedded in validate's page).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
-
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -200,6 +201,26 @@ TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
                         "--bench", "nowhere"})
                   .exit_code,
               2);
+}
+
+// The renders' scratch folder is TMPDIR/shadeval-bench-PID-XXXXXX: gone after the run, and a
+// folder left by a run killed with SIGKILL (its PID no longer alive) is swept by the next.
+TEST_F(BenchCli, ScratchFolderIsInTmpdirAndSwept) {
+    const fs::path tmp = dir_ / "tmp";
+    fs::create_directories(tmp);
+    const pid_t dead = ::fork();
+    if (dead == 0) ::_exit(0);
+    ASSERT_GT(dead, 0);
+    ::waitpid(dead, nullptr, 0);
+    const fs::path stale = tmp / fmt::format("shadeval-bench-{}-AbCdEf", dead);
+    fs::create_directories(stale / "inner");
+    const auto run = shadeval::test::run_shadeval(
+        {"bench", "small.json", "--out", "out", "--renderers", "reference", "--runs", "1", "--spp",
+         "1", "--precisions", "double", "--truth-spp", "16"},
+        {.cwd = dir_, .env = {{"TMPDIR", tmp.string()}}});
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_FALSE(fs::exists(stale));
+    for (const auto& e : fs::directory_iterator(tmp)) ADD_FAILURE() << "left: " << e.path();
 }
 
 TEST_F(BenchCli, MissingRendererIsAnErrorEntryAndExit3) {

@@ -435,6 +435,28 @@ TEST_F(FaultTest, MissingTmpdirIsNamed) {
     }
 }
 
+// OUT.aux.exr belongs to the render that wrote it: a POV-Ray render into the OUT.exr of an
+// earlier reference render removes the reference's aux (compare would take it for the new
+// image's edge mask) and says so; the new image is written.
+TEST_F(FaultTest, ExternalRenderRemovesAStaleAux) {
+    scene_file("scene.json", small_scene("aux"));
+    ASSERT_EQ(shadeval({"render", "scene.json", "-o", "out/o.exr"}).exit_code, 0);
+    ASSERT_TRUE(fs::exists(work_ / "out" / "o.aux.exr"));
+    const auto before = fs::last_write_time(work_ / "out" / "o.exr");
+    const Run r = shadeval({"render", "scene.json", "--renderer", "povray", "-o", "out/o.exr"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_FALSE(fs::exists(work_ / "out" / "o.aux.exr"));
+    EXPECT_TRUE(contains(r.err,
+                         "removed out/o.aux.exr (an earlier render's aux file; povray "
+                         "writes none)"))
+        << r.err;
+    EXPECT_NE(fs::last_write_time(work_ / "out" / "o.exr"), before);
+    // Without an aux beside it there is nothing to remove, and nothing is said.
+    const Run again = shadeval({"render", "scene.json", "--renderer", "povray", "-o", "out/o.exr"});
+    EXPECT_EQ(again.exit_code, 0) << again.err;
+    EXPECT_FALSE(contains(again.err, "removed")) << again.err;
+}
+
 // --keep DIR starts from an empty folder: an earlier run's pass1.png (or Blender's EXR) is
 // never taken for this run's when the renderer writes nothing.
 TEST_F(FaultTest, KeepRefusesAFolderThatIsNotEmpty) {
