@@ -24,6 +24,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <stdexcept>
@@ -285,10 +286,12 @@ void separable(const Plane& in, Plane& tmp, Plane& out, const std::vector<float>
 }
 
 // ---------------------------------------------------------------------------------------------
-// LDR-FLIP on two linear RGB images already in [0, 1] (interleaved), into `error` (w * h).
+// LDR-FLIP on two linear RGB images already in [0, 1] (interleaved), into `error` (w * h): the
+// plain form, one full-image pass per step and filter, as the pipeline above describes it. It
+// is the oracle of flip_*_plain; FusedFlip below computes the same numbers faster.
 
-void ldr_flip(const std::vector<float>& ref_rgb, const std::vector<float>& test_rgb, int width,
-              int height, float ppd, std::vector<float>& error) {
+void ldr_flip_plain(const std::vector<float>& ref_rgb, const std::vector<float>& test_rgb,
+                    int width, int height, float ppd, std::vector<float>& error) {
     const std::size_t n = std::size_t(width) * height;
     const std::vector<float>* rgb[2] = {&ref_rgb, &test_rgb};
 
@@ -375,6 +378,177 @@ void ldr_flip(const std::vector<float>& ref_rgb, const std::vector<float>& test_
         }
     });
 }
+
+// ---------------------------------------------------------------------------------------------
+// LDR-FLIP, fused: the same operations on the same values in the same order as ldr_flip_plain
+// (so the maps are identical to the bit), arranged for speed. Per image the horizontal pass
+// converts one input row to YCxCz and runs all seven x filters on it while it is in cache
+// (Y, Cx, Cz twice for the colour CSFs; dg, ddg, g of the luminance for the features); the
+// vertical pass runs the eight y filters over a strip of columns and finishes each pixel
+// (colour difference, feature difference, the error) at once. The planes between the two
+// passes are allocated once and reused by every exposure of HDR-FLIP; no plane is zeroed
+// (each sum starts as 0 + t0 v0, as the plain form's zeroed sums do).
+
+enum XPlane { kXY, kXCx, kXCz1, kXCz2, kXDg, kXDdg, kXG, kXPlanes };
+
+// dst[x] = 0 + taps[0] src[x] + taps[1] src[x + 1] + ..., for x in [0, n).
+void convolve_row(const float* src, const std::vector<float>& taps, float* dst, int n) {
+    const float t0 = taps[0];
+    for (int x = 0; x < n; ++x) dst[x] = 0.0f + t0 * src[x];
+    for (std::size_t k = 1; k < taps.size(); ++k) {
+        const float t = taps[k];
+        const float* s = src + k;
+        for (int x = 0; x < n; ++x) dst[x] += t * s[x];
+    }
+}
+
+// dst[j] = 0 + taps[0] plane(x0 + j, y - r) + ... (rows clamped to the image), j in [0, n).
+void convolve_column_strip(const float* plane, const std::vector<float>& taps, int y, int x0, int n,
+                           int width, int height, float* dst) {
+    const int radius = static_cast<int>(taps.size() / 2);
+    for (int k = 0; k < static_cast<int>(taps.size()); ++k) {
+        const float t = taps[std::size_t(k)];
+        const float* s =
+            plane + std::size_t(std::clamp(y + k - radius, 0, height - 1)) * width + x0;
+        if (k == 0) {
+            for (int j = 0; j < n; ++j) dst[j] = 0.0f + t * s[j];
+        } else {
+            for (int j = 0; j < n; ++j) dst[j] += t * s[j];
+        }
+    }
+}
+
+class FusedFlip {
+  public:
+    FusedFlip(int width, int height, float ppd)
+        : width_(width),
+          height_(height),
+          sf_(make_spatial_filters(ppd)),
+          ff_(make_feature_filters(ppd)),
+          pad_(std::max(sf_.radius, ff_.radius)) {
+        c_max_ = std::pow(hyab(hunt_lab_from_linear_rgb({0.0f, 1.0f, 0.0f}),   // green
+                               hunt_lab_from_linear_rgb({0.0f, 0.0f, 1.0f})),  // blue
+                          kFlip.qc);
+        for (auto& im : x_)
+            for (auto& plane : im) plane.resize(std::size_t(width) * height);
+    }
+
+    // LDR-FLIP of (to_unit(ref), to_unit(test)), to_unit applied to each value (it clamps to
+    // [0, 1]); sink(i, error) is called once per pixel i.
+    template <class ToUnit, class Sink>
+    void run(const float* ref_rgb, const float* test_rgb, ToUnit to_unit, Sink sink) {
+        const float* rgb[2] = {ref_rgb, test_rgb};
+        tbb::parallel_for(tbb::blocked_range<int>(0, height_),
+                          [&](const tbb::blocked_range<int>& r) {
+                              std::vector<float> rows(4 * std::size_t(width_ + 2 * pad_));
+                              for (int y = r.begin(); y != r.end(); ++y)
+                                  for (int im = 0; im < 2; ++im)
+                                      horizontal(rgb[im], to_unit, y, x_[im], rows.data());
+                          });
+        tbb::parallel_for(
+            tbb::blocked_range<int>(0, height_), [&](const tbb::blocked_range<int>& r) {
+                std::vector<float> strip(kStripScratch * kStrip);
+                for (int y = r.begin(); y != r.end(); ++y)
+                    for (int x0 = 0; x0 < width_; x0 += kStrip)
+                        vertical(y, x0, std::min(kStrip, width_ - x0), strip.data(), sink);
+            });
+    }
+
+  private:
+    static constexpr int kStrip = 256;               // columns per vertical strip
+    static constexpr int kStripScratch = 8 + 2 * 5;  // 8 sums; per image lab (3), edge, point
+
+    int width_, height_;
+    SpatialFilters sf_;
+    FeatureFilters ff_;
+    int pad_;  // the widest radius: padding each side of a horizontal row
+    float c_max_ = 0.0f;
+    std::array<std::array<Plane, kXPlanes>, 2> x_;  // per image, the x pass's outputs
+
+    template <class ToUnit>
+    void horizontal(const float* rgb, ToUnit to_unit, int y, std::array<Plane, kXPlanes>& out,
+                    float* rows) const {
+        constexpr float kOneOver116 = 1.0f / 116.0f, kSixteenOver116 = 16.0f / 116.0f;
+        const int w = width_, padded = w + 2 * pad_;
+        float* py = rows;
+        float* pcx = rows + padded;
+        float* pcz = rows + 2 * padded;
+        float* plum = rows + 3 * padded;
+        const float* src = rgb + 3 * std::size_t(y) * w;
+        for (int x = 0; x < w; ++x) {
+            const Vec3 c = xyz_to_ycxcz(linear_rgb_to_xyz(
+                {to_unit(src[3 * x]), to_unit(src[3 * x + 1]), to_unit(src[3 * x + 2])}));
+            py[pad_ + x] = c.x, pcx[pad_ + x] = c.y, pcz[pad_ + x] = c.z;
+            plum[pad_ + x] = c.x * kOneOver116 + kSixteenOver116;
+        }
+        for (float* row : {py, pcx, pcz, plum}) {  // clamp to the edge
+            std::fill(row, row + pad_, row[pad_]);
+            std::fill(row + pad_ + w, row + padded, row[pad_ + w - 1]);
+        }
+        const std::size_t at = std::size_t(y) * w;
+        const int ds = pad_ - sf_.radius, df = pad_ - ff_.radius;
+        convolve_row(py + ds, sf_.y, &out[kXY][at], w);
+        convolve_row(pcx + ds, sf_.cx, &out[kXCx][at], w);
+        convolve_row(pcz + ds, sf_.cz1, &out[kXCz1][at], w);
+        convolve_row(pcz + ds, sf_.cz2, &out[kXCz2][at], w);
+        convolve_row(plum + df, ff_.dg, &out[kXDg][at], w);
+        convolve_row(plum + df, ff_.ddg, &out[kXDdg][at], w);
+        convolve_row(plum + df, ff_.g, &out[kXG][at], w);
+    }
+
+    template <class Sink>
+    void vertical(int y, int x0, int n, float* scratch, Sink& sink) const {
+        // Per strip column: 8 sums (reused per image), then per image lab (3), edge, point.
+        float* sum[8];
+        for (int k = 0; k < 8; ++k) sum[k] = scratch + k * kStrip;
+        float* lab[2][3];
+        float* edge[2];
+        float* point[2];
+        for (int im = 0; im < 2; ++im) {
+            for (int c = 0; c < 3; ++c) lab[im][c] = scratch + (8 + 5 * im + c) * kStrip;
+            edge[im] = scratch + (8 + 5 * im + 3) * kStrip;
+            point[im] = scratch + (8 + 5 * im + 4) * kStrip;
+        }
+        const int w = width_, h = height_;
+        for (int im = 0; im < 2; ++im) {
+            const auto& p = x_[im];
+            convolve_column_strip(p[kXY].data(), sf_.y, y, x0, n, w, h, sum[0]);
+            convolve_column_strip(p[kXCx].data(), sf_.cx, y, x0, n, w, h, sum[1]);
+            convolve_column_strip(p[kXCz1].data(), sf_.cz1, y, x0, n, w, h, sum[2]);
+            convolve_column_strip(p[kXCz2].data(), sf_.cz2, y, x0, n, w, h, sum[3]);
+            convolve_column_strip(p[kXDg].data(), ff_.g, y, x0, n, w, h, sum[4]);   // d/dx
+            convolve_column_strip(p[kXDdg].data(), ff_.g, y, x0, n, w, h, sum[5]);  // d²/dx²
+            convolve_column_strip(p[kXG].data(), ff_.dg, y, x0, n, w, h, sum[6]);   // d/dy
+            convolve_column_strip(p[kXG].data(), ff_.ddg, y, x0, n, w, h, sum[7]);  // d²/dy²
+            for (int j = 0; j < n; ++j) {
+                // Filtered YCxCz -> linear RGB, clamped to the displayable range -> Hunt Lab.
+                const Vec3 filtered{sum[0][j], sum[1][j], sum[2][j] + sum[3][j]};
+                const Vec3 l =
+                    hunt_lab_from_linear_rgb(clamp01(xyz_to_linear_rgb(ycxcz_to_xyz(filtered))));
+                lab[im][0][j] = l.x, lab[im][1][j] = l.y, lab[im][2][j] = l.z;
+                edge[im][j] = std::sqrt(sum[4][j] * sum[4][j] + sum[6][j] * sum[6][j]);
+                point[im][j] = std::sqrt(sum[5][j] * sum[5][j] + sum[7][j] * sum[7][j]);
+            }
+        }
+        const float pc_c_max = kFlip.pc * c_max_;
+        const float inv_sqrt2 = 1.0f / std::sqrt(2.0f);
+        for (int j = 0; j < n; ++j) {
+            const Vec3 l0{lab[0][0][j], lab[0][1][j], lab[0][2][j]};
+            const Vec3 l1{lab[1][0][j], lab[1][1][j], lab[1][2][j]};
+            float colour = std::pow(hyab(l0, l1), kFlip.qc);
+            if (colour < pc_c_max) {
+                colour *= kFlip.pt / pc_c_max;
+            } else {
+                colour = kFlip.pt + ((colour - pc_c_max) / (c_max_ - pc_c_max)) * (1.0f - kFlip.pt);
+            }
+            const float edge_diff = std::fabs(edge[0][j] - edge[1][j]);
+            const float point_diff = std::fabs(point[0][j] - point[1][j]);
+            const float feature =
+                std::pow(inv_sqrt2 * (edge_diff > point_diff ? edge_diff : point_diff), kFlip.qf);
+            sink(std::size_t(y) * w + std::size_t(x0 + j), std::pow(colour, 1.0f - feature));
+        }
+    }
+};
 
 // ---------------------------------------------------------------------------------------------
 // HDR exposures.
@@ -499,20 +673,15 @@ RgbImage flip_tool_decode_ldr(const RgbImage& file, int bits) {
     return out;
 }
 
-FlipResult flip_ldr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
-    check_inputs(reference, test, "flip_ldr");
-    // The input should be in [0, 1]; clamp as FLIP.h does for LDR.
-    std::vector<float> ref = reference.rgb, tst = test.rgb;
-    for (float& v : ref) v = clamp01(v);
-    for (float& v : tst) v = clamp01(v);
-    FlipResult r;
-    ldr_flip(ref, tst, reference.width, reference.height, static_cast<float>(p.ppd), r.error_map);
-    pool(r);
-    return r;
-}
+namespace {
 
-FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
-    check_inputs(reference, test, "flip_hdr");
+// The exposures flip_hdr evaluates: p's, or automatic ones from the reference.
+struct Exposures {
+    float start = 0.0f, step = 0.0f;
+    int count = 0;
+};
+
+Exposures resolve_exposures(const RgbImage& reference, const FlipParameters& p, FlipResult& r) {
     if (std::isinf(p.start_exposure) || std::isinf(p.stop_exposure)) {
         throw std::invalid_argument("flip_hdr: exposures must be finite (NaN: automatic)");
     }
@@ -534,17 +703,68 @@ FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipP
     const int count = p.num_exposures == -1
                           ? static_cast<int>(std::max(2.0f, std::ceil(stop - start)))
                           : p.num_exposures;
-    const float step = count > 1 ? (stop - start) / static_cast<float>(count - 1) : 0.0f;
-
-    FlipResult r;
     r.start_exposure = start;
     r.stop_exposure = stop;
     r.num_exposures = count;
+    return {start, count > 1 ? (stop - start) / static_cast<float>(count - 1) : 0.0f, count};
+}
+
+}  // namespace
+
+FlipResult flip_ldr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
+    check_inputs(reference, test, "flip_ldr");
+    FlipResult r;
+    r.error_map.resize(std::size_t(reference.width) * reference.height);
+    FusedFlip flip(reference.width, reference.height, static_cast<float>(p.ppd));
+    // The input should be in [0, 1]; clamp as FLIP.h does for LDR.
+    flip.run(
+        reference.rgb.data(), test.rgb.data(), [](float v) { return clamp01(v); },
+        [&](std::size_t i, float e) { r.error_map[i] = e; });
+    pool(r);
+    return r;
+}
+
+FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
+    check_inputs(reference, test, "flip_hdr");
+    FlipResult r;
+    const Exposures ex = resolve_exposures(reference, p, r);
+    r.error_map.assign(std::size_t(reference.width) * reference.height, 0.0f);
+    FusedFlip flip(reference.width, reference.height, static_cast<float>(p.ppd));
+    for (int e = 0; e < ex.count; ++e) {
+        const float scale = std::pow(2.0f, ex.start + static_cast<float>(e) * ex.step);
+        flip.run(
+            reference.rgb.data(), test.rgb.data(),
+            [scale](float v) { return clamp01(aces(v * scale)); },
+            [&](std::size_t i, float err) {
+                if (err > r.error_map[i]) r.error_map[i] = err;
+            });
+    }
+    pool(r);
+    return r;
+}
+
+FlipResult flip_ldr_plain(const RgbImage& reference, const RgbImage& test,
+                          const FlipParameters& p) {
+    check_inputs(reference, test, "flip_ldr");
+    std::vector<float> ref = reference.rgb, tst = test.rgb;
+    for (float& v : ref) v = clamp01(v);
+    for (float& v : tst) v = clamp01(v);
+    FlipResult r;
+    ldr_flip_plain(ref, tst, reference.width, reference.height, static_cast<float>(p.ppd),
+                   r.error_map);
+    pool(r);
+    return r;
+}
+
+FlipResult flip_hdr_plain(const RgbImage& reference, const RgbImage& test,
+                          const FlipParameters& p) {
+    check_inputs(reference, test, "flip_hdr");
+    FlipResult r;
+    const Exposures ex = resolve_exposures(reference, p, r);
     r.error_map.assign(std::size_t(reference.width) * reference.height, 0.0f);
     std::vector<float> ref(reference.rgb.size()), tst(test.rgb.size()), exposure_error;
-    for (int e = 0; e < count; ++e) {
-        const float exposure = start + static_cast<float>(e) * step;
-        const float scale = std::pow(2.0f, exposure);
+    for (int e = 0; e < ex.count; ++e) {
+        const float scale = std::pow(2.0f, ex.start + static_cast<float>(e) * ex.step);
         const std::size_t row_floats = 3 * std::size_t(reference.width);
         for_each_row(reference.height, [&](int y) {
             for (std::size_t i = y * row_floats; i < (y + 1) * row_floats; ++i) {
@@ -552,8 +772,8 @@ FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipP
                 tst[i] = clamp01(aces(test.rgb[i] * scale));
             }
         });
-        ldr_flip(ref, tst, reference.width, reference.height, static_cast<float>(p.ppd),
-                 exposure_error);
+        ldr_flip_plain(ref, tst, reference.width, reference.height, static_cast<float>(p.ppd),
+                       exposure_error);
         for (std::size_t i = 0; i < exposure_error.size(); ++i) {
             if (exposure_error[i] > r.error_map[i]) r.error_map[i] = exposure_error[i];
         }

@@ -79,4 +79,12 @@ FlipResult flip_ldr(const RgbImage& reference, const RgbImage& test, const FlipP
 // each tone mapped with ACES and clamped to [0, 1].
 FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p = {});
 
+// The same results by the plain form of the pipeline (a full-image pass per step and filter,
+// fresh planes per exposure): slower, kept as the oracle that tests/compare/flip_test.cpp holds
+// flip_ldr and flip_hdr to, bit for bit.
+FlipResult flip_ldr_plain(const RgbImage& reference, const RgbImage& test,
+                          const FlipParameters& p = {});
+FlipResult flip_hdr_plain(const RgbImage& reference, const RgbImage& test,
+                          const FlipParameters& p = {});
+
 }  // namespace shadeval

@@ -1,6 +1,7 @@
 # Google Benchmark targets (benchmark::benchmark is found by the root CMakeLists).
 #   shadeval_bench: shadeval::render over every scene in scenes/*.json.
 #   bvh_bench:      our Bvh<float>/Bvh<double> against Embree 3 on the same triangles and rays.
+#   flip_bench:     FLIP (compare/flip.h) on 1920x1080 LDR and HDR pairs, fused against plain.
 # perf/run_bench.sh builds and runs both and prints a summary.
 find_package(embree 3 CONFIG REQUIRED)
 
@@ -49,3 +50,7 @@ endif()
 # from perf/bumpy_sphere.py.
 add_executable(mesh_setup mesh_setup.cpp)
 target_link_libraries(mesh_setup PRIVATE shadeval_reference TBB::tbb fmt::fmt shadeval_warnings)
+
+# flip_bench: our FLIP on a 1920x1080 pair, fused against the plain form (compare/flip.h).
+add_executable(flip_bench flip_bench.cpp)
+target_link_libraries(flip_bench PRIVATE shadeval_compare benchmark::benchmark shadeval_warnings)

@@ -136,4 +136,34 @@ std::string write_cache_meta(const fs::path& dir, const std::vector<std::string>
     return write_text_atomically(dir / "meta.json", meta.dump(2));
 }
 
+std::string cached_version(
+    const fs::path& out, const std::string& program, const std::string& word,
+    const std::function<std::string(const std::string&, const std::string&)>& probe) {
+    const std::string identity = executable_identity(program);
+    Hash k;
+    k.add("version/1");
+    k.add(identity);
+    k.add(word);
+    const fs::path file = out / "cache" / ("version-" + k.hex() + ".json");
+    // The entry names what it was asked of, so a hash collision or an edited file is caught.
+    {
+        std::ifstream in(file);
+        const json j = json::parse(in, nullptr, false);
+        if (j.is_object() && j.value("identity", "") == identity && j.value("word", "") == word &&
+            j.contains("version") && j["version"].is_string())
+            return j["version"].get<std::string>();
+    }
+    const std::string version = probe(program, word);
+    if (version.rfind("unknown", 0) != 0 && version.rfind("not found", 0) != 0 &&
+        identity.find(":missing") == std::string::npos &&
+        identity.find(":unreadable") == std::string::npos) {
+        std::error_code ec;
+        fs::create_directories(file.parent_path(), ec);
+        // Not kept is only slower next time.
+        (void)write_text_atomically(
+            file, json{{"identity", identity}, {"word", word}, {"version", version}}.dump(1));
+    }
+    return version;
+}
+
 }  // namespace shadeval

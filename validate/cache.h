@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -46,5 +47,13 @@ bool cache_valid(const std::filesystem::path& dir);
 // after the files it lists, so an entry interrupted before it is never reused. "" or the error.
 std::string write_cache_meta(const std::filesystem::path& dir,
                              const std::vector<std::string>& names, const nlohmann::json& extra);
+
+// What `probe` says of `program` (its version line, for the report's provenance), kept in
+// OUT/cache/version-<key>.txt under the program's identity (executable_identity) and `word`:
+// asking Blender for its version costs seconds. A result starting "unknown" or "not found" is
+// returned but not kept; an entry that does not read back is probed again.
+std::string cached_version(
+    const std::filesystem::path& out, const std::string& program, const std::string& word,
+    const std::function<std::string(const std::string&, const std::string&)>& probe);
 
 }  // namespace shadeval

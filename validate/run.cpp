@@ -30,6 +30,7 @@
 #include "scene/loader.h"
 #include "validate/baseline.h"
 #include "validate/cache.h"
+#include "validate/comparison_cache.h"
 #include "validate/differences.h"
 #include "validate/gate.h"
 #include "validate/renderers.h"
@@ -401,15 +402,34 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             rep.results.push_back(r);
             continue;
         }
-        RgbImage shown = img;
-        zero_nonfinite(shown);  // the gate counts them; metrics and pictures see 0
-        std::string picture = compare_into(r, shown, name, id == RendererId::BlenderPhysical);
-        if (auto e = judge_into(r, id, scene, ref, img, masks.interior, named); picture.empty())
-            picture = e;
+        // The comparison (verdict, metrics, pictures) is cached by the hashes of what it reads.
+        const std::string cmp_key = comparison_cache_key(
+            {key, name, recorded_file_hash(ref_dir, "image.exr"),
+             recorded_file_hash(ref_dir, "image.aux.exr"), recorded_file_hash(dir, "image.exr"),
+             gate_for(scene, id), named});
+        const fs::path cmp_dir = comparison_cache_dir(out_, cmp_key);
+        const ComparisonLookup look =
+            cmp_key.empty() ? ComparisonLookup{} : load_comparison(cmp_dir, out_, r);
+        if (!look.warning.empty())
+            progress(fmt::format("[{}/{}] {} {}: {}; comparing again", index, total, scene.name,
+                                 name, look.warning));
+        std::string picture;
+        if (!look.hit) {
+            RgbImage shown = img;
+            zero_nonfinite(shown);  // the gate counts them; metrics and pictures see 0
+            picture = compare_into(r, shown, name, id == RendererId::BlenderPhysical);
+            if (auto e = judge_into(r, id, scene, ref, img, masks.interior, named); picture.empty())
+                picture = e;
+            if (picture.empty() && !cmp_key.empty())
+                if (auto e = store_comparison(cmp_dir, out_, r); !e.empty())
+                    progress(fmt::format("[{}/{}] {} {}: comparison not cached: {}", index, total,
+                                         scene.name, name, e));
+        }
         if (r.status == "fail") exit_code = worst_exit(exit_code, kExitComparisonFailed);
         picture_error(r, picture);
-        progress(fmt::format("[{}/{}] {} {}: {} ({:.2f} s{}) {}", index, total, scene.name, name,
-                             r.status, r.time_s, r.cached ? ", cached" : "", r.reason));
+        progress(fmt::format("[{}/{}] {} {}: {} ({:.2f} s{}{}) {}", index, total, scene.name, name,
+                             r.status, r.time_s, r.cached ? ", cached" : "",
+                             look.hit ? ", comparison cached" : "", r.reason));
         rep.results.push_back(r);
     }
     return rep;
@@ -504,9 +524,10 @@ json provenance(const ValidateOptions& o) {
     auto uses = [&](RendererId id) {
         return std::find(o.renderers.begin(), o.renderers.end(), id) != o.renderers.end();
     };
-    if (uses(RendererId::Povray)) p["povray"] = renderer_version(o.povray, "POV-Ray");
+    if (uses(RendererId::Povray))
+        p["povray"] = cached_version(o.out, o.povray, "POV-Ray", renderer_version);
     if (uses(RendererId::Blender) || uses(RendererId::BlenderPhysical))
-        p["blender"] = renderer_version(o.blender, "Blender");
+        p["blender"] = cached_version(o.out, o.blender, "Blender", renderer_version);
     json gates;
     for (const RendererId id : kAllRenderers)
         if (is_external(id)) gates[std::string(renderer_name(id))] = describe(default_gate(id));

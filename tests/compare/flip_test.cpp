@@ -429,6 +429,49 @@ TEST(FlipInvariants, ErrorMapInUnitRangeOnRandomImages) {
     EXPECT_NEAR(gb.max, 1.0, 1e-5);
 }
 
+// The fused implementation (flip_ldr, flip_hdr) against the plain one it replaced, kept as
+// flip_*_plain: the same maps to the bit, on sizes below the filter radius, around the
+// vertical strip's width (256) and on the recorded pairs; and a changed pixel shows.
+TEST(FlipFused, MapsEqualThePlainFormBitForBit) {
+    const std::uint32_t seed = std::random_device{}();
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> ldr(-0.2f, 1.2f), hdr(0.0f, 40.0f);
+    auto max_abs_diff = [](const FlipResult& x, const FlipResult& y) {
+        EXPECT_EQ(x.error_map.size(), y.error_map.size());
+        double m = 0.0;
+        for (std::size_t i = 0; i < std::min(x.error_map.size(), y.error_map.size()); ++i)
+            m = std::max(m, std::fabs(double(x.error_map[i]) - double(y.error_map[i])));
+        return m;
+    };
+    for (const auto& [w, h] :
+         {std::pair{5, 3}, std::pair{1, 17}, std::pair{257, 31}, std::pair{600, 20}}) {
+        SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h));
+        RgbImage a = constant(w, h, 0.0f), b = a, c = a, d = a;
+        for (float& v : a.rgb) v = ldr(rng);
+        for (float& v : b.rgb) v = ldr(rng);
+        for (float& v : c.rgb) v = hdr(rng) * hdr(rng) / 40.0f;
+        for (float& v : d.rgb) v = hdr(rng) * hdr(rng) / 40.0f;
+        const FlipResult fl = flip_ldr(a, b), pl = flip_ldr_plain(a, b);
+        EXPECT_EQ(max_abs_diff(fl, pl), 0.0);
+        EXPECT_EQ(fl.error_map, pl.error_map);
+        EXPECT_EQ(fl.mean, pl.mean);
+        const FlipResult fh = flip_hdr(c, d), ph = flip_hdr_plain(c, d);
+        EXPECT_EQ(max_abs_diff(fh, ph), 0.0);
+        EXPECT_EQ(fh.error_map, ph.error_map);
+        EXPECT_EQ(fh.mean, ph.mean);
+        EXPECT_EQ(fh.num_exposures, ph.num_exposures);
+        // The comparison can fail: one changed value moves the map.
+        RgbImage d2 = d;
+        d2.rgb[d2.rgb.size() / 2] += 5.0f;
+        EXPECT_GT(max_abs_diff(flip_hdr(c, d2), ph), 0.0);
+    }
+    for (const auto& p : hdr_pairs()) {
+        SCOPED_TRACE(p.name);
+        EXPECT_EQ(flip_hdr(p.ref, p.test).error_map, flip_hdr_plain(p.ref, p.test).error_map);
+    }
+}
+
 TEST(FlipInvariants, SizeMismatchAndMalformedInputThrow) {
     const RgbImage a = constant(16, 8, 0.5f), b = constant(8, 16, 0.5f);
     EXPECT_THROW(flip_ldr(a, b), std::invalid_argument);
