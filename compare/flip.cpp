@@ -22,11 +22,14 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -391,31 +394,70 @@ void ldr_flip_plain(const std::vector<float>& ref_rgb, const std::vector<float>&
 
 enum XPlane { kXY, kXCx, kXCz1, kXCz2, kXDg, kXDdg, kXG, kXPlanes };
 
-// dst[x] = 0 + taps[0] src[x] + taps[1] src[x + 1] + ..., for x in [0, n).
-void convolve_row(const float* src, const std::vector<float>& taps, float* dst, int n) {
-    const float t0 = taps[0];
-    for (int x = 0; x < n; ++x) dst[x] = 0.0f + t0 * src[x];
-    for (std::size_t k = 1; k < taps.size(); ++k) {
-        const float t = taps[k];
-        const float* s = src + k;
-        for (int x = 0; x < n; ++x) dst[x] += t * s[x];
+// Eight floats as one value (GCC/Clang vector extension): one AVX register, or two SSE ones.
+// Each lane is computed by the same IEEE operations as a scalar float.
+typedef float Float8 __attribute__((vector_size(32)));
+Float8 load8(const float* p) {
+    Float8 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+void store8(float* p, Float8 v) {
+    std::memcpy(p, &v, sizeof v);
+}
+
+// dst[j] = 0 + taps[0] rows[0][j] + taps[1] rows[1][j] + ..., for j in [0, n), in that order.
+// Blocks of 32 outputs stay in four registers across all the taps (one load per tap and value,
+// one store per output; four independent chains of additions), which is where the filters'
+// time goes.
+void weighted_rows(const float* const* rows, const std::vector<float>& taps, float* dst, int n) {
+    const std::size_t count = taps.size();
+    int j = 0;
+    for (; j + 32 <= n; j += 32) {
+        const float t0 = taps[0];
+        const float* s0 = rows[0] + j;
+        Float8 a0 = 0.0f + t0 * load8(s0), a1 = 0.0f + t0 * load8(s0 + 8);
+        Float8 a2 = 0.0f + t0 * load8(s0 + 16), a3 = 0.0f + t0 * load8(s0 + 24);
+        for (std::size_t k = 1; k < count; ++k) {
+            const float t = taps[k];
+            const float* s = rows[k] + j;
+            a0 += t * load8(s);
+            a1 += t * load8(s + 8);
+            a2 += t * load8(s + 16);
+            a3 += t * load8(s + 24);
+        }
+        store8(dst + j, a0);
+        store8(dst + j + 8, a1);
+        store8(dst + j + 16, a2);
+        store8(dst + j + 24, a3);
     }
+    for (; j + 8 <= n; j += 8) {
+        Float8 a = 0.0f + taps[0] * load8(rows[0] + j);
+        for (std::size_t k = 1; k < count; ++k) a += taps[k] * load8(rows[k] + j);
+        store8(dst + j, a);
+    }
+    for (; j < n; ++j) {
+        float acc = 0.0f + taps[0] * rows[0][j];
+        for (std::size_t k = 1; k < count; ++k) acc += taps[k] * rows[k][j];
+        dst[j] = acc;
+    }
+}
+
+// dst[x] = 0 + taps[0] src[x] + taps[1] src[x + 1] + ..., for x in [0, n). `rows`: scratch
+// for taps.size() pointers.
+void convolve_row(const float* src, const std::vector<float>& taps, float* dst, int n,
+                  const float** rows) {
+    for (std::size_t k = 0; k < taps.size(); ++k) rows[k] = src + k;
+    weighted_rows(rows, taps, dst, n);
 }
 
 // dst[j] = 0 + taps[0] plane(x0 + j, y - r) + ... (rows clamped to the image), j in [0, n).
 void convolve_column_strip(const float* plane, const std::vector<float>& taps, int y, int x0, int n,
-                           int width, int height, float* dst) {
+                           int width, int height, float* dst, const float** rows) {
     const int radius = static_cast<int>(taps.size() / 2);
-    for (int k = 0; k < static_cast<int>(taps.size()); ++k) {
-        const float t = taps[std::size_t(k)];
-        const float* s =
-            plane + std::size_t(std::clamp(y + k - radius, 0, height - 1)) * width + x0;
-        if (k == 0) {
-            for (int j = 0; j < n; ++j) dst[j] = 0.0f + t * s[j];
-        } else {
-            for (int j = 0; j < n; ++j) dst[j] += t * s[j];
-        }
-    }
+    for (int k = 0; k < static_cast<int>(taps.size()); ++k)
+        rows[k] = plane + std::size_t(std::clamp(y + k - radius, 0, height - 1)) * width + x0;
+    weighted_rows(rows, taps, dst, n);
 }
 
 class FusedFlip {
@@ -429,8 +471,10 @@ class FusedFlip {
         c_max_ = std::pow(hyab(hunt_lab_from_linear_rgb({0.0f, 1.0f, 0.0f}),   // green
                                hunt_lab_from_linear_rgb({0.0f, 0.0f, 1.0f})),  // blue
                           kFlip.qc);
+        // Uninitialised: every value is written by the horizontal pass before it is read.
         for (auto& im : x_)
-            for (auto& plane : im) plane.resize(std::size_t(width) * height);
+            for (auto& plane : im)
+                plane = std::make_unique_for_overwrite<float[]>(std::size_t(width) * height);
     }
 
     // LDR-FLIP of (to_unit(ref), to_unit(test)), to_unit applied to each value (it clamps to
@@ -438,20 +482,23 @@ class FusedFlip {
     template <class ToUnit, class Sink>
     void run(const float* ref_rgb, const float* test_rgb, ToUnit to_unit, Sink sink) {
         const float* rgb[2] = {ref_rgb, test_rgb};
-        tbb::parallel_for(tbb::blocked_range<int>(0, height_),
-                          [&](const tbb::blocked_range<int>& r) {
-                              std::vector<float> rows(4 * std::size_t(width_ + 2 * pad_));
-                              for (int y = r.begin(); y != r.end(); ++y)
-                                  for (int im = 0; im < 2; ++im)
-                                      horizontal(rgb[im], to_unit, y, x_[im], rows.data());
-                          });
         tbb::parallel_for(
             tbb::blocked_range<int>(0, height_), [&](const tbb::blocked_range<int>& r) {
-                std::vector<float> strip(kStripScratch * kStrip);
+                std::vector<float> rows(4 * std::size_t(width_ + 2 * pad_));
+                std::vector<const float*> taps(2 * std::size_t(pad_) + 1);
                 for (int y = r.begin(); y != r.end(); ++y)
-                    for (int x0 = 0; x0 < width_; x0 += kStrip)
-                        vertical(y, x0, std::min(kStrip, width_ - x0), strip.data(), sink);
+                    for (int im = 0; im < 2; ++im)
+                        horizontal(rgb[im], to_unit, y, x_[im], rows.data(), taps.data());
             });
+        tbb::parallel_for(tbb::blocked_range<int>(0, height_),
+                          [&](const tbb::blocked_range<int>& r) {
+                              std::vector<float> strip(kStripScratch * kStrip);
+                              std::vector<const float*> taps(2 * std::size_t(pad_) + 1);
+                              for (int y = r.begin(); y != r.end(); ++y)
+                                  for (int x0 = 0; x0 < width_; x0 += kStrip)
+                                      vertical(y, x0, std::min(kStrip, width_ - x0), strip.data(),
+                                               taps.data(), sink);
+                          });
     }
 
   private:
@@ -463,11 +510,12 @@ class FusedFlip {
     FeatureFilters ff_;
     int pad_;  // the widest radius: padding each side of a horizontal row
     float c_max_ = 0.0f;
-    std::array<std::array<Plane, kXPlanes>, 2> x_;  // per image, the x pass's outputs
+    using RawPlane = std::unique_ptr<float[]>;         // width * height, row-major
+    std::array<std::array<RawPlane, kXPlanes>, 2> x_;  // per image, the x pass's outputs
 
     template <class ToUnit>
-    void horizontal(const float* rgb, ToUnit to_unit, int y, std::array<Plane, kXPlanes>& out,
-                    float* rows) const {
+    void horizontal(const float* rgb, ToUnit to_unit, int y, std::array<RawPlane, kXPlanes>& out,
+                    float* rows, const float** taps) const {
         constexpr float kOneOver116 = 1.0f / 116.0f, kSixteenOver116 = 16.0f / 116.0f;
         const int w = width_, padded = w + 2 * pad_;
         float* py = rows;
@@ -487,17 +535,17 @@ class FusedFlip {
         }
         const std::size_t at = std::size_t(y) * w;
         const int ds = pad_ - sf_.radius, df = pad_ - ff_.radius;
-        convolve_row(py + ds, sf_.y, &out[kXY][at], w);
-        convolve_row(pcx + ds, sf_.cx, &out[kXCx][at], w);
-        convolve_row(pcz + ds, sf_.cz1, &out[kXCz1][at], w);
-        convolve_row(pcz + ds, sf_.cz2, &out[kXCz2][at], w);
-        convolve_row(plum + df, ff_.dg, &out[kXDg][at], w);
-        convolve_row(plum + df, ff_.ddg, &out[kXDdg][at], w);
-        convolve_row(plum + df, ff_.g, &out[kXG][at], w);
+        convolve_row(py + ds, sf_.y, &out[kXY][at], w, taps);
+        convolve_row(pcx + ds, sf_.cx, &out[kXCx][at], w, taps);
+        convolve_row(pcz + ds, sf_.cz1, &out[kXCz1][at], w, taps);
+        convolve_row(pcz + ds, sf_.cz2, &out[kXCz2][at], w, taps);
+        convolve_row(plum + df, ff_.dg, &out[kXDg][at], w, taps);
+        convolve_row(plum + df, ff_.ddg, &out[kXDdg][at], w, taps);
+        convolve_row(plum + df, ff_.g, &out[kXG][at], w, taps);
     }
 
     template <class Sink>
-    void vertical(int y, int x0, int n, float* scratch, Sink& sink) const {
+    void vertical(int y, int x0, int n, float* scratch, const float** taps, Sink& sink) const {
         // Per strip column: 8 sums (reused per image), then per image lab (3), edge, point.
         float* sum[8];
         for (int k = 0; k < 8; ++k) sum[k] = scratch + k * kStrip;
@@ -512,14 +560,14 @@ class FusedFlip {
         const int w = width_, h = height_;
         for (int im = 0; im < 2; ++im) {
             const auto& p = x_[im];
-            convolve_column_strip(p[kXY].data(), sf_.y, y, x0, n, w, h, sum[0]);
-            convolve_column_strip(p[kXCx].data(), sf_.cx, y, x0, n, w, h, sum[1]);
-            convolve_column_strip(p[kXCz1].data(), sf_.cz1, y, x0, n, w, h, sum[2]);
-            convolve_column_strip(p[kXCz2].data(), sf_.cz2, y, x0, n, w, h, sum[3]);
-            convolve_column_strip(p[kXDg].data(), ff_.g, y, x0, n, w, h, sum[4]);   // d/dx
-            convolve_column_strip(p[kXDdg].data(), ff_.g, y, x0, n, w, h, sum[5]);  // d²/dx²
-            convolve_column_strip(p[kXG].data(), ff_.dg, y, x0, n, w, h, sum[6]);   // d/dy
-            convolve_column_strip(p[kXG].data(), ff_.ddg, y, x0, n, w, h, sum[7]);  // d²/dy²
+            convolve_column_strip(p[kXY].get(), sf_.y, y, x0, n, w, h, sum[0], taps);
+            convolve_column_strip(p[kXCx].get(), sf_.cx, y, x0, n, w, h, sum[1], taps);
+            convolve_column_strip(p[kXCz1].get(), sf_.cz1, y, x0, n, w, h, sum[2], taps);
+            convolve_column_strip(p[kXCz2].get(), sf_.cz2, y, x0, n, w, h, sum[3], taps);
+            convolve_column_strip(p[kXDg].get(), ff_.g, y, x0, n, w, h, sum[4], taps);   // d/dx
+            convolve_column_strip(p[kXDdg].get(), ff_.g, y, x0, n, w, h, sum[5], taps);  // d²/dx²
+            convolve_column_strip(p[kXG].get(), ff_.dg, y, x0, n, w, h, sum[6], taps);   // d/dy
+            convolve_column_strip(p[kXG].get(), ff_.ddg, y, x0, n, w, h, sum[7], taps);  // d²/dy²
             for (int j = 0; j < n; ++j) {
                 // Filtered YCxCz -> linear RGB, clamped to the displayable range -> Hunt Lab.
                 const Vec3 filtered{sum[0][j], sum[1][j], sum[2][j] + sum[3][j]};
@@ -639,7 +687,8 @@ void pool(FlipResult& r) {
     r.max = max;
 
     std::vector<float> sorted = m;
-    std::sort(sorted.begin(), sorted.end());
+    tbb::parallel_sort(sorted.begin(),
+                       sorted.end());  // a sorted order is unique: no effect on the result
     const std::size_t n = sorted.size();
     r.median = n % 2 ? sorted[n / 2] : 0.5 * (double(sorted[n / 2 - 1]) + sorted[n / 2]);
     // NVIDIA pooling::getPercentile(0.5, weighted = true), in double.

@@ -5,6 +5,8 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "core/image_io.h"
 
@@ -72,34 +74,64 @@ PointwiseStats pointwise(const RgbImage& a, const RgbImage& b, const Mask* mask,
 
 namespace {
 
-// Separable Gaussian blur with weights clipped at the border and renormalised.
-std::vector<double> blur(const std::vector<double>& in, int w, int h,
-                         const std::vector<double>& kernel) {
+// Separable Gaussian blur with weights clipped at the border and renormalised, of `plane` in
+// place (`tmp`: scratch of its size). Rows run in parallel; away from the borders, and in the
+// vertical pass everywhere, the loops run over x innermost. Every output value is still the
+// same sum, 0 + w0 v0 + w1 v1 + ... over the taps inside the image, in the same order, divided
+// by the same sum of those taps' weights, so the result depends on neither.
+void blur(std::vector<double>& plane, std::vector<double>& tmp, int w, int h,
+          const std::vector<double>& kernel) {
     const int r = int(kernel.size() / 2);
-    std::vector<double> tmp(in.size()), out(in.size());
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            double acc = 0.0, norm = 0.0;
-            for (int k = -r; k <= r; ++k) {
-                const int xx = x + k;
-                if (xx < 0 || xx >= w) continue;
-                acc += kernel[size_t(k + r)] * in[size_t(y) * size_t(w) + size_t(xx)];
-                norm += kernel[size_t(k + r)];
+    double full_norm = 0.0;  // every tap inside: as the per-pixel loop sums it
+    for (const double k : kernel) full_norm += k;
+    tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y != rows.end(); ++y) {
+            const double* in = &plane[size_t(y) * size_t(w)];
+            double* out = &tmp[size_t(y) * size_t(w)];
+            auto clipped = [&](int x) {
+                double acc = 0.0, norm = 0.0;
+                for (int k = -r; k <= r; ++k) {
+                    const int xx = x + k;
+                    if (xx < 0 || xx >= w) continue;
+                    acc += kernel[size_t(k + r)] * in[xx];
+                    norm += kernel[size_t(k + r)];
+                }
+                out[x] = acc / norm;
+            };
+            const int lo = std::min(r, w), hi = std::max(lo, w - r);  // [lo, hi): all taps inside
+            for (int x = 0; x < lo; ++x) clipped(x);
+            for (int x = hi; x < w; ++x) clipped(x);
+            if (hi > lo) {
+                for (int x = lo; x < hi; ++x) out[x] = 0.0 + kernel[0] * in[x - r];
+                for (int k = 1; k <= 2 * r; ++k) {
+                    const double kv = kernel[size_t(k)];
+                    for (int x = lo; x < hi; ++x) out[x] += kv * in[x - r + k];
+                }
+                for (int x = lo; x < hi; ++x) out[x] /= full_norm;
             }
-            tmp[size_t(y) * size_t(w) + size_t(x)] = acc / norm;
         }
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            double acc = 0.0, norm = 0.0;
+    });
+    tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y != rows.end(); ++y) {
+            double* out = &plane[size_t(y) * size_t(w)];
+            double norm = 0.0;
+            bool first = true;
             for (int k = -r; k <= r; ++k) {
                 const int yy = y + k;
                 if (yy < 0 || yy >= h) continue;
-                acc += kernel[size_t(k + r)] * tmp[size_t(yy) * size_t(w) + size_t(x)];
-                norm += kernel[size_t(k + r)];
+                const double kv = kernel[size_t(k + r)];
+                const double* src = &tmp[size_t(yy) * size_t(w)];
+                if (first) {
+                    for (int x = 0; x < w; ++x) out[x] = 0.0 + kv * src[x];
+                } else {
+                    for (int x = 0; x < w; ++x) out[x] += kv * src[x];
+                }
+                norm += kv;
+                first = false;
             }
-            out[size_t(y) * size_t(w) + size_t(x)] = acc / norm;
+            for (int x = 0; x < w; ++x) out[x] /= norm;
         }
-    return out;
+    });
 }
 
 }  // namespace
@@ -124,18 +156,19 @@ double ssim(const RgbImage& a, const RgbImage& b, const Mask* mask) {
         return selected(mask, size_t(y) * size_t(w) + size_t(x));
     };
     double total = 0.0;
+    // The planes, allocated once for the three channels and blurred in place.
+    std::vector<double> mx(npix), my(npix), sxx(npix), syy(npix), sxy(npix), tmp(npix);
     for (int c = 0; c < 3; ++c) {
-        std::vector<double> x(npix), y(npix), xx(npix), yy(npix), xy(npix);
         for (size_t p = 0; p < npix; ++p) {
-            x[p] = std::clamp(double(a.rgb[p * 3 + size_t(c)]), 0.0, 1.0);
-            y[p] = std::clamp(double(b.rgb[p * 3 + size_t(c)]), 0.0, 1.0);
-            xx[p] = x[p] * x[p];
-            yy[p] = y[p] * y[p];
-            xy[p] = x[p] * y[p];
+            const double x = std::clamp(double(a.rgb[p * 3 + size_t(c)]), 0.0, 1.0);
+            const double y = std::clamp(double(b.rgb[p * 3 + size_t(c)]), 0.0, 1.0);
+            mx[p] = x;
+            my[p] = y;
+            sxx[p] = x * x;
+            syy[p] = y * y;
+            sxy[p] = x * y;
         }
-        const auto mx = blur(x, w, h, kernel), my = blur(y, w, h, kernel);
-        const auto sxx = blur(xx, w, h, kernel), syy = blur(yy, w, h, kernel),
-                   sxy = blur(xy, w, h, kernel);
+        for (auto* plane : {&mx, &my, &sxx, &syy, &sxy}) blur(*plane, tmp, w, h, kernel);
         double sum = 0.0;
         size_t n = 0;
         for (int py = 0; py < h; ++py)

@@ -88,10 +88,9 @@ void run(benchmark::State& state, const Pair& pair) {
     double mean = 0.0;
     for (auto _ : state) {
         const FlipResult r = Flip(pair.ref, pair.test, {});
-        mean = r.mean;
-        benchmark::DoNotOptimize(mean);
+        mean = r.mean;  // used by the label: the call is not optimised away
     }
-    state.counters["mean"] = mean;
+    state.SetLabel("FLIP mean " + std::to_string(mean));
     state.counters["Mpixels/s"] =
         benchmark::Counter(double(pair.ref.width) * pair.ref.height * 1e-6,
                            benchmark::Counter::kIsIterationInvariantRate);
