@@ -27,15 +27,18 @@ const std::string& self_hash() {
     return h;
 }
 
-std::string executable_identity(const std::string& program) {
+std::string executable_identity(const std::string& program, const fs::path& memo_dir) {
     const fs::path p = find_executable(program);
     struct stat st {};
     if (p.empty() || ::stat(p.c_str(), &st) != 0) return program + ":missing";
     std::error_code ec;
     const fs::path real = fs::canonical(p, ec);
     if (ec) return program + ":missing";
-    const std::string stamp = fmt::format("{}:{}:{}.{:09d}", real.string(), st.st_size,
-                                          st.st_mtim.tv_sec, st.st_mtim.tv_nsec);
+    // What changes whenever the content does: ctime and the inode too, since mtime can be set
+    // back by hand (touch -m) but ctime cannot.
+    const std::string stamp = fmt::format(
+        "{}:{}:{}.{:09d}:{}.{:09d}:{}:{}", real.string(), st.st_size, st.st_mtim.tv_sec,
+        st.st_mtim.tv_nsec, st.st_ctim.tv_sec, st.st_ctim.tv_nsec, st.st_ino, st.st_dev);
     static std::mutex mutex;
     static std::vector<std::pair<std::string, std::string>> known;  // stamp -> content hash
     std::string content;
@@ -44,10 +47,30 @@ std::string executable_identity(const std::string& program) {
         for (const auto& [k, v] : known)
             if (k == stamp) content = v;
     }
+    const bool known_here = !content.empty();
+    Hash stamp_key;
+    stamp_key.add("identity/1");
+    stamp_key.add(stamp);
+    const fs::path memo =
+        memo_dir.empty() ? fs::path() : memo_dir / ("identity-" + stamp_key.hex() + ".json");
+    if (content.empty() && !memo.empty()) {  // hashed by an earlier run (Blender: 89 MB)
+        std::ifstream in(memo);
+        const json j = json::parse(in, nullptr, false);
+        if (j.is_object() && j.value("stamp", "") == stamp && j.contains("content") &&
+            j["content"].is_string())
+            content = j["content"].get<std::string>();
+    }
     if (content.empty()) {
         Hash h;
         if (!h.add_file(real)) return program + ":unreadable";
         content = h.hex();
+        if (!memo.empty()) {
+            fs::create_directories(memo_dir, ec);
+            // Not kept is only slower next time.
+            (void)write_text_atomically(memo, json{{"stamp", stamp}, {"content", content}}.dump(1));
+        }
+    }
+    if (!known_here) {
         std::lock_guard<std::mutex> lock(mutex);
         known.emplace_back(stamp, content);
     }
@@ -139,7 +162,7 @@ std::string write_cache_meta(const fs::path& dir, const std::vector<std::string>
 std::string cached_version(
     const fs::path& out, const std::string& program, const std::string& word,
     const std::function<std::string(const std::string&, const std::string&)>& probe) {
-    const std::string identity = executable_identity(program);
+    const std::string identity = executable_identity(program, out / "cache");
     Hash k;
     k.add("version/1");
     k.add(identity);

@@ -24,7 +24,11 @@ const std::string& self_hash();
 // environment variables that change what it renders (POVINI, POVRAY_*, BLENDER_USER_*,
 // BLENDER_SYSTEM_*, OCIO). What a wrapper script runs or reads is outside it.
 // "<program>:missing" or "<program>:unreadable" when it cannot be found or read.
-std::string executable_identity(const std::string& program);
+// With `memo_dir`, the content hash is also kept there (identity-<key>.json) and taken from
+// there by later runs while the file's path, size, mtime, ctime and inode are unchanged:
+// hashing Blender's 89 MB costs a warm run more than everything else.
+std::string executable_identity(const std::string& program,
+                                const std::filesystem::path& memo_dir = {});
 
 // The hash of a scene file's text plus every OBJ file it names.
 std::string scene_hash(const std::filesystem::path& file);

@@ -227,4 +227,25 @@ std::string store_comparison(const fs::path& dir, const fs::path& out, const Ren
     return write_cache_meta(dir, names, {{"renderer", r.renderer}});
 }
 
+std::string write_preview_cached(const fs::path& out, const std::string& image_hash,
+                                 const fs::path& png, const RgbImage& image) {
+    if (image_hash.empty()) return write_png_preview(png, image);
+    Hash k;
+    k.add("shadeval-preview/1");
+    k.add(self_hash());
+    k.add(image_hash);
+    const fs::path dir = out / "cache" / ("preview-" + k.hex());
+    std::string bytes;
+    if (cache_valid(dir) && read_bytes(dir / "preview.png", bytes))
+        return write_text_atomically(png, bytes);
+    if (auto e = write_png_preview(png, image); !e.empty()) return e;
+    // Stored for the next run; failing to is only slower then.
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    fs::remove(dir / "meta.json", ec);
+    if (read_bytes(png, bytes) && write_text_atomically(dir / "preview.png", bytes).empty())
+        (void)write_cache_meta(dir, {"preview.png"}, json::object());
+    return {};
+}
+
 }  // namespace shadeval

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "core/image.h"
 #include "exporters/common/external.h"
 #include "validate/gate.h"
 #include "validate/report.h"
@@ -56,5 +57,12 @@ ComparisonLookup load_comparison(const std::filesystem::path& dir, const std::fi
 // entry `dir`. "" or the error (the entry is then not written or not valid).
 std::string store_comparison(const std::filesystem::path& dir, const std::filesystem::path& out,
                              const RendererResult& r);
+
+// Writes the sRGB preview PNG of a reference render to `png` (write_png_preview), taking it
+// from OUT/cache/preview-<key>/ when an earlier run encoded it from the same image (key: the
+// image file's content hash and the executable); encodes and stores it otherwise. An entry
+// that fails verification is encoded again. "" or the error of writing `png`.
+std::string write_preview_cached(const std::filesystem::path& out, const std::string& image_hash,
+                                 const std::filesystem::path& png, const RgbImage& image);
 
 }  // namespace shadeval

@@ -264,7 +264,9 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         return rep;
     }
     rep.reference_image = fmt::format("img/{}-reference.png", scene.name);
-    if (auto err = write_png_preview(out_ / rep.reference_image, ref); !err.empty())
+    if (auto err = write_preview_cached(out_, recorded_file_hash(ref_dir, "image.exr"),
+                                        out_ / rep.reference_image, ref);
+        !err.empty())
         return row_error("cannot write the report's image: " + err);
     ref_result.image = rep.reference_image;
     ref_result.exr = fs::relative(ref_dir / "image.exr", out_).string();
