@@ -227,17 +227,30 @@ std::string store_comparison(const fs::path& dir, const fs::path& out, const Ren
     return write_cache_meta(dir, names, {{"renderer", r.renderer}});
 }
 
-std::string write_preview_cached(const fs::path& out, const std::string& image_hash,
-                                 const fs::path& png, const RgbImage& image) {
-    if (image_hash.empty()) return write_png_preview(png, image);
+namespace {
+fs::path preview_dir(const fs::path& out, const std::string& image_hash) {
     Hash k;
     k.add("shadeval-preview/1");
     k.add(self_hash());
     k.add(image_hash);
-    const fs::path dir = out / "cache" / ("preview-" + k.hex());
+    return out / "cache" / ("preview-" + k.hex());
+}
+}  // namespace
+
+std::optional<std::string> cached_preview(const fs::path& out, const std::string& image_hash) {
+    if (image_hash.empty()) return std::nullopt;
+    const fs::path dir = preview_dir(out, image_hash);
     std::string bytes;
-    if (cache_valid(dir) && read_bytes(dir / "preview.png", bytes))
-        return write_text_atomically(png, bytes);
+    if (cache_valid(dir) && read_bytes(dir / "preview.png", bytes)) return bytes;
+    return std::nullopt;
+}
+
+std::string write_preview_cached(const fs::path& out, const std::string& image_hash,
+                                 const fs::path& png, const RgbImage& image) {
+    if (image_hash.empty()) return write_png_preview(png, image);
+    if (auto bytes = cached_preview(out, image_hash)) return write_text_atomically(png, *bytes);
+    const fs::path dir = preview_dir(out, image_hash);
+    std::string bytes;
     if (auto e = write_png_preview(png, image); !e.empty()) return e;
     // Stored for the next run; failing to is only slower then.
     std::error_code ec;

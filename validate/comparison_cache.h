@@ -11,6 +11,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,10 @@ ComparisonLookup load_comparison(const std::filesystem::path& dir, const std::fi
 // entry `dir`. "" or the error (the entry is then not written or not valid).
 std::string store_comparison(const std::filesystem::path& dir, const std::filesystem::path& out,
                              const RendererResult& r);
+
+// The preview PNG an earlier run stored for the image of that content hash (verified), or none.
+std::optional<std::string> cached_preview(const std::filesystem::path& out,
+                                          const std::string& image_hash);
 
 // Writes the sRGB preview PNG of a reference render to `png` (write_png_preview), taking it
 // from OUT/cache/preview-<key>/ when an earlier run encoded it from the same image (key: the

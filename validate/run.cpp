@@ -8,6 +8,7 @@
 #include <ctime>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include <fcntl.h>
@@ -221,7 +222,13 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         return read_edge_masks(ref_dir / "image.aux.exr", masks);
     };
     ref_result.cached = cache_valid(ref_dir);
-    if (ref_result.cached) {
+    // A verified reference whose preview an earlier run encoded (only ever after the NaN check
+    // below) is decoded only when a comparison needs its pixels (ensure_reference).
+    std::optional<std::string> known_preview;
+    if (ref_result.cached && options_.baseline.empty())
+        known_preview = cached_preview(out_, recorded_file_hash(ref_dir, "image.exr"));
+    bool ref_pending = known_preview.has_value();
+    if (ref_result.cached && !ref_pending) {
         if (auto e = read_reference(); !e.empty()) {
             ref_result.cached = false;
             progress(
@@ -252,7 +259,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     }
     ref_result.time_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (const size_t bad = zero_nonfinite(ref); bad > 0) {
+    if (const size_t bad = ref_pending ? 0 : zero_nonfinite(ref); bad > 0) {
         // Radiance beyond float32 (the loader refuses what it can bound): nothing to compare.
         ref_result.status = "error";
         ref_result.reason = fmt::format(
@@ -264,8 +271,10 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         return rep;
     }
     rep.reference_image = fmt::format("img/{}-reference.png", scene.name);
-    if (auto err = write_preview_cached(out_, recorded_file_hash(ref_dir, "image.exr"),
-                                        out_ / rep.reference_image, ref);
+    if (auto err = known_preview
+                       ? write_text_atomically(out_ / rep.reference_image, *known_preview)
+                       : write_preview_cached(out_, recorded_file_hash(ref_dir, "image.exr"),
+                                              out_ / rep.reference_image, ref);
         !err.empty())
         return row_error("cannot write the report's image: " + err);
     ref_result.image = rep.reference_image;
@@ -273,6 +282,16 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     rep.results.push_back(ref_result);
     progress(fmt::format("[{}/{}] {} reference: {:.2f} s{}", index, total, scene.name,
                          ref_result.time_s, ref_result.cached ? " (cached)" : ""));
+
+    // The pending reference's pixels, for a comparison that is not cached: "" or why not.
+    auto ensure_reference = [&]() -> std::string {
+        if (!ref_pending) return {};
+        ref_pending = false;
+        if (auto e = read_reference(); !e.empty())
+            return "the cached reference does not read back: " + e;
+        zero_nonfinite(ref);  // none: its preview was made after the check above
+        return {};
+    };
 
     // Metrics and the report's pictures (named `name`; physical mode adds its highlight
     // profile); returns the first write error ("" when none).
@@ -331,10 +350,37 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         const auto start = std::chrono::steady_clock::now();
         // A cached render is reused only when it verifies and reads back; anything else is
         // said and rendered again, never blamed on the renderer.
+        // The comparison (verdict, metrics, pictures) is cached by the hashes of what it reads;
+        // a cached render whose comparison is cached too is never decoded.
+        ComparisonLookup look;
+        std::string cmp_key;
+        fs::path cmp_dir;
+        auto find_comparison = [&] {
+            cmp_key = comparison_cache_key({key, name, recorded_file_hash(ref_dir, "image.exr"),
+                                            recorded_file_hash(ref_dir, "image.aux.exr"),
+                                            recorded_file_hash(dir, "image.exr"),
+                                            gate_for(scene, id), named});
+            cmp_dir = comparison_cache_dir(out_, cmp_key);
+            look = cmp_key.empty() ? ComparisonLookup{} : load_comparison(cmp_dir, out_, r);
+            if (!look.warning.empty())
+                progress(fmt::format("[{}/{}] {} {}: {}; comparing again", index, total, scene.name,
+                                     name, look.warning));
+        };
         bool reuse = cache_valid(dir);
         if (reuse) {
-            if (auto e = read_rgb(dir / "image.exr", img); !e.empty()) {
+            std::ifstream in(dir / "meta.json");
+            const json meta = json::parse(in, nullptr, false);
+            if (meta.is_object() && meta.contains("differences"))
+                for (const auto& d : meta["differences"]) {
+                    ModelDifference md{d.value("id", ""), d.value("detail", ""), std::nullopt};
+                    if (d.contains("global_bound") && d["global_bound"].is_number())
+                        md.global_bound = d["global_bound"].get<double>();
+                    named.push_back(md);
+                }
+            find_comparison();
+            if (auto e = look.hit ? std::string() : read_rgb(dir / "image.exr", img); !e.empty()) {
                 reuse = false;
+                named.clear();
                 progress(
                     fmt::format("[{}/{}] {} {}: the cached render does not read back ({}); "
                                 "rendering it again",
@@ -348,15 +394,6 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         }
         if (reuse) {
             r.cached = true;
-            std::ifstream in(dir / "meta.json");
-            const json meta = json::parse(in, nullptr, false);
-            if (meta.is_object() && meta.contains("differences"))
-                for (const auto& d : meta["differences"]) {
-                    ModelDifference md{d.value("id", ""), d.value("detail", ""), std::nullopt};
-                    if (d.contains("global_bound") && d["global_bound"].is_number())
-                        md.global_bound = d["global_bound"].get<double>();
-                    named.push_back(md);
-                }
         } else {
             const ExternalRender er = render_external(id, scene, opt);
             named = er.differences;
@@ -396,7 +433,17 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         }
         r.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         r.exr = fs::relative(dir / "image.exr", out_).string();
-        if (img.width != ref.width || img.height != ref.height) {
+        if (!reuse) find_comparison();  // a new render may still equal a compared one
+        if (!look.hit) {
+            if (auto e = ensure_reference(); !e.empty()) {
+                r.status = "error";
+                r.reason = e;
+                exit_code = worst_exit(exit_code, kExitUsageOrInput);
+                rep.results.push_back(r);
+                continue;
+            }
+        }
+        if (!look.hit && (img.width != ref.width || img.height != ref.height)) {
             r.status = "error";
             r.reason = fmt::format("{} returned a {}x{} image; expected {}x{}", name, img.width,
                                    img.height, ref.width, ref.height);
@@ -404,17 +451,6 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             rep.results.push_back(r);
             continue;
         }
-        // The comparison (verdict, metrics, pictures) is cached by the hashes of what it reads.
-        const std::string cmp_key = comparison_cache_key(
-            {key, name, recorded_file_hash(ref_dir, "image.exr"),
-             recorded_file_hash(ref_dir, "image.aux.exr"), recorded_file_hash(dir, "image.exr"),
-             gate_for(scene, id), named});
-        const fs::path cmp_dir = comparison_cache_dir(out_, cmp_key);
-        const ComparisonLookup look =
-            cmp_key.empty() ? ComparisonLookup{} : load_comparison(cmp_dir, out_, r);
-        if (!look.warning.empty())
-            progress(fmt::format("[{}/{}] {} {}: {}; comparing again", index, total, scene.name,
-                                 name, look.warning));
         std::string picture;
         if (!look.hit) {
             RgbImage shown = img;
