@@ -189,6 +189,7 @@ TEST_F(ValidateVerdict, ATamperedCacheEntryIsRenderedAgainWithAWarning) {
         shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
     size_t tampered = 0;
     for (const auto& e : fs::directory_iterator(dir_ / "rep" / "cache")) {
+        if (e.path().filename().string().rfind("reference-", 0) != 0) continue;  // renders only
         std::ofstream(e.path() / "image.exr", std::ios::trunc) << "not an image";
         ++tampered;
     }
