@@ -28,10 +28,12 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <cstring>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace shadeval {
 namespace {
@@ -676,6 +678,33 @@ void check_inputs(const RgbImage& reference, const RgbImage& test, const char* f
     }
 }
 
+// The map's values in ascending order. Maps hold values in [0, 1], whose bit patterns sort as
+// unsigned integers, so an LSD radix sort on two 16-bit digits gives std::sort's order in
+// linear time; anything else (a negative zero or a NaN would not sort so) takes a comparison
+// sort. A sorted order is unique, so the pooled numbers do not depend on which.
+std::vector<float> sorted_values(const std::vector<float>& m) {
+    std::vector<float> sorted = m;
+    const bool unit =
+        std::all_of(m.begin(), m.end(), [](float v) { return v >= 0.0f && !std::signbit(v); });
+    if (!unit) {
+        tbb::parallel_sort(sorted.begin(), sorted.end());
+        return sorted;
+    }
+    std::vector<std::uint32_t> keys(m.size()), scratch(m.size());
+    std::memcpy(keys.data(), m.data(), m.size() * sizeof(float));
+    std::vector<std::size_t> count(std::size_t(1) << 16);
+    for (const int shift : {0, 16}) {
+        std::fill(count.begin(), count.end(), 0);
+        for (const std::uint32_t k : keys) ++count[(k >> shift) & 0xffffu];
+        std::size_t at = 0;
+        for (std::size_t& c : count) at += std::exchange(c, at);
+        for (const std::uint32_t k : keys) scratch[count[(k >> shift) & 0xffffu]++] = k;
+        keys.swap(scratch);
+    }
+    std::memcpy(sorted.data(), keys.data(), m.size() * sizeof(float));
+    return sorted;
+}
+
 void pool(FlipResult& r) {
     const auto& m = r.error_map;
     double sum = 0.0, max = 0.0;
@@ -686,9 +715,7 @@ void pool(FlipResult& r) {
     r.mean = sum / double(m.size());
     r.max = max;
 
-    std::vector<float> sorted = m;
-    tbb::parallel_sort(sorted.begin(),
-                       sorted.end());  // a sorted order is unique: no effect on the result
+    const std::vector<float> sorted = sorted_values(m);
     const std::size_t n = sorted.size();
     r.median = n % 2 ? sorted[n / 2] : 0.5 * (double(sorted[n / 2 - 1]) + sorted[n / 2]);
     // NVIDIA pooling::getPercentile(0.5, weighted = true), in double.
@@ -710,14 +737,20 @@ RgbImage flip_tool_decode_ldr(const RgbImage& file, int bits) {
         throw std::invalid_argument(
             "flip_tool_decode_ldr: expected 8 or 16 bits per channel, got " + std::to_string(bits));
     const double scale = bits == 8 ? 255.0 : 65535.0;
+    // The EOTF of each of the 256 codes, computed once (the same expression, so the same
+    // floats as evaluating it per value).
+    float linear[256];
+    for (int code = 0; code < 256; ++code) {
+        const float s = static_cast<float>(code) / 255.0f;
+        linear[code] = s <= 0.04045f ? s / 12.92f : std::pow((s + 0.055f) / 1.055f, 2.4f);
+    }
     RgbImage out{file.width, file.height, std::vector<float>(file.rgb.size())};
     for (std::size_t i = 0; i < file.rgb.size(); ++i) {
         const double v =
             std::isfinite(file.rgb[i]) ? std::clamp(double(file.rgb[i]), 0.0, 1.0) : 0.0;
         long code = std::lround(v * scale);
         if (bits == 16) code >>= 8;  // stb_image's 16 -> 8 bit conversion keeps the high byte
-        const float s = static_cast<float>(code) / 255.0f;
-        out.rgb[i] = s <= 0.04045f ? s / 12.92f : std::pow((s + 0.055f) / 1.055f, 2.4f);
+        out.rgb[i] = linear[code];
     }
     return out;
 }

@@ -468,7 +468,23 @@ TEST(FlipFused, MapsEqualThePlainFormBitForBit) {
     }
     for (const auto& p : hdr_pairs()) {
         SCOPED_TRACE(p.name);
-        EXPECT_EQ(flip_hdr(p.ref, p.test).error_map, flip_hdr_plain(p.ref, p.test).error_map);
+        const FlipResult f = flip_hdr(p.ref, p.test);
+        EXPECT_EQ(f.error_map, flip_hdr_plain(p.ref, p.test).error_map);
+        // The pooled statistics (a radix sort inside) against std::sort's order.
+        std::vector<float> sorted = f.error_map;
+        std::sort(sorted.begin(), sorted.end());
+        const std::size_t n = sorted.size();
+        EXPECT_EQ(f.median, n % 2 ? double(sorted[n / 2])
+                                  : 0.5 * (double(sorted[n / 2 - 1]) + sorted[n / 2]));
+        double total = 0.0, running = 0.0, weighted = 0.0;
+        for (float v : f.error_map) total += v;
+        for (float v : sorted)
+            if ((running += v) > 0.5 * total) {
+                weighted = v;
+                break;
+            }
+        EXPECT_EQ(f.weighted_median, weighted);
+        EXPECT_GT(f.weighted_median, 0.0);
     }
 }
 
