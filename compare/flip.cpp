@@ -22,12 +22,18 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace shadeval {
 namespace {
@@ -285,10 +291,12 @@ void separable(const Plane& in, Plane& tmp, Plane& out, const std::vector<float>
 }
 
 // ---------------------------------------------------------------------------------------------
-// LDR-FLIP on two linear RGB images already in [0, 1] (interleaved), into `error` (w * h).
+// LDR-FLIP on two linear RGB images already in [0, 1] (interleaved), into `error` (w * h): the
+// plain form, one full-image pass per step and filter, as the pipeline above describes it. It
+// is the oracle of flip_*_plain; FusedFlip below computes the same numbers faster.
 
-void ldr_flip(const std::vector<float>& ref_rgb, const std::vector<float>& test_rgb, int width,
-              int height, float ppd, std::vector<float>& error) {
+void ldr_flip_plain(const std::vector<float>& ref_rgb, const std::vector<float>& test_rgb,
+                    int width, int height, float ppd, std::vector<float>& error) {
     const std::size_t n = std::size_t(width) * height;
     const std::vector<float>* rgb[2] = {&ref_rgb, &test_rgb};
 
@@ -377,6 +385,222 @@ void ldr_flip(const std::vector<float>& ref_rgb, const std::vector<float>& test_
 }
 
 // ---------------------------------------------------------------------------------------------
+// LDR-FLIP, fused: the same operations on the same values in the same order as ldr_flip_plain
+// (so the maps are identical to the bit), arranged for speed. Per image the horizontal pass
+// converts one input row to YCxCz and runs all seven x filters on it while it is in cache
+// (Y, Cx, Cz twice for the colour CSFs; dg, ddg, g of the luminance for the features); the
+// vertical pass runs the eight y filters over a strip of columns and finishes each pixel
+// (colour difference, feature difference, the error) at once. The planes between the two
+// passes are allocated once and reused by every exposure of HDR-FLIP; no plane is zeroed
+// (each sum starts as 0 + t0 v0, as the plain form's zeroed sums do).
+
+enum XPlane { kXY, kXCx, kXCz1, kXCz2, kXDg, kXDdg, kXG, kXPlanes };
+
+// Eight floats as one value (GCC/Clang vector extension): one AVX register, or two SSE ones.
+// Each lane is computed by the same IEEE operations as a scalar float.
+typedef float Float8 __attribute__((vector_size(32)));
+Float8 load8(const float* p) {
+    Float8 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+void store8(float* p, Float8 v) {
+    std::memcpy(p, &v, sizeof v);
+}
+
+// dst[j] = 0 + taps[0] rows[0][j] + taps[1] rows[1][j] + ..., for j in [0, n), in that order.
+// Blocks of 32 outputs stay in four registers across all the taps (one load per tap and value,
+// one store per output; four independent chains of additions), which is where the filters'
+// time goes.
+void weighted_rows(const float* const* rows, const std::vector<float>& taps, float* dst, int n) {
+    const std::size_t count = taps.size();
+    int j = 0;
+    for (; j + 32 <= n; j += 32) {
+        const float t0 = taps[0];
+        const float* s0 = rows[0] + j;
+        Float8 a0 = 0.0f + t0 * load8(s0), a1 = 0.0f + t0 * load8(s0 + 8);
+        Float8 a2 = 0.0f + t0 * load8(s0 + 16), a3 = 0.0f + t0 * load8(s0 + 24);
+        for (std::size_t k = 1; k < count; ++k) {
+            const float t = taps[k];
+            const float* s = rows[k] + j;
+            a0 += t * load8(s);
+            a1 += t * load8(s + 8);
+            a2 += t * load8(s + 16);
+            a3 += t * load8(s + 24);
+        }
+        store8(dst + j, a0);
+        store8(dst + j + 8, a1);
+        store8(dst + j + 16, a2);
+        store8(dst + j + 24, a3);
+    }
+    for (; j + 8 <= n; j += 8) {
+        Float8 a = 0.0f + taps[0] * load8(rows[0] + j);
+        for (std::size_t k = 1; k < count; ++k) a += taps[k] * load8(rows[k] + j);
+        store8(dst + j, a);
+    }
+    for (; j < n; ++j) {
+        float acc = 0.0f + taps[0] * rows[0][j];
+        for (std::size_t k = 1; k < count; ++k) acc += taps[k] * rows[k][j];
+        dst[j] = acc;
+    }
+}
+
+// dst[x] = 0 + taps[0] src[x] + taps[1] src[x + 1] + ..., for x in [0, n). `rows`: scratch
+// for taps.size() pointers.
+void convolve_row(const float* src, const std::vector<float>& taps, float* dst, int n,
+                  const float** rows) {
+    for (std::size_t k = 0; k < taps.size(); ++k) rows[k] = src + k;
+    weighted_rows(rows, taps, dst, n);
+}
+
+// dst[j] = 0 + taps[0] plane(x0 + j, y - r) + ... (rows clamped to the image), j in [0, n).
+void convolve_column_strip(const float* plane, const std::vector<float>& taps, int y, int x0, int n,
+                           int width, int height, float* dst, const float** rows) {
+    const int radius = static_cast<int>(taps.size() / 2);
+    for (int k = 0; k < static_cast<int>(taps.size()); ++k)
+        rows[k] = plane + std::size_t(std::clamp(y + k - radius, 0, height - 1)) * width + x0;
+    weighted_rows(rows, taps, dst, n);
+}
+
+class FusedFlip {
+  public:
+    FusedFlip(int width, int height, float ppd)
+        : width_(width),
+          height_(height),
+          sf_(make_spatial_filters(ppd)),
+          ff_(make_feature_filters(ppd)),
+          pad_(std::max(sf_.radius, ff_.radius)) {
+        c_max_ = std::pow(hyab(hunt_lab_from_linear_rgb({0.0f, 1.0f, 0.0f}),   // green
+                               hunt_lab_from_linear_rgb({0.0f, 0.0f, 1.0f})),  // blue
+                          kFlip.qc);
+        // Uninitialised: every value is written by the horizontal pass before it is read.
+        for (auto& im : x_)
+            for (auto& plane : im)
+                plane = std::make_unique_for_overwrite<float[]>(std::size_t(width) * height);
+    }
+
+    // LDR-FLIP of (to_unit(ref), to_unit(test)), to_unit applied to each value (it clamps to
+    // [0, 1]); sink(i, error) is called once per pixel i.
+    template <class ToUnit, class Sink>
+    void run(const float* ref_rgb, const float* test_rgb, ToUnit to_unit, Sink sink) {
+        const float* rgb[2] = {ref_rgb, test_rgb};
+        tbb::parallel_for(
+            tbb::blocked_range<int>(0, height_), [&](const tbb::blocked_range<int>& r) {
+                std::vector<float> rows(4 * std::size_t(width_ + 2 * pad_));
+                std::vector<const float*> taps(2 * std::size_t(pad_) + 1);
+                for (int y = r.begin(); y != r.end(); ++y)
+                    for (int im = 0; im < 2; ++im)
+                        horizontal(rgb[im], to_unit, y, x_[im], rows.data(), taps.data());
+            });
+        tbb::parallel_for(tbb::blocked_range<int>(0, height_),
+                          [&](const tbb::blocked_range<int>& r) {
+                              std::vector<float> strip(kStripScratch * kStrip);
+                              std::vector<const float*> taps(2 * std::size_t(pad_) + 1);
+                              for (int y = r.begin(); y != r.end(); ++y)
+                                  for (int x0 = 0; x0 < width_; x0 += kStrip)
+                                      vertical(y, x0, std::min(kStrip, width_ - x0), strip.data(),
+                                               taps.data(), sink);
+                          });
+    }
+
+  private:
+    static constexpr int kStrip = 256;               // columns per vertical strip
+    static constexpr int kStripScratch = 8 + 2 * 5;  // 8 sums; per image lab (3), edge, point
+
+    int width_, height_;
+    SpatialFilters sf_;
+    FeatureFilters ff_;
+    int pad_;  // the widest radius: padding each side of a horizontal row
+    float c_max_ = 0.0f;
+    using RawPlane = std::unique_ptr<float[]>;         // width * height, row-major
+    std::array<std::array<RawPlane, kXPlanes>, 2> x_;  // per image, the x pass's outputs
+
+    template <class ToUnit>
+    void horizontal(const float* rgb, ToUnit to_unit, int y, std::array<RawPlane, kXPlanes>& out,
+                    float* rows, const float** taps) const {
+        constexpr float kOneOver116 = 1.0f / 116.0f, kSixteenOver116 = 16.0f / 116.0f;
+        const int w = width_, padded = w + 2 * pad_;
+        float* py = rows;
+        float* pcx = rows + padded;
+        float* pcz = rows + 2 * padded;
+        float* plum = rows + 3 * padded;
+        const float* src = rgb + 3 * std::size_t(y) * w;
+        for (int x = 0; x < w; ++x) {
+            const Vec3 c = xyz_to_ycxcz(linear_rgb_to_xyz(
+                {to_unit(src[3 * x]), to_unit(src[3 * x + 1]), to_unit(src[3 * x + 2])}));
+            py[pad_ + x] = c.x, pcx[pad_ + x] = c.y, pcz[pad_ + x] = c.z;
+            plum[pad_ + x] = c.x * kOneOver116 + kSixteenOver116;
+        }
+        for (float* row : {py, pcx, pcz, plum}) {  // clamp to the edge
+            std::fill(row, row + pad_, row[pad_]);
+            std::fill(row + pad_ + w, row + padded, row[pad_ + w - 1]);
+        }
+        const std::size_t at = std::size_t(y) * w;
+        const int ds = pad_ - sf_.radius, df = pad_ - ff_.radius;
+        convolve_row(py + ds, sf_.y, &out[kXY][at], w, taps);
+        convolve_row(pcx + ds, sf_.cx, &out[kXCx][at], w, taps);
+        convolve_row(pcz + ds, sf_.cz1, &out[kXCz1][at], w, taps);
+        convolve_row(pcz + ds, sf_.cz2, &out[kXCz2][at], w, taps);
+        convolve_row(plum + df, ff_.dg, &out[kXDg][at], w, taps);
+        convolve_row(plum + df, ff_.ddg, &out[kXDdg][at], w, taps);
+        convolve_row(plum + df, ff_.g, &out[kXG][at], w, taps);
+    }
+
+    template <class Sink>
+    void vertical(int y, int x0, int n, float* scratch, const float** taps, Sink& sink) const {
+        // Per strip column: 8 sums (reused per image), then per image lab (3), edge, point.
+        float* sum[8];
+        for (int k = 0; k < 8; ++k) sum[k] = scratch + k * kStrip;
+        float* lab[2][3];
+        float* edge[2];
+        float* point[2];
+        for (int im = 0; im < 2; ++im) {
+            for (int c = 0; c < 3; ++c) lab[im][c] = scratch + (8 + 5 * im + c) * kStrip;
+            edge[im] = scratch + (8 + 5 * im + 3) * kStrip;
+            point[im] = scratch + (8 + 5 * im + 4) * kStrip;
+        }
+        const int w = width_, h = height_;
+        for (int im = 0; im < 2; ++im) {
+            const auto& p = x_[im];
+            convolve_column_strip(p[kXY].get(), sf_.y, y, x0, n, w, h, sum[0], taps);
+            convolve_column_strip(p[kXCx].get(), sf_.cx, y, x0, n, w, h, sum[1], taps);
+            convolve_column_strip(p[kXCz1].get(), sf_.cz1, y, x0, n, w, h, sum[2], taps);
+            convolve_column_strip(p[kXCz2].get(), sf_.cz2, y, x0, n, w, h, sum[3], taps);
+            convolve_column_strip(p[kXDg].get(), ff_.g, y, x0, n, w, h, sum[4], taps);   // d/dx
+            convolve_column_strip(p[kXDdg].get(), ff_.g, y, x0, n, w, h, sum[5], taps);  // d²/dx²
+            convolve_column_strip(p[kXG].get(), ff_.dg, y, x0, n, w, h, sum[6], taps);   // d/dy
+            convolve_column_strip(p[kXG].get(), ff_.ddg, y, x0, n, w, h, sum[7], taps);  // d²/dy²
+            for (int j = 0; j < n; ++j) {
+                // Filtered YCxCz -> linear RGB, clamped to the displayable range -> Hunt Lab.
+                const Vec3 filtered{sum[0][j], sum[1][j], sum[2][j] + sum[3][j]};
+                const Vec3 l =
+                    hunt_lab_from_linear_rgb(clamp01(xyz_to_linear_rgb(ycxcz_to_xyz(filtered))));
+                lab[im][0][j] = l.x, lab[im][1][j] = l.y, lab[im][2][j] = l.z;
+                edge[im][j] = std::sqrt(sum[4][j] * sum[4][j] + sum[6][j] * sum[6][j]);
+                point[im][j] = std::sqrt(sum[5][j] * sum[5][j] + sum[7][j] * sum[7][j]);
+            }
+        }
+        const float pc_c_max = kFlip.pc * c_max_;
+        const float inv_sqrt2 = 1.0f / std::sqrt(2.0f);
+        for (int j = 0; j < n; ++j) {
+            const Vec3 l0{lab[0][0][j], lab[0][1][j], lab[0][2][j]};
+            const Vec3 l1{lab[1][0][j], lab[1][1][j], lab[1][2][j]};
+            float colour = std::pow(hyab(l0, l1), kFlip.qc);
+            if (colour < pc_c_max) {
+                colour *= kFlip.pt / pc_c_max;
+            } else {
+                colour = kFlip.pt + ((colour - pc_c_max) / (c_max_ - pc_c_max)) * (1.0f - kFlip.pt);
+            }
+            const float edge_diff = std::fabs(edge[0][j] - edge[1][j]);
+            const float point_diff = std::fabs(point[0][j] - point[1][j]);
+            const float feature =
+                std::pow(inv_sqrt2 * (edge_diff > point_diff ? edge_diff : point_diff), kFlip.qf);
+            sink(std::size_t(y) * w + std::size_t(x0 + j), std::pow(colour, 1.0f - feature));
+        }
+    }
+};
+
+// ---------------------------------------------------------------------------------------------
 // HDR exposures.
 
 float luminance(const float* rgb) {
@@ -454,6 +678,33 @@ void check_inputs(const RgbImage& reference, const RgbImage& test, const char* f
     }
 }
 
+// The map's values in ascending order. Maps hold values in [0, 1], whose bit patterns sort as
+// unsigned integers, so an LSD radix sort on two 16-bit digits gives std::sort's order in
+// linear time; anything else (a negative zero or a NaN would not sort so) takes a comparison
+// sort. A sorted order is unique, so the pooled numbers do not depend on which.
+std::vector<float> sorted_values(const std::vector<float>& m) {
+    std::vector<float> sorted = m;
+    const bool unit =
+        std::all_of(m.begin(), m.end(), [](float v) { return v >= 0.0f && !std::signbit(v); });
+    if (!unit) {
+        tbb::parallel_sort(sorted.begin(), sorted.end());
+        return sorted;
+    }
+    std::vector<std::uint32_t> keys(m.size()), scratch(m.size());
+    std::memcpy(keys.data(), m.data(), m.size() * sizeof(float));
+    std::vector<std::size_t> count(std::size_t(1) << 16);
+    for (const int shift : {0, 16}) {
+        std::fill(count.begin(), count.end(), 0);
+        for (const std::uint32_t k : keys) ++count[(k >> shift) & 0xffffu];
+        std::size_t at = 0;
+        for (std::size_t& c : count) at += std::exchange(c, at);
+        for (const std::uint32_t k : keys) scratch[count[(k >> shift) & 0xffffu]++] = k;
+        keys.swap(scratch);
+    }
+    std::memcpy(sorted.data(), keys.data(), m.size() * sizeof(float));
+    return sorted;
+}
+
 void pool(FlipResult& r) {
     const auto& m = r.error_map;
     double sum = 0.0, max = 0.0;
@@ -464,8 +715,7 @@ void pool(FlipResult& r) {
     r.mean = sum / double(m.size());
     r.max = max;
 
-    std::vector<float> sorted = m;
-    std::sort(sorted.begin(), sorted.end());
+    const std::vector<float> sorted = sorted_values(m);
     const std::size_t n = sorted.size();
     r.median = n % 2 ? sorted[n / 2] : 0.5 * (double(sorted[n / 2 - 1]) + sorted[n / 2]);
     // NVIDIA pooling::getPercentile(0.5, weighted = true), in double.
@@ -487,32 +737,33 @@ RgbImage flip_tool_decode_ldr(const RgbImage& file, int bits) {
         throw std::invalid_argument(
             "flip_tool_decode_ldr: expected 8 or 16 bits per channel, got " + std::to_string(bits));
     const double scale = bits == 8 ? 255.0 : 65535.0;
+    // The EOTF of each of the 256 codes, computed once (the same expression, so the same
+    // floats as evaluating it per value).
+    float linear[256];
+    for (int code = 0; code < 256; ++code) {
+        const float s = static_cast<float>(code) / 255.0f;
+        linear[code] = s <= 0.04045f ? s / 12.92f : std::pow((s + 0.055f) / 1.055f, 2.4f);
+    }
     RgbImage out{file.width, file.height, std::vector<float>(file.rgb.size())};
     for (std::size_t i = 0; i < file.rgb.size(); ++i) {
         const double v =
             std::isfinite(file.rgb[i]) ? std::clamp(double(file.rgb[i]), 0.0, 1.0) : 0.0;
         long code = std::lround(v * scale);
         if (bits == 16) code >>= 8;  // stb_image's 16 -> 8 bit conversion keeps the high byte
-        const float s = static_cast<float>(code) / 255.0f;
-        out.rgb[i] = s <= 0.04045f ? s / 12.92f : std::pow((s + 0.055f) / 1.055f, 2.4f);
+        out.rgb[i] = linear[code];
     }
     return out;
 }
 
-FlipResult flip_ldr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
-    check_inputs(reference, test, "flip_ldr");
-    // The input should be in [0, 1]; clamp as FLIP.h does for LDR.
-    std::vector<float> ref = reference.rgb, tst = test.rgb;
-    for (float& v : ref) v = clamp01(v);
-    for (float& v : tst) v = clamp01(v);
-    FlipResult r;
-    ldr_flip(ref, tst, reference.width, reference.height, static_cast<float>(p.ppd), r.error_map);
-    pool(r);
-    return r;
-}
+namespace {
 
-FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
-    check_inputs(reference, test, "flip_hdr");
+// The exposures flip_hdr evaluates: p's, or automatic ones from the reference.
+struct Exposures {
+    float start = 0.0f, step = 0.0f;
+    int count = 0;
+};
+
+Exposures resolve_exposures(const RgbImage& reference, const FlipParameters& p, FlipResult& r) {
     if (std::isinf(p.start_exposure) || std::isinf(p.stop_exposure)) {
         throw std::invalid_argument("flip_hdr: exposures must be finite (NaN: automatic)");
     }
@@ -534,17 +785,68 @@ FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipP
     const int count = p.num_exposures == -1
                           ? static_cast<int>(std::max(2.0f, std::ceil(stop - start)))
                           : p.num_exposures;
-    const float step = count > 1 ? (stop - start) / static_cast<float>(count - 1) : 0.0f;
-
-    FlipResult r;
     r.start_exposure = start;
     r.stop_exposure = stop;
     r.num_exposures = count;
+    return {start, count > 1 ? (stop - start) / static_cast<float>(count - 1) : 0.0f, count};
+}
+
+}  // namespace
+
+FlipResult flip_ldr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
+    check_inputs(reference, test, "flip_ldr");
+    FlipResult r;
+    r.error_map.resize(std::size_t(reference.width) * reference.height);
+    FusedFlip flip(reference.width, reference.height, static_cast<float>(p.ppd));
+    // The input should be in [0, 1]; clamp as FLIP.h does for LDR.
+    flip.run(
+        reference.rgb.data(), test.rgb.data(), [](float v) { return clamp01(v); },
+        [&](std::size_t i, float e) { r.error_map[i] = e; });
+    pool(r);
+    return r;
+}
+
+FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipParameters& p) {
+    check_inputs(reference, test, "flip_hdr");
+    FlipResult r;
+    const Exposures ex = resolve_exposures(reference, p, r);
+    r.error_map.assign(std::size_t(reference.width) * reference.height, 0.0f);
+    FusedFlip flip(reference.width, reference.height, static_cast<float>(p.ppd));
+    for (int e = 0; e < ex.count; ++e) {
+        const float scale = std::pow(2.0f, ex.start + static_cast<float>(e) * ex.step);
+        flip.run(
+            reference.rgb.data(), test.rgb.data(),
+            [scale](float v) { return clamp01(aces(v * scale)); },
+            [&](std::size_t i, float err) {
+                if (err > r.error_map[i]) r.error_map[i] = err;
+            });
+    }
+    pool(r);
+    return r;
+}
+
+FlipResult flip_ldr_plain(const RgbImage& reference, const RgbImage& test,
+                          const FlipParameters& p) {
+    check_inputs(reference, test, "flip_ldr");
+    std::vector<float> ref = reference.rgb, tst = test.rgb;
+    for (float& v : ref) v = clamp01(v);
+    for (float& v : tst) v = clamp01(v);
+    FlipResult r;
+    ldr_flip_plain(ref, tst, reference.width, reference.height, static_cast<float>(p.ppd),
+                   r.error_map);
+    pool(r);
+    return r;
+}
+
+FlipResult flip_hdr_plain(const RgbImage& reference, const RgbImage& test,
+                          const FlipParameters& p) {
+    check_inputs(reference, test, "flip_hdr");
+    FlipResult r;
+    const Exposures ex = resolve_exposures(reference, p, r);
     r.error_map.assign(std::size_t(reference.width) * reference.height, 0.0f);
     std::vector<float> ref(reference.rgb.size()), tst(test.rgb.size()), exposure_error;
-    for (int e = 0; e < count; ++e) {
-        const float exposure = start + static_cast<float>(e) * step;
-        const float scale = std::pow(2.0f, exposure);
+    for (int e = 0; e < ex.count; ++e) {
+        const float scale = std::pow(2.0f, ex.start + static_cast<float>(e) * ex.step);
         const std::size_t row_floats = 3 * std::size_t(reference.width);
         for_each_row(reference.height, [&](int y) {
             for (std::size_t i = y * row_floats; i < (y + 1) * row_floats; ++i) {
@@ -552,8 +854,8 @@ FlipResult flip_hdr(const RgbImage& reference, const RgbImage& test, const FlipP
                 tst[i] = clamp01(aces(test.rgb[i] * scale));
             }
         });
-        ldr_flip(ref, tst, reference.width, reference.height, static_cast<float>(p.ppd),
-                 exposure_error);
+        ldr_flip_plain(ref, tst, reference.width, reference.height, static_cast<float>(p.ppd),
+                       exposure_error);
         for (std::size_t i = 0; i < exposure_error.size(); ++i) {
             if (exposure_error[i] > r.error_map[i]) r.error_map[i] = exposure_error[i];
         }

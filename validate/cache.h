@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -23,7 +24,11 @@ const std::string& self_hash();
 // environment variables that change what it renders (POVINI, POVRAY_*, BLENDER_USER_*,
 // BLENDER_SYSTEM_*, OCIO). What a wrapper script runs or reads is outside it.
 // "<program>:missing" or "<program>:unreadable" when it cannot be found or read.
-std::string executable_identity(const std::string& program);
+// With `memo_dir`, the content hash is also kept there (identity-<key>.json) and taken from
+// there by later runs while the file's path, size, mtime, ctime and inode are unchanged:
+// hashing Blender's 89 MB costs a warm run more than everything else.
+std::string executable_identity(const std::string& program,
+                                const std::filesystem::path& memo_dir = {});
 
 // The hash of a scene file's text plus every OBJ file it names.
 std::string scene_hash(const std::filesystem::path& file);
@@ -46,5 +51,13 @@ bool cache_valid(const std::filesystem::path& dir);
 // after the files it lists, so an entry interrupted before it is never reused. "" or the error.
 std::string write_cache_meta(const std::filesystem::path& dir,
                              const std::vector<std::string>& names, const nlohmann::json& extra);
+
+// What `probe` says of `program` (its version line, for the report's provenance), kept in
+// OUT/cache/version-<key>.txt under the program's identity (executable_identity) and `word`:
+// asking Blender for its version costs seconds. A result starting "unknown" or "not found" is
+// returned but not kept; an entry that does not read back is probed again.
+std::string cached_version(
+    const std::filesystem::path& out, const std::string& program, const std::string& word,
+    const std::function<std::string(const std::string&, const std::string&)>& probe);
 
 }  // namespace shadeval
