@@ -1,11 +1,13 @@
 #include "validate/report.h"
 
+#include <algorithm>
 #include <map>
 
 #include <fmt/format.h>
 
 #include "core/html.h"
 #include "core/renderer_id.h"
+#include "validate/report_page.h"
 
 namespace shadeval {
 
@@ -40,6 +42,8 @@ json result_json(const RendererResult& r) {
     } else {
         j["metrics"] = nullptr;
     }
+    j["gate"] = r.gate;
+    j["translation"] = r.translation;
     j["differences"] = json::array();
     for (const auto& d : r.differences) {
         json jd = {{"id", d.id}, {"detail", d.detail}, {"scope", d.scope}};
@@ -68,58 +72,13 @@ std::string fmt_num(double v) {
     return fmt::format("{:.3g}", v);
 }
 
-std::string metrics_cell(const RendererResult& r) {
-    if (!r.metrics) return "";
-    const auto& m = r.metrics->interior;
-    const auto& s = m.pointwise;
-    return fmt::format(
-        "<table class=m><tr><th></th><th>interior</th><th>edge</th><th>all</th></tr>"
-        "<tr><td>max abs</td><td>{}</td><td>{}</td><td>{}</td></tr>"
-        "<tr><td>max rel</td><td>{}</td><td>{}</td><td>{}</td></tr>"
-        "<tr><td>RMSE</td><td>{}</td><td>{}</td><td>{}</td></tr>"
-        "<tr><td>SSIM</td><td>{}</td><td>{}</td><td>{}</td></tr>"
-        "<tr><td>FLIP</td><td>{}</td><td>{}</td><td>{}</td></tr>"
-        "<tr><td>pixels</td><td>{}</td><td>{}</td><td>{}</td></tr></table>"
-        "<div class=small>max at ({}, {}, {})</div>",
-        fmt_num(s.max_abs), fmt_num(r.metrics->edge.pointwise.max_abs),
-        fmt_num(r.metrics->all.pointwise.max_abs), fmt_num(s.max_rel),
-        fmt_num(r.metrics->edge.pointwise.max_rel), fmt_num(r.metrics->all.pointwise.max_rel),
-        fmt_num(s.rmse), fmt_num(r.metrics->edge.pointwise.rmse),
-        fmt_num(r.metrics->all.pointwise.rmse), fmt_num(m.ssim), fmt_num(r.metrics->edge.ssim),
-        fmt_num(r.metrics->all.ssim), fmt_num(m.flip), fmt_num(r.metrics->edge.flip),
-        fmt_num(r.metrics->all.flip), s.pixels, r.metrics->edge.pointwise.pixels,
-        r.metrics->all.pointwise.pixels, s.max_at[0], s.max_at[1],
-        s.max_at[2] >= 0 ? std::string(1, "RGB"[s.max_at[2]]) : std::string("-"));
-}
-
-// The differences that took part, with their sizes, for the summary's why column.
-std::string why_differences(const RendererResult& r) {
-    std::string out;
-    for (const auto& d : r.differences) {
-        if (d.scope == "measurement") continue;
-        out += fmt::format("{}{}: region {} px, max {}, predicted {}", out.empty() ? "" : "; ",
-                           d.id, d.pixels, fmt_num(d.max_error),
-                           d.predicted ? "<= " + fmt_num(*d.predicted) : "unbounded");
-    }
-    return out.empty() ? "" : "<br><span class=small>" + html_escape(out) + "</span>";
-}
-
-std::string difference_text(const NamedDifference& d) {
-    if (d.scope == "measurement") return d.detail;
-    return fmt::format("{}; {} interior px{}, max |error| {} (mean {}) inside, predicted {}{}",
-                       d.detail, d.pixels, d.scope == "global" ? " (every pixel)" : "",
-                       fmt_num(d.max_error), fmt_num(d.mean_error),
-                       d.predicted ? "<= " + fmt_num(*d.predicted) : std::string("unbounded"),
-                       d.explained ? fmt::format(", explains {} px", d.explained) : "");
-}
-
 std::string provenance_html(const json& p) {
     if (!p.is_object()) return "";
-    std::string h = "<details><summary>provenance</summary><table class=m>";
+    std::string h = "<table class=m>";
     for (const auto& [k, v] : p.items())
         h += "<tr><td>" + html_escape(k) + "</td><td>" +
              html_escape(v.is_string() ? v.get<std::string>() : v.dump()) + "</td></tr>";
-    return h + "</table></details>";
+    return h + "</table>";
 }
 
 }  // namespace
@@ -135,7 +94,10 @@ json report_json(const std::vector<SceneReport>& scenes, const json& provenance)
         json js = {{"name", s.name},
                    {"file", s.file},
                    {"description", s.description},
-                   {"reference_image", s.reference_image}};
+                   {"reference_image", s.reference_image},
+                   {"viewer_data", s.viewer_data},
+                   {"width", s.width},
+                   {"height", s.height}};
         js["results"] = json::array();
         for (const auto& r : s.results) {
             js["results"].push_back(result_json(r));
@@ -149,116 +111,167 @@ json report_json(const std::vector<SceneReport>& scenes, const json& provenance)
     return out;
 }
 
-std::string report_html(const std::vector<SceneReport>& scenes, const json& summary,
-                        const json& provenance) {
-    std::string h;
-    h += R"(<!doctype html><html lang=en><head><meta charset=utf-8><title>shadeval report</title>
-<style>
-body{font:14px/1.4 sans-serif;margin:1.5em;color:#222;background:#fafafa}
-h1{font-size:1.6em}h2{font-size:1.2em;margin-top:2em;border-top:1px solid #ccc;padding-top:.8em}
-table{border-collapse:collapse}td,th{padding:3px 8px;border:1px solid #ddd;text-align:left;vertical-align:top}
-.pass{background:#d8f5d0}.fail{background:#f9c9c4}.error{background:#f7b267}.difference{background:#fbe9a8}.skipped{background:#e4e4e4}.new{background:#cfe3f7}
-.small{font-size:12px;color:#555}table.m td,table.m th{font-size:12px;padding:1px 5px}
-.renders{display:flex;flex-wrap:wrap;gap:14px}.card{background:#fff;border:1px solid #ddd;padding:8px}
-.card img{image-rendering:pixelated;max-width:360px;display:block}
-.swap{position:relative}.swap img.ref{position:absolute;top:0;left:0;opacity:0}.swap:hover img.ref{opacity:1}
-</style></head><body>
-<h1>shadeval validation report</h1>
-<p>Every renderer is compared against the reference renderer (double precision, the spec's
-formulas) on <b>interior</b> pixels, as the spec defines them; edge pixels are reported, never
-gated. <b>difference</b> means the renderer cannot represent the scene exactly: every interior
-pixel outside the named differences' regions passes, and inside them the gap stays within each
-difference's predicted size (or the difference is unbounded); anything else is <b>fail</b>.
-Hover over a render to see the reference in its place.</p>
-)";
-    if (provenance.is_object() && provenance.contains("generation"))
-        h += "<meta name=shadeval-generation content=\"" +
-             html_escape(provenance["generation"].get<std::string>()) + "\">";
-    h += provenance_html(provenance);
-    h += "<h2>Summary</h2><p>";
-    if (summary.contains("by_renderer"))
+namespace {
+
+// The columns: every renderer that has a result, in the order of kAllRenderers with the
+// baseline after the reference.
+std::vector<std::string> matrix_columns(const std::vector<SceneReport>& scenes) {
+    std::vector<std::string> order = {std::string(renderer_name(RendererId::Reference)),
+                                      "baseline"};
+    for (const RendererId id : kAllRenderers)
+        if (id != RendererId::Reference) order.emplace_back(renderer_name(id));
+    std::vector<std::string> out;
+    for (const auto& name : order)
+        for (const auto& s : scenes)
+            if (std::any_of(s.results.begin(), s.results.end(),
+                            [&](const RendererResult& r) { return r.renderer == name; })) {
+                out.push_back(name);
+                break;
+            }
+    return out;
+}
+
+int worst_severity(const SceneReport& s) {
+    int worst = 5;
+    for (const auto& r : s.results) worst = std::min(worst, severity(r.status));
+    return worst;
+}
+
+// The number the gate judged: the interior max |delta| (relative to max(1, |ref|) where the
+// gate is relative), against the tolerance.
+std::string gate_number(const RendererResult& r) {
+    if (!r.metrics) return "";
+    const auto& p = r.metrics->interior.pointwise;
+    if (r.gate.is_object()) {
+        const bool relative = r.gate.value("relative", false);
+        return fmt::format("{} / {}", fmt_num(relative ? p.max_rel : p.max_abs),
+                           fmt_num(r.gate.value("tolerance", 0.0)));
+    }
+    return "max " + fmt_num(p.max_abs);
+}
+
+std::string matrix_cell(const SceneReport& s, const RendererResult& r) {
+    const std::string image = r.image.empty() && parse_renderer(r.renderer) == RendererId::Reference
+                                  ? s.reference_image
+                                  : r.image;
+    std::string h = fmt::format(
+        "<td class=\"cell {0}\" data-renderer=\"{1}\" data-status=\"{0}\" title=\"{2}\">"
+        "<a href=\"#scene={3}&amp;renderer={1}\">",
+        html_escape(r.status), html_escape(r.renderer), html_escape(r.reason), html_escape(s.name));
+    if (!image.empty())
+        h += fmt::format("<img class=thumb src=\"{}\" alt=\"{} {}\">", html_escape(image),
+                         html_escape(s.name), html_escape(r.renderer));
+    h += fmt::format("<span class=st>{}</span>", html_escape(r.status));
+    const std::string number = gate_number(r);
+    if (!number.empty()) h += "<span class=gate>" + html_escape(number) + "</span>";
+    if (parse_renderer(r.renderer) == RendererId::Reference)
+        h += fmt::format("<span class=gate>{:.2f} s{}</span>", r.time_s,
+                         r.cached ? " (cached)" : "");
+    return h + "</a></td>";
+}
+
+std::string summary_html(const json& summary) {
+    std::string h = "<div id=summary>";
+    if (summary.contains("by_status"))
+        for (const auto& [status, n] : summary["by_status"].items())
+            h += fmt::format("<span class=\"count {0}\" data-status=\"{0}\"><b>{1}</b> {0}</span>",
+                             html_escape(status), n.get<int>());
+    h += fmt::format("<span class=count><b>{}</b> scenes</span></div>", summary.value("scenes", 0));
+    if (summary.contains("by_renderer")) {
+        h += "<table class=m id=by-renderer>";
         for (const auto& [renderer, counts] : summary["by_renderer"].items()) {
-            h += "<b>" + html_escape(renderer) + "</b>: ";
+            h += "<tr><th>" + html_escape(renderer) + "</th><td>";
             for (const auto& [status, n] : counts.items())
                 h += fmt::format("<span class={}>{} {}</span> ", html_escape(status), n.get<int>(),
                                  html_escape(status));
-            h += "&nbsp; ";
+            h += "</td></tr>";
         }
-    h += "</p>";
-    // The summary table, failures first.
-    struct Row {
-        const SceneReport* scene;
-        const RendererResult* result;
-    };
-    std::vector<Row> rows;
-    for (const auto& s : scenes)
-        for (const auto& r : s.results) rows.push_back({&s, &r});
-    std::stable_sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) {
-        return severity(a.result->status) < severity(b.result->status);
+        h += "</table>";
+    }
+    return h;
+}
+
+// report.json as a JavaScript-inert text for a <script type=application/json>: '<' only
+// occurs inside JSON strings, where \u003c means the same, so no "</script>" can close it.
+std::string embedded_json(const json& j) {
+    const std::string text = j.dump(-1, ' ', false, json::error_handler_t::replace);
+    std::string out;
+    out.reserve(text.size());
+    for (char c : text) out += c == '<' ? std::string("\\u003c") : std::string(1, c);
+    return out;
+}
+
+}  // namespace
+
+std::string report_html(const std::vector<SceneReport>& scenes, const json& report) {
+    const json provenance = report.value("provenance", json(nullptr));
+    const json summary = report.value("summary", json::object());
+    std::string h =
+        "<!doctype html><html lang=en><head><meta charset=utf-8>"
+        "<meta name=viewport content=\"width=device-width\">"
+        "<title>shadeval report</title>\n";
+    if (provenance.is_object() && provenance.contains("generation"))
+        h += "<meta name=shadeval-generation content=\"" +
+             html_escape(provenance["generation"].get<std::string>()) + "\">\n";
+    h += "<style>\n" + std::string(kReportPageCss) + "</style></head><body>\n";
+    h += R"(<header><h1>shadeval validation report</h1>
+<nav><a href="#overview">overview</a> <a href="#bench" data-needs=bench>bench</a> <a href="#stress" data-needs=stress>stress</a> <a href="#provenance">provenance</a></nav>
+</header>
+<p class=intro>Every renderer is compared against the reference renderer (double precision, the
+spec's formulas) on <b>interior</b> pixels, as the spec defines them; edge pixels are reported,
+never gated. <b>difference</b> means the renderer cannot represent the scene exactly: every
+interior pixel outside the named differences' regions passes, and inside them the gap stays
+within each difference's predicted size (or the difference is unbounded); anything else is
+<b>fail</b>. Each cell shows the gate's number: the interior max |&Delta;| (relative where the
+gate is) against the tolerance. Click a cell for the scene's viewer.</p>
+)";
+    h += "<section id=overview><h2>Overview</h2>" + summary_html(summary);
+    const std::vector<std::string> columns = matrix_columns(scenes);
+    h += "<div id=filters><label>status <select id=filter-status><option value=\"\">all</option>"
+         "<option value=fail>fail (and error)</option><option value=difference>difference"
+         "</option><option value=pass>pass</option><option value=not-pass>not pass</option>"
+         "</select></label> <label>renderer <select id=filter-renderer><option value=\"\">all"
+         "</option>";
+    for (const auto& c : columns)
+        h += fmt::format("<option value=\"{0}\">{0}</option>", html_escape(c));
+    h += "</select></label> <label>text <input id=filter-text type=search "
+         "placeholder=\"scene, reason, difference\"></label> <span id=filter-count></span></div>";
+    h += "<table id=matrix><thead><tr><th>scene</th>";
+    for (const auto& c : columns)
+        h += fmt::format("<th data-renderer=\"{0}\">{0}</th>", html_escape(c));
+    h += "</tr></thead><tbody>\n";
+    std::vector<const SceneReport*> rows;
+    for (const auto& s : scenes) rows.push_back(&s);
+    std::stable_sort(rows.begin(), rows.end(), [](const SceneReport* a, const SceneReport* b) {
+        return worst_severity(*a) < worst_severity(*b);
     });
-    h += "<table><tr><th>scene</th><th>renderer</th><th>status</th><th>interior max abs</th>"
-         "<th>interior max rel</th><th>FLIP</th><th>time (s)</th><th>why</th></tr>\n";
-    for (const auto& row : rows) {
-        const auto& r = *row.result;
-        const std::string id = row.scene->name;
-        h += fmt::format(
-            "<tr class={}><td><a "
-            "href=\"#{}\">{}</a></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
-            "<td>{}</td><td>{:.2f}{}</td><td>{}</td></tr>\n",
-            html_escape(r.status), html_escape(id), html_escape(id), html_escape(r.renderer),
-            html_escape(r.status), r.metrics ? fmt_num(r.metrics->interior.pointwise.max_abs) : "",
-            r.metrics ? fmt_num(r.metrics->interior.pointwise.max_rel) : "",
-            r.metrics ? fmt_num(r.metrics->interior.flip) : "", r.time_s,
-            r.cached ? " (cached)" : "", html_escape(r.reason) + why_differences(r));
-    }
-    h += "</table>\n";
-    for (const auto& s : scenes) {
-        h += fmt::format("<h2 id=\"{}\">{}</h2><p>{}</p><p class=small>{}</p><div class=renders>",
-                         html_escape(s.name), html_escape(s.name), html_escape(s.description),
-                         html_escape(s.file));
-        if (!s.reference_image.empty())
-            h += fmt::format(
-                "<div class=card><b>reference</b><img src=\"{}\" alt=\"reference\"></div>",
-                html_escape(s.reference_image));
-        for (const auto& r : s.results) {
-            if (parse_renderer(r.renderer) == RendererId::Reference) continue;
-            h += fmt::format("<div class=\"card {}\"><b>{}</b>: {}<br>", html_escape(r.status),
-                             html_escape(r.renderer), html_escape(r.status));
-            if (!r.image.empty())
-                h += fmt::format(
-                    "<div class=swap><img src=\"{}\" alt=\"{}\"><img class=ref src=\"{}\" "
-                    "alt=\"reference\"></div>",
-                    html_escape(r.image), html_escape(r.renderer), html_escape(s.reference_image));
-            if (!r.heatmap.empty())
-                h += fmt::format(
-                    "<div class=small>|difference|, log scale: black 1e-6, orange 1e-4, yellow "
-                    "0.1</div><img src=\"{}\" "
-                    "alt=\"heat map\">",
-                    html_escape(r.heatmap));
-            if (!r.regions.empty())
-                h += fmt::format(
-                    "<div class=small>regions of the named differences over the heat map: "
-                    "cyan bounded, magenta unbounded</div><img src=\"{}\" alt=\"regions\">",
-                    html_escape(r.regions));
-            if (!r.profile.empty())
-                h += fmt::format(
-                    "<div class=small>intensity profile across the highlight</div>"
-                    "<img src=\"{}\" alt=\"profile\">",
-                    html_escape(r.profile));
-            h += metrics_cell(r);
-            h += "<div class=small>" + html_escape(r.reason) + "</div>";
-            if (!r.differences.empty()) {
-                h += "<ul class=small>";
-                for (const auto& d : r.differences)
-                    h += "<li><b>" + html_escape(d.id) +
-                         "</b>: " + html_escape(difference_text(d)) + "</li>";
-                h += "</ul>";
-            }
-            if (!r.log.empty()) h += "<pre class=small>" + html_escape(r.log) + "</pre>";
-            h += "</div>";
+    for (const SceneReport* s : rows) {
+        // The text filter searches the scene's name, description, reasons and differences.
+        std::string text = s->name + " " + s->description;
+        for (const auto& r : s->results) {
+            text += " " + r.reason;
+            for (const auto& d : r.differences) text += " " + d.id;
         }
-        h += "</div>\n";
+        h += fmt::format(
+            "<tr class=row data-scene=\"{0}\" data-text=\"{1}\"><th><a "
+            "href=\"#scene={0}\">{0}</a><div class=small>{2}</div></th>",
+            html_escape(s->name), html_escape(text), html_escape(s->description));
+        for (const auto& c : columns) {
+            const auto it = std::find_if(s->results.begin(), s->results.end(),
+                                         [&](const RendererResult& r) { return r.renderer == c; });
+            h += it == s->results.end()
+                     ? fmt::format("<td class=\"cell none\" data-renderer=\"{}\"></td>",
+                                   html_escape(c))
+                     : matrix_cell(*s, *it);
+        }
+        h += "</tr>\n";
     }
+    h += "</tbody></table></section>\n";
+    h += "<section id=scene-view hidden></section>\n";
+    h +=
+        "<section id=provenance><h2>Provenance</h2>" + provenance_html(provenance) + "</section>\n";
+    h += "<script type=\"application/json\" id=shadeval-report>" + embedded_json(report) +
+         "</script>\n<script>\n" + std::string(kReportPageJs) + "</script>\n";
     h += "</body></html>\n";
     return h;
 }

@@ -48,11 +48,19 @@ struct RendererResult {
     std::string profile;         // physical mode: an SVG intensity profile across the highlight
     std::string regions;         // the differences' regions drawn over the heat map (PNG)
     std::string exr;             // relative path of the render
+    // The gate it was judged by ({"tolerance", "relative", "fail_percent", "description"});
+    // null when none applied (the reference, errors).
+    nlohmann::json gate;
+    // How the exporter mapped the scene (validate/translation.h); null for the reference.
+    nlohmann::json translation;
 };
 
 struct SceneReport {
     std::string name, file, description;
     std::string reference_image;  // relative path (PNG)
+    // The viewer's float data (validate/report_data.h), relative; "" when the scene has none.
+    std::string viewer_data;
+    int width = 0, height = 0;
     std::vector<RendererResult> results;
 };
 
@@ -62,9 +70,13 @@ nlohmann::json metrics_json(const MetricSet& m);
 nlohmann::json report_json(const std::vector<SceneReport>& scenes,
                            const nlohmann::json& provenance = nullptr);
 
-// index.html: a summary table (failures first), then per scene the reference, each renderer,
-// its heat map and metrics; hover a renderer's image to see the reference in its place.
-std::string report_html(const std::vector<SceneReport>& scenes, const nlohmann::json& summary,
-                        const nlohmann::json& provenance = nullptr);
+// index.html, one self-contained page (docs/validation.md, "The report page"): the summary
+// counts and the overview matrix (scenes as rows, failures first; renderers as columns) in
+// HTML, report.json's content embedded for the page's script (validate/report_page.js,
+// embedded at build time with its CSS), which filters the matrix and shows a scene's panel:
+// the images side by side, the A/B viewer (flicker, wipe, EV, gamma, zoom, pixel inspector,
+// region statistic) on the float data of `viewer_data`, metrics, differences and the
+// translation record.
+std::string report_html(const std::vector<SceneReport>& scenes, const nlohmann::json& report);
 
 }  // namespace shadeval

@@ -33,6 +33,8 @@
 #include "validate/differences.h"
 #include "validate/gate.h"
 #include "validate/renderers.h"
+#include "validate/report_data.h"
+#include "validate/translation.h"
 
 namespace shadeval {
 
@@ -107,8 +109,11 @@ const std::string kReference(renderer_name(RendererId::Reference));
 
 class Validator {
   public:
-    Validator(const ValidateOptions& options, const ProgressFn& progress)
-        : options_(options), out_(options.out), progress_fn_(progress) {}
+    Validator(const ValidateOptions& options, const ProgressFn& progress, std::string generation)
+        : options_(options),
+          out_(options.out),
+          progress_fn_(progress),
+          generation_(std::move(generation)) {}
 
     SceneReport run(const fs::path& file, int index, int total, int& exit_code);
 
@@ -116,6 +121,7 @@ class Validator {
     const ValidateOptions& options_;
     fs::path out_;
     const ProgressFn& progress_fn_;
+    const std::string generation_;  // the run's, written into the viewer's data
     std::mutex log_mutex_;
 
     void progress(const std::string& line) {
@@ -126,6 +132,9 @@ class Validator {
     const std::string& program_of(RendererId id) const {
         return runs_blender(id) ? options_.blender : options_.povray;
     }
+    void write_viewer_data(SceneReport& rep, const EdgeMasks& masks,
+                           const std::vector<std::pair<std::string, RgbImage>>& images,
+                           int& exit_code);
     std::string judge_into(RendererResult& r, RendererId id, const Scene& scene,
                            const RgbImage& ref, const RgbImage& img, const Mask& interior,
                            const std::vector<ModelDifference>& named);
@@ -148,6 +157,10 @@ std::string Validator::judge_into(RendererResult& r, RendererId id, const Scene&
     r.status = v.status;
     r.reason =
         v.reason + fmt::format("; max abs {:.3g} at ({}, {})", m.max_abs, m.max_at[0], m.max_at[1]);
+    r.gate = {{"tolerance", g.tolerance},
+              {"relative", g.relative},
+              {"fail_percent", g.fail_percent},
+              {"description", describe(g)}};
     r.differences.clear();
     std::vector<RegionLayer> layers;
     for (const auto& d : scoped) {
@@ -266,6 +279,12 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     if (auto err = write_png_preview(out_ / rep.reference_image, ref); !err.empty())
         return row_error("cannot write the report's image: " + err);
     ref_result.image = rep.reference_image;
+    rep.width = ref.width;
+    rep.height = ref.height;
+    // The viewer's float data: the images as read (NaN and Inf kept), written with the
+    // scene's other pictures before the report's pair is committed.
+    std::vector<std::pair<std::string, RgbImage>> viewer_images;
+    viewer_images.emplace_back(kReference, ref);
     ref_result.exr = fs::relative(ref_dir / "image.exr", out_).string();
     rep.results.push_back(ref_result);
     progress(fmt::format("[{}/{}] {} reference: {:.2f} s{}", index, total, scene.name,
@@ -304,6 +323,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         BaselineCheck c = check_baseline(
             {options_.baseline, options_.update_baseline, options_.baseline_tolerance}, scene.name,
             rep.file, ref, [&](RendererResult& r, const RgbImage& b) {
+                viewer_images.emplace_back("baseline", b);
                 return compare_into(r, b, "baseline", false);
             });
         RendererResult& r = c.result;
@@ -318,6 +338,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         if (!is_external(id)) continue;
         const std::string name(renderer_name(id));
         RendererResult r = make_result(name, "pass", "");
+        r.translation = translation_record(id, scene);
         ExternalOptions opt;
         opt.povray = options_.povray;
         opt.blender = options_.blender;
@@ -401,6 +422,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             rep.results.push_back(r);
             continue;
         }
+        viewer_images.emplace_back(name, img);
         RgbImage shown = img;
         zero_nonfinite(shown);  // the gate counts them; metrics and pictures see 0
         std::string picture = compare_into(r, shown, name, id == RendererId::BlenderPhysical);
@@ -412,7 +434,29 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                              r.status, r.time_s, r.cached ? ", cached" : "", r.reason));
         rep.results.push_back(r);
     }
+    write_viewer_data(rep, masks, viewer_images, exit_code);
     return rep;
+}
+
+// img/SCENE-data.js (validate/report_data.h). A scene whose data cannot be written is an
+// error of its reference row: the page's viewer would show another run's values.
+void Validator::write_viewer_data(SceneReport& rep, const EdgeMasks& masks,
+                                  const std::vector<std::pair<std::string, RgbImage>>& images,
+                                  int& exit_code) {
+    std::vector<ViewerImage> list;
+    for (const auto& [name, image] : images) list.push_back({name, &image});
+    const std::string path = fmt::format("img/{}-data.js", rep.name);
+    std::string error;
+    const std::string script = viewer_data_script(generation_, rep.name, masks, list, error);
+    if (error.empty()) error = write_text_atomically(out_ / path, script);
+    if (error.empty()) {
+        rep.viewer_data = path;
+        return;
+    }
+    RendererResult& ref = rep.results.front();
+    ref.status = "error";
+    ref.reason = "cannot write the viewer's data: " + error;
+    exit_code = worst_exit(exit_code, kExitUsageOrInput);
 }
 
 // --- the run -----------------------------------------------------------------------------
@@ -573,7 +617,7 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
     if (auto e = lock.take(options.out); !e.empty()) return stopped(e);
     const json prov = provenance(options);
 
-    Validator v(options, progress);
+    Validator v(options, progress, prov.value("generation", ""));
     ValidateResult result;
     result.scenes.resize(files.size());
     std::vector<int> codes(files.size(), kExitOk);
@@ -592,7 +636,7 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
 
     result.report = report_json(result.scenes, prov);
     const fs::path out(options.out);
-    std::string html = report_html(result.scenes, result.report["summary"], prov);
+    std::string html = report_html(result.scenes, result.report);
     if (!options.bench.empty()) {
         if (auto e = embed_bench(options.bench, out, html); !e.empty()) {
             result.exit_code = kExitUsageOrInput;

@@ -23,6 +23,13 @@ std::string script_text(const Scene& scene, int k);
 // back faces, so such a sphere is exported as a fine mesh instead.
 bool camera_inside(const Sphere& s, const Camera& camera);
 
+// How the scene is built in Cycles (the report's translation record): per material the node
+// set-up and its parameters, per light the Cycles light, for the matched mode (the spec's
+// terms as a Diffuse BSDF colour per light pass) or the physical one (Diffuse + GGX Glossy,
+// what a Blender user builds). The numbers are the ones shadeval_blender.py sets from
+// scene_json: build_matched_material, build_physical_material, blinn_exponent, build_light.
+nlohmann::json translation(const Scene& scene, bool physical);
+
 // Standard base64 (RFC 4648, with padding); exposed for the tests.
 std::string base64_encode(const std::string& bytes);
 std::string base64_decode(const std::string& text);

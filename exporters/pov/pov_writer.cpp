@@ -185,9 +185,7 @@ void write_materials(Buffer& b, const Scene& s) {
                    "// specular ks / roughness 1/n for Blinn (N.H)^n; no C on highlights.\n");
     for (size_t i = 0; i < s.materials.size(); ++i) {
         const Material& m = s.materials[i];
-        const bool phong = m.specular == SpecularModel::Phong;
-        // roughness = 1/n; n = 0 (S = 1) becomes an exponent of 1e-300, which pow rounds to 1.
-        const double roughness = m.shininess > 1e-300 ? 1.0 / m.shininess : 1e300;
+        const Finish f = finish_for(m);
         write_comment(b, fmt::format("material {}", i), m.name);
         fmt::format_to(out,
                        "#declare Shadeval_Material_{} = texture {{\n"
@@ -198,9 +196,8 @@ void write_materials(Buffer& b, const Scene& s) {
                        "    phong {}\n    phong_size {}\n"
                        "    specular {}\n    roughness {}\n"
                        "    metallic 0\n    reflection {{ 0 }}\n  }}\n}}\n",
-                       i, vec(m.color), vec(m.ka * s.ambient), num(m.kd), num(phong ? m.ks : 0.0),
-                       num(phong ? m.shininess : 40.0), num(phong ? 0.0 : m.ks),
-                       num(phong ? 0.05 : roughness));
+                       i, vec(m.color), vec(m.ka * s.ambient), num(m.kd), num(f.phong),
+                       num(f.phong_size), num(f.specular), num(f.roughness));
     }
     fmt::format_to(out, "\n");
 }

@@ -19,6 +19,8 @@
 #include <string_view>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "exporters/common/external.h"
 #include "scene/scene.h"
 
@@ -48,6 +50,20 @@ double parallel_light_distance(const Scene& scene);
 // 2 / (1 + (d/fd)^2) = 2 fd^2 / (fd^2 + d^2); the colour is multiplied by 1 / (2 fd^2), so the
 // light falls off as I / (d^2 + fd^2), relative error fd^2 / d^2 against I / d^2.
 inline constexpr double kInverseSquareFadeDistance = 1e-5;
+
+// A material's POV-Ray finish highlight: Phong (R.V)^n as phong ks / phong_size n with
+// specular 0; Blinn (N.H)^n as specular ks / roughness 1/n with phong 0. The unused pair gets
+// POV-Ray's defaults (phong_size 40, roughness 0.05), which then weigh nothing.
+struct Finish {
+    double phong = 0.0, phong_size = 40.0, specular = 0.0, roughness = 0.05;
+};
+Finish finish_for(const Material& m);
+
+// How the scene was translated (the report's translation record): per material the finish
+// (pigment, ambient, diffuse, phong, phong_size, specular, roughness), per light the
+// light_source (parallel or point, colour, fade_distance/fade_power), the passes, and per
+// entry what the spec asks for and why POV-Ray is given this.
+nlohmann::json translation(const Scene& scene);
 
 // `text` made safe for a `//` comment: control characters (newlines included) and non-ASCII
 // bytes become spaces or '?', and comment delimiters are broken up, so no input can end the

@@ -1,0 +1,39 @@
+// The report page's float data (docs/validation.md, "The report page"): per scene one script,
+// img/SCENE-data.js, that hands the viewer the reference's and every render's float RGB and
+// the interior/edge mask. A page opened from disk (file://) cannot fetch() files in Chromium,
+// but it can load a <script src>, so the data is a script; inside it, each image is a PNG
+// given as base64 (the browser decodes it with createImageBitmap, without colour
+// conversion) that carries the float32 values' bytes:
+//   float image W x H  ->  8-bit RGB PNG of W x 4H: rows [b*H, (b+1)*H) hold byte b
+//   (little-endian, b = 0..3) of every pixel's R, G and B float32 in its R, G and B.
+// Splitting the bytes into planes lets PNG's filters and deflate compress the smooth
+// exponent and high-mantissa planes; the values come back bit for bit (NaN and Inf too).
+//   mask W x H  ->  8-bit grey PNG: 1 interior, 2 edge.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "compare/masks.h"
+#include "core/image.h"
+
+namespace shadeval {
+
+// The PNG files' bytes, or "" and `error` set.
+std::string float_png(const RgbImage& image, std::string& error);
+std::string mask_png(const EdgeMasks& masks, std::string& error);
+
+struct ViewerImage {
+    std::string name;  // "reference", or the renderer's name
+    const RgbImage* image = nullptr;
+};
+
+// The script's text: `shadevalViewerData({...})` with the run's generation (the page
+// compares it with its own), the scene, the size, the mask and the images (base64 PNGs).
+// Returns "" and sets `error` when an image cannot be encoded.
+std::string viewer_data_script(const std::string& generation, const std::string& scene,
+                               const EdgeMasks& masks, const std::vector<ViewerImage>& images,
+                               std::string& error);
+
+}  // namespace shadeval
