@@ -1,0 +1,177 @@
+// The report page's data (validate/report_data.h) and HTML (validate/report.h): float32 values
+// come back from the viewer's PNG bit for bit, the mask classes, the script the page loads,
+// and the page's matrix (failures first, data attributes the filters read, report.json
+// embedded so that no text of a scene can close its script element).
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+#include <nlohmann/json.hpp>
+
+#include "exporters/blender/blender_export.h"
+#include "validate/report.h"
+#include "validate/report_data.h"
+
+namespace shadeval {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Reads PNG bytes back with OpenImageIO (as the browser would: 8-bit values, no conversion).
+std::vector<unsigned char> decode_png(const std::string& bytes, int& w, int& h, int& channels) {
+    char tmpl[] = "/tmp/shadeval-report-data-XXXXXX.png";
+    const int fd = ::mkstemps(tmpl, 4);
+    EXPECT_GE(fd, 0);
+    EXPECT_EQ(::write(fd, bytes.data(), bytes.size()), ssize_t(bytes.size()));
+    ::close(fd);
+    auto in = OIIO::ImageInput::open(tmpl);
+    EXPECT_TRUE(in) << OIIO::geterror();
+    std::vector<unsigned char> px;
+    if (in) {
+        const OIIO::ImageSpec& spec = in->spec();
+        w = spec.width;
+        h = spec.height;
+        channels = spec.nchannels;
+        px.resize(size_t(w) * size_t(h) * size_t(channels));
+        EXPECT_TRUE(in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, px.data()));
+    }
+    fs::remove(tmpl);
+    return px;
+}
+
+uint32_t bits(float f) {
+    uint32_t b;
+    std::memcpy(&b, &f, 4);
+    return b;
+}
+
+RgbImage awkward_image() {
+    RgbImage im;
+    im.width = 5;
+    im.height = 3;
+    const float inf = std::numeric_limits<float>::infinity();
+    const std::vector<float> special = {
+        0.0f,    -0.0f, 1.0f, 0.5f,          1e-30f,       1e-40f /* denormal */,
+        3.4e38f, inf,   -inf, std::nanf(""), 0.123456789f, -2.5f};
+    for (int i = 0; i < im.width * im.height * 3; ++i)
+        im.rgb.push_back(i < int(special.size()) ? special[size_t(i)] : 0.01f * float(i) + 1e-7f);
+    return im;
+}
+
+TEST(ReportData, FloatPngHoldsEveryBitOfEveryValue) {
+    const RgbImage im = awkward_image();
+    std::string error;
+    const std::string png = float_png(im, error);
+    ASSERT_TRUE(error.empty()) << error;
+    int w = 0, h = 0, c = 0;
+    const std::vector<unsigned char> px = decode_png(png, w, h, c);
+    ASSERT_EQ(w, im.width);
+    ASSERT_EQ(h, 4 * im.height);  // four byte planes
+    ASSERT_EQ(c, 3);
+    const size_t n = size_t(im.width) * size_t(im.height) * 3;
+    for (size_t i = 0; i < n; ++i) {
+        uint32_t b = 0;
+        for (size_t plane = 0; plane < 4; ++plane) b |= uint32_t(px[plane * n + i]) << (8 * plane);
+        EXPECT_EQ(b, bits(im.rgb[i])) << "value " << i << " = " << im.rgb[i];
+    }
+}
+
+TEST(ReportData, MaskClassesAreInteriorOneEdgeTwo) {
+    EdgeMasks m;
+    m.width = 3;
+    m.height = 2;
+    m.interior = {1, 0, 1, 0, 0, 1};
+    m.edge = {0, 1, 0, 1, 1, 0};
+    std::string error;
+    int w = 0, h = 0, c = 0;
+    const std::vector<unsigned char> px = decode_png(mask_png(m, error), w, h, c);
+    ASSERT_TRUE(error.empty()) << error;
+    ASSERT_EQ(c, 1);
+    EXPECT_EQ(px, (std::vector<unsigned char>{1, 2, 1, 2, 2, 1}));
+}
+
+TEST(ReportData, ScriptCarriesGenerationMaskAndImages) {
+    const RgbImage a = awkward_image();
+    RgbImage b = a;
+    b.rgb[0] = 7.0f;
+    EdgeMasks m;
+    m.width = a.width;
+    m.height = a.height;
+    m.interior.assign(size_t(a.width * a.height), 1);
+    m.edge.assign(size_t(a.width * a.height), 0);
+    std::string error;
+    const std::string js =
+        viewer_data_script("123-45", "ball", m, {{"reference", &a}, {"povray", &b}}, error);
+    ASSERT_TRUE(error.empty()) << error;
+    const std::string head = "shadevalViewerData(", tail = ");\n";
+    ASSERT_EQ(js.compare(0, head.size(), head), 0);
+    ASSERT_EQ(js.compare(js.size() - tail.size(), tail.size(), tail), 0);
+    const auto j =
+        nlohmann::json::parse(js.substr(head.size(), js.size() - head.size() - tail.size()));
+    EXPECT_EQ(j["generation"], "123-45");
+    EXPECT_EQ(j["scene"], "ball");
+    EXPECT_EQ(j["width"], 5);
+    EXPECT_EQ(j["height"], 3);
+    std::string e2;
+    EXPECT_EQ(blender::base64_decode(j["images"]["povray"].get<std::string>()), float_png(b, e2));
+    EXPECT_NE(j["images"]["povray"], j["images"]["reference"]);
+    // An image of another size is refused, naming it.
+    RgbImage small;
+    small.width = 2;
+    small.height = 2;
+    small.rgb.assign(12, 0.0f);
+    EXPECT_TRUE(viewer_data_script("g", "ball", m, {{"blender", &small}}, error).empty());
+    EXPECT_NE(error.find("blender"), std::string::npos) << error;
+}
+
+RendererResult result(const std::string& renderer, const std::string& status) {
+    RendererResult r;
+    r.renderer = renderer;
+    r.status = status;
+    r.reason = status + " reason";
+    r.image = "img/x-" + renderer + ".png";
+    return r;
+}
+
+TEST(ReportPage, MatrixPutsFailuresFirstAndEmbedsTheReportSafely) {
+    SceneReport passing, failing;
+    passing.name = "aaa-passing";
+    passing.description = "all fine";
+    passing.results = {result("reference", "pass"), result("povray", "pass")};
+    failing.name = "zzz-failing";
+    failing.description = "closes </script><script>window.pwned=1</script> nothing";
+    failing.results = {result("reference", "pass"), result("povray", "fail")};
+    failing.results[1].gate = {{"tolerance", 1e-4}, {"relative", true}, {"description", "d"}};
+    failing.results[1].translation = {{"renderer", "povray"},
+                                      {"materials", nlohmann::json::array()}};
+    const std::vector<SceneReport> scenes = {passing, failing};
+    const nlohmann::json report = report_json(scenes, {{"generation", "g-1"}});
+    EXPECT_EQ(report["scenes"][1]["results"][1]["gate"]["tolerance"], 1e-4);
+    EXPECT_EQ(report["scenes"][1]["results"][1]["translation"]["renderer"], "povray");
+    const std::string html = report_html(scenes, report);
+    const size_t fail_row = html.find("<tr class=row data-scene=\"zzz-failing\"");
+    const size_t pass_row = html.find("<tr class=row data-scene=\"aaa-passing\"");
+    ASSERT_NE(fail_row, std::string::npos);
+    ASSERT_NE(pass_row, std::string::npos);
+    EXPECT_LT(fail_row, pass_row);  // failures first, whatever the input order
+    EXPECT_NE(html.find("data-renderer=\"povray\" data-status=\"fail\""), std::string::npos);
+    EXPECT_NE(html.find("<meta name=shadeval-generation content=\"g-1\">"), std::string::npos);
+    // The description reaches the page escaped in HTML and as \u003c inside the JSON.
+    EXPECT_EQ(html.find("<script>window.pwned"), std::string::npos);
+    const size_t json_at = html.find("<script type=\"application/json\" id=shadeval-report>");
+    ASSERT_NE(json_at, std::string::npos);
+    const size_t json_end = html.find("</script>", json_at);
+    const std::string embedded = html.substr(json_at + 51, json_end - (json_at + 51));
+    EXPECT_EQ(nlohmann::json::parse(embedded), report);
+}
+
+}  // namespace
+}  // namespace shadeval
