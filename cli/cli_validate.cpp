@@ -80,6 +80,9 @@ Command add_validate_command(CLI::App& app) {
                                   args->options.timeout, true);
     cmd->add_option("--bench", args->options.bench,
                     "Embed the plot and tables of a `shadeval bench --out DIR` in index.html");
+    cmd->add_option("--stress", args->options.stress,
+                    "Embed the summary of a `shadeval stress --out DIR` in index.html (its page "
+                    "copied as stress.html)");
     return [args, cmd]() -> int {
         std::string bad = args->options.jobs >= 1
                               ? check_timeout(args->options.timeout)

@@ -82,10 +82,15 @@ add_test(NAME layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/laye
          ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering PROPERTIES LABELS layout)
 
-# The report page in headless Chromium: a small validate run, then every image must load
-# with no console errors; the screenshot is the test's artefact (build/report-page.png).
+# The report page in headless Chromium (report_page_test.py makes its own small report: two
+# scenes, the reference, POV-Ray and a failing baseline): the matrix and its filters, the
+# viewer's flicker, wipe, exposure, gamma and zoom read back from the canvas, the inspector
+# and the region statistic against the EXR files (OpenImageIO's Python bindings), no console
+# errors, no broken images; the screenshot is its artefact (build/report-page.png).
 add_test(NAME report-page
-  COMMAND sh -c "'$<TARGET_FILE:shadeval>' validate '${PROJECT_SOURCE_DIR}/scenes/phong-lobe.json' '${PROJECT_SOURCE_DIR}/scenes/plane-shadows.json' --renderers reference,povray --out '${CMAKE_BINARY_DIR}/report-page'; test $? -le 3 && /usr/bin/python3 '${CMAKE_CURRENT_SOURCE_DIR}/report_page_test.py' '${CMAKE_BINARY_DIR}/report-page' '${CMAKE_BINARY_DIR}/report-page.png'")
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_page_test.py
+          --shadeval $<TARGET_FILE:shadeval> --source ${PROJECT_SOURCE_DIR}
+          --work ${CMAKE_BINARY_DIR}/report-page ${CMAKE_BINARY_DIR}/report-page.png)
 
 # Regression: one test per suite scene, the reference against scenes/baselines/ (update them
 # with `shadeval validate --renderers reference --baseline scenes/baselines --update-baseline`).

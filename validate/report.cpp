@@ -253,7 +253,7 @@ gate is) against the tolerance. Click a cell for the scene's viewer.</p>
             for (const auto& d : r.differences) text += " " + d.id;
         }
         h += fmt::format(
-            "<tr class=row data-scene=\"{0}\" data-text=\"{1}\"><th><a "
+            "<tr class=row data-scene=\"{0}\" data-text=\"{1}\"><th title=\"{2}\"><a "
             "href=\"#scene={0}\">{0}</a><div class=small>{2}</div></th>",
             html_escape(s->name), html_escape(text), html_escape(s->description));
         for (const auto& c : columns) {
@@ -274,6 +274,46 @@ gate is) against the tolerance. Click a cell for the scene's viewer.</p>
          "</script>\n<script>\n" + std::string(kReportPageJs) + "</script>\n";
     h += "</body></html>\n";
     return h;
+}
+
+std::string stress_section_html(const json& stress, const std::string& page) {
+    auto text = [](const json& v) {
+        return html_escape(v.is_string()         ? v.get<std::string>()
+                           : v.is_number_float() ? fmt_num(v.get<double>())
+                                                 : v.dump());
+    };
+    const bool pass = stress.value("pass", false);
+    std::string h = fmt::format(
+        "<section id=stress><h2>Stress summary</h2><p>seed {}, <b>{}</b> cases, NaN {}, Inf {}, "
+        "acne fraction {}: <span class={}>{}</span> &mdash; <a href=\"{}\">the full stress "
+        "page</a></p>",
+        text(stress.value("seed", json())), text(stress.value("cases", json())),
+        text(stress.value("nan", json())), text(stress.value("inf", json())),
+        text(stress.value("acne_fraction", json())), pass ? "pass" : "fail",
+        pass ? "every stated bound holds" : "a stated bound fails", html_escape(page));
+    if (stress.contains("bounds") && stress["bounds"].is_array()) {
+        h += "<table class=m><tr><th>bound</th><th>value</th><th>limit</th><th>result</th></tr>";
+        for (const auto& b : stress["bounds"]) {
+            const bool ok = b.value("pass", false);
+            h += fmt::format("<tr class={}><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                             ok ? "pass" : "fail", text(b.value("name", json(""))),
+                             text(b.value("value", json())), text(b.value("limit", json())),
+                             ok ? "pass" : "fail");
+        }
+        h += "</table>";
+    }
+    if (stress.contains("external") && stress["external"].is_object())
+        for (const auto& [renderer, r] : stress["external"].items()) {
+            std::map<std::string, int> verdicts;
+            if (r.contains("scenes"))
+                for (const auto& s : r["scenes"])
+                    verdicts[s.value("verdict", s.value("status", std::string("?")))]++;
+            h += "<p><b>" + html_escape(renderer) + "</b> on the adversarial scenes: ";
+            for (const auto& [v, n] : verdicts)
+                h += fmt::format("<span class={0}>{1} {0}</span> ", html_escape(v), n);
+            h += "</p>";
+        }
+    return h + "</section>\n";
 }
 
 }  // namespace shadeval

@@ -79,4 +79,9 @@ nlohmann::json report_json(const std::vector<SceneReport>& scenes,
 // translation record.
 std::string report_html(const std::vector<SceneReport>& scenes, const nlohmann::json& report);
 
+// The stress summary for the report page (<section id=stress>): the verdict, the case
+// counts, the stated bounds and the external renderers' verdicts of a `shadeval stress`
+// stress.json, with a link to its full page (`page`, relative to index.html).
+std::string stress_section_html(const nlohmann::json& stress, const std::string& page);
+
 }  // namespace shadeval

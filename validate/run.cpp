@@ -478,6 +478,24 @@ std::string embed_bench(const fs::path& dir, const fs::path& out, std::string& h
     return {};
 }
 
+// The stress summary (DIR/stress.json) at the end of the report page, and DIR/index.html
+// copied beside it as stress.html, which the summary links.
+std::string embed_stress(const fs::path& dir, const fs::path& out, std::string& html) {
+    std::ifstream in(dir / "stress.json");
+    const json stress = json::parse(in, nullptr, false);
+    if (!in || !stress.is_object())
+        return (dir / "stress.json").string() + ": cannot read it as JSON (run shadeval stress)";
+    std::ifstream page_in(dir / "index.html");
+    std::stringstream page;
+    page << page_in.rdbuf();
+    if (!page_in) return (dir / "index.html").string() + ": cannot read";
+    if (auto e = write_text_atomically(out / "stress.html", page.str()); !e.empty()) return e;
+    const size_t at = html.rfind("</body>");
+    html.insert(at == std::string::npos ? html.size() : at,
+                stress_section_html(stress, "stress.html"));
+    return {};
+}
+
 // The advisory lock (flock) of a report folder, held while the object lives.
 class FolderLock {
   public:
@@ -583,6 +601,12 @@ std::string validate_options_error(const ValidateOptions& o) {
             if (std::ifstream probe(fs::path(o.bench) / f); !probe)
                 return fmt::format("--bench {}: cannot read {} (run shadeval bench --out {} first)",
                                    o.bench, (fs::path(o.bench) / f).string(), o.bench);
+    if (!o.stress.empty())
+        for (const char* f : {"stress.json", "index.html"})
+            if (std::ifstream probe(fs::path(o.stress) / f); !probe)
+                return fmt::format(
+                    "--stress {}: cannot read {} (run shadeval stress --out {} first)", o.stress,
+                    (fs::path(o.stress) / f).string(), o.stress);
     return {};
 }
 
@@ -641,6 +665,13 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
         if (auto e = embed_bench(options.bench, out, html); !e.empty()) {
             result.exit_code = kExitUsageOrInput;
             result.error = "--bench: " + e;
+            return result;
+        }
+    }
+    if (!options.stress.empty()) {
+        if (auto e = embed_stress(options.stress, out, html); !e.empty()) {
+            result.exit_code = kExitUsageOrInput;
+            result.error = "--stress: " + e;
             return result;
         }
     }

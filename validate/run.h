@@ -29,6 +29,9 @@ struct ValidateOptions {
     std::string povray = "povray", blender = "blender";  // executables (PATH names or paths)
     double timeout = 600.0;                              // seconds per external render
     std::string bench;  // a `shadeval bench --out` folder to embed in index.html
+    // A `shadeval stress --out` folder: its summary (stress.json) goes into index.html and
+    // its page is copied beside it as stress.html.
+    std::string stress;
     // What only the caller knows (the binary's build and command line), for the report's
     // provenance, and where the suite is when there are no inputs and no ./scenes.
     std::string version = "unknown", commit = "unknown", command;
@@ -46,7 +49,8 @@ struct ValidateResult {
 };
 
 // The checks of `options` that need no scene ("" or the message), in the order the run makes
-// them: --update-baseline without --baseline, the baseline tolerance, the --bench folder.
+// them: --update-baseline without --baseline, the baseline tolerance, the --bench folder,
+// the --stress folder.
 std::string validate_options_error(const ValidateOptions& options);
 
 // "reference,povray": the ids in order, or the message naming an unknown one.

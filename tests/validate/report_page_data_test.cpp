@@ -173,5 +173,23 @@ TEST(ReportPage, MatrixPutsFailuresFirstAndEmbedsTheReportSafely) {
     EXPECT_EQ(nlohmann::json::parse(embedded), report);
 }
 
+TEST(ReportPage, StressSummaryNamesAFailingBoundAndLinksThePage) {
+    const nlohmann::json stress = {
+        {"seed", 3},
+        {"cases", 99},
+        {"nan", 0},
+        {"inf", 1},
+        {"acne_fraction", 0.5},
+        {"pass", false},
+        {"bounds", {{{"name", "inf<b>"}, {"value", 1}, {"limit", 0}, {"pass", false}}}},
+        {"external", {{"povray", {{"scenes", {{{"verdict", "fail"}}, {{"verdict", "fail"}}}}}}}}};
+    const std::string h = stress_section_html(stress, "stress.html");
+    EXPECT_NE(h.find("<section id=stress>"), std::string::npos);
+    EXPECT_NE(h.find("a stated bound fails"), std::string::npos);
+    EXPECT_NE(h.find("<tr class=fail><td>inf&lt;b&gt;</td>"), std::string::npos) << h;
+    EXPECT_NE(h.find("2 fail"), std::string::npos) << h;
+    EXPECT_NE(h.find("href=\"stress.html\""), std::string::npos);
+}
+
 }  // namespace
 }  // namespace shadeval
