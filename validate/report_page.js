@@ -288,12 +288,13 @@
       ". Hold <b>F</b> (or click the image) to flick to A; drag a rectangle for its max/mean error; " +
       "move the pointer to read values.</div>" +
       "<div class=controls>" +
-      "<label for=v-mode>view</label><select id=v-mode data-c=mode><option value=ab>A/B</option><option value=diff>|B \u2212 A|</option></select><span></span>" +
-      "<label for=v-wipe>wipe (A left of the line)</label><input id=v-wipe data-c=wipe type=range min=0 max=1 step=0.005 value=0><output data-out=wipe></output>" +
-      "<label for=v-ev>exposure (EV)</label><input id=v-ev data-c=ev type=range min=-10 max=10 step=0.1 value=0><output data-out=ev></output>" +
-      "<label for=v-gamma>gamma</label><input id=v-gamma data-c=gamma type=range min=0.5 max=3 step=0.05 value=2.2><output data-out=gamma></output>" +
-      "<label for=v-srgb>sRGB curve (else 1/gamma)</label><input id=v-srgb data-c=srgb type=checkbox checked><span></span>" +
-      "<label>zoom (nearest pixel)</label><span><button data-c=zoom-out>\u2212</button> <button data-c=zoom-in>+</button> <button data-c=flicker>flick A/B</button> <button data-c=reset>reset</button></span><output data-out=zoom></output>" +
+      "<span class=ctl><label for=v-mode>view</label> <select id=v-mode data-c=mode><option value=ab>A/B</option><option value=diff>|B \u2212 A|</option></select></span>" +
+      "<span class=ctl><label for=v-wipe>wipe (A left of the line)</label> <input id=v-wipe data-c=wipe type=range min=0 max=1 step=0.005 value=0> <output data-out=wipe></output></span>" +
+      "<span class=ctl><label for=v-ev>exposure (EV)</label> <input id=v-ev data-c=ev type=range min=-10 max=10 step=0.1 value=0> <output data-out=ev></output></span>" +
+      "<span class=ctl><label for=v-gamma>gamma</label> <input id=v-gamma data-c=gamma type=range min=0.5 max=3 step=0.05 value=2.2> <output data-out=gamma></output></span>" +
+      "<span class=ctl><label for=v-srgb>sRGB curve</label> <input id=v-srgb data-c=srgb type=checkbox checked></span>" +
+      "<span class=ctl>zoom <button data-c=zoom-out>\u2212</button> <button data-c=zoom-in>+</button> <output data-out=zoom></output></span>" +
+      "<span class=ctl><button data-c=flicker>flick A/B</button> <button data-c=reset>reset</button></span>" +
       "</div>" +
       "<div class=viewer><div class=stage-wrap><div class=stage><canvas class=view></canvas><div class=wipe-line hidden></div><div class=rect hidden></div><div class=label></div></div></div>" +
       "<div><table class=inspector><tr><th>pixel</th><td colspan=3 data-k=pixel>\u2013</td></tr><tr><th>mask</th><td colspan=3 data-k=class>\u2013</td></tr>" +

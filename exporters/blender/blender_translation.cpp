@@ -1,6 +1,6 @@
 // The Blender translation record: the Cycles set-up shadeval_blender.py builds for each
 // material and light, as data for the validation report. The formulas mirror the script's
-// (named per entry); tests/exporters/blender_translation_test.cpp pins them.
+// (named per entry); tests/exporters/translation_test.cpp pins them.
 #include <algorithm>
 #include <cmath>
 
