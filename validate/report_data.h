@@ -11,6 +11,7 @@
 //   mask W x H  ->  8-bit grey PNG: 1 interior, 2 edge.
 #pragma once
 
+#include <filesystem>
 #include <string>
 #include <utility>
 #include <vector>
@@ -27,11 +28,20 @@ std::string mask_png(const EdgeMasks& masks, std::string& error);
 struct ViewerImage {
     std::string name;  // "reference", or the renderer's name
     const RgbImage* image = nullptr;
+    std::filesystem::path cache;  // its render cache entry, for float_png_base64; or none
 };
 
+// float_png in base64. With a `cache` folder (the image's render cache entry), looked up
+// there first by a hash of the image's size and values (CACHE/viewer-<hash>.b64: a line
+// with the hash of the text, then the text; a file that does not verify is encoded again),
+// else encoded and stored: a warm validate run re-encodes nothing.
+std::string float_png_base64(const RgbImage& image, const std::filesystem::path& cache,
+                             std::string& error);
+
 // The script's text: `shadevalViewerData({...})` with the run's generation (the page
-// compares it with its own), the scene, the size, the mask and the images (base64 PNGs).
-// Returns "" and sets `error` when an image cannot be encoded.
+// compares it with its own), the scene, the size, the mask and the images (base64 PNGs,
+// through float_png_base64 and each image's cache). Returns "" and sets `error` when an
+// image cannot be encoded.
 std::string viewer_data_script(const std::string& generation, const std::string& scene,
                                const EdgeMasks& masks, const std::vector<ViewerImage>& images,
                                std::string& error);

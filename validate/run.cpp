@@ -132,9 +132,14 @@ class Validator {
     const std::string& program_of(RendererId id) const {
         return runs_blender(id) ? options_.blender : options_.povray;
     }
+    // An image for the viewer's data, with its render cache entry (none: the baseline).
+    struct ViewerFloats {
+        std::string name;
+        RgbImage image;
+        fs::path cache;
+    };
     void write_viewer_data(SceneReport& rep, const EdgeMasks& masks,
-                           const std::vector<std::pair<std::string, RgbImage>>& images,
-                           int& exit_code);
+                           const std::vector<ViewerFloats>& images, int& exit_code);
     std::string judge_into(RendererResult& r, RendererId id, const Scene& scene,
                            const RgbImage& ref, const RgbImage& img, const Mask& interior,
                            const std::vector<ModelDifference>& named);
@@ -283,8 +288,8 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     rep.height = ref.height;
     // The viewer's float data: the images as read (NaN and Inf kept), written with the
     // scene's other pictures before the report's pair is committed.
-    std::vector<std::pair<std::string, RgbImage>> viewer_images;
-    viewer_images.emplace_back(kReference, ref);
+    std::vector<ViewerFloats> viewer_images;
+    viewer_images.push_back({kReference, ref, ref_dir});
     ref_result.exr = fs::relative(ref_dir / "image.exr", out_).string();
     rep.results.push_back(ref_result);
     progress(fmt::format("[{}/{}] {} reference: {:.2f} s{}", index, total, scene.name,
@@ -323,7 +328,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         BaselineCheck c = check_baseline(
             {options_.baseline, options_.update_baseline, options_.baseline_tolerance}, scene.name,
             rep.file, ref, [&](RendererResult& r, const RgbImage& b) {
-                viewer_images.emplace_back("baseline", b);
+                viewer_images.push_back({"baseline", b, {}});
                 return compare_into(r, b, "baseline", false);
             });
         RendererResult& r = c.result;
@@ -422,7 +427,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
             rep.results.push_back(r);
             continue;
         }
-        viewer_images.emplace_back(name, img);
+        viewer_images.push_back({name, img, dir});
         RgbImage shown = img;
         zero_nonfinite(shown);  // the gate counts them; metrics and pictures see 0
         std::string picture = compare_into(r, shown, name, id == RendererId::BlenderPhysical);
@@ -441,10 +446,9 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
 // img/SCENE-data.js (validate/report_data.h). A scene whose data cannot be written is an
 // error of its reference row: the page's viewer would show another run's values.
 void Validator::write_viewer_data(SceneReport& rep, const EdgeMasks& masks,
-                                  const std::vector<std::pair<std::string, RgbImage>>& images,
-                                  int& exit_code) {
+                                  const std::vector<ViewerFloats>& images, int& exit_code) {
     std::vector<ViewerImage> list;
-    for (const auto& [name, image] : images) list.push_back({name, &image});
+    for (const auto& im : images) list.push_back({im.name, &im.image, im.cache});
     const std::string path = fmt::format("img/{}-data.js", rep.name);
     std::string error;
     const std::string script = viewer_data_script(generation_, rep.name, masks, list, error);

@@ -16,6 +16,7 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include "core/hash.h"
 #include "exporters/blender/blender_export.h"
 #include "validate/report.h"
 #include "validate/report_data.h"
@@ -109,7 +110,7 @@ TEST(ReportData, ScriptCarriesGenerationMaskAndImages) {
     m.edge.assign(size_t(a.width * a.height), 0);
     std::string error;
     const std::string js =
-        viewer_data_script("123-45", "ball", m, {{"reference", &a}, {"povray", &b}}, error);
+        viewer_data_script("123-45", "ball", m, {{"reference", &a, {}}, {"povray", &b, {}}}, error);
     ASSERT_TRUE(error.empty()) << error;
     const std::string head = "shadevalViewerData(", tail = ");\n";
     ASSERT_EQ(js.compare(0, head.size(), head), 0);
@@ -128,8 +129,40 @@ TEST(ReportData, ScriptCarriesGenerationMaskAndImages) {
     small.width = 2;
     small.height = 2;
     small.rgb.assign(12, 0.0f);
-    EXPECT_TRUE(viewer_data_script("g", "ball", m, {{"blender", &small}}, error).empty());
+    EXPECT_TRUE(viewer_data_script("g", "ball", m, {{"blender", &small, {}}}, error).empty());
     EXPECT_NE(error.find("blender"), std::string::npos) << error;
+}
+
+TEST(ReportData, EncodedImagesAreCachedAndATamperedEntryIsEncodedAgain) {
+    char tmpl[] = "/tmp/shadeval-viewer-cache-XXXXXX";
+    ASSERT_NE(::mkdtemp(tmpl), nullptr);
+    const fs::path dir = tmpl;
+    const RgbImage im = awkward_image();
+    std::string error;
+    const std::string fresh = float_png_base64(im, {}, error);
+    ASSERT_FALSE(fresh.empty()) << error;
+    EXPECT_EQ(float_png_base64(im, dir, error), fresh);  // encoded and stored
+    std::vector<fs::path> entries;
+    for (const auto& e : fs::directory_iterator(dir)) entries.push_back(e.path());
+    ASSERT_EQ(entries.size(), 1u);
+    EXPECT_EQ(entries[0].filename().string().rfind("viewer-", 0), 0u);
+    // A stored entry is what the next call returns: replace its text (and its check line) by
+    // a marker to see that it is read...
+    std::string marker = "QUFB";
+    {
+        Hash h;
+        h.add(marker);
+        std::ofstream(entries[0], std::ios::trunc) << h.hex() << "\n" << marker;
+    }
+    EXPECT_EQ(float_png_base64(im, dir, error), marker);
+    // ... and a text that does not match its check line is not: encoded again.
+    std::ofstream(entries[0], std::ios::trunc) << "0000000000000000\n" << marker;
+    EXPECT_EQ(float_png_base64(im, dir, error), fresh);
+    // Another image has another entry.
+    RgbImage other = im;
+    other.rgb[3] = 42.0f;
+    EXPECT_NE(float_png_base64(other, dir, error), fresh);
+    fs::remove_all(dir);
 }
 
 RendererResult result(const std::string& renderer, const std::string& status) {
