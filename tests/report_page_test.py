@@ -410,7 +410,7 @@ def docs_screenshots(out, docs, scene="fresnel", renderer="povray"):
     driver = browser(1280, 900)
     try:
         driver.get((out / "index.html").as_uri())
-        driver.execute_script("document.getElementById('overview').scrollIntoView();")
+        driver.execute_script("document.querySelector('#overview h2').scrollIntoView();")
         driver.save_screenshot(str(docs / "report-overview.png"))
         driver.set_window_size(1280, 1400)
         if open_scene(driver, scene, renderer) != "yes":
@@ -421,7 +421,7 @@ def docs_screenshots(out, docs, scene="fresnel", renderer="povray"):
         pointer_to(driver, canvas, 150, 60, zoom).click_and_hold().perform()
         pointer_to(driver, canvas, 190, 100, zoom).release().perform()
         pointer_to(driver, canvas, 170, 80, zoom).perform()
-        driver.execute_script("document.querySelector('#scene-view .tabs').scrollIntoView();")
+        driver.execute_script("document.querySelector('#scene-view .tabs').scrollIntoView(); window.scrollBy(0, -70);")
         driver.save_screenshot(str(docs / "report-viewer.png"))
         console_errors(driver, "docs screenshots")
     finally:
