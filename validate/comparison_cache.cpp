@@ -20,7 +20,7 @@ namespace {
 
 // Bumped when what an entry holds changes, so that older entries miss instead of parsing
 // into a different report.
-constexpr const char* kFormat = "shadeval-comparison/1";
+constexpr const char* kFormat = "shadeval-comparison/2";
 
 json pointwise_json(const PointwiseStats& s) {
     return {{"pixels", s.pixels},      {"mean_abs", s.mean_abs},
@@ -171,6 +171,7 @@ ComparisonLookup load_comparison(const fs::path& dir, const fs::path& out, Rende
         got.heatmap = j.at("heatmap").get<std::string>();
         got.regions = j.at("regions").get<std::string>();
         got.profile = j.at("profile").get<std::string>();
+        got.gate = j.at("gate");
     } catch (const json::exception& e) {
         look.warning =
             fmt::format("the cached comparison {} does not parse ({})", dir.string(), e.what());
@@ -212,7 +213,8 @@ std::string store_comparison(const fs::path& dir, const fs::path& out, const Ren
               {"image", r.image},
               {"heatmap", r.heatmap},
               {"regions", r.regions},
-              {"profile", r.profile}};
+              {"profile", r.profile},
+              {"gate", r.gate}};
     for (const auto& d : r.differences) j["differences"].push_back(difference_json(d));
     std::vector<std::pair<fs::path, std::string>> files = {{dir / "result.json", j.dump(1)}};
     std::vector<std::string> names = {"result.json"};

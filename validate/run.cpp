@@ -35,6 +35,8 @@
 #include "validate/differences.h"
 #include "validate/gate.h"
 #include "validate/renderers.h"
+#include "validate/report_data.h"
+#include "validate/translation.h"
 
 namespace shadeval {
 
@@ -109,8 +111,11 @@ const std::string kReference(renderer_name(RendererId::Reference));
 
 class Validator {
   public:
-    Validator(const ValidateOptions& options, const ProgressFn& progress)
-        : options_(options), out_(options.out), progress_fn_(progress) {}
+    Validator(const ValidateOptions& options, const ProgressFn& progress, std::string generation)
+        : options_(options),
+          out_(options.out),
+          progress_fn_(progress),
+          generation_(std::move(generation)) {}
 
     SceneReport run(const fs::path& file, int index, int total, int& exit_code);
 
@@ -118,6 +123,7 @@ class Validator {
     const ValidateOptions& options_;
     fs::path out_;
     const ProgressFn& progress_fn_;
+    const std::string generation_;  // the run's, written into the viewer's data
     std::mutex log_mutex_;
 
     void progress(const std::string& line) {
@@ -128,6 +134,17 @@ class Validator {
     const std::string& program_of(RendererId id) const {
         return runs_blender(id) ? options_.blender : options_.povray;
     }
+    // An image for the viewer's data, with its render cache entry (none: the baseline).
+    struct ViewerFloats {
+        std::string name;
+        RgbImage image;  // empty: not decoded (read from `exr` if the viewer cache misses)
+        fs::path cache;
+        std::string key;  // the EXR's recorded content hash
+        fs::path exr;
+    };
+    void write_viewer_data(SceneReport& rep, const Scene& scene, const EdgeMasks& masks,
+                           const fs::path& ref_dir, const std::vector<ViewerFloats>& images,
+                           int& exit_code);
     std::string judge_into(RendererResult& r, RendererId id, const Scene& scene,
                            const RgbImage& ref, const RgbImage& img, const Mask& interior,
                            const std::vector<ModelDifference>& named);
@@ -150,6 +167,10 @@ std::string Validator::judge_into(RendererResult& r, RendererId id, const Scene&
     r.status = v.status;
     r.reason =
         v.reason + fmt::format("; max abs {:.3g} at ({}, {})", m.max_abs, m.max_at[0], m.max_at[1]);
+    r.gate = {{"tolerance", g.tolerance},
+              {"relative", g.relative},
+              {"fail_percent", g.fail_percent},
+              {"description", describe(g)}};
     r.differences.clear();
     std::vector<RegionLayer> layers;
     for (const auto& d : scoped) {
@@ -278,6 +299,14 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         !err.empty())
         return row_error("cannot write the report's image: " + err);
     ref_result.image = rep.reference_image;
+    // The reference is the scene's size (also when it is not decoded: a warm run).
+    rep.width = scene.image.width;
+    rep.height = scene.image.height;
+    // The viewer's float data: the images as read (NaN and Inf kept), written with the
+    // scene's other pictures before the report's pair is committed.
+    std::vector<ViewerFloats> viewer_images;
+    viewer_images.push_back({kReference, ref, ref_dir, recorded_file_hash(ref_dir, "image.exr"),
+                             ref_dir / "image.exr"});
     ref_result.exr = fs::relative(ref_dir / "image.exr", out_).string();
     rep.results.push_back(ref_result);
     progress(fmt::format("[{}/{}] {} reference: {:.2f} s{}", index, total, scene.name,
@@ -326,6 +355,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         BaselineCheck c = check_baseline(
             {options_.baseline, options_.update_baseline, options_.baseline_tolerance}, scene.name,
             rep.file, ref, [&](RendererResult& r, const RgbImage& b) {
+                viewer_images.push_back({"baseline", b, {}, {}, {}});
                 return compare_into(r, b, "baseline", false);
             });
         RendererResult& r = c.result;
@@ -340,6 +370,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         if (!is_external(id)) continue;
         const std::string name(renderer_name(id));
         RendererResult r = make_result(name, "pass", "");
+        r.translation = translation_record(id, scene);
         ExternalOptions opt;
         opt.povray = options_.povray;
         opt.blender = options_.blender;
@@ -463,6 +494,9 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                     progress(fmt::format("[{}/{}] {} {}: comparison not cached: {}", index, total,
                                          scene.name, name, e));
         }
+        // The viewer's copy: the decoded pixels, or (comparison cached) the file by its hash.
+        viewer_images.push_back({name, look.hit ? RgbImage{} : std::move(img), dir,
+                                 recorded_file_hash(dir, "image.exr"), dir / "image.exr"});
         if (r.status == "fail") exit_code = worst_exit(exit_code, kExitComparisonFailed);
         picture_error(r, picture);
         progress(fmt::format("[{}/{}] {} {}: {} ({:.2f} s{}{}) {}", index, total, scene.name, name,
@@ -470,7 +504,34 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                              look.hit ? ", comparison cached" : "", r.reason));
         rep.results.push_back(r);
     }
+    write_viewer_data(rep, scene, masks, ref_dir, viewer_images, exit_code);
     return rep;
+}
+
+// img/SCENE-data.js (validate/report_data.h). A scene whose data cannot be written is an
+// error of its reference row: the page's viewer would show another run's values.
+void Validator::write_viewer_data(SceneReport& rep, const Scene& scene, const EdgeMasks& masks,
+                                  const fs::path& ref_dir, const std::vector<ViewerFloats>& images,
+                                  int& exit_code) {
+    std::vector<ViewerImage> list;
+    for (const auto& im : images)
+        list.push_back(
+            {im.name, im.image.width > 0 ? &im.image : nullptr, im.cache, im.key, im.exr});
+    const ViewerMask mask{masks.width > 0 ? &masks : nullptr, ref_dir,
+                          recorded_file_hash(ref_dir, "image.aux.exr"), ref_dir / "image.aux.exr"};
+    const std::string path = fmt::format("img/{}-data.js", rep.name);
+    std::string error;
+    const std::string script = viewer_data_script(generation_, rep.name, scene.image.width,
+                                                  scene.image.height, mask, list, error);
+    if (error.empty()) error = write_text_atomically(out_ / path, script);
+    if (error.empty()) {
+        rep.viewer_data = path;
+        return;
+    }
+    RendererResult& ref = rep.results.front();
+    ref.status = "error";
+    ref.reason = "cannot write the viewer's data: " + error;
+    exit_code = worst_exit(exit_code, kExitUsageOrInput);
 }
 
 // --- the run -----------------------------------------------------------------------------
@@ -489,6 +550,24 @@ std::string embed_bench(const fs::path& dir, const fs::path& out, std::string& h
     if (auto e = write_text_atomically(out / "bench.svg", svg.str()); !e.empty()) return e;
     const size_t at = html.rfind("</body>");
     html.insert(at == std::string::npos ? html.size() : at, section.str());
+    return {};
+}
+
+// The stress summary (DIR/stress.json) at the end of the report page, and DIR/index.html
+// copied beside it as stress.html, which the summary links.
+std::string embed_stress(const fs::path& dir, const fs::path& out, std::string& html) {
+    std::ifstream in(dir / "stress.json");
+    const json stress = json::parse(in, nullptr, false);
+    if (!in || !stress.is_object())
+        return (dir / "stress.json").string() + ": cannot read it as JSON (run shadeval stress)";
+    std::ifstream page_in(dir / "index.html");
+    std::stringstream page;
+    page << page_in.rdbuf();
+    if (!page_in) return (dir / "index.html").string() + ": cannot read";
+    if (auto e = write_text_atomically(out / "stress.html", page.str()); !e.empty()) return e;
+    const size_t at = html.rfind("</body>");
+    html.insert(at == std::string::npos ? html.size() : at,
+                stress_section_html(stress, "stress.html"));
     return {};
 }
 
@@ -598,6 +677,12 @@ std::string validate_options_error(const ValidateOptions& o) {
             if (std::ifstream probe(fs::path(o.bench) / f); !probe)
                 return fmt::format("--bench {}: cannot read {} (run shadeval bench --out {} first)",
                                    o.bench, (fs::path(o.bench) / f).string(), o.bench);
+    if (!o.stress.empty())
+        for (const char* f : {"stress.json", "index.html"})
+            if (std::ifstream probe(fs::path(o.stress) / f); !probe)
+                return fmt::format(
+                    "--stress {}: cannot read {} (run shadeval stress --out {} first)", o.stress,
+                    (fs::path(o.stress) / f).string(), o.stress);
     return {};
 }
 
@@ -632,7 +717,7 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
     if (auto e = lock.take(options.out); !e.empty()) return stopped(e);
     const json prov = provenance(options);
 
-    Validator v(options, progress);
+    Validator v(options, progress, prov.value("generation", ""));
     ValidateResult result;
     result.scenes.resize(files.size());
     std::vector<int> codes(files.size(), kExitOk);
@@ -651,11 +736,18 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
 
     result.report = report_json(result.scenes, prov);
     const fs::path out(options.out);
-    std::string html = report_html(result.scenes, result.report["summary"], prov);
+    std::string html = report_html(result.scenes, result.report);
     if (!options.bench.empty()) {
         if (auto e = embed_bench(options.bench, out, html); !e.empty()) {
             result.exit_code = kExitUsageOrInput;
             result.error = "--bench: " + e;
+            return result;
+        }
+    }
+    if (!options.stress.empty()) {
+        if (auto e = embed_stress(options.stress, out, html); !e.empty()) {
+            result.exit_code = kExitUsageOrInput;
+            result.error = "--stress: " + e;
             return result;
         }
     }

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -81,8 +82,12 @@ class ComparisonCache : public ::testing::Test {
         std::map<std::string, std::string> out;
         for (const auto& e : fs::directory_iterator(dir_ / "rep" / "img")) {
             std::ifstream in(e.path(), std::ios::binary);
-            out[e.path().filename().string()] =
-                std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+            std::string bytes((std::istreambuf_iterator<char>(in)),
+                              std::istreambuf_iterator<char>());
+            // The viewer's data carries the run's generation (it differs by design).
+            bytes = std::regex_replace(bytes, std::regex(R"("generation":"[^"]*")"),
+                                       R"("generation":"G")");
+            out[e.path().filename().string()] = std::move(bytes);
         }
         return out;
     }
