@@ -14,8 +14,10 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <linux/close_range.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
@@ -85,7 +87,7 @@ namespace {
 // '\r' ends a line as '\n' does (progress counters). A last line with no end (the renderer
 // was killed mid-line, or the whole window is one line) shows its last 2 KiB instead: the
 // end of a progress line or of a long message is what says where it stopped.
-std::string tail_of(const fs::path& log, int lines) {
+std::string tail_of(const fs::path& log, int lines, std::streamoff from = 0) {
     constexpr std::streamoff kWindow = 64 * 1024;
     constexpr size_t kLineChars = 300;
     constexpr size_t kPartialChars = 2048;
@@ -93,8 +95,9 @@ std::string tail_of(const fs::path& log, int lines) {
     if (!in) return {};
     in.seekg(0, std::ios::end);
     const std::streamoff size = in.tellg();
-    const bool cut = size > kWindow;
-    in.seekg(cut ? size - kWindow : 0);
+    const std::streamoff start = std::max(from, size - kWindow);
+    const bool cut = start > from;
+    in.seekg(std::max<std::streamoff>(0, start));
     std::deque<std::string> last;
     std::string head;   // the line's first kLineChars characters, cleaned
     std::string end;    // its last kPartialChars (at most twice that before a trim), cleaned
@@ -259,12 +262,15 @@ void kill_descendants_of_self() {
 // exits. A timeout or shadeval's signal handlers kill its whole group (keeper and renderer)
 // at once; descendants that left the group are then reparented to shadeval, which finds
 // them (cleanup::kill_orphans).
+// `serve`: a job server's keeper (ServerProcess), whose fd 0 (the requests) and fd 3 (the
+// answers) the renderer keeps.
 [[noreturn]] void keeper_main(pid_t shadeval, int report_fd, const char* exe, char* const* argv,
-                              const char* log, const char* cwd) {
+                              const char* log, const char* cwd, bool serve) {
     ::prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0);
-    // Only the report pipe and 0, 1, 2: a copy of another run's pipe here would keep that
-    // run from seeing its keeper's end.
-    if (report_fd > 3) ::syscall(SYS_close_range, 3u, unsigned(report_fd - 1), 0u);
+    // Only the report pipe and 0, 1, 2 (and a server's 3): a copy of another run's pipe here
+    // would keep that run from seeing its keeper's end.
+    const int first = serve ? 4 : 3;
+    if (report_fd > first) ::syscall(SYS_close_range, unsigned(first), unsigned(report_fd - 1), 0u);
     ::syscall(SYS_close_range, unsigned(report_fd + 1), ~0u, 0u);
     struct sigaction dfl {};
     dfl.sa_handler = SIG_DFL;
@@ -295,8 +301,12 @@ void kill_descendants_of_self() {
         if (::getppid() != keeper) ::_exit(127);
         // No descriptor of shadeval's but 0, 1, 2 reaches the renderer.
         ::syscall(SYS_close_range, 3u, ~0u, CLOSE_RANGE_CLOEXEC);
-        const int null_fd = ::open("/dev/null", O_RDONLY);
-        if (null_fd >= 0) ::dup2(null_fd, 0);
+        if (serve) {
+            ::fcntl(3, F_SETFD, 0);  // the answers
+        } else {
+            const int null_fd = ::open("/dev/null", O_RDONLY);
+            if (null_fd >= 0) ::dup2(null_fd, 0);
+        }
         const int log_fd = ::open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
         if (log_fd < 0) {
             f = {1, errno};
@@ -403,29 +413,47 @@ std::string prepare_keep_dir(const fs::path& dir) {
     return {};
 }
 
-ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
-                          const fs::path& log, double timeout_seconds, int tail_lines) {
-    ProcessResult r;
-    r.timeout_seconds = timeout_seconds;
-    // Absolute: the child changes into `cwd` before the exec, where "./fake" is not found.
+namespace {
+
+// Moves `fd` to a number >= 10 (close-on-exec), so that the keeper's dup2 onto 0 and 3
+// never lands on it; -1 stays -1.
+int above_standard(int fd) {
+    if (fd < 0 || fd >= 10) return fd;
+    const int moved = ::fcntl(fd, F_DUPFD_CLOEXEC, 10);
+    ::close(fd);
+    return moved;
+}
+
+// The executable argv[0] names, absolute (the child changes into `cwd` before the exec,
+// where "./fake" is not found); empty when not found.
+fs::path resolve(const std::vector<std::string>& argv) {
     fs::path exe = argv.empty() ? fs::path() : find_executable(argv[0]);
-    std::error_code abs_ec;
-    if (!exe.empty()) exe = fs::absolute(exe, abs_ec);
-    if (exe.empty()) {
-        r.not_found = true;
-        return r;
-    }
+    std::error_code ec;
+    if (!exe.empty()) exe = fs::absolute(exe, ec);
+    return exe;
+}
+
+// Starts argv (resolved to `exe`) under its keeper (keeper_main) in `cwd`, in its own
+// process group, stdout and stderr appended to `log`; a server's requests (`stdin_fd`) and
+// answers (`answer_fd`) become its fds 0 and 3 (both -1: stdin from /dev/null). Registered
+// with core/cleanup.h. Returns the keeper's pid with `report_fd` the read end of its report
+// pipe, or -1 with r.start_error set (then nothing runs).
+pid_t spawn(const std::vector<std::string>& argv, const fs::path& exe, const fs::path& cwd,
+            const fs::path& log, int stdin_fd, int answer_fd, int& report_fd, ProcessResult& r) {
     // Everything the child needs is ready before the fork: after it, in the child of a
     // threaded process, only system calls (async-signal-safe) are allowed.
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
     const std::string exe_s = exe.string(), log_s = log.string(), cwd_s = cwd.string();
+    const bool serve = stdin_fd >= 0;
     int pipe_fds[2];
     if (::pipe2(pipe_fds, O_CLOEXEC) != 0) {
         r.start_error = fmt::format("cannot create a pipe: {}", std::strerror(errno));
-        return r;
+        return -1;
     }
+    pipe_fds[0] = above_standard(pipe_fds[0]);
+    pipe_fds[1] = above_standard(pipe_fds[1]);
     cleanup::become_subreaper();
     const pid_t parent = ::getpid();
     pid_t pid = -1;
@@ -437,8 +465,12 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
             // The keeper (keeper_main): the group leader, the renderer's parent.
             ::setpgid(0, 0);  // its own group, so a timeout kills the renderer and its children
             if (::getppid() != parent) ::_exit(127);
+            if (serve) {  // (both >= 10: never 0 or 3, nor the report pipe)
+                ::dup2(stdin_fd, 0);
+                ::dup2(answer_fd, 3);
+            }
             keeper_main(parent, pipe_fds[1], exe_s.c_str(), args.data(), log_s.c_str(),
-                        cwd_s.c_str());
+                        cwd_s.c_str(), serve);
         }
         if (pid > 0) {
             ::setpgid(pid, pid);  // as the child does: whichever runs first
@@ -449,20 +481,67 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
     if (pid < 0) {
         ::close(pipe_fds[0]);
         r.start_error = fmt::format("cannot start a process: {}", std::strerror(errno));
-        return r;
+        return -1;
     }
     // The keeper's first message: the renderer runs, or why it could not start.
     KeeperMessage m;
     const bool got = read_message(pipe_fds[0], m);
-    int status = 0;
     if (!got || m.kind == KeeperMessage::kStartFailed) {
+        int status = 0;
         ::waitpid(pid, &status, 0);
         cleanup::unregister_child(pid);
         ::close(pipe_fds[0]);
         r.start_error = got ? start_failure_text(m.failure, exe, cwd, log)
                             : "cannot start a process: the keeper process ended first";
+        return -1;
+    }
+    report_fd = pipe_fds[0];
+    return pid;
+}
+
+// Ends a keeper that has exited (`status`, reaped) or was killed with its group (timed
+// out): what it left running goes with it (its group, and descendants that left the group
+// and were reparented to us when the keeper died), and `r` gets the renderer's own status
+// from the keeper's last message and the log's tail from `log_from`. Closes `report_fd`.
+void finish(pid_t pid, int status, int report_fd, const fs::path& log, std::streamoff log_from,
+            int tail_lines, ProcessResult& r) {
+    ::kill(-pid, SIGKILL);
+    cleanup::unregister_child(pid);
+    cleanup::kill_orphans();
+    // The keeper exits 0 after its message; one that died without it (killed) reads as
+    // killed by its signal. Non-blocking: the keeper has ended, so its message is there or
+    // will never be.
+    KeeperMessage m;
+    ::fcntl(report_fd, F_SETFL, O_NONBLOCK);
+    const bool reported =
+        !r.timed_out && read_message(report_fd, m) && m.kind == KeeperMessage::kExited;
+    ::close(report_fd);
+    if (reported) status = m.status;
+    if (!r.timed_out) {
+        if (WIFEXITED(status))
+            r.exit_code = WEXITSTATUS(status);
+        else if (WIFSIGNALED(status))
+            r.signal = WTERMSIG(status);
+        if (!reported && r.signal == 0) r.signal = SIGKILL;
+    }
+    r.log_tail = tail_of(log, tail_lines, log_from);
+}
+
+}  // namespace
+
+ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
+                          const fs::path& log, double timeout_seconds, int tail_lines) {
+    ProcessResult r;
+    r.timeout_seconds = timeout_seconds;
+    const fs::path exe = resolve(argv);
+    if (exe.empty()) {
+        r.not_found = true;
         return r;
     }
+    int report_fd = -1;
+    const pid_t pid = spawn(argv, exe, cwd, log, -1, -1, report_fd, r);
+    if (pid < 0) return r;
+    int status = 0;
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
     for (;;) {
@@ -480,27 +559,195 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
-    // Whatever it left running goes with it: its group, and descendants that left the group
-    // (setsid) and were reparented to us when the keeper died (a timeout).
-    ::kill(-pid, SIGKILL);
-    cleanup::unregister_child(pid);
-    cleanup::kill_orphans();
-    // The renderer's own status, from the keeper's last message (the keeper exits 0 after
-    // it); a keeper that died without one (killed) reads as killed by its signal.
-    // Non-blocking: the keeper has ended, so its message is there or will never be.
-    ::fcntl(pipe_fds[0], F_SETFL, O_NONBLOCK);
-    const bool reported =
-        !r.timed_out && read_message(pipe_fds[0], m) && m.kind == KeeperMessage::kExited;
-    ::close(pipe_fds[0]);
-    if (reported) status = m.status;
-    if (!r.timed_out) {
-        if (WIFEXITED(status))
-            r.exit_code = WEXITSTATUS(status);
-        else if (WIFSIGNALED(status))
-            r.signal = WTERMSIG(status);
-        if (!reported && r.signal == 0) r.signal = SIGKILL;
+    finish(pid, status, report_fd, log, 0, tail_lines, r);
+    return r;
+}
+
+std::string log_tail_since(const fs::path& log, long long from, int lines) {
+    return tail_of(log, lines, std::streamoff(from));
+}
+
+// --- ServerProcess -------------------------------------------------------------------------
+
+namespace {
+
+std::streamoff log_size(const fs::path& p) {
+    std::error_code ec;
+    const auto n = fs::file_size(p, ec);
+    return ec ? 0 : std::streamoff(n);
+}
+
+void close_fd(int& fd) {
+    if (fd >= 0) ::close(fd);
+    fd = -1;
+}
+
+}  // namespace
+
+ServerProcess::~ServerProcess() {
+    if (running()) {
+        ProcessResult ignored;
+        end(0, false, false, 0.0, 0, ignored);
     }
-    r.log_tail = tail_of(log, tail_lines);
+    close_fd(requests_fd_);
+    close_fd(answers_fd_);
+}
+
+ProcessResult ServerProcess::start(const std::vector<std::string>& argv, const fs::path& cwd,
+                                   const fs::path& log) {
+    ProcessResult r;
+    if (running()) stop(0.0);
+    const fs::path exe = resolve(argv);
+    if (exe.empty()) {
+        r.not_found = true;
+        return r;
+    }
+    int requests[2], answers[2];
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, requests) != 0) {
+        r.start_error = fmt::format("cannot create a socket pair: {}", std::strerror(errno));
+        return r;
+    }
+    if (::pipe2(answers, O_CLOEXEC) != 0) {
+        r.start_error = fmt::format("cannot create a pipe: {}", std::strerror(errno));
+        ::close(requests[0]);
+        ::close(requests[1]);
+        return r;
+    }
+    for (int* fd : {&requests[0], &requests[1], &answers[0], &answers[1]})
+        *fd = above_standard(*fd);
+    // Our end only: reads never block, also when a descendant keeps the write end open after
+    // the server died.
+    ::fcntl(answers[0], F_SETFL, O_NONBLOCK);
+    start_log_size_ = log_size(log);  // before it can print anything
+    int report_fd = -1;
+    const pid_t pid = spawn(argv, exe, cwd, log, requests[1], answers[1], report_fd, r);
+    ::close(requests[1]);
+    ::close(answers[1]);
+    if (pid < 0) {
+        ::close(requests[0]);
+        ::close(answers[0]);
+        return r;
+    }
+    pid_ = pid;
+    report_fd_ = report_fd;
+    requests_fd_ = requests[0];
+    answers_fd_ = answers[0];
+    log_ = log;
+    buffer_.clear();
+    answered_ = false;
+    return r;
+}
+
+void ServerProcess::end(int status, bool reaped, bool timed_out, double timeout_seconds,
+                        std::streamoff log_from, ProcessResult& r) {
+    r.timeout_seconds = timeout_seconds;
+    r.timed_out = timed_out;
+    const pid_t pid = pid_;
+    pid_ = -1;
+    close_fd(requests_fd_);
+    close_fd(answers_fd_);
+    if (pid <= 0) return;
+    // A live one (a timeout, or an answer pipe closed by a process that did not exit) is
+    // killed with its group (keeper and renderer) first.
+    if (!reaped) {
+        ::kill(-pid, SIGKILL);
+        ::waitpid(pid, &status, 0);
+    }
+    const int report_fd = report_fd_;
+    report_fd_ = -1;
+    finish(pid, status, report_fd, log_, log_from, 15, r);
+}
+
+bool ServerProcess::request(const std::string& line, double timeout_seconds, std::string& answer,
+                            ProcessResult& why) {
+    why = ProcessResult{};
+    why.timeout_seconds = timeout_seconds;
+    if (!running()) {
+        why.start_error = "the server is not running";
+        return false;
+    }
+    const std::streamoff log_from = answered_ ? log_size(log_) : start_log_size_;
+    request_log_from_ = log_from;
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_seconds);
+    auto take_line = [&] {
+        const size_t nl = buffer_.find('\n');
+        if (nl == std::string::npos) return false;
+        answer = buffer_.substr(0, nl);
+        buffer_.erase(0, nl + 1);
+        answered_ = true;
+        return true;
+    };
+    // Sent whole, unless it is gone (EPIPE: its exit status says why, below).
+    const std::string text = line + "\n";
+    for (size_t sent = 0; sent < text.size();) {
+        const ssize_t n =
+            ::send(requests_fd_, text.data() + sent, text.size() - sent, MSG_NOSIGNAL);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) break;
+        sent += size_t(n);
+    }
+    char chunk[4096];
+    for (;;) {
+        if (take_line()) return true;
+        int status = 0;
+        // The keeper exits when the renderer has ended (and what it left is killed).
+        const pid_t w = ::waitpid(pid_, &status, WNOHANG);
+        if (w == pid_ || w < 0) {
+            // It exited: an answer it wrote before still counts.
+            for (ssize_t n; (n = ::read(answers_fd_, chunk, sizeof chunk)) > 0;)
+                buffer_.append(chunk, size_t(n));
+            const bool answered = take_line();
+            if (w < 0) why.signal = SIGKILL;  // cannot be waited for: treated as killed
+            end(status, true, false, timeout_seconds, log_from, why);
+            return answered;
+        }
+        const auto now = std::chrono::steady_clock::now();
+        if (now > deadline) {
+            end(0, false, true, timeout_seconds, log_from, why);
+            return false;
+        }
+        pollfd p{answers_fd_, POLLIN, 0};
+        const int ms = int(std::min<double>(
+            50.0, std::chrono::duration<double, std::milli>(deadline - now).count() + 1.0));
+        const int ready = ::poll(&p, 1, ms);
+        if (ready < 0 && errno != EINTR) {
+            const int e = errno;
+            end(0, false, false, timeout_seconds, log_from, why);
+            why.start_error = fmt::format("cannot wait for its answer: {}", std::strerror(e));
+            return false;
+        }
+        if (ready <= 0) continue;
+        const ssize_t n = ::read(answers_fd_, chunk, sizeof chunk);
+        if (n > 0) {
+            buffer_.append(chunk, size_t(n));
+        } else if (n == 0) {
+            // It closed its answers: it is exiting, or can answer no more. A moment to exit
+            // on its own, so that its exit status is the reason given.
+            pid_t gone = 0;
+            for (int i = 0; i < 100 && (gone = ::waitpid(pid_, &status, WNOHANG)) == 0; ++i)
+                std::this_thread::sleep_for(std::chrono::milliseconds(10));
+            end(status, gone == pid_, false, timeout_seconds, log_from, why);
+            return false;
+        }
+    }
+}
+
+ProcessResult ServerProcess::stop(double grace_seconds) {
+    ProcessResult r;
+    if (!running()) return r;
+    close_fd(requests_fd_);  // end of input: a server loop ends and the program exits
+    int status = 0;
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(grace_seconds);
+    while (::waitpid(pid_, &status, WNOHANG) == 0) {
+        if (std::chrono::steady_clock::now() > deadline) {
+            end(0, false, true, grace_seconds, 0, r);
+            return r;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    end(status, true, false, grace_seconds, 0, r);
     return r;
 }
 

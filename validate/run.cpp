@@ -7,6 +7,7 @@
 #include <cstring>
 #include <ctime>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <sstream>
 
@@ -24,6 +25,7 @@
 #include "core/cleanup.h"
 #include "core/image_io.h"
 #include "core/process.h"
+#include "exporters/blender/blender_server.h"
 #include "exporters/common/external.h"
 #include "reference/render.h"
 #include "scene/discovery.h"
@@ -117,7 +119,14 @@ class Validator {
     fs::path out_;
     const ProgressFn& progress_fn_;
     std::mutex log_mutex_;
+    // One Blender process for every Blender render of the run (blender_server.h): started
+    // with the first, ended with the run.
+    std::unique_ptr<BlenderServer> blender_ = std::make_unique<BlenderServer>();
 
+  public:
+    void stop_blender() { blender_.reset(); }
+
+  private:
     void progress(const std::string& line) {
         if (!progress_fn_) return;
         std::lock_guard<std::mutex> lock(log_mutex_);
@@ -322,6 +331,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         opt.povray = options_.povray;
         opt.blender = options_.blender;
         opt.timeout_seconds = options_.timeout;
+        opt.blender_server = blender_.get();
         const fs::path dir = cache_dir(out_, id, external_cache_key(key, id, program_of(id)));
         RgbImage img;
         std::vector<ModelDifference> named;  // as the exporter named them
@@ -588,6 +598,7 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
             });
         });
     });
+    v.stop_blender();
     for (int c : codes) result.exit_code = worst_exit(result.exit_code, c);
 
     result.report = report_json(result.scenes, prov);

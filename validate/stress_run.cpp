@@ -9,6 +9,7 @@
 #include "compare/masks.h"
 #include "compare/metrics.h"
 #include "core/exit_codes.h"
+#include "exporters/blender/blender_server.h"
 #include "reference/render.h"
 #include "reference/stress/stress.h"
 #include "scene/loader.h"
@@ -28,10 +29,14 @@ constexpr double kExternalTolerance = 1e-4;
 
 }  // namespace
 
-json stress_external(RendererId id, const ExternalOptions& opt, const StressWarn& warn,
+json stress_external(RendererId id, const ExternalOptions& options, const StressWarn& warn,
                      bool& failed) {
     const std::string name(renderer_name(id));
     json scenes = json::array();
+    // One Blender process for all the scenes (exporters/blender/blender_server.h).
+    BlenderServer blender;
+    ExternalOptions opt = options;
+    if (runs_blender(id)) opt.blender_server = &blender;
     for (const Scene& scene : stress_external_scenes()) {
         RenderOptions ro;
         ro.threads = opt.threads;

@@ -271,6 +271,13 @@ std::string script_text(const Scene& scene, int k) {
     return script;
 }
 
+std::string server_script_text() {
+    std::string script = kScriptTemplate;
+    const std::string marker = "@SCENE_BASE64@";
+    script.replace(script.find(marker), marker.size(), base64_encode("null"));
+    return script;
+}
+
 }  // namespace shadeval::blender
 
 namespace shadeval {

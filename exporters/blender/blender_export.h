@@ -1,7 +1,9 @@
 // The Blender exporter's internals, shared by the exporter, the runner and the tests.
 #pragma once
 
+#include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -18,10 +20,23 @@ nlohmann::json scene_json(const Scene& scene, int k);
 // holds scene_json as base64, so no scene string can reach Python as code.
 std::string script_text(const Scene& scene, int k);
 
+// The same script for `--serve FD` (blender_server.h): no scene of its own (SCENE is null);
+// each job names a file that holds scene_json.
+std::string server_script_text();
+
 // Whether primary rays can start inside the sphere (perspective: the eye is inside;
 // orthographic: the sphere crosses the image plane). Cycles culls a point-cloud sphere's
 // back faces, so such a sphere is exported as a fine mesh instead.
 bool camera_inside(const Sphere& s, const Camera& camera);
+
+// Physical mode's noise target: Cycles' adaptive-sampling threshold, and the samples every
+// pixel gets before it may stop (docs/blender.md: what they reach, measured).
+inline constexpr double kPhysicalNoiseThreshold = 0.0;
+inline constexpr int kPhysicalMinSamples = 16;
+
+// The script's sampling arguments in physical mode at grid k: `samples` fixed per pixel when
+// given, else the noise target with about 128 samples per output pixel as the cap.
+std::vector<std::string> physical_sampling(int k, std::optional<int> samples);
 
 // Standard base64 (RFC 4648, with padding); exposed for the tests.
 std::string base64_encode(const std::string& bytes);

@@ -10,6 +10,7 @@
 #include "core/image_io.h"
 #include "core/process.h"
 #include "exporters/blender/blender_export.h"
+#include "exporters/blender/blender_server.h"
 #include "exporters/common/external.h"
 #include "exporters/common/job_dir.h"
 #include "exporters/common/log_timing.h"
@@ -88,16 +89,28 @@ ExternalRender fail(ExternalRender r, int code, std::string error) {
 
 }  // namespace
 
-ExternalRender render_blender(const Scene& scene, const ExternalOptions& options, bool physical) {
-    const auto start = std::chrono::steady_clock::now();
-    ExternalRender r;
-    r.differences = model_differences(scene, physical);
-    const int k = options.grid_k.value_or(scene.image.k);
-    if (auto e = check_external_size(scene, k, physical ? "blender-physical" : "blender");
-        !e.empty())
-        return fail(r, kExitUsageOrInput, e);
-    if (auto e = executable_problem("--blender", options.blender, "blender"); !e.empty())
-        return fail(r, kExitRendererFailed, e);
+std::vector<std::string> blender::physical_sampling(int k, std::optional<int> samples) {
+    // A fixed count when asked for one (the bench's points): every pixel gets it.
+    if (samples) return {"--samples", std::to_string(*samples)};
+    // The noise target: Cycles samples a pixel until its noise estimate is under the
+    // threshold, checking every 16 samples after the first kPhysicalMinSamples; the cap is
+    // about 128 samples per output pixel (the k x k grid already supplies k^2 of them).
+    const int cap = std::max(16, (128 + k * k - 1) / (k * k));
+    if (kPhysicalNoiseThreshold <= 0.0) return {"--samples", std::to_string(cap)};
+    return {"--samples",
+            std::to_string(cap),
+            "--adaptive-threshold",
+            fmt::format("{}", kPhysicalNoiseThreshold),
+            "--min-samples",
+            std::to_string(std::min(cap, kPhysicalMinSamples))};
+}
+
+namespace {
+
+// The one-shot path: a Blender process of its own for this render.
+ExternalRender render_one_shot(const Scene& scene, const ExternalOptions& options, int k,
+                               bool physical, const std::vector<std::string>& mode_args,
+                               ExternalRender r) {
     JobDir dir;
     if (auto err = dir.open(options.keep_dir, "blender"); !err.empty())
         return fail(r, kJobDirExit, err);
@@ -111,17 +124,12 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
     if (auto err = dir.remove_outputs({log_name, exr_name}); !err.empty())
         return fail(r, kJobDirExit, err);
     // -t and --python-exit-code must come before -P: flags after it are not seen in time.
-    std::vector<std::string> argv = {
-        options.blender,      "-b",     "--factory-startup",
-        "-noaudio",           "-t",     std::to_string(options.threads),
-        "--python-exit-code", "1",      "-P",
-        script.string(),      "--",     "--output",
-        exr.string(),         "--mode", physical ? "physical" : "matched"};
-    if (physical) {
-        // About 128 samples per output pixel: the k x k grid already supplies k^2 of them.
-        const int samples = options.samples.value_or(std::max(16, (128 + k * k - 1) / (k * k)));
-        argv.insert(argv.end(), {"--samples", std::to_string(samples)});
-    }
+    std::vector<std::string> argv = {options.blender,      "-b", "--factory-startup",
+                                     "-noaudio",           "-t", std::to_string(options.threads),
+                                     "--python-exit-code", "1",  "-P",
+                                     script.string(),      "--", "--output",
+                                     exr.string()};
+    argv.insert(argv.end(), mode_args.begin(), mode_args.end());
     const fs::path log = dir.path() / log_name;
     const ProcessResult run = run_process(argv, dir.path(), log, options.timeout_seconds);
     if (!run.start_error.empty())
@@ -136,6 +144,41 @@ ExternalRender render_blender(const Scene& scene, const ExternalOptions& options
                     "blender exited 0 but " + err +
                         (run.log_tail.empty() ? std::string() : ":\n" + run.log_tail));
     r.trace_seconds = render_seconds_from_log(log);
+    return r;
+}
+
+}  // namespace
+
+ExternalRender render_blender(const Scene& scene, const ExternalOptions& options, bool physical) {
+    const auto start = std::chrono::steady_clock::now();
+    ExternalRender r;
+    r.differences = model_differences(scene, physical);
+    const int k = options.grid_k.value_or(scene.image.k);
+    if (auto e = check_external_size(scene, k, physical ? "blender-physical" : "blender");
+        !e.empty())
+        return fail(r, kExitUsageOrInput, e);
+    if (auto e = executable_problem("--blender", options.blender, "blender"); !e.empty())
+        return fail(r, kExitRendererFailed, e);
+    std::vector<std::string> mode_args = {"--mode", physical ? "physical" : "matched"};
+    if (physical)
+        for (auto& a : blender::physical_sampling(k, options.samples)) mode_args.push_back(a);
+
+    if (options.blender_server != nullptr && options.keep_dir.empty()) {
+        BlenderJob job;
+        job.name = scene.name;
+        job.scene = blender::scene_json(scene, k);
+        job.args = mode_args;
+        job.width = scene.image.width;
+        job.height = scene.image.height;
+        job.timeout_seconds = options.timeout_seconds;
+        BlenderJobResult j = options.blender_server->render(options.blender, options.threads, job);
+        if (j.exit_code != kExitOk) return fail(r, j.exit_code, std::move(j.error));
+        r.image = std::move(j.image);
+        r.trace_seconds = j.render_seconds;
+    } else {
+        r = render_one_shot(scene, options, k, physical, mode_args, std::move(r));
+        if (r.exit_code != kExitOk) return r;
+    }
     r.wall_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return r;

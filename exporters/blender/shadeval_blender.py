@@ -2,13 +2,20 @@
 # build time; the export puts the scene's data into the SCENE line, nothing else). Builds one
 # shadeval-scene/1 scene in Blender 3.4 from nothing and renders it with Cycles:
 #   blender -b --factory-startup -noaudio --python-exit-code 1 -P THIS.py -- \
-#       --output OUT.exr [--mode matched|physical] [--save-blend FILE.blend] [--samples N]
+#       --output OUT.exr [--mode matched|physical] [--save-blend FILE.blend] [--samples N] \
+#       [--adaptive-threshold T] [--min-samples N] [--seed S]
 # Without --output it renders nothing: it builds the scene with every light at once (the
 # physical set-up, Diffuse + Glossy: matched mode is one render per light and needs
 # --output) and saves it as --save-blend FILE.blend, by default THIS.blend beside the script:
 #   blender -b --factory-startup -noaudio --python-exit-code 1 -P THIS.py
-# The scene is data: the base64 JSON below is decoded, never executed. Everything in it is
-# relative to the eye (subtracted in double by the exporter), so float32 stays accurate.
+# With --serve FD it is a job server (what `shadeval validate` runs, one Blender for the whole
+# run): each line on stdin is a job {"id": N, "scene": "SCENE.json", "args": [the arguments
+# above]}, the scene's data read from the JSON file; each job starts from Blender's factory
+# state, and its answer {"id": N, "ok": true, "output": ..., "render_seconds": ...} (or "ok":
+# false with "error") is one line on file descriptor FD. It ends at the end of stdin.
+# The scene is data: the base64 JSON below (or a job's file) is decoded, never executed.
+# Everything in it is relative to the eye (subtracted in double by the exporter), so float32
+# stays accurate.
 import base64
 import json
 import math
@@ -16,6 +23,7 @@ import os
 import struct
 import sys
 import time
+import traceback
 from array import array
 
 import bpy
@@ -33,17 +41,28 @@ def script_path(argv):
     return globals().get("__file__") or "scene.py"
 
 
+OPTIONS = ("--output", "--mode", "--save-blend", "--samples", "--adaptive-threshold",
+           "--min-samples", "--seed", "--serve")
+
+
 def parse_args(argv):
-    args = argv[argv.index("--") + 1:] if "--" in argv else []
-    opts = {"output": None, "mode": "matched", "save_blend": None, "samples": 128}
+    return parse_options(argv[argv.index("--") + 1:] if "--" in argv else [], script_path(argv))
+
+
+def parse_options(args, script):
+    opts = {"output": None, "mode": "matched", "save_blend": None, "samples": 128,
+            "adaptive_threshold": 0.0, "min_samples": 0, "seed": 0, "serve": None}
     i = 0
     while i < len(args):
         key = args[i]
-        if key in ("--output", "--mode", "--save-blend", "--samples") and i + 1 < len(args):
+        if key in OPTIONS and i + 1 < len(args):
             opts[key[2:].replace("-", "_")] = args[i + 1]
             i += 2
         else:
             raise SystemExit("unknown argument: " + key)
+    if opts["serve"] is not None:
+        opts["serve"] = int(opts["serve"])
+        return opts
     if opts["mode"] not in ("matched", "physical"):
         raise SystemExit("--mode must be matched or physical")
     if not opts["output"]:
@@ -53,8 +72,11 @@ def parse_args(argv):
                              "and saves a .blend")
         opts["mode"] = "physical"
         if not opts["save_blend"]:
-            opts["save_blend"] = os.path.splitext(script_path(argv))[0] + ".blend"
+            opts["save_blend"] = os.path.splitext(script)[0] + ".blend"
     opts["samples"] = int(opts["samples"])
+    opts["adaptive_threshold"] = float(opts["adaptive_threshold"])
+    opts["min_samples"] = int(opts["min_samples"])
+    opts["seed"] = int(opts["seed"])
     return opts
 
 
@@ -532,8 +554,14 @@ def configure(opts):
     vs.gamma = 1.0
     c = scene.cycles
     c.device = "CPU"
-    c.samples = 1 if opts["mode"] == "matched" else opts["samples"]
-    c.use_adaptive_sampling = False
+    physical = opts["mode"] == "physical"
+    c.samples = opts["samples"] if physical else 1
+    # Physical mode with a noise target: Cycles stops sampling a pixel once its estimated
+    # noise is under the threshold (after min_samples), `samples` being the cap.
+    c.use_adaptive_sampling = physical and opts["adaptive_threshold"] > 0.0
+    if c.use_adaptive_sampling:
+        c.adaptive_threshold = opts["adaptive_threshold"]
+        c.adaptive_min_samples = opts["min_samples"]
     c.use_denoising = False  # this build has no OpenImageDenoise
     c.pixel_filter_type = "GAUSSIAN"
     c.filter_width = 0.01  # one sample within 3e-6 px of the pixel centre
@@ -543,7 +571,7 @@ def configure(opts):
     c.light_sampling_threshold = 0.0
     c.sample_clamp_direct = 0.0
     c.sample_clamp_indirect = 0.0
-    c.seed = 0
+    c.seed = opts["seed"] if physical else 0
     c.caustics_reflective = c.caustics_refractive = False
 
 
@@ -629,8 +657,9 @@ def render_to(path):
     return time.time() - t0
 
 
-def main():
-    opts = parse_args(sys.argv)
+def render_scene(opts):
+    """Builds SCENE from Blender's factory state and renders it (or saves the .blend);
+    returns the seconds spent in Cycles' renders."""
     started = time.time()
     bpy.ops.wm.read_factory_settings(use_empty=True)
     configure(opts)
@@ -647,7 +676,7 @@ def main():
         bpy.ops.wm.save_as_mainfile(filepath=path)
         print("shadeval: %s: built with %d light(s), saved %s (nothing rendered)" %
               (SCENE["name"], len(lights), path))
-        return
+        return 0.0
     out = os.path.abspath(opts["output"])
     total = None
     render_seconds = 0.0
@@ -683,6 +712,43 @@ def main():
         bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(opts["save_blend"]))
     print("shadeval: %s %s: render %.3f s, total %.3f s" %
           (SCENE["name"], mode, render_seconds, time.time() - started))
+    return render_seconds
+
+
+def serve(fd):
+    """Jobs from stdin, one JSON line each; one JSON answer line each on `fd`."""
+    global SCENE
+    answers = os.fdopen(fd, "w", encoding="utf-8")
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        answer = {"id": None, "ok": False}
+        try:
+            job = json.loads(line)
+            answer["id"] = job["id"]
+            with open(job["scene"], encoding="utf-8") as f:
+                SCENE = json.load(f)
+            opts = parse_options([str(a) for a in job["args"]], job["scene"])
+            if not opts["output"] or opts["serve"] is not None or opts["save_blend"]:
+                raise ValueError("a job renders to --output and saves nothing else")
+            answer["output"] = os.path.abspath(opts["output"])
+            answer["render_seconds"] = render_scene(opts)
+            answer["ok"] = True
+        except (Exception, SystemExit) as e:  # the job fails, not the server
+            traceback.print_exc()
+            answer["error"] = "%s: %s" % (type(e).__name__, e)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        answers.write(json.dumps(answer) + "\n")
+        answers.flush()
+
+
+def main():
+    opts = parse_args(sys.argv)
+    if opts["serve"] is not None:
+        serve(opts["serve"])
+    else:
+        render_scene(opts)
 
 
 main()

@@ -13,6 +13,8 @@
 
 namespace shadeval {
 
+class BlenderServer;  // exporters/blender/blender_server.h
+
 // Something the external renderer cannot represent exactly, named so that reports can show
 // it (machine-readable `id`, e.g. "fresnel-highlights"; readable `detail`).
 // Where it acts and by how much is computed by the validation from the scene and the
@@ -42,9 +44,13 @@ struct ExternalOptions {
     // -A, on top of the k x k grid; depth 0: off (-A).
     double pov_aa_threshold = 0.3;
     int pov_aa_depth = 0;
-    // Blender physical mode: Cycles samples per rendered pixel of the k-times-larger image;
-    // none: about 128 per output pixel.
+    // Blender physical mode: Cycles samples per rendered pixel of the k-times-larger image,
+    // every pixel the same; none: the noise target below, with about 128 samples per output
+    // pixel as the cap (exporters/blender/blender_run.cpp physical_sampling).
     std::optional<int> samples;
+    // Blender: the run's one Blender process (validate, stress) that renders this job; null:
+    // a Blender process of its own for this render.
+    BlenderServer* blender_server = nullptr;
 };
 
 struct ExternalRender {

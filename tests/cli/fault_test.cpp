@@ -159,6 +159,8 @@ class FaultTest : public ::testing::Test {
                    sleep_ + " & sleep " + sleep_ + "' &\necho 'FAKE-LOG: hanging'\nsleep " + sleep_;
         else if (mode == "exechang")  // the renderer process itself hangs (no grandchild)
             body = "exec sleep " + sleep_;
+        else if (mode == "good")
+            body = "cp " + shell_quote((fix / ("good." + ext)).string()) + " \"$out\"";
         else if (mode == "nofile")
             body = "echo 'FAKE-LOG: all done'\nexit 0";
         else if (mode == "truncated")
@@ -176,12 +178,27 @@ class FaultTest : public ::testing::Test {
         else
             ADD_FAILURE() << "unknown mode " << mode;
         const fs::path p = fix / (renderer + "-" + mode);
+        // One-shot (render): the failure once. As validate's Blender job server (--serve FD,
+        // exporters/blender/blender_server.h): the failure for each job read from stdin, and
+        // an answer on fd 3 for each job the body lives through.
         spit(p,
-             "#!/bin/sh\n# shadeval fault stand-in\nout=''\nprev=''\nfor a in \"$@\"; do\n"
+             "#!/bin/sh\n# shadeval fault stand-in\nout=''\nprev=''\nserve=''\n"
+             "for a in \"$@\"; do\n"
              "  case \"$a\" in +O*) out=\"${a#+O}\" ;; esac\n"
-             "  if [ \"$prev\" = --output ]; then out=\"$a\"; fi\n  prev=\"$a\"\ndone\n"
-             "echo \"FAKE-LOG-" +
-                 mode + ": starting\"\n" + body + "\n");
+             "  if [ \"$prev\" = --output ]; then out=\"$a\"; fi\n"
+             "  if [ \"$a\" = --serve ]; then serve=1; fi\n  prev=\"$a\"\ndone\n"
+             "echo \"$$ $*\" >> " +
+                 shell_quote(p.string() + ".starts") + "\necho \"FAKE-LOG-" + mode +
+                 ": starting\"\njob() {\n" + body +
+                 "\n}\nif [ -z \"$serve\" ]; then job; exit $?; fi\n"
+                 "while IFS= read -r line; do\n"
+                 "  id=$(printf '%s\\n' \"$line\" | sed -n 's/.*\"id\":\\([0-9]*\\).*/\\1/p')\n"
+                 "  out=$(printf '%s\\n' \"$line\" | "
+                 "sed -n 's/.*\"--output\",\"\\([^\"]*\\)\".*/\\1/p')\n"
+                 "  echo \"FAKE-LOG-" +
+                 mode +
+                 ": job $id\"\n  ( job ) || exit $?\n"
+                 "  printf '{\"id\":%s,\"ok\":true}\\n' \"$id\" >&3\ndone\n");
         ::chmod(p.c_str(), 0755);
         return p;
     }
@@ -338,6 +355,39 @@ TEST_F(FaultTest, ValidateReportsEveryFailureAsErrorAndGoesOn) {
         }
         expect_no_leftovers(tag);
     }
+}
+
+// One Blender process per validate run (exporters/blender/blender_server.h): however many
+// scenes and Blender renderers, and with two scenes at once, the stand-in starts once and
+// renders every job (before: one process per scene and renderer, six here).
+TEST_F(FaultTest, ValidateStartsBlenderOncePerRun) {
+    for (const char* name : {"alpha", "beta", "gamma"})
+        scene_file(std::string("suite/") + name + ".json", small_scene(name));
+    const fs::path stand_in = fake("blender", "good");
+    const Run r =
+        shadeval({"validate", "suite", "--renderers", "reference,blender,blender-physical",
+                  "--blender", stand_in.string(), "--jobs", "2", "--out", "rep"});
+    // The stand-in's image is noise: every render is compared (and fails), none is an error.
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    const json j = json::parse(read_text(work_ / "rep" / "report.json"));
+    ASSERT_EQ(j["scenes"].size(), 3u);
+    for (const json& s : j["scenes"]) {
+        ASSERT_EQ(s["results"].size(), 3u) << s.dump(2);
+        for (int i : {1, 2}) EXPECT_NE(s["results"][i]["status"], "error") << s.dump(2);
+    }
+    // Each start's arguments, one line each: `blender --version` once for the report's
+    // provenance, and one job server.
+    std::istringstream starts(read_text(stand_in.string() + ".starts"));
+    int servers = 0, others = 0;
+    for (std::string line; std::getline(starts, line);) {
+        if (contains(line, " --serve 3"))
+            ++servers;
+        else if (!contains(line, " --version"))
+            ++others;
+    }
+    EXPECT_EQ(servers, 1);
+    EXPECT_EQ(others, 0);
+    expect_no_leftovers("one blender");
 }
 
 // ---- interrupted runs: nothing outlives shadeval -----------------------------------------

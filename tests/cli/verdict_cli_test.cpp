@@ -77,12 +77,22 @@ povray "$@" || exit $?
 for a in "$@"; do case "$a" in +O*) out="${a#+O}";; esac; done
 [ -n "$out" ] && [ -f "$out" ] && oiiotool "$out" --mulc 1.01 -d uint16 -o "$out"
 )";
-const char* const kBlenderBright = R"(#!/bin/sh
-out=""; prev=""
-for a in "$@"; do [ "$prev" = "--output" ] && out="$a"; prev="$a"; done
-blender "$@" || exit $?
-[ -n "$out" ] && [ -f "$out" ] && oiiotool "$out" --mulc 1.01 -d float -o "$out"
-)";
+// Blender: one-shot (--output FILE), or validate's job server (--serve 3): there every
+// answer's image ("output": FILE) is brightened before the answer is passed on.
+const char* const kBlenderBright = R"SH(#!/bin/sh
+out=""; prev=""; serve=""
+for a in "$@"; do [ "$prev" = "--output" ] && out="$a"; [ "$a" = "--serve" ] && serve=1; prev="$a"; done
+if [ -z "$serve" ]; then
+  blender "$@" || exit $?
+  [ -n "$out" ] && [ -f "$out" ] && oiiotool "$out" --mulc 1.01 -d float -o "$out"
+  exit 0
+fi
+blender "$@" 3>&1 1>&2 | while IFS= read -r line; do
+  out=$(printf '%s\n' "$line" | sed -n 's/.*"output": "\([^"]*\)".*/\1/p')
+  [ -n "$out" ] && [ -f "$out" ] && oiiotool "$out" --mulc 1.01 -d float -o "$out" >&2
+  printf '%s\n' "$line" >&3
+done
+)SH";
 
 TEST_F(ValidateVerdict, ScenesWithOneNameAreRefusedNamingBothFiles) {
     write("a/one.json", small_scene("same"));

@@ -5,8 +5,10 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -17,6 +19,7 @@
 #include "compare/highlights.h"
 #include "compare/masks.h"
 #include "exporters/blender/blender_export.h"
+#include "exporters/blender/blender_server.h"
 #include "exporters/common/external.h"
 #include "reference/render.h"
 #include "scene/loader.h"
@@ -405,6 +408,125 @@ TEST(BlenderPhysical, NamesItsDifferences) {
     EXPECT_TRUE(has_difference(r, "sampled-lights"));
     EXPECT_TRUE(has_difference(r, "glossy-ggx-lobe"));
     EXPECT_EQ(r.image.width, scene.image.width);
+}
+
+// ---- one Blender process for many renders (exporters/blender/blender_server.h) ---------
+
+bool same_bits(const RgbImage& a, const RgbImage& b) {
+    return a.width == b.width && a.height == b.height && a.rgb.size() == b.rgb.size() &&
+           std::memcmp(a.rgb.data(), b.rgb.data(), a.rgb.size() * sizeof(float)) == 0;
+}
+
+ExternalOptions served_by(BlenderServer& server, std::optional<int> samples = {}) {
+    ExternalOptions opt;
+    opt.timeout_seconds = 120;
+    opt.samples = samples;
+    opt.blender_server = &server;
+    return opt;
+}
+
+// The server's images are the per-scene path's, bit for bit: matched mode's passes (one
+// and three lights, a smooth mesh) and a physical render, in one Blender process.
+TEST(BlenderServer, SameImagesAsAProcessPerScene) {
+    BlenderServer server;
+    struct Case {
+        const char* scene;
+        RendererId id;
+    };
+    for (const Case c :
+         {Case{"blinn-lobe", RendererId::Blender}, Case{"multi-light-colours", RendererId::Blender},
+          Case{"smooth-mesh-obj", RendererId::Blender},
+          Case{"multi-light-colours", RendererId::BlenderPhysical}}) {
+        const Scene scene = suite_scene(c.scene);
+        ExternalOptions served = served_by(server, 8);  // few samples: quick, noisy
+        ExternalOptions own = served;
+        own.blender_server = nullptr;
+        const ExternalRender a = render_external(c.id, scene, own);
+        const ExternalRender b = render_external(c.id, scene, served);
+        ASSERT_EQ(a.exit_code, 0) << a.error;
+        ASSERT_EQ(b.exit_code, 0) << b.error;
+        EXPECT_TRUE(same_bits(a.image, b.image)) << c.scene << " " << renderer_name(c.id);
+        std::printf("[ server   ] %-20s %-16s own process %.2f s, served %.2f s\n", c.scene,
+                    std::string(renderer_name(c.id)).c_str(), a.wall_seconds, b.wall_seconds);
+    }
+    EXPECT_EQ(server.starts(), 1);
+}
+
+// Each job starts from Blender's factory state: A, then B (other objects, lights, mode and
+// sampling), then A again gives A's image bit for bit, and B's is another image.
+TEST(BlenderServer, NoJobLeaksIntoTheNext) {
+    BlenderServer server;
+    const Scene a = suite_scene("multi-light-colours");
+    const Scene b = suite_scene("smooth-mesh-obj");
+    const ExternalRender a1 = render_external(RendererId::BlenderPhysical, a, served_by(server, 8));
+    const ExternalRender b1 = render_external(RendererId::Blender, b, served_by(server));
+    const ExternalRender a2 = render_external(RendererId::BlenderPhysical, a, served_by(server, 8));
+    ASSERT_EQ(a1.exit_code, 0) << a1.error;
+    ASSERT_EQ(b1.exit_code, 0) << b1.error;
+    ASSERT_EQ(a2.exit_code, 0) << a2.error;
+    EXPECT_TRUE(same_bits(a1.image, a2.image));
+    EXPECT_FALSE(same_bits(a1.image, b1.image));
+    EXPECT_EQ(server.starts(), 1);
+}
+
+// A stand-in job server (fd 3 answers) in `dir`, running `body` per job with $id and $out.
+fs::path fake_server(const fs::path& dir, const std::string& name, const std::string& body) {
+    const fs::path p = dir / name;
+    std::ofstream(p)
+        << "#!/bin/sh\necho \"FAKE: started\"\n"
+           "while IFS= read -r line; do\n"
+           "  id=$(printf '%s\\n' \"$line\" | sed -n 's/.*\"id\":\\([0-9]*\\).*/\\1/p')\n"
+        << body << "\ndone\n";
+    fs::permissions(p, fs::perms::owner_all);
+    return p;
+}
+
+// A crash fails the job it was running, named with the signal and what it printed; the next
+// job starts Blender again. A hang is a timeout of its job; an answer that is not the job's
+// is an error too.
+TEST(BlenderServer, CrashTimeoutAndWrongAnswerFailTheirJob) {
+    const fs::path dir = fresh_dir("server-faults");
+    const Scene scene = suite_scene("blinn-lobe");
+    BlenderServer server;
+    ExternalOptions opt = served_by(server);
+    opt.blender =
+        fake_server(dir, "crash", "  echo \"FAKE: crashing on job $id\"\n  kill -SEGV $$").string();
+    for (int job = 1; job <= 2; ++job) {
+        const ExternalRender r = render_external(RendererId::Blender, scene, opt);
+        EXPECT_EQ(r.exit_code, 3);
+        EXPECT_EQ(r.error.rfind("blender was killed by signal 11:\n", 0), 0u) << r.error;
+        EXPECT_NE(r.error.find("FAKE: crashing on job " + std::to_string(job)), std::string::npos)
+            << r.error;
+        EXPECT_NE(r.error.find("FAKE: started"), std::string::npos) << r.error;
+    }
+    EXPECT_EQ(server.starts(), 2);
+
+    opt.blender = fake_server(dir, "hang", "  echo \"FAKE: hanging\"\n  sleep 30").string();
+    opt.timeout_seconds = 1;
+    const auto t0 = std::chrono::steady_clock::now();
+    ExternalRender r = render_external(RendererId::Blender, scene, opt);
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
+    EXPECT_EQ(r.exit_code, 3);
+    EXPECT_EQ(r.error.rfind("blender timed out after 1 s", 0), 0u) << r.error;
+    EXPECT_NE(r.error.find("FAKE: hanging"), std::string::npos) << r.error;
+
+    opt.timeout_seconds = 30;
+    opt.blender = fake_server(dir, "wrong", "  echo '{\"id\": 999, \"ok\": true}' >&3").string();
+    r = render_external(RendererId::Blender, scene, opt);
+    EXPECT_EQ(r.exit_code, 3);
+    EXPECT_NE(r.error.find("blender answered the job with '{\"id\": 999"), std::string::npos)
+        << r.error;
+
+    opt.blender = fake_server(dir, "refuse",
+                              "  echo 'Traceback: FAKE'\n"
+                              "  printf '{\"id\":%s,\"ok\":false,\"error\":\"KeyError: x\"}\\n' "
+                              "\"$id\" >&3")
+                      .string();
+    r = render_external(RendererId::Blender, scene, opt);
+    EXPECT_EQ(r.exit_code, 3);
+    EXPECT_EQ(r.error.rfind("blender could not render blinn-lobe: KeyError: x:\n", 0), 0u)
+        << r.error;
+    EXPECT_NE(r.error.find("Traceback: FAKE"), std::string::npos) << r.error;
 }
 
 }  // namespace
