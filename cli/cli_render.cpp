@@ -280,8 +280,9 @@ Command add_render_command(CLI::App& app) {
                     "POV-Ray: adaptive anti-aliasing THRESHOLD:DEPTH (+AM2 +A<t> +R<d>, threshold "
                     "0..3, depth 1..9) in place of -A");
     cmd->add_option("--samples", args->samples,
-                    "Blender physical mode: Cycles samples per rendered pixel (default: about "
-                    "128 per output pixel)");
+                    "Blender physical mode: Cycles samples for every rendered pixel (default: "
+                    "adaptive sampling to a noise threshold of 0.02, at most about 128 per "
+                    "output pixel)");
     cmd->add_option("--keep", args->keep,
                     "Keep the exported files and the renderer's log in this folder");
     args->cmd = cmd;

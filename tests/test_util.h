@@ -36,7 +36,13 @@ inline std::string shell_quote(const std::string& s) {
 // The whole file ("" when it cannot be read).
 inline std::string read_text(const std::filesystem::path& p) {
     std::ifstream in(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    try {
+        return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    } catch (const std::exception&) {
+        // /proc/PID/cmdline of a process that ended while it was read (seen on a busy
+        // machine): reads as empty, as a file that is gone does.
+        return {};
+    }
 }
 
 // Live (not zombie) processes whose command line contains `marker`. A group kill that was

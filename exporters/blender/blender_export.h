@@ -30,8 +30,11 @@ std::string server_script_text();
 bool camera_inside(const Sphere& s, const Camera& camera);
 
 // Physical mode's noise target: Cycles' adaptive-sampling threshold, and the samples every
-// pixel gets before it may stop (docs/blender.md: what they reach, measured).
-inline constexpr double kPhysicalNoiseThreshold = 0.0;
+// pixel gets before it may stop. 0.02 keeps the noise near 1 % of the value (RMS over lit
+// pixels, multi-light-colours; 0.7 % at the fixed 128 samples it replaces), below what the
+// highlight numbers (3 significant figures) resolve; a pixel without noise (one light) stops
+// at 16 samples. docs/blender.md: the measurements.
+inline constexpr double kPhysicalNoiseThreshold = 0.02;
 inline constexpr int kPhysicalMinSamples = 16;
 
 // The script's sampling arguments in physical mode at grid k: `samples` fixed per pixel when

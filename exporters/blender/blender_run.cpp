@@ -96,7 +96,6 @@ std::vector<std::string> blender::physical_sampling(int k, std::optional<int> sa
     // threshold, checking every 16 samples after the first kPhysicalMinSamples; the cap is
     // about 128 samples per output pixel (the k x k grid already supplies k^2 of them).
     const int cap = std::max(16, (128 + k * k - 1) / (k * k));
-    if (kPhysicalNoiseThreshold <= 0.0) return {"--samples", std::to_string(cap)};
     return {"--samples",
             std::to_string(cap),
             "--adaptive-threshold",

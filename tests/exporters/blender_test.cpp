@@ -141,6 +141,20 @@ TEST(BlenderExport, SmoothMeshCarriesCornerNormals) {
     EXPECT_EQ(j["camera"]["height"], 2.0);
 }
 
+// Physical mode samples to a noise target (Cycles' adaptive sampling), the old fixed count
+// per output pixel being the cap; an explicit count (the bench's points) is fixed.
+TEST(BlenderExport, PhysicalSamplingIsANoiseTargetUnlessACountIsGiven) {
+    using V = std::vector<std::string>;
+    EXPECT_EQ(blender::physical_sampling(1, {}),
+              (V{"--samples", "128", "--adaptive-threshold", "0.02", "--min-samples", "16"}));
+    EXPECT_EQ(blender::physical_sampling(2, {}),
+              (V{"--samples", "32", "--adaptive-threshold", "0.02", "--min-samples", "16"}));
+    // k = 3: ceil(128 / 9) = 15, raised to 16, so every pixel gets the 16.
+    EXPECT_EQ(blender::physical_sampling(3, {}),
+              (V{"--samples", "16", "--adaptive-threshold", "0.02", "--min-samples", "16"}));
+    EXPECT_EQ(blender::physical_sampling(1, 256), (V{"--samples", "256"}));
+}
+
 TEST(BlenderExport, Base64RoundTrips) {
     const std::string binary("\xff\x00\x80 \"'\\", 7);
     for (const std::string& s : {std::string(), std::string("a"), std::string("ab"),
