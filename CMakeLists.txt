@@ -84,6 +84,8 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
 find_package(tinyobjloader CONFIG REQUIRED)
 find_package(fmt CONFIG REQUIRED)
+# assimp (Debian libassimp-dev): the model importer of `shadeval import` (scene/import_assimp.cpp).
+find_package(assimp CONFIG REQUIRED)
 
 # The pipeline, one library per folder; dependencies point down this list only
 # (tests/layering_test.py checks the includes).

@@ -106,5 +106,6 @@ Command add_compare_command(CLI::App& app);
 Command add_validate_command(CLI::App& app);
 Command add_stress_command(CLI::App& app);
 Command add_bench_command(CLI::App& app);
+Command add_import_command(CLI::App& app);
 
 }  // namespace shadeval

@@ -1,8 +1,10 @@
 # scene: the shadeval-scene/1 model, its limits, the JSON and OBJ loaders and the typed
-# `validation` settings, and finding the scene files of a run (discovery).
-add_library(shadeval_scene STATIC loader.cpp obj.cpp validation_settings.cpp discovery.cpp)
+# `validation` settings, finding the scene files of a run (discovery), and importing models
+# with assimp (import_assimp, import_mapping).
+add_library(shadeval_scene STATIC loader.cpp obj.cpp validation_settings.cpp discovery.cpp
+            import_assimp.cpp import_mapping.cpp)
 target_include_directories(shadeval_scene PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shadeval_scene
   PUBLIC shadeval_core glm::glm nlohmann_json::nlohmann_json
-  PRIVATE tinyobjloader::tinyobjloader_double shadeval_warnings)
+  PRIVATE tinyobjloader::tinyobjloader_double assimp::assimp fmt::fmt shadeval_warnings)
 target_compile_definitions(shadeval_scene PUBLIC GLM_FORCE_XYZW_ONLY)
