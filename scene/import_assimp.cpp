@@ -333,7 +333,21 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     const unsigned flags =
         aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_ValidateDataStructure;
     const aiScene* as = importer.ReadFile(M, flags);
-    if (!as) return fail(fmt::format("cannot import: {}", importer.GetErrorString()));
+    if (!as) {
+        // assimp's message for a UTF-16 OBJ says nothing about the encoding: name it.
+        std::string hint;
+        if (FILE* fp = std::fopen(M.c_str(), "rb")) {
+            unsigned char bom[2] = {0, 0};
+            if (std::fread(bom, 1, 2, fp) == 2 &&
+                ((bom[0] == 0xFE && bom[1] == 0xFF) || (bom[0] == 0xFF && bom[1] == 0xFE)))
+                hint = fmt::format(
+                    " (the file is UTF-16, byte-order mark {:02X} {:02X}; convert "
+                    "it to UTF-8, e.g. iconv -f UTF-16 -t UTF-8)",
+                    bom[0], bom[1]);
+            std::fclose(fp);
+        }
+        return fail(fmt::format("cannot import: {}{}", importer.GetErrorString(), hint));
+    }
 
     Warnings warn;
     {
@@ -362,6 +376,7 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     std::map<std::pair<unsigned, int>, int> material_of;  // (assimp index, mesh or -1)
     std::vector<BuiltMesh> meshes;
     int64_t points = 0, lines = 0, bad_faces = 0, nonfinite_tris = 0, zero_normals = 0;
+    int64_t zero_normal_vertices = 0;  // distinct (mesh, vertex) with a zero-length normal
     int64_t total_triangles = 0;
     std::vector<std::string> empty_meshes, degenerate_meshes;
     const fs::path folder = model.parent_path();
@@ -382,6 +397,7 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
 
         std::vector<int64_t> remap(am->mNumVertices, -1);
         std::vector<int64_t> nremap(am->mNumVertices, -1);
+        std::vector<char> zero_seen(am->mNumVertices, 0);
         auto world_pos = [&](unsigned v) { return point(world, to_dvec3(am->mVertices[v])); };
         for (unsigned f = 0; f < am->mNumFaces; ++f) {
             const aiFace& face = am->mFaces[f];
@@ -431,6 +447,10 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
                     if (!(len > 0.0) || !std::isfinite(len)) {
                         // Zero or broken normal: this corner takes the facet normal.
                         ++zero_normals;
+                        if (!zero_seen[v]) {
+                            zero_seen[v] = 1;
+                            ++zero_normal_vertices;
+                        }
                         ntri[k] = uint32_t(bm.normals.size());
                         bm.normals.push_back(facet);
                         continue;
@@ -497,7 +517,9 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     warn.add("non-finite", nonfinite_tris,
              "triangles with a non-finite or missing vertex, skipped");
     warn.add("zero-normal", zero_normals,
-             "corners whose normal has zero length (or is not finite), given the facet normal");
+             fmt::format("corners whose normal has zero length (or is not finite), given their "
+                         "triangle's facet normal (at {} distinct vertices)",
+                         zero_normal_vertices));
     auto join = [](const std::vector<std::string>& v) {
         std::string s;
         for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
@@ -824,8 +846,11 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
         imp["warnings"].push_back({{"id", w.id}, {"count", w.count}, {"detail", w.detail}});
     j["_import"] = imp;
 
-    res.files[0].second = j.dump(2) + "\n";
-    res.scene = std::move(j);
+    // Names from the file may be Latin-1 or broken UTF-8: invalid bytes become U+FFFD (the same
+    // way in every place a name appears, so objects still find their materials).
+    res.files[0].second =
+        j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
+    res.scene = nlohmann::ordered_json::parse(res.files[0].second);
     res.warnings = std::move(warn.list);
     res.triangles = total_triangles;
     res.materials = int(mapped.size());

@@ -70,12 +70,19 @@ endif()
 shadeval_test(compare compare)
 shadeval_test(validate validate)
 shadeval_test(scenes scenes)
-shadeval_test(cli cli --gtest_filter=-Bench*:Fault*:PovVerdict*:BlenderVerdict*)
+shadeval_test(cli cli --gtest_filter=-Bench*:Fault*:PovVerdict*:BlenderVerdict*:ImportCli*)
 shadeval_test(cli-bench cli --gtest_filter=Bench*)
 # Stand-in renderers that fail, hostile scenes, limits, interrupted writes (cli/fault_test.cpp).
 shadeval_test(cli-faults cli --gtest_filter=Fault*)
 shadeval_test(cli-povray cli --gtest_filter=PovVerdict*)
 shadeval_test(cli-blender cli --gtest_filter=BlenderVerdict*)
+# shadeval import on assimp-testmodels: two imported scenes validated against POV-Ray and
+# Blender (about 20 s), and every OBJ and COLLADA file of the package imported (a scene or a
+# clear error, never a crash: tests/scene/import_table.py).
+shadeval_test(cli-import cli --gtest_filter=ImportCli*)
+add_test(NAME import-testmodels COMMAND /usr/bin/python3
+         ${CMAKE_CURRENT_SOURCE_DIR}/scene/import_table.py $<TARGET_FILE:shadeval>)
+set_tests_properties(import-testmodels PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
 
 # The layering rule: an include against the pipeline's direction fails (layering_test.py).
 add_test(NAME layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.py

@@ -1,0 +1,314 @@
+// shadeval import's library: the mapping rules (pure, with numbers chosen here) and the
+// importer on assimp-testmodels files, checked against values read from the MTL and DAE
+// text (quoted beside each check). Files of assimp-testmodels are skipped, with a message,
+// only when the package is not installed.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "scene/import_assimp.h"
+#include "scene/import_mapping.h"
+#include "scene/loader.h"
+
+namespace shadeval {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kModels = "/usr/share/assimp/models";
+
+#define REQUIRE_TESTMODELS()                                                   \
+    if (!fs::exists(kModels / "OBJ" / "spider.obj"))                           \
+    GTEST_SKIP() << "assimp-testmodels is not installed (" << kModels.string() \
+                 << " is missing): apt-get install assimp-testmodels"
+
+bool has_difference(const std::vector<ImportDifference>& d, const std::string& id) {
+    for (const auto& x : d)
+        if (x.id == id) return true;
+    return false;
+}
+
+// --- the rules -----------------------------------------------------------------------------
+
+TEST(ImportMapping, DiffuseSplitsIntoColourAndKd) {
+    SourceMaterial s;
+    s.format = SourceFormat::Collada;
+    s.shading_model = 3;
+    s.diffuse = {0.4, 0.2, 0.1};
+    const MappedMaterial m = map_material(s, dvec3(0.0));
+    EXPECT_DOUBLE_EQ(m.material.kd, 0.4);
+    EXPECT_DOUBLE_EQ(m.material.color.x, 1.0);
+    EXPECT_DOUBLE_EQ(m.material.color.y, 0.5);
+    EXPECT_DOUBLE_EQ(m.material.color.z, 0.25);
+    EXPECT_TRUE(m.differences.empty());
+}
+
+TEST(ImportMapping, ColouredSpecularIsTheMeanAndNamed) {
+    SourceMaterial s;
+    s.format = SourceFormat::Collada;
+    s.shading_model = 4;
+    s.specular = {0.6, 0.3, 0.0};
+    s.shininess = 50;
+    const MappedMaterial m = map_material(s, dvec3(0.0));
+    EXPECT_NEAR(m.material.ks, 0.3, 1e-15);
+    EXPECT_EQ(m.material.specular, SpecularModel::Blinn);
+    EXPECT_DOUBLE_EQ(m.material.shininess, 50.0);
+    ASSERT_TRUE(has_difference(m.differences, "coloured-specular"));
+    // Grey specular: exact, no difference.
+    s.specular = dvec3(0.3);
+    EXPECT_FALSE(has_difference(map_material(s, dvec3(0.0)).differences, "coloured-specular"));
+}
+
+TEST(ImportMapping, AmbientFitsKaAndNamesAColourNotProportional) {
+    SourceMaterial s;
+    s.format = SourceFormat::Mtl;
+    s.illum = 2;
+    s.diffuse = {0.8, 0.4, 0.2};
+    s.ambient = {0.4, 0.2, 0.1};  // = 0.5 * diffuse: ka color = ambient with color (1, .5, .25)
+    MappedMaterial m = map_material(s, dvec3(0.1));
+    EXPECT_NEAR(m.material.ka, 0.4, 1e-12);
+    EXPECT_FALSE(has_difference(m.differences, "ambient-colour"));
+    s.ambient = dvec3(0.2);  // grey against a coloured diffuse
+    m = map_material(s, dvec3(0.1));
+    ASSERT_TRUE(has_difference(m.differences, "ambient-colour"));
+    // Least squares of (1, .5, .25) k = (.2, .2, .2): k = .2 * 1.75 / 1.3125.
+    EXPECT_NEAR(m.material.ka, 0.2 * 1.75 / 1.3125, 1e-12);
+}
+
+TEST(ImportMapping, MtlIllumChoosesTheHighlight) {
+    SourceMaterial s;
+    s.format = SourceFormat::Mtl;
+    s.specular = dvec3(0.5);
+    s.shininess = 20;
+    s.illum = 2;
+    MappedMaterial m = map_material(s, dvec3(0.1));
+    EXPECT_EQ(m.material.specular, SpecularModel::Blinn);
+    EXPECT_DOUBLE_EQ(m.material.ks, 0.5);
+    EXPECT_TRUE(m.differences.empty());
+    s.illum = 1;
+    EXPECT_TRUE(has_difference(map_material(s, dvec3(0.1)).differences, "mtl-illum-1"));
+    s.illum = 3;
+    EXPECT_TRUE(has_difference(map_material(s, dvec3(0.1)).differences, "mtl-illum"));
+    // illum 0: the constant colour Kd through ka * color * Ia, exact for a grey ambient.
+    s.illum = 0;
+    s.diffuse = {0.5, 0.25, 0.0};
+    m = map_material(s, dvec3(0.1));
+    EXPECT_DOUBLE_EQ(m.material.kd, 0.0);
+    EXPECT_DOUBLE_EQ(m.material.ks, 0.0);
+    EXPECT_NEAR(m.material.ka * m.material.color.x * 0.1, 0.5, 1e-12);
+    EXPECT_NEAR(m.material.ka * m.material.color.y * 0.1, 0.25, 1e-12);
+    EXPECT_FALSE(has_difference(m.differences, "unlit"));
+    EXPECT_TRUE(has_difference(map_material(s, dvec3(0.0)).differences, "unlit"));
+}
+
+TEST(ImportMapping, LambertHasNoHighlightAndOpacityIsNamed) {
+    SourceMaterial s;
+    s.format = SourceFormat::Collada;
+    s.shading_model = 2;
+    s.specular = dvec3(0.5);
+    s.opacity = 0.25;
+    const MappedMaterial m = map_material(s, dvec3(0.0));
+    EXPECT_DOUBLE_EQ(m.material.ks, 0.0);
+    EXPECT_TRUE(has_difference(m.differences, "transparency"));
+}
+
+TEST(ImportMapping, LightAttenuation) {
+    SourceLight l;
+    l.type = SourceLightType::Point;
+    l.colour = {2.0, 1.0, 0.0};
+    MappedLight m = map_light(l, 10.0);  // constant 1: falloff none, exact
+    ASSERT_TRUE(m.light);
+    EXPECT_EQ(m.light->falloff, Falloff::None);
+    EXPECT_DOUBLE_EQ(m.light->intensity, 2.0);
+    EXPECT_DOUBLE_EQ(m.light->color.y, 0.5);
+    EXPECT_TRUE(m.differences.empty());
+    l.att_constant = 0.0;
+    l.att_quadratic = 0.5;  // pure inverse square
+    m = map_light(l, 10.0);
+    EXPECT_EQ(m.light->falloff, Falloff::InverseSquare);
+    EXPECT_DOUBLE_EQ(m.light->intensity, 4.0);
+    EXPECT_TRUE(m.differences.empty());
+    l.att_constant = 1.0;
+    l.att_quadratic = 0.01;  // 1 / (1 + 0.01 d^2): matched at d = 20 -> 1/5, inverse square
+    m = map_light(l, 20.0);
+    EXPECT_EQ(m.light->falloff, Falloff::InverseSquare);
+    EXPECT_NEAR(m.light->intensity / 400.0, 2.0 / 5.0, 1e-12);
+    EXPECT_TRUE(has_difference(m.differences, "light-attenuation"));
+    l.type = SourceLightType::Spot;
+    EXPECT_TRUE(has_difference(map_light(l, 20.0).differences, "spot-light"));
+    l.type = SourceLightType::Ambient;
+    m = map_light(l, 20.0);
+    EXPECT_FALSE(m.light);
+    EXPECT_DOUBLE_EQ(m.ambient.x, 2.0);
+}
+
+TEST(ImportMapping, DocsNameEveryRuleAndDifference) {
+    std::ifstream in(fs::path(SHADEVAL_SOURCE_DIR) / "docs" / "import.md");
+    const std::string doc{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    ASSERT_FALSE(doc.empty());
+    for (const auto& r : import_mapping_table())
+        EXPECT_NE(doc.find("`" + r.id + "`"), std::string::npos) << r.id;
+    for (const auto& id : import_difference_ids())
+        EXPECT_NE(doc.find("`" + id + "`"), std::string::npos) << id;
+}
+
+// --- assimp-testmodels -----------------------------------------------------------------
+
+class ImportFiles : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        char tmpl[] = "/tmp/shadeval-import-test-XXXXXX";
+        ASSERT_NE(::mkdtemp(tmpl), nullptr);
+        dir_ = tmpl;
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+    // Imports, writes and loads back; the scene must load.
+    ImportResult import(const std::string& rel, ImportOptions opt = {}) {
+        const fs::path out = dir_ / (fs::path(rel).stem().string() + ".json");
+        ImportResult r = import_model(kModels / rel, out, opt);
+        if (!r) return r;
+        const std::string e = write_import(r, out);
+        EXPECT_EQ(e, "");
+        LoadResult l = load_scene_file(out);
+        EXPECT_TRUE(l) << l.error;
+        if (l) loaded_ = *l.scene;
+        return r;
+    }
+    const nlohmann::ordered_json& material(const ImportResult& r, const std::string& name) {
+        return r.scene["materials"][name];
+    }
+    fs::path dir_;
+    Scene loaded_;
+};
+
+TEST_F(ImportFiles, CubeUsemtlMapsTheMtlValues) {
+    REQUIRE_TESTMODELS();
+    const ImportResult r = import("OBJ/cube_usemtl.obj");
+    ASSERT_TRUE(r) << r.error;
+    EXPECT_EQ(r.triangles, 12);
+    // cube_usemtl.mtl: newmtl mtl / Ka 1 1 1 / Kd 1 1 1 / Ns 200 / Ks 0.05 0.05 0.05
+    const auto& m = material(r, "mtl");
+    EXPECT_DOUBLE_EQ(m["kd"].get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(m["ka"].get<double>(), 1.0);
+    EXPECT_NEAR(m["ks"].get<double>(), 0.05, 1e-7);
+    EXPECT_DOUBLE_EQ(m["shininess"].get<double>(), 200.0);
+    EXPECT_EQ(m["specular"], "blinn");
+    // newmtl mtl2 / Ns 16.000 / Ks 0.375 0.375 0.375
+    EXPECT_DOUBLE_EQ(material(r, "mtl2")["ks"].get<double>(), 0.375);
+    EXPECT_DOUBLE_EQ(material(r, "mtl2")["shininess"].get<double>(), 16.0);
+    // `usemtl mtl3` names no material of the MTL: assimp's default, with a warning.
+    bool warned = false;
+    for (const auto& w : r.warnings) warned |= w.id == "missing-material";
+    EXPECT_TRUE(warned);
+    EXPECT_EQ(loaded_.objects.size(), 4u);
+}
+
+TEST_F(ImportFiles, SpiderZeroNormalIsRepairedAndCounted) {
+    REQUIRE_TESTMODELS();
+    // spider.obj line 1560 (vn #488) is "vn 0.000000 0.000000 0.000000", used at 108 corners;
+    // the scene loader rejects a zero given normal, so the importer must repair it.
+    const ImportResult r = import("OBJ/spider.obj");
+    ASSERT_TRUE(r) << r.error;
+    bool found = false;
+    for (const auto& w : r.warnings)
+        if (w.id == "zero-normal") {
+            found = true;
+            EXPECT_EQ(w.count, 108);
+        }
+    EXPECT_TRUE(found);
+    // spider.mtl: newmtl Skin / Kd 0.827451 0.792157 0.772549 / map_Kd .\wal67ar_small.jpg
+    EXPECT_TRUE(has_difference(r.differences, "texture"));
+    EXPECT_EQ(r.materials, 4);
+}
+
+TEST_F(ImportFiles, DuckCameraAndBlinnFromTheDae) {
+    REQUIRE_TESTMODELS();
+    ImportOptions opt;
+    opt.camera = ImportCamera::FromFile;
+    opt.lights = ImportLights::FromFile;
+    const ImportResult r = import("Collada/duck.dae", opt);
+    ASSERT_TRUE(r) << r.error;
+    EXPECT_EQ(r.triangles, 4212);
+    // <blinn> ... <specular><color>0 0 0 1 ... <shininess><float>0.3
+    const auto& m = material(r, "blinn3");
+    EXPECT_EQ(m["specular"], "blinn");
+    EXPECT_NEAR(m["shininess"].get<double>(), 0.3, 1e-7);
+    EXPECT_DOUBLE_EQ(m["ks"].get<double>(), 0.0);
+    EXPECT_TRUE(has_difference(r.differences, "texture"));  // <texture texture="file2-sampler"
+    // <yfov>37.8492</yfov> <aspect_ratio>1.5</aspect_ratio>: 320 x 213, fov_y 37.8492
+    EXPECT_NEAR(r.scene["camera"]["fov_y"].get<double>(), 37.8492, 1e-4);
+    EXPECT_EQ(r.scene["image"]["width"], 320);
+    EXPECT_EQ(r.scene["image"]["height"], 213);
+    // <directional><color>1 1 1</color>
+    ASSERT_EQ(r.scene["lights"].size(), 1u);
+    EXPECT_EQ(r.scene["lights"][0]["type"], "directional");
+    EXPECT_DOUBLE_EQ(r.scene["lights"][0]["intensity"].get<double>(), 1.0);
+}
+
+TEST_F(ImportFiles, CubePhongFromTheDae) {
+    REQUIRE_TESTMODELS();
+    const ImportResult r = import("Collada/cube_triangulate.dae");
+    ASSERT_TRUE(r) << r.error;
+    // <phong> <diffuse><color>0.137255 0.403922 0.870588 1 <specular>0.5 0.5 0.5 <shininess>16
+    ASSERT_EQ(r.scene["materials"].size(), 1u);
+    const auto& m = r.scene["materials"].begin().value();
+    EXPECT_EQ(m["specular"], "phong");
+    EXPECT_NEAR(m["kd"].get<double>(), 0.870588, 1e-6);
+    EXPECT_NEAR(m["color"][0].get<double>() * m["kd"].get<double>(), 0.137255, 1e-6);
+    EXPECT_NEAR(m["color"][1].get<double>() * m["kd"].get<double>(), 0.403922, 1e-6);
+    EXPECT_DOUBLE_EQ(m["ks"].get<double>(), 0.5);
+    EXPECT_DOUBLE_EQ(m["shininess"].get<double>(), 16.0);
+    EXPECT_TRUE(r.differences.empty());
+}
+
+TEST_F(ImportFiles, LightsDaePointSunSpot) {
+    REQUIRE_TESTMODELS();
+    ImportOptions opt;
+    opt.lights = ImportLights::FromFile;
+    const ImportResult r = import("Collada/lights.dae", opt);
+    ASSERT_TRUE(r) << r.error;
+    // Lamp (point, quadratic 0.00111109), Sun (directional), Spot, Hemi (black), Area.
+    ASSERT_EQ(r.scene["lights"].size(), 4u);
+    EXPECT_TRUE(has_difference(r.differences, "light-attenuation"));
+    EXPECT_TRUE(has_difference(r.differences, "spot-light"));
+    EXPECT_EQ(r.scene["lights"][1]["type"], "directional");
+}
+
+TEST_F(ImportFiles, FilesWithoutTrianglesAreClearErrors) {
+    REQUIRE_TESTMODELS();
+    for (const char* rel : {"OBJ/testpoints.obj", "OBJ/testline.obj", "invalid/empty.obj",
+                            "OBJ/box_UTF16BE.obj", "OBJ/number_formats.obj"}) {
+        const ImportResult r = import(rel);
+        EXPECT_FALSE(r) << rel;
+        EXPECT_NE(r.error.find(rel), std::string::npos) << r.error;
+        EXPECT_TRUE(r.files.empty());
+    }
+    EXPECT_NE(import("OBJ/testpoints.obj").error.find("no triangles"), std::string::npos);
+    EXPECT_NE(import("OBJ/box_UTF16BE.obj").error.find("UTF-16"), std::string::npos);
+    EXPECT_FALSE(import("OBJ/no-such-file.obj"));
+    ImportOptions opt;
+    opt.camera = ImportCamera::FromFile;
+    EXPECT_NE(import("OBJ/box.obj", opt).error.find("no camera"), std::string::npos);
+}
+
+TEST_F(ImportFiles, PointsAndLinesAreSkippedWithWarnings) {
+    REQUIRE_TESTMODELS();
+    const ImportResult r = import("OBJ/testmixed.obj");
+    ASSERT_TRUE(r) << r.error;
+    int64_t points = 0, lines = 0;
+    for (const auto& w : r.warnings) {
+        if (w.id == "points") points = w.count;
+        if (w.id == "lines") lines = w.count;
+    }
+    EXPECT_GT(points, 0);
+    EXPECT_GT(lines, 0);
+    EXPECT_EQ(r.triangles, 12);
+}
+
+}  // namespace
+}  // namespace shadeval
