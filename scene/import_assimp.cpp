@@ -382,7 +382,9 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     const fs::path folder = model.parent_path();
 
     for (size_t inst = 0; inst < instances.size(); ++inst) {
-        const auto& [mesh_index, world] = instances[inst];
+        // Not a structured binding: clang (C++20) cannot capture those in the lambda below.
+        const unsigned mesh_index = instances[inst].first;
+        const dmat4& world = instances[inst].second;
         if (mesh_index >= as->mNumMeshes) continue;
         const aiMesh* am = as->mMeshes[mesh_index];
         BuiltMesh bm;
@@ -567,7 +569,8 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
         const double file_aspect = ac->mAspect > 0.0f ? double(ac->mAspect) : 0.0;
         if (!opt.width && !opt.height && file_aspect > 0.0) {
             image.width = kDefaultWidth;
-            image.height = std::max(1, int(std::lround(kDefaultWidth / file_aspect)));
+            image.height =
+                std::clamp(int(std::lround(kDefaultWidth / file_aspect)), 1, kMaxImageSide);
         }
         cam.position = pos;
         cam.look_at = look;
