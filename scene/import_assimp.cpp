@@ -260,10 +260,19 @@ struct BuiltMesh {
     bool smooth = false;
 };
 
+// Names in the OBJ comment as printable ASCII: the file must stay ASCII or UTF-8 text, and a
+// name from the model may be neither (or hold a newline).
+std::string comment_safe(const std::string& s) {
+    std::string out;
+    for (char ch : s) out += (ch >= 0x20 && ch < 0x7f) ? ch : '?';
+    return out;
+}
+
 std::string obj_text(const BuiltMesh& m, const std::string& model_name) {
     std::string out = fmt::format(
         "# {} of {} (node {}), imported by shadeval import: world space, triangles only\n",
-        m.mesh_name.empty() ? "a mesh" : "mesh " + m.mesh_name, model_name, m.node_name);
+        m.mesh_name.empty() ? "a mesh" : "mesh " + comment_safe(m.mesh_name),
+        comment_safe(model_name), comment_safe(m.node_name));
     out.reserve(out.size() + m.positions.size() * 60 + m.triangles.size() * 40);
     for (const auto& p : m.positions) out += fmt::format("v {} {} {}\n", p.x, p.y, p.z);
     if (m.smooth)
