@@ -6,14 +6,18 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <set>
 #include <system_error>
 
+#include <assimp/DefaultIOSystem.h>
+#include <assimp/MemoryIOWrapper.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <assimp/version.h>
 #include <fmt/format.h>
+#include <iconv.h>
 #include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
 #include <assimp/LogStream.hpp>
@@ -75,6 +79,67 @@ struct LoggerScope {
     ~LoggerScope() { Assimp::DefaultLogger::kill(); }
     LoggerScope(const LoggerScope&) = delete;
     LoggerScope& operator=(const LoggerScope&) = delete;
+};
+
+// Files assimp opens (the model, its MTL files, ...) with a byte-order mark are handed to it
+// as plain UTF-8: a UTF-8 mark is dropped, UTF-16 (either byte order) converted with iconv.
+// assimp's OBJ reader takes neither (a UTF-8 mark spoils the first statement, UTF-16 gives no
+// meshes), its COLLADA reader no UTF-16. Each conversion is noted for a warning.
+class EncodingIOSystem : public Assimp::DefaultIOSystem {
+  public:
+    std::vector<std::string> converted;
+
+    Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
+        Assimp::IOStream* in = DefaultIOSystem::Open(file, mode);
+        if (!in || !mode || mode[0] != 'r') return in;
+        unsigned char bom[3] = {0, 0, 0};
+        const size_t got = in->Read(bom, 1, 3);
+        const bool utf8 = got == 3 && bom[0] == 0xEF && bom[1] == 0xBB && bom[2] == 0xBF;
+        const bool be = got >= 2 && bom[0] == 0xFE && bom[1] == 0xFF;
+        const bool le = got >= 2 && bom[0] == 0xFF && bom[1] == 0xFE;
+        in->Seek(0, aiOrigin_SET);
+        if (!utf8 && !be && !le) return in;
+        const size_t size = in->FileSize();
+        std::string raw(size, '\0');
+        if (size == 0 || in->Read(raw.data(), 1, size) != size) {
+            in->Seek(0, aiOrigin_SET);
+            return in;
+        }
+        std::string text;
+        if (utf8) {
+            text = raw.substr(3);
+        } else if (!to_utf8(raw.substr(2), be ? "UTF-16BE" : "UTF-16LE", text)) {
+            in->Seek(0, aiOrigin_SET);
+            return in;  // not valid UTF-16 after all: assimp's own error follows
+        }
+        DefaultIOSystem::Close(in);
+        // assimp opens the model twice (to find its format, then to read it): noted once.
+        const std::string note = fmt::format(
+            "{}: {}", file,
+            utf8 ? "UTF-8 byte-order mark dropped"
+                 : (be ? "UTF-16BE converted to UTF-8" : "UTF-16LE converted to UTF-8"));
+        if (std::find(converted.begin(), converted.end(), note) == converted.end())
+            converted.push_back(note);
+        auto* buf = new uint8_t[text.size() + 1];
+        std::memcpy(buf, text.data(), text.size());
+        buf[text.size()] = 0;
+        return new Assimp::MemoryIOStream(buf, text.size(), true);
+    }
+
+  private:
+    static bool to_utf8(const std::string& in, const char* from, std::string& out) {
+        iconv_t cd = ::iconv_open("UTF-8", from);
+        if (cd == reinterpret_cast<iconv_t>(-1)) return false;
+        out.assign(in.size() * 2 + 16, '\0');
+        char* src = const_cast<char*>(in.data());
+        size_t src_left = in.size(), dst_left = out.size();
+        char* dst = out.data();
+        const size_t rc = ::iconv(cd, &src, &src_left, &dst, &dst_left);
+        ::iconv_close(cd);
+        if (rc == static_cast<size_t>(-1) || src_left != 0) return false;
+        out.resize(out.size() - dst_left);
+        return true;
+    }
 };
 
 dmat4 to_dmat4(const aiMatrix4x4& m) {
@@ -337,6 +402,8 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     const SourceFormat format = format_of(model);
     LoggerScope log;
     Assimp::Importer importer;
+    auto* io = new EncodingIOSystem;
+    importer.SetIOHandler(io);  // the importer owns it
     // Points and lines stay as 1- and 2-index faces (counted and skipped below); polygons of
     // any size, concave ones too, become triangles.
     const unsigned flags =
@@ -359,6 +426,7 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     }
 
     Warnings warn;
+    for (const auto& c : io->converted) warn.add("encoding", 1, c);
     {
         // assimp's own warnings, e.g. a missing MTL file or material: said once each.
         std::map<std::string, int64_t> counts;

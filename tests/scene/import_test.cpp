@@ -9,7 +9,9 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <variant>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "scene/import_assimp.h"
@@ -282,18 +284,32 @@ TEST_F(ImportFiles, LightsDaePointSunSpot) {
 TEST_F(ImportFiles, FilesWithoutTrianglesAreClearErrors) {
     REQUIRE_TESTMODELS();
     for (const char* rel : {"OBJ/testpoints.obj", "OBJ/testline.obj", "invalid/empty.obj",
-                            "OBJ/box_UTF16BE.obj", "OBJ/number_formats.obj"}) {
+                            "OBJ/number_formats.obj", "Collada/library_animation_clips.dae"}) {
         const ImportResult r = import(rel);
         EXPECT_FALSE(r) << rel;
         EXPECT_NE(r.error.find(rel), std::string::npos) << r.error;
         EXPECT_TRUE(r.files.empty());
     }
     EXPECT_NE(import("OBJ/testpoints.obj").error.find("no triangles"), std::string::npos);
-    EXPECT_NE(import("OBJ/box_UTF16BE.obj").error.find("UTF-16"), std::string::npos);
     EXPECT_FALSE(import("OBJ/no-such-file.obj"));
     ImportOptions opt;
     opt.camera = ImportCamera::FromFile;
     EXPECT_NE(import("OBJ/box.obj", opt).error.find("no camera"), std::string::npos);
+}
+
+TEST_F(ImportFiles, Utf16AndByteOrderMarksAreConverted) {
+    REQUIRE_TESTMODELS();
+    // box_UTF16BE.obj starts FE FF; cube_UTF16LE.dae FF FE; cube_UTF8BOM.dae EF BB BF.
+    for (const char* rel :
+         {"OBJ/box_UTF16BE.obj", "Collada/cube_UTF16LE.dae", "Collada/cube_UTF8BOM.dae"}) {
+        const ImportResult r = import(rel);
+        ASSERT_TRUE(r) << r.error;
+        EXPECT_EQ(r.triangles, 12) << rel;
+        int64_t encoding = 0;
+        for (const auto& w : r.warnings)
+            if (w.id == "encoding") encoding += w.count;
+        EXPECT_EQ(encoding, 1) << rel;
+    }
 }
 
 TEST_F(ImportFiles, PointsAndLinesAreSkippedWithWarnings) {
@@ -308,6 +324,89 @@ TEST_F(ImportFiles, PointsAndLinesAreSkippedWithWarnings) {
     EXPECT_GT(points, 0);
     EXPECT_GT(lines, 0);
     EXPECT_EQ(r.triangles, 12);
+}
+
+// Files written here, for the outcomes docs/import.md defines (no assimp-testmodels needed).
+class ImportCrafted : public ImportFiles {
+  protected:
+    fs::path write(const std::string& name, const std::string& text) {
+        std::ofstream(dir_ / name, std::ios::binary) << text;
+        return dir_ / name;
+    }
+    ImportResult import_here(const fs::path& model, ImportOptions opt = {}) {
+        const fs::path out = dir_ / "out" / (model.stem().string() + ".json");
+        ImportResult r = import_model(model, out, opt);
+        if (!r) return r;
+        EXPECT_EQ(write_import(r, out), "");
+        LoadResult l = load_scene_file(out);
+        EXPECT_TRUE(l) << l.error;
+        if (l) loaded_ = *l.scene;
+        return r;
+    }
+};
+
+TEST_F(ImportCrafted, PolygonOf300CornersIsTriangulated) {
+    std::string obj;
+    for (int i = 0; i < 300; ++i)
+        obj +=
+            fmt::format("v {} {} 0\n", std::cos(i * 2 * M_PI / 300), std::sin(i * 2 * M_PI / 300));
+    obj += "f";
+    for (int i = 1; i <= 300; ++i) obj += fmt::format(" {}", i);
+    obj += "\n";
+    const ImportResult r = import_here(write("disc.obj", obj));
+    ASSERT_TRUE(r) << r.error;
+    EXPECT_EQ(r.triangles, 298);
+    // No normals in the file: flat.
+    EXPECT_FALSE(r.scene["objects"][0]["smooth"].get<bool>());
+}
+
+TEST_F(ImportCrafted, AllZeroNormalsAreRepaired) {
+    const ImportResult r =
+        import_here(write("z.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n"));
+    ASSERT_TRUE(r) << r.error;
+    ASSERT_EQ(r.warnings.size(), 1u);
+    EXPECT_EQ(r.warnings[0].id, "zero-normal");
+    EXPECT_EQ(r.warnings[0].count, 3);
+    ASSERT_EQ(loaded_.objects.size(), 1u);
+    const Mesh& m = std::get<Mesh>(loaded_.objects[0].shape);
+    ASSERT_FALSE(m.normals.empty());
+    EXPECT_DOUBLE_EQ(std::abs(m.normals[0].z), 1.0);  // the facet normal (0, 0, 1)
+}
+
+TEST_F(ImportCrafted, MissingMtlIsAWarningAndTheDefaultMaterial) {
+    const ImportResult r = import_here(
+        write("m.obj", "mtllib nowhere.mtl\nusemtl red\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
+    ASSERT_TRUE(r) << r.error;
+    bool warned = false;
+    for (const auto& w : r.warnings) warned |= w.id == "missing-material";
+    EXPECT_TRUE(warned);
+    // assimp's default material: diffuse 0.6 grey.
+    EXPECT_NEAR(r.scene["materials"].begin().value()["kd"].get<double>(), 0.6, 1e-7);
+}
+
+TEST_F(ImportCrafted, Utf8ByteOrderMarkIsDropped) {
+    // assimp alone reads the first statement as "<BOM>v" and fails: "vertex index out of range".
+    const ImportResult r =
+        import_here(write("bom.obj", "\xEF\xBB\xBFv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
+    ASSERT_TRUE(r) << r.error;
+    EXPECT_EQ(r.triangles, 1);
+}
+
+TEST_F(ImportCrafted, GarbageNeverCrashes) {
+    // Binary garbage, a face index out of range, an empty or broken COLLADA file:
+    // each a scene that loads or an error naming the file.
+    const std::vector<std::pair<std::string, std::string>> files = {
+        {"garbage.obj", std::string("\x00\x01\xff\xfe v f 9 9 9\n", 14)},
+        {"range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n"},
+        {"empty.dae", ""},
+        {"bad.dae", "<?xml version=\"1.0\"?><COLLADA><library_geometries>"},
+    };
+    for (const auto& [name, text] : files) {
+        const ImportResult r = import_here(write(name, text));
+        if (!r) {
+            EXPECT_NE(r.error.find(name), std::string::npos) << r.error;
+        }
+    }
 }
 
 }  // namespace
