@@ -422,7 +422,13 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
                     bom[0], bom[1]);
             std::fclose(fp);
         }
-        return fail(fmt::format("cannot import: {}{}", importer.GetErrorString(), hint));
+        const std::string why = importer.GetErrorString();
+        if (why.find("contains no faces") != std::string::npos ||
+            why.find("mNumMeshes is 0") != std::string::npos)
+            hint +=
+                " (nothing to render: the file has no faces, e.g. only points; a scene needs "
+                "triangles)";
+        return fail(fmt::format("cannot import: {}{}", why, hint));
     }
 
     Warnings warn;
