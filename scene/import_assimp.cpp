@@ -644,6 +644,13 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     nlohmann::ordered_json camera_record;
     if (opt.camera == ImportCamera::FromFile) {
         if (as->mNumCameras == 0) return fail("has no camera; use --camera auto");
+        // assimp 5.2's COLLADA reader turns an <orthographic> camera into a perspective one
+        // with xmag taken as the field of view (it only warns): never use such a camera.
+        for (const auto& m : log.messages)
+            if (m.find("Orthographic cameras are not supported") != std::string::npos)
+                return fail(
+                    "has an orthographic camera, which assimp's COLLADA reader cannot "
+                    "give (it reads it as a perspective one); use --camera auto");
         const aiCamera* ac = as->mCameras[0];
         const dmat4 m = node_transform(named, ac->mName);
         const dvec3 pos = point(m, to_dvec3(ac->mPosition));

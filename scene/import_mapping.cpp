@@ -131,7 +131,7 @@ const std::vector<MappingRule>& import_mapping_table() {
          "opaque; below 1 is the difference transparency"},
         {"camera", "COLLADA perspective xfov/yfov/aspect_ratio, orthographic xmag/ymag", "camera",
          "--camera from-file: the first camera with its node transform; fov_y = 2 atan(tan(xfov/2) "
-         "/ aspect); orthographic height = 2 ymag"},
+         "/ aspect); orthographic height = 2 x assimp's half width / aspect"},
         {"directional-light", "COLLADA <directional>", "lights[] directional",
          "direction = the node's -z; color x intensity = the light's colour"},
         {"point-light", "COLLADA <point> (constant, linear, quadratic attenuation)",

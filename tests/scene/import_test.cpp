@@ -392,6 +392,27 @@ TEST_F(ImportCrafted, Utf8ByteOrderMarkIsDropped) {
     EXPECT_EQ(r.triangles, 1);
 }
 
+TEST_F(ImportCrafted, OrthographicColladaCameraIsAnError) {
+    REQUIRE_TESTMODELS();
+    // cameras.dae with its first camera made orthographic (xmag 3.5 in place of xfov 49.13434).
+    std::ifstream in(kModels / "Collada" / "cameras.dae");
+    std::string dae{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    const auto p = dae.find("<perspective>");
+    const auto x = dae.find("<xfov sid=\"xfov\">49.13434</xfov>");
+    const auto e = dae.find("</perspective>");
+    ASSERT_TRUE(p != std::string::npos && x != std::string::npos && e != std::string::npos);
+    dae.replace(e, 14, "</orthographic>");
+    dae.replace(x, 32, "<xmag sid=\"xmag\">3.5</xmag>");
+    dae.replace(p, 13, "<orthographic>");
+    const fs::path f = write("ortho.dae", dae);
+    ImportOptions opt;
+    opt.camera = ImportCamera::FromFile;
+    const ImportResult r = import_here(f, opt);
+    EXPECT_FALSE(r);
+    EXPECT_NE(r.error.find("orthographic"), std::string::npos) << r.error;
+    EXPECT_TRUE(import_here(f));  // --camera auto
+}
+
 TEST_F(ImportCrafted, GarbageNeverCrashes) {
     // Binary garbage, a face index out of range, an empty or broken COLLADA file:
     // each a scene that loads or an error naming the file.
