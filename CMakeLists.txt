@@ -85,7 +85,12 @@ find_package(TBB CONFIG REQUIRED)
 find_package(tinyobjloader CONFIG REQUIRED)
 find_package(fmt CONFIG REQUIRED)
 # assimp (Debian libassimp-dev): the model importer of `shadeval import` (scene/import_assimp.cpp).
-find_package(assimp CONFIG REQUIRED)
+# Optional: without it everything builds and `import` says it is not built in (./dev installs it).
+find_package(assimp CONFIG QUIET)
+if(NOT assimp_FOUND)
+  message(WARNING "assimp not found (Debian package libassimp-dev): `shadeval import` is not "
+                  "built in, and its tests are left out")
+endif()
 
 # The pipeline, one library per folder; dependencies point down this list only
 # (tests/layering_test.py checks the includes).

@@ -13,6 +13,9 @@ set(_lib_scenes shadeval_reference)
 set(_lib_cli shadeval_validate)
 foreach(_folder IN LISTS _test_folders)
   file(GLOB _sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${_folder}/*.cpp)
+  if(NOT assimp_FOUND)  # `shadeval import` is not built in: its tests neither
+    list(FILTER _sources EXCLUDE REGEX "/import[a-z_]*_test\\.cpp$")
+  endif()
   set(_target shadeval_${_folder}_tests)
   add_executable(${_target} ${_sources})
   target_link_libraries(${_target} PRIVATE ${_lib_${_folder}} GTest::gtest_main TBB::tbb
@@ -79,10 +82,12 @@ shadeval_test(cli-blender cli --gtest_filter=BlenderVerdict*)
 # shadeval import on assimp-testmodels: two imported scenes validated against POV-Ray and
 # Blender (about 20 s), and every OBJ and COLLADA file of the package imported (a scene or a
 # clear error, never a crash: tests/scene/import_table.py).
-shadeval_test(cli-import cli --gtest_filter=ImportCli*)
-add_test(NAME import-testmodels COMMAND /usr/bin/python3
-         ${CMAKE_CURRENT_SOURCE_DIR}/scene/import_table.py $<TARGET_FILE:shadeval>)
-set_tests_properties(import-testmodels PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
+if(assimp_FOUND)
+  shadeval_test(cli-import cli --gtest_filter=ImportCli*)
+  add_test(NAME import-testmodels COMMAND /usr/bin/python3
+           ${CMAKE_CURRENT_SOURCE_DIR}/scene/import_table.py $<TARGET_FILE:shadeval>)
+  set_tests_properties(import-testmodels PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
+endif()
 
 # The layering rule: an include against the pipeline's direction fails (layering_test.py).
 add_test(NAME layering COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.py
