@@ -13,6 +13,11 @@
 
 namespace shadeval {
 
+// The most worker threads (--threads) or scenes at once (--jobs) a command accepts: far
+// above any machine here, and below what oneTBB and the per-job buffers survive (10^7
+// threads crashed in TBB's arena, 65537 jobs in its task_arena).
+inline constexpr int kMaxThreads = 1024;
+
 using Command = std::function<int()>;
 
 // A finite number in [lo, hi] ((lo, hi] when lo_open): CLI11's PositiveNumber and Range let

@@ -68,7 +68,8 @@ Command add_validate_command(CLI::App& app) {
     cmd->add_option("--renderers", args->renderers, "Comma-separated renderers")
         ->capture_default_str();
     cmd->add_option("--jobs", args->options.jobs, "Scenes validated at once (>= 1)")
-        ->capture_default_str();
+        ->capture_default_str()
+        ->check(CLI::Range(1, kMaxThreads));
     cmd->add_option("--baseline", args->options.baseline,
                     "Also compare the reference renders with DIR/<scene>.exr (regression gate)");
     cmd->add_flag("--update-baseline", args->options.update_baseline,

@@ -507,6 +507,31 @@ TEST_F(FaultTest, ExternalRenderRemovesAStaleAux) {
     EXPECT_FALSE(contains(again.err, "removed")) << again.err;
 }
 
+// Thread and job counts are bounded before anything runs: --threads 10^7 crashed in oneTBB's
+// arena (SIGSEGV) and --jobs 65537 in its task_arena; now both are usage errors naming the
+// option (exit 2), and the bound itself is accepted.
+TEST_F(FaultTest, ThreadAndJobCountsAreBounded) {
+    scene_file("scene.json", small_scene("threads"));
+    const std::vector<std::vector<std::string>> bad = {
+        {"render", "scene.json", "-o", "out/t.exr", "--threads", "10000000"},
+        {"render", "scene.json", "-o", "out/t.exr", "--threads", "-1"},
+        {"stress", "--out", "out/s", "--threads", "1025"},
+        {"bench", "scene.json", "--out", "out/b", "--threads", "99999999"},
+        {"validate", "scene.json", "--out", "out/v", "--renderers", "reference", "--jobs", "65537"},
+        {"validate", "scene.json", "--out", "out/v", "--renderers", "reference", "--jobs", "0"}};
+    for (const auto& args : bad) {
+        const Run r = shadeval(args);
+        EXPECT_EQ(r.exit_code, 2) << args[0] << " " << args.back() << "\n" << r.err;
+        EXPECT_TRUE(contains(r.err, args[0] == "validate" ? "--jobs" : "--threads"))
+            << args[0] << "\n"
+            << r.err;
+    }
+    for (const char* made : {"out/t.exr", "out/s", "out/b", "out/v"})
+        EXPECT_FALSE(fs::exists(work_ / made)) << made;
+    EXPECT_EQ(shadeval({"render", "scene.json", "-o", "out/t.exr", "--threads", "1024"}).exit_code,
+              0);
+}
+
 // --keep DIR starts from an empty folder: an earlier run's pass1.png (or Blender's EXR) is
 // never taken for this run's when the renderer writes nothing.
 TEST_F(FaultTest, KeepRefusesAFolderThatIsNotEmpty) {
