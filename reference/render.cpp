@@ -103,7 +103,10 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     const bool serial = opt.threads == 1;
     const detail::SerialScope serial_scope(serial);
     std::optional<tbb::task_arena> arena;
-    if (!serial) arena.emplace(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+    // A local first: emplace takes its argument by reference, which would odr-use TBB's
+    // `automatic` (declared, never defined out of line: a link error without inlining).
+    const int concurrency = opt.threads > 0 ? opt.threads : int(tbb::task_arena::automatic);
+    if (!serial) arena.emplace(concurrency);
     auto in_arena = [&](auto&& f) { return serial ? f() : arena->execute(f); };
     const Prepared<T> prep =
         in_arena([&] { return Prepared<T>(scene, plan, skips.triangle_grids); });
