@@ -65,6 +65,9 @@ inline bool given(const CLI::App* cmd, const std::string& name) {
 // Range checks with messages a person can read (CLI11's own print "Value 0 not in range
 // 0.000000 to 17976931348623157..."). Each returns "" or "--name must be ..., got V".
 inline std::string check_threads(int threads) {
+    if (threads > kMaxThreads)
+        return "--threads must be <= " + std::to_string(kMaxThreads) + ", got " +
+               std::to_string(threads);
     return threads >= 0 ? std::string()
                         : "--threads must be >= 0 (0: all cores), got " + std::to_string(threads);
 }

@@ -201,8 +201,7 @@ Command add_bench_command(CLI::App& app) {
     cmd->add_option("--runs", args->runs, "Timed runs per point (median, min, max)")
         ->capture_default_str();
     cmd->add_option("--threads", args->threads, "Threads for every renderer (0: all cores)")
-        ->capture_default_str()
-        ->check(CLI::Range(0, kMaxThreads));
+        ->capture_default_str();
     cmd->add_option("--truth-spp", args->truth_spp,
                     "Samples per pixel of the double-precision ground truth (a square)")
         ->capture_default_str();

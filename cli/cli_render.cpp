@@ -261,8 +261,7 @@ Command add_render_command(CLI::App& app) {
     cmd->add_option("--spp", args->spp,
                     "Samples per pixel, a square k*k (overrides image.samples_per_pixel)");
     cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")
-        ->capture_default_str()
-        ->check(CLI::Range(0, kMaxThreads));
+        ->capture_default_str();
     cmd->add_option("--png", args->png, "Also write an sRGB PNG preview here");
     cmd->add_flag("--explain", args->explain,
                   "Print the render plan (what this scene skips, and why); renders too if -o "

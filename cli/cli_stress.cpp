@@ -178,8 +178,7 @@ Command add_stress_command(CLI::App& app) {
     add_external_renderer_options(cmd, args->povray, args->blender, args->timeout,
                                   /*readable_checks=*/true);
     cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")
-        ->capture_default_str()
-        ->check(CLI::Range(0, kMaxThreads));
+        ->capture_default_str();
     args->cmd = cmd;
     return [args] { return run_stress_command(*args); };
 }

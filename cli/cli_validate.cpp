@@ -68,8 +68,7 @@ Command add_validate_command(CLI::App& app) {
     cmd->add_option("--renderers", args->renderers, "Comma-separated renderers")
         ->capture_default_str();
     cmd->add_option("--jobs", args->options.jobs, "Scenes validated at once (>= 1)")
-        ->capture_default_str()
-        ->check(CLI::Range(1, kMaxThreads));
+        ->capture_default_str();
     cmd->add_option("--baseline", args->options.baseline,
                     "Also compare the reference renders with DIR/<scene>.exr (regression gate)");
     cmd->add_flag("--update-baseline", args->options.update_baseline,
@@ -85,9 +84,11 @@ Command add_validate_command(CLI::App& app) {
                     "Embed the summary of a `shadeval stress --out DIR` in index.html (its page "
                     "copied as stress.html)");
     return [args, cmd]() -> int {
-        std::string bad = args->options.jobs >= 1
-                              ? check_timeout(args->options.timeout)
-                              : fmt::format("--jobs must be >= 1, got {}", args->options.jobs);
+        const int jobs = args->options.jobs;
+        std::string bad = jobs < 1 ? fmt::format("--jobs must be >= 1, got {}", jobs)
+                          : jobs > kMaxThreads
+                              ? fmt::format("--jobs must be <= {}, got {}", kMaxThreads, jobs)
+                              : check_timeout(args->options.timeout);
         const std::string& r = args->renderers;
         const bool pov = r.find("povray") != std::string::npos;
         const bool blender = r.find("blender") != std::string::npos;

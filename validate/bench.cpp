@@ -317,6 +317,8 @@ BenchResult run_bench(const BenchOptions& o, const ProgressFn& progress) {
     // The command checks its options with their own messages first; these guard the library.
     if (o.runs < 1) return usage_error(fmt::format("--runs must be >= 1, got {}", o.runs));
     if (o.threads < 0) return usage_error(fmt::format("--threads must be >= 0, got {}", o.threads));
+    if (o.threads > 1024)  // as the CLI's kMaxThreads: beyond it oneTBB's arena crashes
+        return usage_error(fmt::format("--threads must be <= 1024, got {}", o.threads));
     {
         const int k = int(std::lround(std::sqrt(double(std::max(1, o.truth_spp)))));
         if (o.truth_spp < 1 || k * k != o.truth_spp || k > kMaxGridK)
