@@ -25,7 +25,10 @@ if(SHADEVAL_WERROR)
   target_compile_options(shadeval_warnings INTERFACE -Werror)
 endif()
 if(SHADEVAL_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+  # -O1 -g1 (after the build type's flags, so they win): ASan's recommended level, and line
+  # tables are all a stack trace needs. Against RelWithDebInfo's -O2 -g this halves the
+  # compile time (scene/loader.cpp: 84 -> 44 s of CPU), which is most of CI's sanitizer pass.
+  add_compile_options(-O1 -g1 -fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
   # GCC 12 reports false -Wmaybe-uninitialized inside libstdc++ (std::regex, std::function)
   # when the sanitizers instrument the code; it stays an error in the normal build.
