@@ -18,6 +18,10 @@ foreach(_folder IN LISTS _test_folders)
   endif()
   set(_target shadeval_${_folder}_tests)
   add_executable(${_target} ${_sources})
+  # The tests' own code at -O1 (after the build type's -O3, so it wins): it checks, the
+  # libraries it links do the work. Compiling fault_test.cpp takes 61 s of CPU at -O3 and
+  # 35 s at -O1, loader_test.cpp 43 and 30 s; test code is about half of a cold build.
+  target_compile_options(${_target} PRIVATE -O1)
   target_link_libraries(${_target} PRIVATE ${_lib_${_folder}} GTest::gtest_main TBB::tbb
                         OpenImageIO::OpenImageIO fmt::fmt shadeval_warnings)
   target_include_directories(${_target} PRIVATE ${PROJECT_SOURCE_DIR})
