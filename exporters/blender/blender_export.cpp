@@ -10,6 +10,7 @@
 
 #include "core/image_io.h"
 #include "exporters/common/external.h"
+#include "exporters/common/translation_record.h"
 
 namespace shadeval::blender {
 
@@ -176,7 +177,6 @@ json light_json(const Light& light, const Camera& camera) {
 }
 
 json material_json(const Material& m) {
-    static constexpr const char* kFresnel[] = {"none", "schlick", "exact"};
     return {{"name", m.name},
             {"color", vec(m.color)},
             {"ka", m.ka},
@@ -184,7 +184,7 @@ json material_json(const Material& m) {
             {"ks", m.ks},
             {"shininess", m.shininess},
             {"specular", m.specular == SpecularModel::Phong ? "phong" : "blinn"},
-            {"fresnel", kFresnel[int(m.fresnel)]},
+            {"fresnel", fresnel_name(m.fresnel)},
             {"ior", m.ior}};
 }
 

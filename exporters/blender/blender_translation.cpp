@@ -8,16 +8,13 @@
 #include <glm/glm.hpp>
 
 #include "exporters/blender/blender_export.h"
+#include "exporters/common/translation_record.h"
 
 namespace shadeval::blender {
 
 using json = nlohmann::json;
 
 namespace {
-
-json rgb(const dvec3& v) {
-    return json::array({v.x, v.y, v.z});
-}
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -29,17 +26,8 @@ double blinn_exponent(const Material& m) {
 
 json material_record(const Scene& scene, const Material& m, bool physical) {
     const bool phong = m.specular == SpecularModel::Phong;
-    const char* fresnel = m.fresnel == FresnelModel::None      ? "none"
-                          : m.fresnel == FresnelModel::Schlick ? "schlick"
-                                                               : "exact";
-    json spec = {{"color", rgb(m.color)},
-                 {"ka", m.ka},
-                 {"kd", m.kd},
-                 {"ks", m.ks},
-                 {"shininess", m.shininess},
-                 {"specular", phong ? "phong" : "blinn"},
-                 {"fresnel", fresnel}};
-    if (m.fresnel != FresnelModel::None) spec["ior"] = m.ior;
+    const char* fresnel = fresnel_name(m.fresnel);
+    const json spec = material_spec(m);
     json nodes;
     std::string why;
     if (!physical) {
@@ -47,7 +35,7 @@ json material_record(const Scene& scene, const Material& m, bool physical) {
                   {{"Roughness", 0.0},
                    {"Color", "(kd C max(0, N.L) + ks S F) I / max(N_g.L, 1e-6), per light pass"}}},
                  {"ShaderNodeEmission",
-                  {{"Color", rgb(m.ka * m.color * scene.ambient)},
+                  {{"Color", rgb_json(m.ka * m.color * scene.ambient)},
                    {"Strength", "Is Camera Ray (first pass only)"}}},
                  {"specular_lobe",
                   fmt::format("{} max(0, {})^{} from node math (ln(1-x) series near 1)",
@@ -62,13 +50,14 @@ json material_record(const Scene& scene, const Material& m, bool physical) {
         const double roughness = std::pow(2.0 / (n + 2.0), 0.25);
         json glossy = {{"distribution", "GGX"}, {"Roughness", roughness}};
         if (m.fresnel == FresnelModel::None)
-            glossy["Color"] = rgb(dvec3(m.ks));
+            glossy["Color"] = rgb_json(dvec3(m.ks));
         else
             glossy["Color"] = fmt::format("ks x Fresnel(IOR {})", m.ior);
-        nodes = {{"ShaderNodeBsdfDiffuse", {{"Color", rgb(m.kd * m.color)}, {"Roughness", 0.0}}},
-                 {"ShaderNodeBsdfGlossy", glossy},
-                 {"ShaderNodeEmission",
-                  {{"Color", rgb(m.ka * m.color * scene.ambient)}, {"Strength", "Is Camera Ray"}}}};
+        nodes = {
+            {"ShaderNodeBsdfDiffuse", {{"Color", rgb_json(m.kd * m.color)}, {"Roughness", 0.0}}},
+            {"ShaderNodeBsdfGlossy", glossy},
+            {"ShaderNodeEmission",
+             {{"Color", rgb_json(m.ka * m.color * scene.ambient)}, {"Strength", "Is Camera Ray"}}}};
         why = fmt::format(
             "physical: Diffuse kd C + GGX Glossy, roughness (2 / (n' + 2))^(1/4) = {:.6g} with "
             "n' = {:g}{}; a microfacet lobe, not the spec's: named as a difference",
@@ -79,23 +68,17 @@ json material_record(const Scene& scene, const Material& m, bool physical) {
 
 json light_record(const Scene& scene, const Light& l, bool physical) {
     const bool point = l.type == LightType::Point;
-    json spec = {{"type", point ? "point" : "directional"},
-                 {"radiance", rgb(l.radiance())},
-                 {"shadows", l.shadows}};
+    const json spec = light_spec(l);
     json cycles = {
         {"type", point ? "POINT" : "SUN"}, {"cast_shadow", l.shadows}, {"max_bounces", 0}};
-    if (point) {
-        spec["position"] = rgb(l.position);
-        spec["falloff"] = l.falloff == Falloff::None ? "none" : "inverse_square";
+    if (point)
         cycles["shadow_soft_size"] = 0.0;
-    } else {
-        spec["direction"] = rgb(l.direction);
+    else
         cycles["angle"] = 0.0;
-    }
     double energy = point ? 4.0 * kPi * kPi : kPi;
     std::string why;
     if (!physical) {
-        cycles["color"] = rgb(dvec3(1.0));
+        cycles["color"] = rgb_json(dvec3(1.0));
         cycles["energy"] = energy;
         why = point ? "white, power 4 pi^2: Cycles' 1/(4 pi^2 d^2) cancels it, the colour "
                       "lives in the material"
@@ -108,7 +91,7 @@ json light_record(const Scene& scene, const Light& l, bool physical) {
     } else {
         const dvec3 rad = l.radiance();
         const double peak = std::max({rad.x, rad.y, rad.z});
-        cycles["color"] = peak > 0 ? rgb(rad / peak) : rgb(dvec3(0.0));
+        cycles["color"] = peak > 0 ? rgb_json(rad / peak) : rgb_json(dvec3(0.0));
         energy *= peak;
         why = "the light itself, colour I / max(I), energy scaled by max(I)";
         if (point && l.falloff == Falloff::None) {

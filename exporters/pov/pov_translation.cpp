@@ -2,6 +2,7 @@
 // as data for the validation report (the values are the ones the .pov file holds).
 #include <fmt/format.h>
 
+#include "exporters/common/translation_record.h"
 #include "exporters/pov/pov_writer.h"
 
 namespace shadeval::pov {
@@ -21,18 +22,6 @@ Finish finish_for(const Material& m) {
     return f;
 }
 
-namespace {
-
-json rgb(const dvec3& v) {
-    return json::array({v.x, v.y, v.z});
-}
-
-const char* fresnel_name(FresnelModel f) {
-    return f == FresnelModel::None ? "none" : f == FresnelModel::Schlick ? "schlick" : "exact";
-}
-
-}  // namespace
-
 json translation(const Scene& scene) {
     json out;
     out["renderer"] = "povray";
@@ -41,19 +30,17 @@ json translation(const Scene& scene) {
         const Material& m = scene.materials[i];
         const Finish f = finish_for(m);
         const bool phong = m.specular == SpecularModel::Phong;
-        json spec = {{"color", rgb(m.color)},
-                     {"ka", m.ka},
-                     {"kd", m.kd},
-                     {"ks", m.ks},
-                     {"shininess", m.shininess},
-                     {"specular", phong ? "phong" : "blinn"},
-                     {"fresnel", fresnel_name(m.fresnel)}};
-        if (m.fresnel != FresnelModel::None) spec["ior"] = m.ior;
-        json pov = {{"pigment", rgb(m.color)}, {"ambient", rgb(m.ka * scene.ambient)},
-                    {"diffuse", m.kd},         {"brilliance", 1},
-                    {"phong", f.phong},        {"phong_size", f.phong_size},
-                    {"specular", f.specular},  {"roughness", f.roughness},
-                    {"metallic", 0},           {"reflection", 0}};
+        const json spec = material_spec(m);
+        json pov = {{"pigment", rgb_json(m.color)},
+                    {"ambient", rgb_json(m.ka * scene.ambient)},
+                    {"diffuse", m.kd},
+                    {"brilliance", 1},
+                    {"phong", f.phong},
+                    {"phong_size", f.phong_size},
+                    {"specular", f.specular},
+                    {"roughness", f.roughness},
+                    {"metallic", 0},
+                    {"reflection", 0}};
         std::string why = phong ? fmt::format(
                                       "Phong (R.V)^n: phong {} / phong_size {} (n); "
                                       "specular 0",
@@ -81,13 +68,10 @@ json translation(const Scene& scene) {
         for (size_t p = 0; p < ps.size(); ++p)
             for (int li : ps[p].lights)
                 if (size_t(li) == i) pass = int(p) + 1;
-        json spec = {{"type", l.type == LightType::Point ? "point" : "directional"},
-                     {"radiance", rgb(l.radiance())},
-                     {"shadows", l.shadows}};
-        json pov = {{"color", rgb(l.radiance())}, {"pass", pass}};
+        const json spec = light_spec(l);
+        json pov = {{"color", rgb_json(l.radiance())}, {"pass", pass}};
         std::string why;
         if (l.type == LightType::Directional) {
-            spec["direction"] = rgb(l.direction);
             pov["parallel"] = true;
             pov["distance"] = far;
             why = fmt::format(
@@ -95,8 +79,6 @@ json translation(const Scene& scene) {
                 "finite object (constant L)",
                 far);
         } else {
-            spec["position"] = rgb(l.position);
-            spec["falloff"] = l.falloff == Falloff::None ? "none" : "inverse_square";
             if (l.falloff == Falloff::None) {
                 why = "point light without fade: constant radiance I";
             } else {
