@@ -112,6 +112,7 @@ Command add_export_command(CLI::App& app);
 Command add_readback_command(CLI::App& app);
 Command add_compare_command(CLI::App& app);
 Command add_validate_command(CLI::App& app);
+Command add_merge_command(CLI::App& app);
 Command add_stress_command(CLI::App& app);
 Command add_bench_command(CLI::App& app);
 Command add_import_command(CLI::App& app);

@@ -13,6 +13,7 @@
 #include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "validate/run.h"
+#include "validate/shard.h"
 
 namespace shadeval {
 
@@ -21,6 +22,7 @@ namespace {
 struct ValidateArgs {
     ValidateOptions options;
     std::string renderers = "reference,povray,blender,blender-physical";
+    std::string shard;  // "K/N" or ""
 };
 
 // The command line, as the report's provenance records it.
@@ -80,6 +82,12 @@ Command add_validate_command(CLI::App& app) {
                                   args->options.timeout, true);
     cmd->add_option("--bench", args->options.bench,
                     "Embed the plot and tables of a `shadeval bench --out DIR` in index.html");
+    cmd->add_option("--cache", args->options.cache,
+                    "Cache folder (default OUT/cache); runs with other --out folders, also on "
+                    "other machines over a shared file system, may use it at once");
+    cmd->add_option("--shard", args->shard,
+                    "Run only part K of N (0 <= K < N) of the (scene x renderer) jobs, balanced "
+                    "by predicted cost; join the parts with `shadeval merge`");
     cmd->add_option("--stress", args->options.stress,
                     "Embed the summary of a `shadeval stress --out DIR` in index.html (its page "
                     "copied as stress.html)");
@@ -98,6 +106,8 @@ Command add_validate_command(CLI::App& app) {
             bad = "--blender applies only when --renderers includes blender or blender-physical";
         if (bad.empty() && given(cmd, "--timeout") && !pov && !blender)
             bad = "--timeout applies only to the external renderers (povray, blender)";
+        if (bad.empty() && given(cmd, "--shard"))
+            bad = parse_shard(args->shard, args->options.shard_k, args->options.shard_n);
         if (!bad.empty()) {
             std::fprintf(stderr, "shadeval validate: %s\n", bad.c_str());
             return kExitUsageOrInput;

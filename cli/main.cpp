@@ -23,10 +23,11 @@ int main(int argc, char** argv) {
 
     // One table: each sub-command registers itself and hands back its runner.
     std::vector<std::pair<CLI::App*, shadeval::Command>> commands;
-    for (auto add : {shadeval::add_render_command, shadeval::add_export_command,
-                     shadeval::add_readback_command, shadeval::add_compare_command,
-                     shadeval::add_validate_command, shadeval::add_bench_command,
-                     shadeval::add_stress_command, shadeval::add_import_command}) {
+    for (auto add :
+         {shadeval::add_render_command, shadeval::add_export_command,
+          shadeval::add_readback_command, shadeval::add_compare_command,
+          shadeval::add_validate_command, shadeval::add_merge_command, shadeval::add_bench_command,
+          shadeval::add_stress_command, shadeval::add_import_command}) {
         shadeval::Command run = add(app);
         commands.emplace_back(app.get_subcommands({}).back(), run);
     }

@@ -121,8 +121,8 @@ std::string external_cache_key(const std::string& scene_key, RendererId id,
     return k.hex();
 }
 
-fs::path cache_dir(const fs::path& out, RendererId id, const std::string& key) {
-    return out / "cache" / (std::string(renderer_name(id)) + "-" + key);
+fs::path cache_dir(const fs::path& cache_root, RendererId id, const std::string& key) {
+    return cache_root / (std::string(renderer_name(id)) + "-" + key);
 }
 
 bool cache_valid(const fs::path& dir) {
@@ -160,14 +160,14 @@ std::string write_cache_meta(const fs::path& dir, const std::vector<std::string>
 }
 
 std::string cached_version(
-    const fs::path& out, const std::string& program, const std::string& word,
+    const fs::path& cache_root, const std::string& program, const std::string& word,
     const std::function<std::string(const std::string&, const std::string&)>& probe) {
-    const std::string identity = executable_identity(program, out / "cache");
+    const std::string identity = executable_identity(program, cache_root);
     Hash k;
     k.add("version/1");
     k.add(identity);
     k.add(word);
-    const fs::path file = out / "cache" / ("version-" + k.hex() + ".json");
+    const fs::path file = cache_root / ("version-" + k.hex() + ".json");
     // The entry names what it was asked of, so a hash collision or an edited file is caught.
     {
         std::ifstream in(file);

@@ -1,6 +1,8 @@
-// The render cache of `shadeval validate`: OUT/cache/<renderer>-<key>/ holds a render
-// (image.exr, and image.aux.exr for the reference) and meta.json, written last, that lists
-// each file with its size and content hash. An entry is reused only when it verifies.
+// The render cache of `shadeval validate`: CACHE/<renderer>-<key>/ (CACHE is OUT/cache, or
+// --cache DIR) holds a render (image.exr, and image.aux.exr for the reference) and
+// meta.json, that lists each file with its size and content hash. An entry is built in a
+// staging folder and moved into place whole (validate/cache_store.h), so processes may share
+// one cache; it is reused only when it verifies.
 #pragma once
 
 #include <filesystem>
@@ -39,8 +41,8 @@ std::string reference_cache_key(const std::string& scene_key);
 std::string external_cache_key(const std::string& scene_key, RendererId id,
                                const std::string& program);
 
-// OUT/cache/<renderer>-<key>
-std::filesystem::path cache_dir(const std::filesystem::path& out, RendererId id,
+// CACHE/<renderer>-<key>
+std::filesystem::path cache_dir(const std::filesystem::path& cache_root, RendererId id,
                                 const std::string& key);
 
 // Whether the entry's meta.json exists, parses, and every file it lists still has its
@@ -53,11 +55,11 @@ std::string write_cache_meta(const std::filesystem::path& dir,
                              const std::vector<std::string>& names, const nlohmann::json& extra);
 
 // What `probe` says of `program` (its version line, for the report's provenance), kept in
-// OUT/cache/version-<key>.txt under the program's identity (executable_identity) and `word`:
+// CACHE/version-<key>.json under the program's identity (executable_identity) and `word`:
 // asking Blender for its version costs seconds. A result starting "unknown" or "not found" is
 // returned but not kept; an entry that does not read back is probed again.
 std::string cached_version(
-    const std::filesystem::path& out, const std::string& program, const std::string& word,
+    const std::filesystem::path& cache_root, const std::string& program, const std::string& word,
     const std::function<std::string(const std::string&, const std::string&)>& probe);
 
 }  // namespace shadeval

@@ -10,6 +10,7 @@
 #include "core/hash.h"
 #include "core/image_io.h"
 #include "validate/cache.h"
+#include "validate/cache_store.h"
 
 namespace shadeval {
 
@@ -125,8 +126,8 @@ std::string comparison_cache_key(const ComparisonInputs& in) {
     return k.hex();
 }
 
-fs::path comparison_cache_dir(const fs::path& out, const std::string& key) {
-    return out / "cache" / ("compare-" + key);
+fs::path comparison_cache_dir(const fs::path& cache_root, const std::string& key) {
+    return cache_root / ("compare-" + key);
 }
 
 std::string recorded_file_hash(const fs::path& dir, const std::string& name) {
@@ -196,12 +197,9 @@ ComparisonLookup load_comparison(const fs::path& dir, const fs::path& out, Rende
 
 std::string store_comparison(const fs::path& dir, const fs::path& out, const RendererResult& r) {
     if (!r.metrics) return "the row has no metrics";
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    if (ec) return fmt::format("cannot create {}: {}", dir.string(), ec.message());
-    // An older entry under this key failed verification: its meta.json goes first, so that
-    // the entry is never valid while its files are being replaced.
-    fs::remove(dir / "meta.json", ec);
+    std::string error;
+    const fs::path stage = begin_entry(dir, error);
+    if (stage.empty()) return error;
     json j = {{"format", kFormat},
               {"status", r.status},
               {"reason", r.reason},
@@ -216,50 +214,62 @@ std::string store_comparison(const fs::path& dir, const fs::path& out, const Ren
               {"profile", r.profile},
               {"gate", r.gate}};
     for (const auto& d : r.differences) j["differences"].push_back(difference_json(d));
-    std::vector<std::pair<fs::path, std::string>> files = {{dir / "result.json", j.dump(1)}};
+    std::vector<std::pair<fs::path, std::string>> files = {{stage / "result.json", j.dump(1)}};
     std::vector<std::string> names = {"result.json"};
     for (const auto& [path, name] : pictures(r)) {
         std::string bytes;
-        if (!read_bytes(out / path, bytes))
+        if (!read_bytes(out / path, bytes)) {
+            abandon_entry(stage);
             return fmt::format("cannot read {}", (out / path).string());
-        files.emplace_back(dir / name, std::move(bytes));
+        }
+        files.emplace_back(stage / name, std::move(bytes));
         names.push_back(name);
     }
-    if (auto e = write_texts_atomically(files); !e.empty()) return e;
-    return write_cache_meta(dir, names, {{"renderer", r.renderer}});
+    std::string e = write_texts_atomically(files);
+    if (e.empty()) e = write_cache_meta(stage, names, {{"renderer", r.renderer}});
+    if (!e.empty()) {
+        abandon_entry(stage);
+        return e;
+    }
+    return publish_entry(stage, dir);
 }
 
 namespace {
-fs::path preview_dir(const fs::path& out, const std::string& image_hash) {
+fs::path preview_dir(const fs::path& cache_root, const std::string& image_hash) {
     Hash k;
     k.add("shadeval-preview/1");
     k.add(self_hash());
     k.add(image_hash);
-    return out / "cache" / ("preview-" + k.hex());
+    return cache_root / ("preview-" + k.hex());
 }
 }  // namespace
 
-std::optional<std::string> cached_preview(const fs::path& out, const std::string& image_hash) {
+std::optional<std::string> cached_preview(const fs::path& cache_root,
+                                          const std::string& image_hash) {
     if (image_hash.empty()) return std::nullopt;
-    const fs::path dir = preview_dir(out, image_hash);
+    const fs::path dir = preview_dir(cache_root, image_hash);
     std::string bytes;
     if (cache_valid(dir) && read_bytes(dir / "preview.png", bytes)) return bytes;
     return std::nullopt;
 }
 
-std::string write_preview_cached(const fs::path& out, const std::string& image_hash,
+std::string write_preview_cached(const fs::path& cache_root, const std::string& image_hash,
                                  const fs::path& png, const RgbImage& image) {
     if (image_hash.empty()) return write_png_preview(png, image);
-    if (auto bytes = cached_preview(out, image_hash)) return write_text_atomically(png, *bytes);
-    const fs::path dir = preview_dir(out, image_hash);
+    if (auto bytes = cached_preview(cache_root, image_hash))
+        return write_text_atomically(png, *bytes);
+    const fs::path dir = preview_dir(cache_root, image_hash);
     std::string bytes;
     if (auto e = write_png_preview(png, image); !e.empty()) return e;
     // Stored for the next run; failing to is only slower then.
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    fs::remove(dir / "meta.json", ec);
-    if (read_bytes(png, bytes) && write_text_atomically(dir / "preview.png", bytes).empty())
-        (void)write_cache_meta(dir, {"preview.png"}, json::object());
+    std::string error;
+    const fs::path stage = begin_entry(dir, error);
+    if (stage.empty()) return {};
+    if (read_bytes(png, bytes) && write_text_atomically(stage / "preview.png", bytes).empty() &&
+        write_cache_meta(stage, {"preview.png"}, json::object()).empty())
+        (void)publish_entry(stage, dir);
+    else
+        abandon_entry(stage);
     return {};
 }
 

@@ -1,8 +1,9 @@
 // The comparison cache of `shadeval validate`: what comparing one render with the reference
 // produced for the report — the row's verdict and reason, its metrics, its scoped differences
 // and its pictures (preview, heat map, regions, profile) — kept in OUT/cache/compare-<key>/
-// beside the render cache (validate/cache.h) and by its rules: result.json and the pictures
-// first, meta.json (each file's size and content hash) last, every file verified on read.
+// beside the render cache (validate/cache.h) and by its rules: result.json, the pictures and
+// meta.json (each file's size and content hash) staged and moved into place whole
+// (validate/cache_store.h), every file verified on read.
 //
 // The key is everything the comparison reads: the content hashes of the reference image, its
 // aux file (the masks) and the render, the gate's settings, the differences the exporter
@@ -34,8 +35,8 @@ struct ComparisonInputs {
 // is looked up or stored.
 std::string comparison_cache_key(const ComparisonInputs& in);
 
-// OUT/cache/compare-<key>
-std::filesystem::path comparison_cache_dir(const std::filesystem::path& out,
+// CACHE/compare-<key>
+std::filesystem::path comparison_cache_dir(const std::filesystem::path& cache_root,
                                            const std::string& key);
 
 // The content hash meta.json records for `name` in a render cache entry ("" when there is no
@@ -60,14 +61,15 @@ std::string store_comparison(const std::filesystem::path& dir, const std::filesy
                              const RendererResult& r);
 
 // The preview PNG an earlier run stored for the image of that content hash (verified), or none.
-std::optional<std::string> cached_preview(const std::filesystem::path& out,
+std::optional<std::string> cached_preview(const std::filesystem::path& cache_root,
                                           const std::string& image_hash);
 
 // Writes the sRGB preview PNG of a reference render to `png` (write_png_preview), taking it
 // from OUT/cache/preview-<key>/ when an earlier run encoded it from the same image (key: the
 // image file's content hash and the executable); encodes and stores it otherwise. An entry
 // that fails verification is encoded again. "" or the error of writing `png`.
-std::string write_preview_cached(const std::filesystem::path& out, const std::string& image_hash,
-                                 const std::filesystem::path& png, const RgbImage& image);
+std::string write_preview_cached(const std::filesystem::path& cache_root,
+                                 const std::string& image_hash, const std::filesystem::path& png,
+                                 const RgbImage& image);
 
 }  // namespace shadeval

@@ -24,6 +24,7 @@
 #include "compare/masks.h"
 #include "compare/metrics.h"
 #include "core/cleanup.h"
+#include "core/hash.h"
 #include "core/image_io.h"
 #include "core/process.h"
 #include "exporters/blender/blender_server.h"
@@ -33,11 +34,13 @@
 #include "scene/loader.h"
 #include "validate/baseline.h"
 #include "validate/cache.h"
+#include "validate/cache_store.h"
 #include "validate/comparison_cache.h"
 #include "validate/differences.h"
 #include "validate/gate.h"
 #include "validate/renderers.h"
 #include "validate/report_data.h"
+#include "validate/shard.h"
 #include "validate/translation.h"
 
 namespace shadeval {
@@ -109,6 +112,10 @@ RendererResult make_result(std::string renderer, std::string status, std::string
 
 const std::string kReference(renderer_name(RendererId::Reference));
 
+fs::path cache_root(const ValidateOptions& o) {
+    return o.cache.empty() ? fs::path(o.out) / "cache" : fs::path(o.cache);
+}
+
 // --- one scene ---------------------------------------------------------------------------
 
 class Validator {
@@ -116,14 +123,18 @@ class Validator {
     Validator(const ValidateOptions& options, const ProgressFn& progress, std::string generation)
         : options_(options),
           out_(options.out),
+          cache_(cache_root(options)),
           progress_fn_(progress),
           generation_(std::move(generation)) {}
 
-    SceneReport run(const fs::path& file, int index, int total, int& exit_code);
+    // `only`: the rows this run owns (a shard); null: all of them.
+    SceneReport run(const fs::path& file, int index, int total, int& exit_code,
+                    const std::vector<std::string>* only = nullptr);
 
   private:
     const ValidateOptions& options_;
     fs::path out_;
+    fs::path cache_;  // the cache folder (OUT/cache or --cache)
     const ProgressFn& progress_fn_;
     const std::string generation_;  // the run's, written into the viewer's data
     std::mutex log_mutex_;
@@ -206,7 +217,8 @@ std::string Validator::judge_into(RendererResult& r, RendererId id, const Scene&
     return {};
 }
 
-SceneReport Validator::run(const fs::path& file, int index, int total, int& exit_code) {
+SceneReport Validator::run(const fs::path& file, int index, int total, int& exit_code,
+                           const std::vector<std::string>* only) {
     SceneReport rep;
     rep.file = file.string();
     rep.name = file.stem().string();
@@ -241,7 +253,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     if (ec) return row_error(fmt::format("cannot create {}: {}", img_dir.string(), ec.message()));
 
     // The reference: image + aux, cached by scene and executable.
-    const fs::path ref_dir = cache_dir(out_, RendererId::Reference, reference_cache_key(key));
+    const fs::path ref_dir = cache_dir(cache_, RendererId::Reference, reference_cache_key(key));
     const auto t0 = std::chrono::steady_clock::now();
     RendererResult ref_result =
         make_result(kReference, "pass", "the accuracy reference (double precision)");
@@ -256,7 +268,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     // below) is decoded only when a comparison needs its pixels (ensure_reference).
     std::optional<std::string> known_preview;
     if (ref_result.cached && options_.baseline.empty())
-        known_preview = cached_preview(out_, recorded_file_hash(ref_dir, "image.exr"));
+        known_preview = cached_preview(cache_, recorded_file_hash(ref_dir, "image.exr"));
     bool ref_pending = known_preview.has_value();
     if (ref_result.cached && !ref_pending) {
         if (auto e = read_reference(); !e.empty()) {
@@ -273,17 +285,21 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                         index, total, scene.name, ref_dir.string()));
     }
     if (!ref_result.cached) {
-        fs::create_directories(ref_dir, ec);
-        if (ec)
-            return row_error(fmt::format("cannot create the cache folder {}: {}", ref_dir.string(),
-                                         ec.message()));
+        // Staged and moved into place whole (cache_store.h): another process may be writing
+        // the same entry; whichever lands first stands, and it is the one read back.
+        std::string err;
+        const fs::path stage = begin_entry(ref_dir, err);
+        if (stage.empty()) return row_error(err);
         const RenderResult img = render(scene);
-        if (auto err = write_render(img, img.aux, {ref_dir / "image.exr", true, {}}); !err.empty())
+        err = write_render(img, img.aux, {stage / "image.exr", true, {}});
+        if (err.empty())
+            err = write_cache_meta(stage, {"image.exr", "image.aux.exr"}, {{"scene", rep.file}});
+        if (!err.empty()) {
+            abandon_entry(stage);
             return row_error(err);
-        if (auto err =
-                write_cache_meta(ref_dir, {"image.exr", "image.aux.exr"}, {{"scene", rep.file}});
-            !err.empty())
-            progress(fmt::format("[{}/{}] {}: not cached: {}", index, total, scene.name, err));
+        }
+        if (auto e = publish_entry(stage, ref_dir); !e.empty())
+            return row_error("cannot store the reference render: " + e);
         if (auto e = read_reference(); !e.empty())
             return row_error("cannot read the reference render back: " + e);
     }
@@ -303,7 +319,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     rep.reference_image = fmt::format("img/{}-reference.png", scene.name);
     if (auto err = known_preview
                        ? write_text_atomically(out_ / rep.reference_image, *known_preview)
-                       : write_preview_cached(out_, recorded_file_hash(ref_dir, "image.exr"),
+                       : write_preview_cached(cache_, recorded_file_hash(ref_dir, "image.exr"),
                                               out_ / rep.reference_image, ref);
         !err.empty())
         return row_error("cannot write the report's image: " + err);
@@ -378,6 +394,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
     for (const RendererId id : options_.renderers) {
         if (!is_external(id)) continue;
         const std::string name(renderer_name(id));
+        if (only && std::find(only->begin(), only->end(), name) == only->end()) continue;
         RendererResult r = make_result(name, "pass", "");
         r.translation = translation_record(id, scene);
         ExternalOptions opt;
@@ -385,7 +402,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         opt.blender = options_.blender;
         opt.timeout_seconds = options_.timeout;
         opt.blender_server = blender_.get();
-        const fs::path dir = cache_dir(out_, id, external_cache_key(key, id, program_of(id)));
+        const fs::path dir = cache_dir(cache_, id, external_cache_key(key, id, program_of(id)));
         RgbImage img;
         std::vector<ModelDifference> named;  // as the exporter named them
         const auto start = std::chrono::steady_clock::now();
@@ -401,7 +418,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                                             recorded_file_hash(ref_dir, "image.aux.exr"),
                                             recorded_file_hash(dir, "image.exr"),
                                             gate_for(scene, id), named});
-            cmp_dir = comparison_cache_dir(out_, cmp_key);
+            cmp_dir = comparison_cache_dir(cache_, cmp_key);
             look = cmp_key.empty() ? ComparisonLookup{} : load_comparison(cmp_dir, out_, r);
             if (!look.warning.empty())
                 progress(fmt::format("[{}/{}] {} {}: {}; comparing again", index, total, scene.name,
@@ -457,17 +474,31 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                 continue;
             }
             img = er.image;
-            fs::create_directories(dir, ec);
             json diffs = json::array();
             for (const auto& d : er.differences) {
                 json jd = {{"id", d.id}, {"detail", d.detail}};
                 if (d.global_bound) jd["global_bound"] = *d.global_bound;
                 diffs.push_back(jd);
             }
-            std::string err = write_rgb_exr(dir / "image.exr", img);
+            // Staged and published whole; when another process's entry landed first, its
+            // image is the one compared (the same inputs, so the same render), so that the
+            // row and the cache agree.
+            std::string err;
+            const fs::path stage = begin_entry(dir, err);
+            if (err.empty()) err = write_rgb_exr(stage / "image.exr", img);
             if (err.empty())
-                err = write_cache_meta(dir, {"image.exr"},
+                err = write_cache_meta(stage, {"image.exr"},
                                        {{"scene", rep.file}, {"differences", diffs}});
+            bool won = false;
+            if (err.empty()) {
+                err = publish_entry(stage, dir, &won);
+            } else if (!stage.empty()) {
+                abandon_entry(stage);
+            }
+            if (err.empty() && !won) {
+                RgbImage theirs;
+                if (read_rgb(dir / "image.exr", theirs).empty()) img = std::move(theirs);
+            }
             if (!err.empty())
                 progress(fmt::format("[{}/{}] {} {}: not cached: {}", index, total, scene.name,
                                      name, err));
@@ -652,9 +683,9 @@ json provenance(const ValidateOptions& o) {
         return std::find(o.renderers.begin(), o.renderers.end(), id) != o.renderers.end();
     };
     if (uses(RendererId::Povray))
-        p["povray"] = cached_version(o.out, o.povray, "POV-Ray", renderer_version);
+        p["povray"] = cached_version(cache_root(o), o.povray, "POV-Ray", renderer_version);
     if (uses(RendererId::Blender) || uses(RendererId::BlenderPhysical))
-        p["blender"] = cached_version(o.out, o.blender, "Blender", renderer_version);
+        p["blender"] = cached_version(cache_root(o), o.blender, "Blender", renderer_version);
     json gates;
     for (const RendererId id : kAllRenderers)
         if (is_external(id)) gates[std::string(renderer_name(id))] = describe(default_gate(id));
@@ -665,6 +696,42 @@ json provenance(const ValidateOptions& o) {
     gates["overrides"] = "a scene's validation object, per scene";
     p["gates"] = gates;
     return p;
+}
+
+// What `shadeval merge` checks and joins (docs/distributed.md): this part's place in the
+// plan, its jobs, and the inputs every part of one run shares.
+json shard_record(const ValidateOptions& o, const std::vector<fs::path>& files,
+                  const ShardPlan& plan, const json& prov, int exit_code) {
+    json inputs;
+    json scene_list = json::array();
+    Hash scenes;
+    scenes.add("shadeval-scene-set/1");
+    for (const auto& f : files) {
+        scene_list.push_back(f.string());
+        scenes.add(f.string());
+        scenes.add(scene_hash(f));
+    }
+    inputs["scenes"] = scene_list;
+    inputs["scenes_hash"] = scenes.hex();
+    inputs["renderers"] = json::array();
+    for (const RendererId id : o.renderers) inputs["renderers"].push_back(renderer_name(id));
+    inputs["shadeval"] = o.version;
+    inputs["executable"] = self_hash();
+    inputs["gates"] = prov.value("gates", json());
+    json jobs = json::array();
+    for (const ShardJob& j : plan.jobs)
+        if (j.shard == o.shard_k)
+            jobs.push_back({{"scene", files[j.scene].string()},
+                            {"renderer", renderer_name(j.renderer)},
+                            {"predicted_s", j.cost}});
+    return {{"k", o.shard_k},
+            {"n", o.shard_n},
+            {"plan", plan.hash},
+            {"jobs", jobs},
+            {"jobs_total", plan.jobs.size()},
+            {"predicted_load_s", plan.load},
+            {"inputs", inputs},
+            {"exit_code", exit_code}};
 }
 
 ValidateResult stopped(std::string error) {
@@ -693,6 +760,16 @@ std::string validate_options_error(const ValidateOptions& o) {
                 return fmt::format(
                     "--stress {}: cannot read {} (run shadeval stress --out {} first)", o.stress,
                     (fs::path(o.stress) / f).string(), o.stress);
+    if (o.shard_n > 0) {
+        if (o.shard_k < 0 || o.shard_k >= o.shard_n)
+            return fmt::format("--shard must be K/N with 0 <= K < N, got {}/{}", o.shard_k,
+                               o.shard_n);
+        // The baseline row's viewer image is not recorded in the part, so merge could not
+        // rebuild the page's data for it.
+        if (!o.baseline.empty())
+            return "--shard cannot be combined with --baseline (run the baseline check "
+                   "unsharded: it renders only the reference)";
+    }
     return {};
 }
 
@@ -727,25 +804,56 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
     if (auto e = lock.take(options.out); !e.empty()) return stopped(e);
     const json prov = provenance(options);
 
+    // Temporary files and staging folders of writers that were killed (cache_store.h).
+    if (const size_t swept = sweep_dead_writers(cache_root(options)); swept > 0 && progress)
+        progress(fmt::format("removed {} leftover temporary file(s) of ended runs from {}", swept,
+                             cache_root(options).string()));
+
+    // A shard runs the rows the plan gives it; scenes with none are not touched.
+    std::vector<std::vector<std::string>> owned(files.size());
+    std::optional<ShardPlan> plan;
+    if (options.shard_n > 0) {
+        std::vector<std::optional<Scene>> loaded(files.size());
+        std::vector<const Scene*> scenes(files.size(), nullptr);
+        for (size_t i = 0; i < files.size(); ++i) {
+            LoadResult l = load_scene_file(files[i]);
+            if (l) {
+                loaded[i] = std::move(*l.scene);
+                scenes[i] = &*loaded[i];
+            }
+        }
+        plan = plan_shards(files, scenes, options.renderers, options.shard_n);
+        for (const ShardJob& j : plan->jobs)
+            if (j.shard == options.shard_k) owned[j.scene].emplace_back(renderer_name(j.renderer));
+    }
+
     Validator v(options, progress, prov.value("generation", ""));
     ValidateResult result;
-    result.scenes.resize(files.size());
+    std::vector<SceneReport> reports(files.size());
     std::vector<int> codes(files.size(), kExitOk);
     tbb::task_arena arena(std::max(1, options.jobs));
     arena.execute([&] {
         tbb::parallel_for(size_t(0), files.size(), [&](size_t i) {
+            if (plan && owned[i].empty()) return;
             // Isolated: a worker waiting inside the renderer's own parallel loops must not
             // start another scene meanwhile, or more than --jobs scenes (and their images)
             // would be in memory at once.
             tbb::this_task_arena::isolate([&] {
-                result.scenes[i] = v.run(files[i], int(i) + 1, int(files.size()), codes[i]);
+                reports[i] = v.run(files[i], int(i) + 1, int(files.size()), codes[i],
+                                   plan ? &owned[i] : nullptr);
             });
+            if (plan && std::find(owned[i].begin(), owned[i].end(), kReference) == owned[i].end())
+                std::erase_if(reports[i].results,
+                              [](const RendererResult& r) { return r.renderer == kReference; });
         });
     });
     v.stop_blender();
     for (int c : codes) result.exit_code = worst_exit(result.exit_code, c);
+    for (size_t i = 0; i < files.size(); ++i)
+        if (!plan || !owned[i].empty()) result.scenes.push_back(std::move(reports[i]));
 
     result.report = report_json(result.scenes, prov);
+    if (plan) result.report["shard"] = shard_record(options, files, *plan, prov, result.exit_code);
     const fs::path out(options.out);
     std::string html = report_html(result.scenes, result.report);
     if (!options.bench.empty()) {

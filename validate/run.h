@@ -1,7 +1,7 @@
 // `shadeval validate` as a library call: render each scene with each renderer (reusing
-// unchanged renders from OUT/cache), compare against the reference on the spec's interior
-// pixels, judge by the gates, and write OUT/report.json and OUT/index.html. Nothing is
-// printed: progress lines go to a callback, the result carries the verdicts and the code.
+// unchanged renders from the cache, OUT/cache or --cache), compare against the reference on the
+// spec's interior pixels, judge by the gates, and write OUT/report.json and OUT/index.html. Nothing
+// is printed: progress lines go to a callback, the result carries the verdicts and the code.
 #pragma once
 
 #include <filesystem>
@@ -36,6 +36,12 @@ struct ValidateOptions {
     // provenance, and where the suite is when there are no inputs and no ./scenes.
     std::string version = "unknown", commit = "unknown", command;
     std::filesystem::path suite_root = ".";
+    // The cache folder ("": OUT/cache). Runs with different --out folders (shards, CTest
+    // jobs, machines over a network file system) may share one (validate/cache_store.h).
+    std::string cache;
+    // Run only shard shard_k (0-based) of shard_n of the (scene x renderer) jobs
+    // (validate/shard.h) and record the part for `shadeval merge`; shard_n == 0: every job.
+    int shard_k = 0, shard_n = 0;
 };
 
 struct ValidateResult {
@@ -50,7 +56,7 @@ struct ValidateResult {
 
 // The checks of `options` that need no scene ("" or the message), in the order the run makes
 // them: --update-baseline without --baseline, the baseline tolerance, the --bench folder,
-// the --stress folder.
+// the --stress folder, the shard.
 std::string validate_options_error(const ValidateOptions& options);
 
 // "reference,povray": the ids in order, or the message naming an unknown one.
