@@ -114,3 +114,21 @@ foreach(_scene IN LISTS _suite_scenes)
             --baseline ${PROJECT_SOURCE_DIR}/scenes/baselines --out ${CMAKE_BINARY_DIR}/regression/${_name})
   set_tests_properties(regression-${_name} PROPERTIES LABELS regression)
 endforeach()
+
+# Distributed validation (docs/distributed.md), each on a few tiny scenes with the reference
+# and POV-Ray (seconds): 3 concurrent `validate --shard K/3` on one shared cache merged and
+# compared with the unsharded report, and merge's refusals (missing shard, another scene set
+# or shard count, no part); 4 concurrent writers on one cache (valid entries only, no stale
+# rows), a corrupted entry rendered again, dead writers' leftovers swept; ctest-suite/
+# configured for two scenes: -L povray, -I striding and one JUnit case per job.
+add_test(NAME cli-distributed-merge
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/distributed_test.py merge
+          $<TARGET_FILE:shadeval> ${CMAKE_BINARY_DIR}/distributed-merge)
+add_test(NAME cli-distributed-cache
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/distributed_test.py cache
+          $<TARGET_FILE:shadeval> ${CMAKE_BINARY_DIR}/distributed-cache)
+add_test(NAME cli-ctest-suite
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/ctest_suite_test.py
+          $<TARGET_FILE:shadeval> ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/ctest-suite-test)
+set_tests_properties(cli-distributed-merge cli-distributed-cache cli-ctest-suite
+                     PROPERTIES LABELS cli TIMEOUT 600)

@@ -263,6 +263,9 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         if (auto e = read_rgb(ref_dir / "image.exr", ref); !e.empty()) return e;
         return read_edge_masks(ref_dir / "image.aux.exr", masks);
     };
+    // Whether an entry was there before it is verified: one that another process publishes
+    // in between is then simply found, not reported as failing verification.
+    const bool ref_listed = fs::exists(ref_dir / "meta.json", ec);
     ref_result.cached = cache_valid(ref_dir);
     // A verified reference whose preview an earlier run encoded (only ever after the NaN check
     // below) is decoded only when a comparison needs its pixels (ensure_reference).
@@ -278,7 +281,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                             "rendering it again",
                             index, total, scene.name, e));
         }
-    } else if (fs::exists(ref_dir / "meta.json", ec)) {
+    } else if (!ref_result.cached && ref_listed) {
         progress(
             fmt::format("[{}/{}] {}: the cached reference {} failed verification; "
                         "rendering it again",
@@ -424,6 +427,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                 progress(fmt::format("[{}/{}] {} {}: {}; comparing again", index, total, scene.name,
                                      name, look.warning));
         };
+        const bool listed = fs::exists(dir / "meta.json", ec);
         bool reuse = cache_valid(dir);
         if (reuse) {
             std::ifstream in(dir / "meta.json");
@@ -444,7 +448,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                                 "rendering it again",
                                 index, total, scene.name, name, e));
             }
-        } else if (std::error_code e2; fs::exists(dir / "meta.json", e2)) {
+        } else if (listed) {
             progress(
                 fmt::format("[{}/{}] {} {}: the cached render {} failed verification; "
                             "rendering it again",
