@@ -9,7 +9,8 @@ the reference and POV-Ray, against the built shadeval:
 - `ctest -L povray -j2 --output-junit` runs exactly those two, each a JUnit test case that
   passed, and their reports are POV-Ray rows;
 - the whole suite's JUnit has one case per (scene, renderer);
-- a job that fails (a scene that does not load) is a failed case in JUnit and fails ctest.
+- a job that fails (a scene that does not load) is a failed case in JUnit and fails ctest;
+- Blender's jobs carry the labels blender (and physical) and the resource lock blender.
 Exit 0 when every check holds.
 """
 import json
@@ -129,6 +130,23 @@ def main():
     cases = junit_cases(junit)
     check(r.returncode != 0 and cases == {"alpha/reference": "run", "broken/reference": "fail"},
           "a job that fails is a failed JUnit case and fails ctest: %s" % cases)
+
+    # Blender's jobs (listed, not run): labels and the resource lock, from ctest's own JSON.
+    build3 = os.path.join(work, "build-blender")
+    configure(source, build3, binary, [os.path.join(work, "scenes")],
+              ["reference", "blender", "blender-physical"])
+    shown = json.loads(run(["ctest", "--test-dir", build3, "--show-only=json-v1"]).stdout)
+    props = {}
+    for t in shown["tests"]:
+        p = {x["name"]: x["value"] for x in t.get("properties", [])}
+        props[t["name"]] = (sorted(p.get("LABELS", [])), p.get("RESOURCE_LOCK", []))
+    check(props.get("alpha/blender") == (["alpha", "blender"], ["blender"]) and
+          props.get("alpha/blender-physical") == (["alpha", "blender", "physical"], ["blender"])
+          and props.get("alpha/reference") == (["alpha", "reference"], []),
+          "Blender jobs: labels blender (+ physical) and the resource lock blender: %s" % props)
+    check(sorted(listed(build3, "-L", "physical")) == ["alpha/blender-physical",
+                                                      "beta/blender-physical"],
+          "-L physical lists exactly the physical-mode jobs")
 
     c = configure(source, os.path.join(work, "build-x"), binary, [bad], ["reference", "pov"])
     check(c.returncode != 0 and "unknown renderer 'pov'" in c.stderr,
