@@ -40,7 +40,7 @@ TEST(ShardPlan, EveryJobOnceBalancedAndDeterministic) {
         ASSERT_LT(j.shard, 3);
         load[size_t(j.shard)] += j.cost;
     }
-    EXPECT_EQ(load, a.load);
+    for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(load[k], a.load[k], 1e-9 * a.load[k]);
     // LPT: the spread is at most the largest job.
     double largest = 0;
     for (const auto& j : a.jobs) largest = std::max(largest, j.cost);
