@@ -272,8 +272,11 @@ def test_cache(binary, work):
 
     # A corrupted entry is rendered again with a warning, never served.
     shared = os.path.join(work, "shared")
-    ref_entry = next(os.path.join(shared, e) for e in sorted(os.listdir(shared))
-                     if e.startswith("povray-"))
+    # An entry the current suite uses (the cache also holds the edited scene's old entries).
+    with open(os.path.join(work, "x0", "report.json")) as f:
+        row = next(x for x in json.load(f)["scenes"][0]["results"] if x["renderer"] == "povray")
+    ref_entry = os.path.dirname(os.path.normpath(os.path.join(work, "x0", row["exr"])))
+    check(os.path.dirname(ref_entry) == shared, "the row's render is in the shared cache")
     img = os.path.join(ref_entry, "image.exr")
     data = bytearray(open(img, "rb").read())
     data[len(data) // 2] ^= 0xFF
