@@ -29,8 +29,8 @@ std::string parse_shard(const std::string& text, int& k, int& n) {
 }
 
 double predicted_cost(const Scene* scene, RendererId id) {
-    // Rates measured roughly on this project's scenes (docs/distributed.md): seconds of
-    // start-up, and seconds per pixel-sample-light. Only their ratios matter to the split.
+    // Rough guesses, not fitted to measurements: seconds of start-up, and seconds per
+    // pixel-sample-light. Only their ratios matter to the split (docs/distributed.md).
     struct Rate {
         double start, per_sample;
     };
