@@ -14,6 +14,7 @@ option(SHADEVAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(SHADEVAL_WERROR "Treat warnings as errors" ON)
 option(SHADEVAL_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SHADEVAL_BUILD_BENCH "Build the Google Benchmark targets" ON)
+option(SHADEVAL_UNITY_TESTS "Compile each test binary's sources as one unit" ON)
 option(SHADEVAL_FUZZ "Build the libFuzzer targets (tests/fuzz; clang only)" OFF)
 
 # Warnings apply to our own targets only (third-party headers come in as SYSTEM).

@@ -22,6 +22,8 @@ foreach(_folder IN LISTS _test_folders)
   # libraries it links do the work. Compiling fault_test.cpp takes 61 s of CPU at -O3 and
   # 35 s at -O1, loader_test.cpp 43 and 30 s; test code is about half of a cold build.
   target_compile_options(${_target} PRIVATE -O1)
+  set_target_properties(${_target} PROPERTIES UNITY_BUILD ${SHADEVAL_UNITY_TESTS}
+                                              UNITY_BUILD_BATCH_SIZE 0)
   target_link_libraries(${_target} PRIVATE ${_lib_${_folder}} GTest::gtest_main TBB::tbb
                         OpenImageIO::OpenImageIO fmt::fmt shadeval_warnings)
   target_include_directories(${_target} PRIVATE ${PROJECT_SOURCE_DIR})

@@ -61,7 +61,7 @@ class ValidateVerdict : public ::testing::Test {
     fs::path dir_;
 };
 
-std::string small_scene(const std::string& name, const std::string& extra = "") {
+std::string verdict_scene(const std::string& name, const std::string& extra = "") {
     return R"({"format": "shadeval-scene/1", "name": ")" + name + R"(",
       "image": {"width": 24, "height": 18},
       "camera": {"type": "perspective", "position": [0, 0, 4], "look_at": [0, 0, 0], "fov_y": 40},
@@ -95,8 +95,8 @@ done
 )SH";
 
 TEST_F(ValidateVerdict, ScenesWithOneNameAreRefusedNamingBothFiles) {
-    write("a/one.json", small_scene("same"));
-    write("b/two.json", small_scene("same"));
+    write("a/one.json", verdict_scene("same"));
+    write("b/two.json", verdict_scene("same"));
     const CliResult r = shadeval(
         {"validate", "a/one.json", "b/two.json", "--renderers", "reference", "--out", "rep"});
     EXPECT_EQ(r.exit_code, 2);
@@ -106,19 +106,19 @@ TEST_F(ValidateVerdict, ScenesWithOneNameAreRefusedNamingBothFiles) {
 }
 
 TEST_F(ValidateVerdict, ABadValidationObjectIsAnInputError) {
-    write("s.json", small_scene("s", R"(, "validation": {"povray": {"tolerence": 1e-3}})"));
+    write("s.json", verdict_scene("s", R"(, "validation": {"povray": {"tolerence": 1e-3}})"));
     const CliResult r =
         shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"});
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("s.json: validation.povray.tolerence: unknown key"), std::string::npos)
         << r.err;
-    write("t.json", small_scene("t", R"(, "validation": {"tolerance": "big"})"));
+    write("t.json", verdict_scene("t", R"(, "validation": {"tolerance": "big"})"));
     EXPECT_EQ(shadeval({"render", "t.json", "-o", "t.exr"}).exit_code, 2);
     EXPECT_FALSE(fs::exists(dir_ / "t.exr"));
 }
 
 TEST_F(ValidateVerdict, UpdateBaselineWithoutBaselineIsAUsageError) {
-    write("s.json", small_scene("s"));
+    write("s.json", verdict_scene("s"));
     const CliResult r = shadeval(
         {"validate", "s.json", "--renderers", "reference", "--out", "rep", "--update-baseline"});
     EXPECT_EQ(r.exit_code, 2);
@@ -130,7 +130,7 @@ TEST_F(ValidateVerdict, UpdateBaselineWithoutBaselineIsAUsageError) {
 }
 
 TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
-    write("s.json", small_scene("s"));
+    write("s.json", verdict_scene("s"));
     struct Case {
         const char *flag, *value, *message;
     };
@@ -152,7 +152,7 @@ TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
 }
 
 TEST_F(ValidateVerdict, OneWriterPerReportFolder) {
-    write("s.json", small_scene("s"));
+    write("s.json", verdict_scene("s"));
     ASSERT_EQ(
         shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
     // The test holds the folder's lock (flock(2)), as a running validate would, while a second
@@ -174,8 +174,8 @@ TEST_F(ValidateVerdict, OneWriterPerReportFolder) {
 }
 
 TEST_F(ValidateVerdict, PicturesThatCannotBeWrittenAreRowErrors) {
-    write("s.json", small_scene("s"));
-    write("t.json", small_scene("t"));
+    write("s.json", verdict_scene("s"));
+    write("t.json", verdict_scene("t"));
     fs::create_directories(dir_ / "rep" / "img" / "s-reference.png");  // a folder in the way
     const CliResult r =
         shadeval({"validate", "s.json", "t.json", "--renderers", "reference", "--out", "rep"});
@@ -194,7 +194,7 @@ TEST_F(ValidateVerdict, PicturesThatCannotBeWrittenAreRowErrors) {
 }
 
 TEST_F(ValidateVerdict, ATamperedCacheEntryIsRenderedAgainWithAWarning) {
-    write("s.json", small_scene("s"));
+    write("s.json", verdict_scene("s"));
     ASSERT_EQ(
         shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
     size_t tampered = 0;
@@ -218,8 +218,8 @@ TEST_F(ValidateVerdict, ATamperedCacheEntryIsRenderedAgainWithAWarning) {
 }
 
 TEST_F(ValidateVerdict, AnUnwritableCacheOrBaselineIsARowErrorNotAnAbort) {
-    write("s.json", small_scene("s"));
-    write("t.json", small_scene("t"));
+    write("s.json", verdict_scene("s"));
+    write("t.json", verdict_scene("t"));
     // A file where the cache folder should be (as root, permissions would not stop us).
     write("rep/cache", "not a folder");
     const CliResult r =
@@ -243,7 +243,7 @@ TEST_F(ValidateVerdict, AnUnwritableCacheOrBaselineIsARowErrorNotAnAbort) {
 }
 
 TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
-    write("s.json", small_scene("s"));
+    write("s.json", verdict_scene("s"));
     fs::create_directories(dir_ / "base");
     const CliResult r = shadeval(
         {"validate", "s.json", "--renderers", "reference", "--out", "rep", "--baseline", "base"});
@@ -258,7 +258,7 @@ TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
 }
 
 TEST_F(ValidateVerdict, TheReportRecordsItsProvenance) {
-    write("s.json", small_scene("s"));
+    write("s.json", verdict_scene("s"));
     ASSERT_EQ(
         shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep"}).exit_code, 0);
     const json p = report("rep")["provenance"];
@@ -293,7 +293,7 @@ TEST_F(ValidateVerdict, CompareFailsOnNanPixelsAndRefusesAuxImages) {
     EXPECT_EQ(j["pass"], false);
     EXPECT_EQ(j["nonfinite_pixels"], 256);
 
-    write("s.json", small_scene("s"));
+    write("s.json", verdict_scene("s"));
     ASSERT_EQ(shadeval({"render", "s.json", "-o", "s.exr"}).exit_code, 0);
     const CliResult aux = shadeval({"compare", "s.exr", "s.aux.exr"});
     EXPECT_EQ(aux.exit_code, 2);

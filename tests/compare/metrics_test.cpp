@@ -22,13 +22,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-RgbImage constant(int w, int h, float v) {
+RgbImage constant_image(int w, int h, float v) {
     return {w, h, std::vector<float>(size_t(w * h * 3), v)};
 }
 
 TEST(Pointwise, HandComputedOffsets) {
     // 2 x 1 pixels; B differs by 0.1 in one channel of pixel 1 and 0.3 in one of pixel 0.
-    RgbImage a = constant(2, 1, 0.5f), b = a;
+    RgbImage a = constant_image(2, 1, 0.5f), b = a;
     b.rgb[1] += 0.3f;  // pixel 0, G
     b.rgb[5] -= 0.1f;  // pixel 1, B
     const PointwiseStats s = pointwise(a, b, nullptr, 0.2);
@@ -44,7 +44,7 @@ TEST(Pointwise, HandComputedOffsets) {
 }
 
 TEST(Pointwise, IdenticalImagesAndExactPsnrForAKnownOffset) {
-    const RgbImage a = constant(8, 8, 0.25f);
+    const RgbImage a = constant_image(8, 8, 0.25f);
     const PointwiseStats same = pointwise(a, a);
     EXPECT_EQ(same.max_abs, 0.0);
     EXPECT_EQ(same.rmse, 0.0);
@@ -52,27 +52,27 @@ TEST(Pointwise, IdenticalImagesAndExactPsnrForAKnownOffset) {
     EXPECT_EQ(same.fail_fraction, 0.0);
     EXPECT_DOUBLE_EQ(ssim(a, a), 1.0);
     // An offset of 2^-4 everywhere: rmse = 2^-4, PSNR = 20 log10(1 / 2^-4) = 24.08 dB.
-    const RgbImage b = constant(8, 8, 0.25f + 0.0625f);
+    const RgbImage b = constant_image(8, 8, 0.25f + 0.0625f);
     EXPECT_NEAR(*pointwise(a, b).psnr, 20.0 * std::log10(16.0), 1e-12);
     // With values above 1, maxval is the largest |value|.
-    const RgbImage c = constant(8, 8, 4.0f), d = constant(8, 8, 4.0625f);
+    const RgbImage c = constant_image(8, 8, 4.0f), d = constant_image(8, 8, 4.0625f);
     EXPECT_NEAR(*pointwise(c, d).psnr, 20.0 * std::log10(4.0625 / 0.0625), 1e-12);
 }
 
 TEST(Pointwise, MaskSelectsPixels) {
-    RgbImage a = constant(4, 1, 0.0f), b = a;
+    RgbImage a = constant_image(4, 1, 0.0f), b = a;
     b.rgb[0] = 1.0f;  // pixel 0 differs
     Mask m = {0, 1, 1, 1};
     EXPECT_EQ(pointwise(a, b, &m).max_abs, 0.0);
     m[0] = 1;
     EXPECT_EQ(pointwise(a, b, &m).max_abs, 1.0);
-    EXPECT_THROW(pointwise(a, constant(3, 1, 0.0f)), std::invalid_argument);
+    EXPECT_THROW(pointwise(a, constant_image(3, 1, 0.0f)), std::invalid_argument);
 }
 
 TEST(Ssim, RangeAndOrdering) {
     std::mt19937 rng(7);
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
-    RgbImage a = constant(32, 24, 0.0f);
+    RgbImage a = constant_image(32, 24, 0.0f);
     for (auto& v : a.rgb) v = u(rng);
     RgbImage small = a, large = a;
     for (size_t i = 0; i < a.rgb.size(); ++i) {
@@ -85,7 +85,7 @@ TEST(Ssim, RangeAndOrdering) {
     EXPECT_GT(s2, -1.0);
     // A constant image against itself plus a constant offset: the structure term is 1 and
     // SSIM = (2 mu_x mu_y + C1) / (mu_x^2 + mu_y^2 + C1).
-    const RgbImage c = constant(16, 16, 0.4f), d = constant(16, 16, 0.5f);
+    const RgbImage c = constant_image(16, 16, 0.4f), d = constant_image(16, 16, 0.5f);
     const double c1 = 0.0001, mx = double(0.4f), my = double(0.5f);
     EXPECT_NEAR(ssim(c, d), (2 * mx * my + c1) / (mx * mx + my * my + c1), 1e-9);
 }
@@ -104,7 +104,7 @@ TEST(Pointwise, AgreesWithIdiff) {
     const fs::path dir(tmpl);
     std::mt19937 rng(11);
     std::uniform_real_distribution<float> u(0.0f, 2.0f), n(-0.01f, 0.01f);
-    RgbImage a = constant(40, 30, 0.0f), b;
+    RgbImage a = constant_image(40, 30, 0.0f), b;
     for (auto& v : a.rgb) v = u(rng);
     b = a;
     for (auto& v : b.rgb) v += n(rng);

@@ -20,7 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path fresh_dir(const std::string& name) {
+fs::path fresh_common_dir(const std::string& name) {
     const fs::path dir = fs::temp_directory_path() / ("shadeval-common-test-" + name);
     fs::remove_all(dir);
     fs::create_directories(dir);
@@ -62,7 +62,7 @@ TEST(CommonJobDir, ErrorsAreInputErrors) {
 
 // --keep: created if missing, absolute (the renderer runs inside it), kept afterwards.
 TEST(CommonJobDir, KeepIsCreatedAbsoluteAndKept) {
-    const fs::path base = fresh_dir("keep");
+    const fs::path base = fresh_common_dir("keep");
     Environment env(std::nullopt, base);
     fs::path path;
     {
@@ -80,7 +80,7 @@ TEST(CommonJobDir, KeepIsCreatedAbsoluteAndKept) {
 // The same messages for every renderer: a --keep that is a file, lies under a file, or holds
 // anything (an earlier run's images could be taken for this run's); nothing in it is touched.
 TEST(CommonJobDir, KeepThatCannotServeIsRefused) {
-    const fs::path base = fresh_dir("keep-bad");
+    const fs::path base = fresh_common_dir("keep-bad");
     spit(base / "afile", "x");
     fs::create_directories(base / "full");
     spit(base / "full" / "pass1.png", "old");
@@ -109,7 +109,7 @@ TEST(CommonJobDir, KeepThatCannotServeIsRefused) {
 // Without --keep: TMPDIR/shadeval-RENDERER-PID-XXXXXX, absolute also for a relative TMPDIR
 // (Blender is handed the script's path and runs inside the folder), removed afterwards.
 TEST(CommonJobDir, TemporaryFolderIsAbsoluteAndRemoved) {
-    const fs::path base = fresh_dir("temp");
+    const fs::path base = fresh_common_dir("temp");
     fs::create_directories(base / "reltmp");
     Environment env(std::string("reltmp"), base);
     fs::path path;
@@ -132,7 +132,7 @@ TEST(CommonJobDir, TemporaryFolderIsAbsoluteAndRemoved) {
 
 // A temporary folder that cannot be made is the same input error for every renderer.
 TEST(CommonJobDir, TemporaryFolderThatCannotBeMadeIsNamed) {
-    const fs::path base = fresh_dir("temp-bad");
+    const fs::path base = fresh_common_dir("temp-bad");
     spit(base / "tmpfile", "x");
     for (const std::string renderer : {"povray", "blender"}) {
         {
@@ -155,7 +155,7 @@ TEST(CommonJobDir, TemporaryFolderThatCannotBeMadeIsNamed) {
 
 // Before each renderer run: its earlier outputs go; one that cannot go is named.
 TEST(CommonJobDir, RemoveOutputs) {
-    const fs::path base = fresh_dir("outputs");
+    const fs::path base = fresh_common_dir("outputs");
     JobDir dir;
     ASSERT_EQ(dir.open(base / "keep", "povray"), "");
     spit(dir.path() / "pass1.png", "old");
@@ -175,7 +175,7 @@ TEST(CommonJobDir, RemoveOutputs) {
 
 // The last matching line of the log's end; 0 when none matches or there is no log.
 TEST(CommonLogTiming, LastMatchOrZero) {
-    const fs::path base = fresh_dir("log");
+    const fs::path base = fresh_common_dir("log");
     const std::regex pov(R"(Trace Time:.*\(([0-9.]+) seconds\))");
     const std::regex blender(R"(shadeval: \S+ \S+: render ([0-9.]+) s)");
     spit(base / "pov.log",

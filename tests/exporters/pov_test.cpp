@@ -32,7 +32,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-Scene load(const std::string& text) {
+Scene load_pov_text(const std::string& text) {
     LoadResult r = load_scene_text(text, "test.json");
     EXPECT_TRUE(r) << r.error;
     return r ? *r.scene : Scene{};
@@ -110,7 +110,7 @@ const char* kOrtho =
 // ---- The exported text ----
 
 TEST(PovExport, HeaderVersionGammaAndScale) {
-    const std::string t = pov_text(load(small_scene(kPerspective)));
+    const std::string t = pov_text(load_pov_text(small_scene(kPerspective)));
     EXPECT_TRUE(contains(t, "\n#version 3.7;\n"));
     EXPECT_TRUE(contains(t, "global_settings { assumed_gamma 1.0 ambient_light rgb 1 }"));
     EXPECT_TRUE(contains(t, "#ifndef (Shadeval_Scale) #declare Shadeval_Scale = 1; #end"));
@@ -126,7 +126,7 @@ TEST(PovExport, HeaderVersionGammaAndScale) {
 
 // The camera's numbers are the notes' mapping of the spec's basis, relative to the eye.
 TEST(PovExport, PerspectiveCamera) {
-    const Scene s = load(small_scene(kPerspective));
+    const Scene s = load_pov_text(small_scene(kPerspective));
     const std::string t = pov_text(s);
     const double tan_half = std::tan(40.0 * (3.14159265358979323846 / 360.0));
     const dvec3 f = s.camera.forward(), r = s.camera.right(), u = s.camera.true_up();
@@ -137,7 +137,7 @@ TEST(PovExport, PerspectiveCamera) {
 }
 
 TEST(PovExport, OrthographicCamera) {
-    const Scene s = load(small_scene(kOrtho));
+    const Scene s = load_pov_text(small_scene(kOrtho));
     const std::string t = pov_text(s);
     const dvec3 f = s.camera.forward(), r = s.camera.right(), u = s.camera.true_up();
     EXPECT_TRUE(contains(t, "  orthographic\n  location <0, 0, 0>\n  direction " + vec(f) +
@@ -147,7 +147,7 @@ TEST(PovExport, OrthographicCamera) {
 
 // Geometry relative to the eye [1, 2, 8]; the plane as N.x = d with N unit.
 TEST(PovExport, ShapesRelativeToTheEye) {
-    const std::string t = pov_text(load(small_scene(kPerspective)));
+    const std::string t = pov_text(load_pov_text(small_scene(kPerspective)));
     EXPECT_TRUE(contains(t, "sphere {\n  <-1, -1, -8>, 1\n"));
     EXPECT_TRUE(contains(t, "plane {\n  <0, 1, 0>, -3\n"));  // y = -1 minus eye y 2
     EXPECT_TRUE(contains(t, "box {\n  <0, -3, -9>, <1, -2, -7>\n"));
@@ -175,7 +175,7 @@ TEST(PovExport, FarOffsetIsWrittenSmall) {
 // Phong: phong ks, phong_size n, specular 0. Blinn: specular ks, roughness 1/n, phong 0.
 // ambient ka * Ia (POV multiplies it by C), diffuse kd, and nothing left to POV's defaults.
 TEST(PovExport, FinishValues) {
-    const std::string t = pov_text(load(small_scene(kPerspective)));
+    const std::string t = pov_text(load_pov_text(small_scene(kPerspective)));
     EXPECT_TRUE(contains(t,
                          "#declare Shadeval_Material_1 = texture {\n"
                          "  pigment { rgb <0.80000000000000004, 0.20000000000000001, "
@@ -195,7 +195,7 @@ TEST(PovExport, FinishValues) {
 }
 
 TEST(PovExport, LightsAndPasses) {
-    const Scene s = load(small_scene(kPerspective));
+    const Scene s = load_pov_text(small_scene(kPerspective));
     const std::string t = pov_text(s);
     // The sun: parallel, far along -direction, aimed at the eye; the point light relative.
     const double far = pov::parallel_light_distance(s);
@@ -239,7 +239,7 @@ TEST(PovExport, InverseSquareIsCompensatedFade) {
 
 // mesh2 counts: smooth meshes carry their corner normals, flat ones none.
 TEST(PovExport, Mesh2Counts) {
-    const std::string t = pov_text(load(small_scene(kPerspective)));
+    const std::string t = pov_text(load_pov_text(small_scene(kPerspective)));
     EXPECT_TRUE(contains(t, "mesh2 {\n  vertex_vectors {\n    4,\n    <-1, -2, -8>,"));
     EXPECT_TRUE(contains(t, "  normal_vectors {\n    4,\n"));
     EXPECT_TRUE(contains(t, "  face_indices {\n    3,\n    <0, 1, 2>,\n    <0, 2, 3>,\n"));
@@ -253,7 +253,7 @@ TEST(PovExport, Mesh2Counts) {
 
 // Only our own directives start a line with '#'; the scene's words stay inside comments.
 TEST(PovExport, ScenesCannotInjectDirectives) {
-    Scene s = load(small_scene(kPerspective));
+    Scene s = load_pov_text(small_scene(kPerspective));
     s.description = "line one\n#declare X = 1;\r#fopen F \"m\" write */ /* x\n#end\x0b#system";
     s.materials[0].name = "evil\n#include \"/etc/passwd\"";
     const std::string t = pov_text(s);
@@ -283,7 +283,7 @@ TEST(PovExport, ScenesCannotInjectDirectives) {
 // A description that tries to open a file with a directive, rendered by POV-Ray: the marker
 // must not appear. The same directive outside a comment does create it (the control).
 TEST_F(PovRun, PovInjectionRenderCreatesNoFile) {
-    Scene s = load(small_scene(kPerspective));
+    Scene s = load_pov_text(small_scene(kPerspective));
     const std::string attack = "#fopen Shadeval_F \"marker.txt\" write #fclose Shadeval_F\n";
     s.description = "*/\n" + attack + "/* \n#declare Shadeval_Scale = 0;\n" + attack;
     s.materials[0].name = "\r" + attack;
@@ -307,7 +307,7 @@ TEST_F(PovRun, PovMissingExecutable) {
     ExternalOptions opt;
     opt.povray = "/nonexistent";
     const ExternalRender r =
-        render_external(RendererId::Povray, load(small_scene(kPerspective)), opt);
+        render_external(RendererId::Povray, load_pov_text(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
     EXPECT_EQ(r.error, "--povray /nonexistent: not found (No such file or directory)");
 
@@ -332,7 +332,7 @@ TEST_F(PovRun, PovFailureReportsTheLogTail) {
     ExternalOptions opt;
     opt.povray = fake.string();
     const ExternalRender r =
-        render_external(RendererId::Povray, load(small_scene(kPerspective)), opt);
+        render_external(RendererId::Povray, load_pov_text(small_scene(kPerspective)), opt);
     EXPECT_EQ(r.exit_code, kExitRendererFailed);
     EXPECT_TRUE(contains(r.error, "povray exited 1")) << r.error;
     EXPECT_TRUE(contains(r.error, "Parse Error: something broke\nlast line")) << r.error;
@@ -379,7 +379,7 @@ TEST_F(PovRun, HandRunFromAnotherFolderReadsBackAsTheRender) {
     text.replace(text.find(R"("width": 40, "height": 30})"), 26,
                  R"("width": 40, "height": 30, "samples_per_pixel": 4})");
     text.replace(text.find(R"("intensity": 0.9)"), 16, R"("intensity": 3.5)");
-    const Scene s = load(text);
+    const Scene s = load_pov_text(text);
     ASSERT_EQ(s.image.k, 2);
     ASSERT_EQ(pov::passes(s).size(), 2u);
     const RenderResult ref = render(s);
@@ -472,14 +472,14 @@ std::vector<bool> interior(const RenderResult& ref) {
     return std::vector<bool>(m.begin(), m.end());
 }
 
-struct Agreement {
+struct PovAgreement {
     double max_rel = 0.0;  // max |pov - ref| / max(1, |ref|) over interior pixels
     int worst_x = -1, worst_y = -1;
     size_t interior = 0, over = 0;  // interior pixels, and those above 1e-4
 };
 
-Agreement agree(const RenderResult& ref, const RgbImage& pov) {
-    Agreement a;
+PovAgreement agree(const RenderResult& ref, const RgbImage& pov) {
+    PovAgreement a;
     const std::vector<bool> in = interior(ref);
     for (size_t i = 0; i < in.size(); ++i) {
         if (!in[i]) continue;
@@ -515,7 +515,7 @@ TEST_P(PovSuite, InteriorPixelsAgreeWithTheReference) {
     ASSERT_EQ(pov.exit_code, kExitOk) << pov.error;
     ASSERT_EQ(pov.image.width, ref.width);
     ASSERT_EQ(pov.image.height, ref.height);
-    const Agreement a = agree(ref, pov.image);
+    const PovAgreement a = agree(ref, pov.image);
     bool by_design = false;
     std::string ids;
     for (const auto& d : pov.differences) {
@@ -553,7 +553,7 @@ INSTANTIATE_TEST_SUITE_P(PovScenes, PovSuite, ::testing::ValuesIn(suite_scenes()
                          });
 
 struct Compared {
-    Agreement agreement;
+    PovAgreement agreement;
     ExternalRender pov;
 };
 Compared compare_with_reference(const Scene& s) {
@@ -585,14 +585,14 @@ TEST(PovMesh, SmoothMeshWithUnitNormalsAgrees) {
 // R.V <= 0, a named difference that shows.
 TEST(PovMaterials, ShininessZero) {
     auto scene = [](const char* model) {
-        return load(std::string(R"({"format": "shadeval-scene/1", "name": "zero",
+        return load_pov_text(std::string(R"({"format": "shadeval-scene/1", "name": "zero",
             "image": {"width": 64, "height": 48},
             "camera": {"type": "perspective", "position": [0, 0, 5], "look_at": [0, 0, 0],
                        "fov_y": 35},
             "lights": [{"type": "directional", "direction": [1, -1, -1.2]}],
             "materials": {"m": {"color": [0.5, 0.5, 0.5], "kd": 0.3, "ks": 0.4,
                                 "shininess": 0, "specular": ")") +
-                    model + R"("}},
+                             model + R"("}},
             "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1,
                          "material": "m"}]})");
     };

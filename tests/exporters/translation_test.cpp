@@ -18,7 +18,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-Scene load(const std::string& text) {
+Scene load_translation_text(const std::string& text) {
     LoadResult r = load_scene_text(text, "test.json");
     EXPECT_TRUE(r) << r.error;
     return r ? *r.scene : Scene{};
@@ -48,7 +48,7 @@ const nlohmann::json& material(const nlohmann::json& t, const std::string& name)
 }
 
 TEST(PovTranslation, FinishValuesAreTheOnesTheFileHolds) {
-    const Scene s = load(kScene);
+    const Scene s = load_translation_text(kScene);
     const nlohmann::json t = pov::translation(s);
     const auto& p = material(t, "p")["pov"];
     EXPECT_EQ(p["phong"], 0.5);
@@ -73,7 +73,7 @@ TEST(PovTranslation, FinishValuesAreTheOnesTheFileHolds) {
 }
 
 TEST(PovTranslation, LightsParallelAndFade) {
-    const nlohmann::json t = pov::translation(load(kScene));
+    const nlohmann::json t = pov::translation(load_translation_text(kScene));
     ASSERT_EQ(t["lights"].size(), 3u);
     EXPECT_EQ(t["lights"][0]["pov"]["parallel"], true);
     const auto& fade = t["lights"][1]["pov"];
@@ -89,7 +89,7 @@ TEST(PovTranslation, LightsParallelAndFade) {
 }
 
 TEST(BlenderTranslation, PhysicalGlossyRoughnessAndLightEnergy) {
-    const Scene s = load(kScene);
+    const Scene s = load_translation_text(kScene);
     const nlohmann::json t = blender::translation(s, true);
     EXPECT_EQ(t["mode"], "physical");
     // Phong n = 20 is Blinn 4n = 80: roughness (2 / 82)^(1/4).
@@ -109,7 +109,7 @@ TEST(BlenderTranslation, PhysicalGlossyRoughnessAndLightEnergy) {
 }
 
 TEST(BlenderTranslation, MatchedLightsAreWhiteAndCancelled) {
-    const nlohmann::json t = blender::translation(load(kScene), false);
+    const nlohmann::json t = blender::translation(load_translation_text(kScene), false);
     EXPECT_EQ(t["mode"], "matched");
     EXPECT_DOUBLE_EQ(t["lights"][0]["cycles"]["energy"].get<double>(), kPi);
     EXPECT_DOUBLE_EQ(t["lights"][1]["cycles"]["energy"].get<double>(), 4 * kPi * kPi);

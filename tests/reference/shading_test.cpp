@@ -81,17 +81,17 @@ TEST(Specular, ExponentZeroAndNegativeCosine) {
 
 // The notes: alpha = phi/2 when N, L, V are coplanar, alpha > phi/2 otherwise, where
 // alpha = angle(N, H) and phi = angle(R, V). Angles from atan2(|a x b|, a.b).
-struct Claims {
+struct NotesClaims {
     double coplanar_max_dev = 0.0;
     long noncoplanar_violations = 0;
     long cases = 0;
 };
 
-Claims check_half_angle_claims(uint64_t seed, int count) {
+NotesClaims notes_half_angle_claims(uint64_t seed, int count) {
     std::mt19937_64 rng(seed);
     std::normal_distribution<double> g;
     auto random_unit = [&] { return glm::normalize(dv(g(rng), g(rng), g(rng))); };
-    Claims c;
+    NotesClaims c;
     while (c.cases < count) {
         const dv n = random_unit();
         dv l = random_unit(), v = random_unit();
@@ -121,7 +121,7 @@ Claims check_half_angle_claims(uint64_t seed, int count) {
 
 TEST(NotesClaims, HalfAngleIsHalfThePhongAngle) {
     const uint64_t seed = 20261214;
-    const Claims c = check_half_angle_claims(seed, 200000);
+    const NotesClaims c = notes_half_angle_claims(seed, 200000);
     EXPECT_EQ(c.cases, 200000);
     EXPECT_LE(c.coplanar_max_dev, 1e-9) << "seed " << seed;
     EXPECT_EQ(c.noncoplanar_violations, 0) << "seed " << seed;

@@ -16,9 +16,9 @@
 namespace shadeval {
 namespace {
 
-class Uniform {  // seeded uniform numbers in [lo, hi) (a 64-bit LCG)
+class GridUniform {  // seeded uniform numbers in [lo, hi) (a 64-bit LCG)
   public:
-    explicit Uniform(uint64_t seed) : state_(seed) {}
+    explicit GridUniform(uint64_t seed) : state_(seed) {}
     double operator()(double lo, double hi) {
         state_ = state_ * 6364136223846793005ULL + 1442695040888963407ULL;
         return lo + (hi - lo) * double(state_ >> 11) * 0x1.0p-53;
@@ -31,7 +31,7 @@ class Uniform {  // seeded uniform numbers in [lo, hi) (a 64-bit LCG)
 
 // A bumpy closed torus (shared edges and vertices everywhere) plus loose triangles of every
 // size, some crossing the light's axis planes, all around `centre`.
-std::vector<BvhTriangle<double>> soup(Uniform& uniform, const dvec3& centre, int u_segments,
+std::vector<BvhTriangle<double>> soup(GridUniform& uniform, const dvec3& centre, int u_segments,
                                       int v_segments, int loose) {
     std::vector<BvhTriangle<double>> out;
     auto vertex = [&](int i, int j) {
@@ -80,7 +80,7 @@ void check(const Bvh<T>& bvh, const TriangleGrid<T>& grid, const Ray<T>& ray, T 
 template <typename T>
 void run(uint64_t seed) {
     using V = vec3t<T>;
-    Uniform uniform(seed);
+    GridUniform uniform(seed);
     for (int trial = 0; trial < 6; ++trial) {
         const dvec3 centre(uniform(-20, 20), uniform(-5, 5), uniform(-40, -5));
         const auto source = soup(uniform, centre, 24 + 8 * trial, 10 + 2 * trial, 60);
@@ -154,7 +154,7 @@ TEST(TriangleGrid, AgreesWithTheBvhInFloat) {
 template <typename T>
 void graze(uint64_t seed) {
     using V = vec3t<T>;
-    Uniform uniform(seed);
+    GridUniform uniform(seed);
     int accepted_outside = 0;  // rays the test accepts past a corner (rounding in its favour)
     for (int trial = 0; trial < 40; ++trial) {
         const dvec3 c(uniform(-3, 3), uniform(-3, 3), uniform(-30, -3));
@@ -215,7 +215,7 @@ TEST(TriangleGrid, GrazingRaysAgreeAtTheCornersInFloat) {
 template <typename T>
 void nearest(uint64_t seed) {
     using V = vec3t<T>;
-    Uniform uniform(seed);
+    GridUniform uniform(seed);
     for (int trial = 0; trial < 6; ++trial) {
         dvec3 centre(uniform(-5, 5), uniform(-5, 5), uniform(-30, -8));
         if (trial >= 4) centre = dvec3(0.2, -0.1, 1.5);  // the eye in the torus' tube
@@ -289,7 +289,7 @@ TEST(TriangleGrid, NearestHitAgreesWithTheBvhInFloat) {
 // every triangle lands in a few cells, not in all of them. And grids keep to a memory budget:
 // the cost model's references per triangle, and a budget for all grids of a render.
 TEST(TriangleGrid, CellsStaySmallWithinABudget) {
-    Uniform uniform(5);
+    GridUniform uniform(5);
     const Bvh<double> bvh(soup(uniform, dvec3(0, 0, -10), 64, 24, 0));
     const auto directional = TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0));
     EXPECT_LE(double(directional.entries()),

@@ -362,25 +362,26 @@ TEST(GeometricScope, UnknownIdsExcuseNothing) {
 // --- the scene's validation object ------------------------------------------------------
 
 TEST(ValidationSettings, TyposWrongTypesAndRangesAreErrorsWithTheirPath) {
-    using nlohmann::json;
     ValidationSettings v;
     std::string e;
-    EXPECT_FALSE(
-        parse_validation_settings(json::parse(R"({"povray": {"tolerence": 1e-3}})"), v, e));
+    EXPECT_FALSE(parse_validation_settings(
+        nlohmann::json::parse(R"({"povray": {"tolerence": 1e-3}})"), v, e));
     EXPECT_EQ(e.rfind("validation.povray.tolerence: unknown key", 0), 0u) << e;
-    EXPECT_FALSE(parse_validation_settings(json::parse(R"({"tolerance": "big"})"), v, e));
+    EXPECT_FALSE(parse_validation_settings(nlohmann::json::parse(R"({"tolerance": "big"})"), v, e));
     EXPECT_EQ(e.rfind("validation.tolerance: expected a number, got string", 0), 0u) << e;
-    EXPECT_FALSE(parse_validation_settings(json::parse(R"({"blendr": {}})"), v, e));
+    EXPECT_FALSE(parse_validation_settings(nlohmann::json::parse(R"({"blendr": {}})"), v, e));
     EXPECT_EQ(e.rfind("validation.blendr: unknown key", 0), 0u) << e;
-    EXPECT_FALSE(parse_validation_settings(json::parse(R"({"tolerance": -1e-4})"), v, e));
+    EXPECT_FALSE(parse_validation_settings(nlohmann::json::parse(R"({"tolerance": -1e-4})"), v, e));
     EXPECT_EQ(e.rfind("validation.tolerance: expected a finite number >= 0", 0), 0u) << e;
-    EXPECT_FALSE(
-        parse_validation_settings(json::parse(R"({"blender": {"fail_percent": 101}})"), v, e));
+    EXPECT_FALSE(parse_validation_settings(
+        nlohmann::json::parse(R"({"blender": {"fail_percent": 101}})"), v, e));
     EXPECT_EQ(e.rfind("validation.blender.fail_percent: expected a number in [0, 100]", 0), 0u)
         << e;
 
     ASSERT_TRUE(parse_validation_settings(
-        json::parse(R"({"tolerance": 2e-4, "_why": "x", "povray": {"fail_percent": 0.5}})"), v, e))
+        nlohmann::json::parse(
+            R"({"tolerance": 2e-4, "_why": "x", "povray": {"fail_percent": 0.5}})"),
+        v, e))
         << e;
     EXPECT_DOUBLE_EQ(*v.all.tolerance, 2e-4);
     EXPECT_DOUBLE_EQ(*v.renderer["povray"].fail_percent, 0.5);
