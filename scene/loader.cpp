@@ -16,6 +16,7 @@
 #include <glm/mat3x3.hpp>
 #include <glm/matrix.hpp>
 
+#include "core/input_file.h"
 #include "scene/obj.h"
 #include "scene/validation_settings.h"
 
@@ -84,7 +85,7 @@ struct LoadFailure {
 };
 
 std::string describe(const json& j) {
-    std::string s = j.dump();
+    std::string s = j.dump(-1, ' ', false, json::error_handler_t::replace);
     if (s.size() > 60) s = s.substr(0, 57) + "...";
     return s;
 }
@@ -528,6 +529,11 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
         const fs::path relp(rel);
         if (rel.empty() || relp.is_absolute())
             fail(fp, "expected a path relative to the scene file's folder, got " + describe(*file));
+        // The system would read the path only up to the NUL (another file than the one named),
+        // and a message printed with it would end there: refused, shown escaped (\u0000).
+        if (rel.find('\0') != std::string::npos)
+            fail(fp, "the path contains a NUL byte; expected a file name without one, got " +
+                         describe(*file));
         const fs::path norm = relp.lexically_normal();
         if (norm.empty() || *norm.begin() == "..")
             fail(fp, "the OBJ path leaves the scene file's folder: " + describe(*file));
@@ -836,10 +842,16 @@ LoadResult load_scene_text(std::string_view text, const fs::path& path) {
 
 LoadResult load_scene_file(const fs::path& path) {
     std::error_code ec;
-    if (!fs::is_regular_file(path, ec))
-        return {std::nullopt, fmt::format("{}: cannot open the scene file (not found or not a "
-                                          "regular file)",
-                                          path.string())};
+    if (!fs::is_regular_file(path, ec)) {
+        const std::string kind = file_kind_problem(path);
+        return {std::nullopt,
+                kind.rfind("a ", 0) == 0
+                    ? fmt::format("{}: cannot open the scene file: is {}; expected a regular file",
+                                  path.string(), kind)
+                    : fmt::format("{}: cannot open the scene file (not found or not a regular "
+                                  "file): {}",
+                                  path.string(), kind)};
+    }
     const auto size = fs::file_size(path, ec);
     if (!ec && size > uint64_t(kMaxSceneFileBytes))
         return {std::nullopt, fmt::format("{}: file is {} bytes, over the limit of {} for "
@@ -866,7 +878,11 @@ std::vector<fs::path> scene_files(const std::vector<std::string>& inputs, std::s
         } else if (fs::is_regular_file(r, ec)) {
             files.emplace_back(r);
         } else {
-            error = r + ": no such scene file or folder";
+            const std::string kind = file_kind_problem(r);
+            error = kind.rfind("missing: ", 0) == 0 ? r + ": no such scene file or folder"
+                    : kind.rfind("a ", 0) == 0
+                        ? r + ": is " + kind + "; expected a scene file (.json) or a folder"
+                        : r + ": cannot read: " + kind;
             return {};
         }
     }

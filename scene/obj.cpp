@@ -1,5 +1,7 @@
 #include "scene/obj.h"
 
+#include "core/input_file.h"
+
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
@@ -186,7 +188,12 @@ std::string check_text(const std::filesystem::path& path) {
 
 ObjResult read_obj(const std::filesystem::path& path) {
     std::error_code ec;
-    if (!std::filesystem::is_regular_file(path, ec)) return {std::nullopt, "file not found"};
+    // What the path is, when it is not a file to read: "file not found" only when missing.
+    if (const std::string kind = file_kind_problem(path); !kind.empty())
+        return {std::nullopt, kind.rfind("missing: ", 0) == 0 ? std::string("file not found")
+                              : kind.rfind("a ", 0) == 0
+                                  ? "is " + kind + "; expected a regular file"
+                                  : "cannot read the file: " + kind};
     const auto size = std::filesystem::file_size(path, ec);
     if (ec) return {std::nullopt, "cannot read the file: " + ec.message()};
     if (size > uint64_t(kMaxObjFileBytes))
