@@ -14,10 +14,12 @@
 #include <fmt/format.h>
 
 #include "cli/cli.h"
+#include "core/cleanup.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
 #include "exporters/common/external.h"
 #include "reference/stress/stress.h"
+#include "validate/out_lock.h"
 #include "validate/stress_run.h"
 
 namespace shadeval {
@@ -72,6 +74,9 @@ int run_stress_command(const StressArgs& a) {
         if (e.empty() && given(a.cmd, "--timeout") && !has(RendererId::Povray) &&
             !has(RendererId::Blender))
             e = "--timeout does not apply: no external renderer in --renderers";
+        // The external renderers' job folders: a bad TMPDIR is found before any work.
+        if (e.empty() && (has(RendererId::Povray) || has(RendererId::Blender)))
+            cleanup::temp_root(e);
         if (!e.empty()) {
             std::fprintf(stderr, "shadeval stress: %s\n", e.c_str());
             return kExitUsageOrInput;
@@ -86,6 +91,12 @@ int run_stress_command(const StressArgs& a) {
     if (ec) {
         std::fprintf(stderr, "shadeval stress: %s: cannot create the folder: %s\n", a.out.c_str(),
                      ec.message().c_str());
+        return kExitUsageOrInput;
+    }
+    // One writer per --out, as validate's (validate/out_lock.h).
+    OutLock lock;
+    if (auto e = lock.take(a.out, "stress"); !e.empty()) {
+        std::fprintf(stderr, "shadeval stress: %s\n", e.c_str());
         return kExitUsageOrInput;
     }
 
@@ -132,11 +143,10 @@ int run_stress_command(const StressArgs& a) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
     const fs::path out(a.out);
-    if (auto e = write_text_atomically(out / "stress.json", j.dump(2) + "\n"); !e.empty()) {
-        std::fprintf(stderr, "shadeval stress: %s\n", e.c_str());
-        return kExitUsageOrInput;
-    }
-    if (auto e = write_text_atomically(out / "index.html", stress_html(j)); !e.empty()) {
+    // The pair committed together (core/image_io.h, write_report_pair).
+    if (auto e = write_report_pair(out / "stress.json", j.dump(2) + "\n", out / "index.html",
+                                   stress_html(j));
+        !e.empty()) {
         std::fprintf(stderr, "shadeval stress: %s\n", e.c_str());
         return kExitUsageOrInput;
     }

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <system_error>
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
@@ -16,6 +17,7 @@
 #include <unistd.h>
 
 #include "core/cleanup.h"
+#include "core/html.h"
 #include "core/image_read.h"
 #include "core/limits.h"
 
@@ -59,6 +61,15 @@ std::string system_reason(int e) {
     }
 }
 
+// A write failure's reason, never empty: the writer's own message, else OpenImageIO's global
+// one, else the system's errno text, else a plain statement that none was given.
+std::string write_reason(std::string writer_error, int saved_errno) {
+    if (writer_error.empty()) writer_error = OIIO::geterror();
+    if (writer_error.empty() && saved_errno != 0) writer_error = std::strerror(saved_errno);
+    if (writer_error.empty()) writer_error = "the image library gave no reason";
+    return writer_error;
+}
+
 // Why no file can be created at `tmp`, beside `shown` ("" when one can), as a message naming
 // `shown`, the operation and the reason: the folder missing or not a folder, or the system's
 // reason (OpenImageIO's own messages say only "Could not open").
@@ -93,9 +104,10 @@ std::string write_pixels(const fs::path& tmp, const fs::path& shown, const OIIO:
     errno = 0;
     if (!out->open(tmp.string(), spec) || !out->write_image(spec.format, data) || !out->close()) {
         const int saved = errno;
-        std::string e = out->geterror();
-        return fmt::format("{}: cannot write the image{}: {}", shown.string(), system_reason(saved),
-                           e);
+        const std::string why = write_reason(out->geterror(), saved);
+        const std::string sys = system_reason(saved);
+        return fmt::format("{}: cannot write the image{}: {}", shown.string(),
+                           why == std::strerror(saved) ? "" : sys, why);
     }
     return {};
 }
@@ -134,6 +146,17 @@ class AtomicBatch {
             if (::stat(final.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
                 return fmt::format("{}: is a folder; cannot replace it with the file",
                                    final.string());
+            // A device, FIFO or socket is never replaced by a rename (as root, "--heatmap
+            // /dev/full" would have put a PNG where the device was).
+            if (::lstat(final.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISLNK(st.st_mode))
+                return fmt::format(
+                    "{}: cannot write the file: it is {}; expected a regular file or a new name",
+                    final.string(),
+                    S_ISFIFO(st.st_mode)   ? "a FIFO"
+                    : S_ISCHR(st.st_mode)  ? "a character device"
+                    : S_ISBLK(st.st_mode)  ? "a block device"
+                    : S_ISSOCK(st.st_mode) ? "a socket"
+                                           : "a special file");
         }
         struct Moved {
             const fs::path* tmp;
@@ -186,6 +209,8 @@ class AtomicBatch {
     std::vector<std::pair<fs::path, fs::path>> files_;
 };
 
+std::string write_new_file(const fs::path& tmp, const fs::path& shown, const std::string& text);
+
 // sRGB-encoded 8-bit preview of linear RGB (clipped to [0, 1] by the encoding).
 std::string write_png(const fs::path& tmp, const fs::path& shown, int width, int height,
                       const float* rgb) {
@@ -196,9 +221,20 @@ std::string write_png(const fs::path& tmp, const fs::path& shown, int width, int
     if (srgb.has_error())
         return fmt::format("{}: sRGB conversion failed: {}", shown.string(), srgb.geterror());
     srgb.set_write_format(OIIO::TypeDesc::UINT8);
-    if (!srgb.write(tmp.string()))
-        return fmt::format("{}: cannot write the preview: {}", shown.string(), srgb.geterror());
-    return {};
+    // Encoded in memory, then written by write_new_file, which checks every write(): the PNG
+    // writer does not see a failed fwrite, and a preview cut short by a full disk or a file
+    // size limit was left truncated with no error at all.
+    std::vector<unsigned char> bytes;
+    OIIO::Filesystem::IOVecOutput memory(bytes);
+    srgb.set_write_ioproxy(&memory);
+    errno = 0;
+    if (!srgb.write(tmp.string(), OIIO::TypeUnknown, "png")) {
+        const int saved = errno;
+        return fmt::format("{}: cannot write the preview: {}", shown.string(),
+                           write_reason(srgb.geterror(), saved));
+    }
+    return write_new_file(tmp, shown,
+                          std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 }  // namespace
@@ -291,6 +327,24 @@ std::string write_texts_atomically(
     for (const auto& [path, text] : files)
         if (auto e = write_new_file(batch.add(path), path, text); !e.empty()) return e;
     return batch.commit();
+}
+
+std::string write_report_pair(const fs::path& data, const std::string& data_text,
+                              const fs::path& page, const std::string& page_html) {
+    const std::string placeholder = fmt::format(
+        "<!doctype html><html lang=en><head><meta charset=utf-8>"
+        "<meta name=shadeval-generation content=incomplete><title>shadeval: report being "
+        "written</title></head><body><h1>This report is being written</h1><p>Or the run that "
+        "was writing it was interrupted. {} beside this page may belong to a newer run than "
+        "the page that was here; run the command again for a whole report.</p></body></html>\n",
+        html_escape(data.filename().string()));
+    AtomicBatch hold, pair;
+    if (auto e = write_new_file(hold.add(page), page, placeholder); !e.empty()) return e;
+    // The batch moves the last of its list first: the data file, then the page.
+    if (auto e = write_new_file(pair.add(page), page, page_html); !e.empty()) return e;
+    if (auto e = write_new_file(pair.add(data), data, data_text); !e.empty()) return e;
+    if (auto e = hold.commit(); !e.empty()) return e;
+    return pair.commit();
 }
 
 std::string check_image_file(const fs::path& path) {

@@ -45,4 +45,13 @@ std::string write_text_atomically(const std::filesystem::path& path, const std::
 std::string write_texts_atomically(
     const std::vector<std::pair<std::filesystem::path, std::string>>& files);
 
+// A data file and the page that shows it (report.json and index.html), committed so that no
+// interruption, SIGKILL included, leaves a page beside a data file of another run: all is
+// written first; then the page is replaced by a placeholder that shows no data ("this report
+// is being written, or its run was interrupted"), the data file is moved into place, and
+// the page last. Each state in between is the old pair, the placeholder with either data
+// file, or the new pair.
+std::string write_report_pair(const std::filesystem::path& data, const std::string& data_text,
+                              const std::filesystem::path& page, const std::string& page_html);
+
 }  // namespace shadeval

@@ -20,8 +20,11 @@ BaselineCheck check_baseline(const BaselineOptions& options, const std::string& 
     const fs::path base = options.dir / (scene_name + ".exr");
     RgbImage b;
     if (options.update) {
-        fs::create_directories(options.dir);
-        const std::string err = write_rgb_exr(base, ref);
+        std::error_code ec;
+        fs::create_directories(options.dir, ec);
+        const std::string err = ec ? fmt::format("{}: cannot create the baseline folder: {}",
+                                                 options.dir.string(), ec.message())
+                                   : write_rgb_exr(base, ref);
         r.status = err.empty() ? "pass" : "error";
         r.reason = err.empty() ? "baseline updated: " + base.string() : err;
         if (!err.empty()) c.exit_code = worst_exit(c.exit_code, kExitUsageOrInput);

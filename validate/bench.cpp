@@ -16,11 +16,14 @@
 #include "compare/metrics.h"
 #include "core/cleanup.h"
 #include "core/image_io.h"
+#include "core/input_file.h"
 #include "core/process.h"
 #include "reference/render.h"
 #include "scene/loader.h"
+#include "validate/bench_json_check.h"
 #include "validate/bench_optimisations.h"
 #include "validate/bench_report.h"
+#include "validate/out_lock.h"
 #include "validate/plot.h"
 #include "validate/printf_string.h"
 #include "validate/timing.h"
@@ -52,6 +55,9 @@ json bench_errors_json(const BenchErrors& e) {
 
 namespace {
 
+// bench.json read back by --replot (docs/limits.md).
+constexpr int64_t kMaxBenchJsonBytes = int64_t(64) << 20;
+
 // "shadeval render exited 2:\n<log tail>" on one line, for progress and the JSON's "error".
 std::string one_line(const std::string& s) {
     std::string out;
@@ -61,7 +67,7 @@ std::string one_line(const std::string& s) {
 
 // What the machine was doing: CPU model, cores, load, and what starting a shadeval process
 // costs (every point pays it once; dynamic linking of OpenImageIO dominates it).
-json machine_json(const fs::path& self, int threads) {
+json machine_json(const fs::path& self, int threads, const fs::path& tmp) {
     json m;
     std::ifstream cpu("/proc/cpuinfo");
     std::string line;
@@ -75,11 +81,10 @@ json machine_json(const fs::path& self, int threads) {
     utsname u{};
     if (::uname(&u) == 0) m["kernel"] = fmt::format("{} {} {}", u.sysname, u.release, u.machine);
     std::vector<double> starts;
-    const fs::path log =
-        fs::temp_directory_path() / fmt::format("shadeval-bench-{}.log", ::getpid());
+    const fs::path log = tmp / "version.log";
     for (int i = 0; i < 3; ++i) {
         const auto t0 = std::chrono::steady_clock::now();
-        run_process({self.string(), "--version"}, fs::temp_directory_path(), log, 60.0);
+        run_process({self.string(), "--version"}, tmp, log, 60.0);
         starts.push_back(seconds_since(t0));
     }
     std::error_code ec;
@@ -103,9 +108,14 @@ struct SceneBench {
 class Bench {
   public:
     Bench(const BenchOptions& o, int threads, fs::path tmp, const ProgressFn& progress)
-        : opt_(o), threads_(threads), tmp_(std::move(tmp)), progress_(progress) {
-        povray_found_ = !find_executable(o.povray).empty();
-        blender_found_ = !find_executable(o.blender).empty();
+        : opt_(o),
+          threads_(threads),
+          tmp_(std::move(tmp)),
+          progress_(progress),
+          povray_(caller_path(o.povray)),
+          blender_(caller_path(o.blender)) {
+        povray_found_ = !find_executable(povray_).empty();
+        blender_found_ = !find_executable(blender_).empty();
     }
     // The scene's points are appended to `points`.
     SceneBench run(const fs::path& file, std::vector<BenchPointResult>& points, int& exit_code);
@@ -115,7 +125,18 @@ class Bench {
     int threads_;
     fs::path tmp_;
     const ProgressFn& progress_;
+    // The renderers as the caller named them: a path with a '/' made absolute here, since
+    // every point's render runs in a folder of its own ("./wrap/povray" would name nothing
+    // there); a bare name is looked up on PATH as given.
+    const std::string povray_, blender_;
     bool povray_found_, blender_found_;
+
+    static std::string caller_path(const std::string& program) {
+        std::error_code ec;
+        if (program.find('/') == std::string::npos) return program;
+        const fs::path p = fs::absolute(program, ec);
+        return ec ? program : p.string();
+    }
 
     void say(const std::string& line) const {
         if (progress_) progress_(line);
@@ -129,11 +150,11 @@ class Bench {
             case RendererId::Reference:
                 return a;
             case RendererId::Povray:
-                a.insert(a.end(), {"--povray", opt_.povray});
+                a.insert(a.end(), {"--povray", povray_});
                 break;
             case RendererId::Blender:
             case RendererId::BlenderPhysical:
-                a.insert(a.end(), {"--blender", opt_.blender});
+                a.insert(a.end(), {"--blender", blender_});
                 break;
         }
         a.insert(a.end(), {"--timeout", fmt::format("{}", opt_.timeout)});
@@ -344,6 +365,9 @@ BenchResult run_bench(const BenchOptions& o, const ProgressFn& progress) {
     if (ec)
         return usage_error(
             fmt::format("{}: cannot create the folder: {}", o.out.string(), ec.message()));
+    // One writer per --out, as validate's (validate/out_lock.h).
+    OutLock lock;
+    if (auto e = lock.take(o.out, "bench"); !e.empty()) return usage_error(e);
     // The renders' scratch folder, TMPDIR/shadeval-bench-PID-XXXXXX: removed at the end or by
     // a signal, and, after a SIGKILL, by the next run that finds PID gone.
     std::string tmp_error;
@@ -354,7 +378,7 @@ BenchResult run_bench(const BenchOptions& o, const ProgressFn& progress) {
     Bench bench(o, threads, tmp, progress);
     json& j = result.json;
     j["format"] = "shadeval-bench/1";
-    j["machine"] = machine_json(o.shadeval, threads);
+    j["machine"] = machine_json(o.shadeval, threads, tmp);
     j["machine"]["load_average_start"] = load_average();
     j["runs_per_point"] = o.runs;
     j["truth_spp"] = o.truth_spp;
@@ -380,14 +404,22 @@ BenchResult run_bench(const BenchOptions& o, const ProgressFn& progress) {
 
 BenchResult replot_bench(const fs::path& out) {
     BenchResult r;
-    std::ifstream in(out / "bench.json");
+    const fs::path file = out / "bench.json";
+    std::string text;
+    if (auto e = read_regular_file(file, kMaxBenchJsonBytes, text); !e.empty())
+        return usage_error(e);
+    OutLock lock;  // the pages are rewritten: not while a bench run writes them
+    if (auto e = lock.take(out, "bench"); !e.empty()) return usage_error(e);
+    r.json = json::parse(text, nullptr, false);
+    if (r.json.is_discarded())
+        return usage_error(fmt::format("{}: not a bench.json: malformed JSON", file.string()));
+    if (auto e = bench_json_error(r.json); !e.empty())
+        return usage_error(fmt::format("{}: not a bench.json: {}", file.string(), e));
     try {
-        r.json = json::parse(in);
         if (auto e = write_bench_outputs(r.json, out, false); !e.empty()) return usage_error(e);
     } catch (const json::exception& e) {
-        // Also a bench.json whose fields are missing or of the wrong type.
-        return usage_error(
-            fmt::format("{}: not a bench.json: {}", (out / "bench.json").string(), e.what()));
+        // A shape bench_json_error does not know of: still an input error, with the file.
+        return usage_error(fmt::format("{}: not a bench.json: {}", file.string(), e.what()));
     }
     return r;
 }

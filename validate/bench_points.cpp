@@ -100,7 +100,11 @@ TimedRun time_render_process(const fs::path& exe, const fs::path& scene, const f
     std::error_code ec;
     fs::remove(log, ec);
     const auto start = std::chrono::steady_clock::now();
-    const ProcessResult p = run_process(argv, out_exr.parent_path(), log, timeout_seconds, 6);
+    // The child's TMPDIR is the bench's own scratch folder: its renderer's job folder is then
+    // inside what the bench removes, also when a signal stops the bench and kills the child
+    // before it could remove its own.
+    const ProcessResult p = run_process(argv, out_exr.parent_path(), log, timeout_seconds, 6,
+                                        {"TMPDIR=" + out_exr.parent_path().string()});
     TimedRun r;
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     r.exit_code = p.not_found || p.timed_out || p.signal != 0 ? -1 : p.exit_code;

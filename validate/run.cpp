@@ -25,6 +25,7 @@
 #include "compare/metrics.h"
 #include "core/cleanup.h"
 #include "core/image_io.h"
+#include "core/input_file.h"
 #include "core/process.h"
 #include "exporters/blender/blender_server.h"
 #include "exporters/common/external.h"
@@ -36,6 +37,7 @@
 #include "validate/comparison_cache.h"
 #include "validate/differences.h"
 #include "validate/gate.h"
+#include "validate/out_lock.h"
 #include "validate/renderers.h"
 #include "validate/report_data.h"
 #include "validate/translation.h"
@@ -46,6 +48,9 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace {
+
+// --bench and --stress files embedded in the report (docs/limits.md).
+constexpr int64_t kMaxEmbeddedFileBytes = int64_t(64) << 20;
 
 MetricSet measure(const RgbImage& ref, const RgbImage& img, const Mask* mask, double threshold,
                   const FlipResult& flip) {
@@ -277,6 +282,7 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         if (ec)
             return row_error(fmt::format("cannot create the cache folder {}: {}", ref_dir.string(),
                                          ec.message()));
+        fs::remove(ref_dir / "meta.json", ec);  // no old record beside a new image
         const RenderResult img = render(scene);
         if (auto err = write_render(img, img.aux, {ref_dir / "image.exr", true, {}}); !err.empty())
             return row_error(err);
@@ -464,11 +470,23 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
                 if (d.global_bound) jd["global_bound"] = *d.global_bound;
                 diffs.push_back(jd);
             }
-            std::string err = write_rgb_exr(dir / "image.exr", img);
-            if (err.empty())
-                err = write_cache_meta(dir, {"image.exr"},
-                                       {{"scene", rep.file}, {"differences", diffs}});
-            if (!err.empty())
+            // As the reference's (docs/validation.md, "The cache"): the image is the file the
+            // report links and the viewer reads, so a failure to write it is the row's error;
+            // only its record (meta.json) failing is a warning, the entry then not cached.
+            // The old record goes first, so no earlier entry is ever served beside it.
+            fs::remove(dir / "meta.json", ec);
+            if (auto err = write_rgb_exr(dir / "image.exr", img); !err.empty()) {
+                r.status = "error";
+                r.reason = "cannot write the render: " + err;
+                exit_code = worst_exit(exit_code, kExitUsageOrInput);
+                progress(fmt::format("[{}/{}] {} {}: error: {}", index, total, scene.name, name,
+                                     r.reason));
+                rep.results.push_back(r);
+                continue;
+            }
+            if (auto err = write_cache_meta(dir, {"image.exr"},
+                                            {{"scene", rep.file}, {"differences", diffs}});
+                !err.empty())
                 progress(fmt::format("[{}/{}] {} {}: not cached: {}", index, total, scene.name,
                                      name, err));
         }
@@ -549,80 +567,46 @@ void Validator::write_viewer_data(SceneReport& rep, const Scene& scene, const Ed
 // The bench's plot and tables (DIR/bench-section.html, DIR/bench.svg) at the end of the
 // report page; the SVG is copied beside index.html, which refers to it by name.
 std::string embed_bench(const fs::path& dir, const fs::path& out, std::string& html) {
-    std::ifstream in(dir / "bench-section.html");
-    if (!in) return (dir / "bench-section.html").string() + ": cannot read (run shadeval bench)";
-    std::stringstream section;
-    section << in.rdbuf();
-    std::ifstream svg_in(dir / "bench.svg");
-    std::stringstream svg;
-    svg << svg_in.rdbuf();
-    if (!svg_in) return (dir / "bench.svg").string() + ": cannot read";
-    if (auto e = write_text_atomically(out / "bench.svg", svg.str()); !e.empty()) return e;
+    std::string section, svg;
+    if (auto e = read_regular_file(dir / "bench-section.html", kMaxEmbeddedFileBytes, section);
+        !e.empty())
+        return e + " (run shadeval bench)";
+    if (auto e = read_regular_file(dir / "bench.svg", kMaxEmbeddedFileBytes, svg); !e.empty())
+        return e;
+    if (auto e = write_text_atomically(out / "bench.svg", svg); !e.empty()) return e;
     const size_t at = html.rfind("</body>");
-    html.insert(at == std::string::npos ? html.size() : at, section.str());
+    html.insert(at == std::string::npos ? html.size() : at, section);
     return {};
 }
 
 // The stress summary (DIR/stress.json) at the end of the report page, and DIR/index.html
 // copied beside it as stress.html, which the summary links.
 std::string embed_stress(const fs::path& dir, const fs::path& out, std::string& html) {
-    std::ifstream in(dir / "stress.json");
-    const json stress = json::parse(in, nullptr, false);
-    if (!in || !stress.is_object())
+    std::string text, page;
+    if (auto e = read_regular_file(dir / "stress.json", kMaxEmbeddedFileBytes, text); !e.empty())
+        return e + " (run shadeval stress)";
+    const json stress = json::parse(text, nullptr, false);
+    if (!stress.is_object())
         return (dir / "stress.json").string() + ": cannot read it as JSON (run shadeval stress)";
-    std::ifstream page_in(dir / "index.html");
-    std::stringstream page;
-    page << page_in.rdbuf();
-    if (!page_in) return (dir / "index.html").string() + ": cannot read";
-    if (auto e = write_text_atomically(out / "stress.html", page.str()); !e.empty()) return e;
+    if (auto e = read_regular_file(dir / "index.html", kMaxEmbeddedFileBytes, page); !e.empty())
+        return e;
+    if (auto e = write_text_atomically(out / "stress.html", page); !e.empty()) return e;
     const size_t at = html.rfind("</body>");
     html.insert(at == std::string::npos ? html.size() : at,
                 stress_section_html(stress, "stress.html"));
     return {};
 }
 
-// The advisory lock (flock) of a report folder, held while the object lives.
-class FolderLock {
-  public:
-    FolderLock() = default;
-    FolderLock(const FolderLock&) = delete;
-    FolderLock& operator=(const FolderLock&) = delete;
-    ~FolderLock() {
-        if (fd_ >= 0) ::close(fd_);
-    }
-    // "" or why not.
-    std::string take(const fs::path& out) {
-        const fs::path path = out / ".shadeval-lock";
-        const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-        if (fd < 0) return fmt::format("cannot open {}: {}", path.string(), std::strerror(errno));
-        if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-            char pid[32] = {0};
-            const ssize_t n = ::pread(fd, pid, sizeof pid - 1, 0);
-            ::close(fd);
-            return fmt::format(
-                "another validate is writing {} (pid {}); wait for it or choose "
-                "another --out",
-                out.string(), n > 0 ? std::string(pid, size_t(n)) : "unknown");
-        }
-        const std::string me = std::to_string(::getpid());
-        if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, me.data(), me.size(), 0) < 0) {
-            // The lock holds without the pid; only the message of a second run loses it.
-        }
-        fd_ = fd;
-        return {};
-    }
-
-  private:
-    int fd_ = -1;
-};
-
-// The first line of `program --version` that names it, or "unknown (...)". A short limit:
-// a renderer that hangs on --version only costs the report its version line.
-std::string renderer_version(const std::string& program, const std::string& word) {
+// The first line of `program --version` that names it, or "unknown (...)". The limit is
+// --timeout, at most kVersionProbeMaxSeconds: a renderer that hangs on --version only costs
+// the report its version line, and a slow one started under a long --timeout still gets one.
+constexpr double kVersionProbeMaxSeconds = 60.0;
+std::string renderer_version(const std::string& program, const std::string& word, double timeout) {
     std::string error;
     const fs::path dir = cleanup::make_temp_dir("shadeval-version", error);
     if (dir.empty()) return "unknown (" + error + ")";
-    const ProcessResult p = run_process({program, "--version"}, dir, dir / "log", 10.0, 40);
+    const ProcessResult p = run_process({program, "--version"}, dir, dir / "log",
+                                        std::min(timeout, kVersionProbeMaxSeconds), 40);
     std::string version = "unknown (" + p.describe(program) + ")";
     if (p.not_found) version = "not found";
     std::istringstream lines(p.log_tail);
@@ -651,10 +635,12 @@ json provenance(const ValidateOptions& o) {
     auto uses = [&](RendererId id) {
         return std::find(o.renderers.begin(), o.renderers.end(), id) != o.renderers.end();
     };
-    if (uses(RendererId::Povray))
-        p["povray"] = cached_version(o.out, o.povray, "POV-Ray", renderer_version);
+    const auto probe = [&](const std::string& program, const std::string& word) {
+        return renderer_version(program, word, o.timeout);
+    };
+    if (uses(RendererId::Povray)) p["povray"] = cached_version(o.out, o.povray, "POV-Ray", probe);
     if (uses(RendererId::Blender) || uses(RendererId::BlenderPhysical))
-        p["blender"] = cached_version(o.out, o.blender, "Blender", renderer_version);
+        p["blender"] = cached_version(o.out, o.blender, "Blender", probe);
     json gates;
     for (const RendererId id : kAllRenderers)
         if (is_external(id)) gates[std::string(renderer_name(id))] = describe(default_gate(id));
@@ -674,25 +660,50 @@ ValidateResult stopped(std::string error) {
     return r;
 }
 
+// "" or why `path` cannot be embedded: not a regular file, over the cap, unreadable.
+std::string embedded_file_error(const fs::path& path) {
+    if (auto e = regular_file_error(path); !e.empty()) return e;
+    std::error_code ec;
+    const auto size = fs::file_size(path, ec);
+    if (ec) return fmt::format("{}: cannot read: {}", path.string(), ec.message());
+    if (size > uint64_t(kMaxEmbeddedFileBytes))
+        return fmt::format("{}: the file is {} bytes, over the limit of {}", path.string(), size,
+                           kMaxEmbeddedFileBytes);
+    if (::access(path.c_str(), R_OK) != 0)
+        return fmt::format("{}: cannot read: {}", path.string(), std::strerror(errno));
+    return {};
+}
+
 }  // namespace
 
 std::string validate_options_error(const ValidateOptions& o) {
     if (o.update_baseline && o.baseline.empty())
         return "--update-baseline needs --baseline DIR (the folder of the baselines to write)";
+    if (!o.baseline.empty()) {
+        // A folder of baselines. (A missing one is fine: every scene is then "new", with the
+        // command that adds its baseline.)
+        const std::string kind = file_kind_problem(o.baseline);
+        if (kind.rfind("missing: ", 0) != 0 && kind != "a folder")
+            return fmt::format("--baseline {}: {}; expected a folder of baselines", o.baseline,
+                               kind.empty()               ? "is a regular file"
+                               : kind.rfind("a ", 0) == 0 ? "is " + kind
+                                                          : "cannot read: " + kind);
+    }
     if (!std::isfinite(o.baseline_tolerance) || o.baseline_tolerance < 0.0)
-        return fmt::format("--baseline-tolerance must be a finite number >= 0, got {:g}",
+        return fmt::format("--baseline-tolerance must be a finite number >= 0, got {}",
                            o.baseline_tolerance);
+    // Before any render: each file must be a regular one (a FIFO would block the run at its
+    // end, /dev/zero exhaust memory) of at most kMaxEmbeddedFileBytes.
     if (!o.bench.empty())
         for (const char* f : {"bench-section.html", "bench.svg"})
-            if (std::ifstream probe(fs::path(o.bench) / f); !probe)
-                return fmt::format("--bench {}: cannot read {} (run shadeval bench --out {} first)",
-                                   o.bench, (fs::path(o.bench) / f).string(), o.bench);
+            if (auto e = embedded_file_error(fs::path(o.bench) / f); !e.empty())
+                return fmt::format("--bench {}: {} (run shadeval bench --out {} first)", o.bench, e,
+                                   o.bench);
     if (!o.stress.empty())
         for (const char* f : {"stress.json", "index.html"})
-            if (std::ifstream probe(fs::path(o.stress) / f); !probe)
-                return fmt::format(
-                    "--stress {}: cannot read {} (run shadeval stress --out {} first)", o.stress,
-                    (fs::path(o.stress) / f).string(), o.stress);
+            if (auto e = embedded_file_error(fs::path(o.stress) / f); !e.empty())
+                return fmt::format("--stress {}: {} (run shadeval stress --out {} first)", o.stress,
+                                   e, o.stress);
     return {};
 }
 
@@ -723,8 +734,10 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
     // One writer per report folder: a second run into it would mix its verdicts with this
     // run's images. The lock (flock) is held until the report is written, and goes with the
     // process however it ends.
-    FolderLock lock;
-    if (auto e = lock.take(options.out); !e.empty()) return stopped(e);
+    OutLock lock;
+    if (auto e = lock.take(options.out, "validate"); !e.empty()) return stopped(e);
+    // Folder-level problems before the first render: TMPDIR (the renderers' job folders).
+    if (std::string e; cleanup::temp_root(e).empty()) return stopped(e);
     const json prov = provenance(options);
 
     Validator v(options, progress, prov.value("generation", ""));
@@ -762,11 +775,12 @@ ValidateResult run_validation(const ValidateOptions& options, const ProgressFn& 
             return result;
         }
     }
-    // The pair is committed together, report.json moved last; both carry the run's
-    // generation (provenance.generation, and a meta tag in the page), so a reader can tell
-    // a page and a JSON of different runs apart.
-    if (auto e = write_texts_atomically(
-            {{out / "report.json", result.report.dump(2) + "\n"}, {out / "index.html", html}});
+    // The pair is committed together (core/image_io.h, write_report_pair): an interrupted
+    // commit leaves a placeholder page that shows no data, never a page beside the JSON of
+    // another run. Both carry the run's generation (provenance.generation, and a meta tag in
+    // the page), so a reader can tell a page and a JSON of different runs apart.
+    if (auto e = write_report_pair(out / "report.json", result.report.dump(2) + "\n",
+                                   out / "index.html", html);
         !e.empty()) {
         result.exit_code = kExitUsageOrInput;
         result.error = e;
