@@ -29,7 +29,8 @@ inline CLI::Validator finite_number(double lo, double hi, bool lo_open = false) 
             errno = 0;
             char* end = nullptr;
             const double v = std::strtod(s.c_str(), &end);
-            const bool number = end != s.c_str() && *end == '\0' && errno != ERANGE;
+            // ERANGE also flags an underflow (1e-320): a number, judged by the range below.
+            const bool number = end != s.c_str() && *end == '\0';
             if (!number || !std::isfinite(v) || v > hi || (lo_open ? v <= lo : v < lo))
                 return fmt::format("expected a finite number in {}, got {}", range, s);
             return {};
@@ -37,8 +38,10 @@ inline CLI::Validator finite_number(double lo, double hi, bool lo_open = false) 
         "NUMBER in " + range);
 }
 
-// --timeout: at most 10^6 s (11.6 days), so that the deadline cannot overflow the clock.
+// --timeout: at most 10^6 s (11.6 days), so that the deadline cannot overflow the clock, and
+// at least 1 ms (a denormal like 1e-320 s would kill every renderer at once).
 inline constexpr double kMaxTimeoutSeconds = 1e6;
+inline constexpr double kMinTimeoutSeconds = 1e-3;
 
 // --povray, --blender and --timeout, the same on every command that runs an external renderer.
 // --timeout is checked while parsing (finite_number echoes what was typed: "nan", "1e999");
@@ -52,7 +55,7 @@ inline void add_external_renderer_options(CLI::App* cmd, std::string& povray, st
     CLI::Option* t =
         cmd->add_option("--timeout", timeout, "Seconds before an external renderer is killed (> 0)")
             ->capture_default_str();
-    t->check(finite_number(0.0, kMaxTimeoutSeconds, true));
+    t->check(finite_number(kMinTimeoutSeconds, kMaxTimeoutSeconds));
     (void)readable_checks;
 }
 
@@ -72,10 +75,11 @@ inline std::string check_threads(int threads) {
                         : "--threads must be >= 0 (0: all cores), got " + std::to_string(threads);
 }
 inline std::string check_timeout(double seconds) {
-    return seconds > 0.0 && seconds <= kMaxTimeoutSeconds
+    // The value as given ("{}": the shortest text that reads back as it), not rounded.
+    return seconds >= kMinTimeoutSeconds && seconds <= kMaxTimeoutSeconds
                ? std::string()
-               : fmt::format("--timeout must be a number of seconds in (0, {:g}], got {:g}",
-                             kMaxTimeoutSeconds, seconds);
+               : fmt::format("--timeout must be a number of seconds in [{:g}, {:g}], got {}",
+                             kMinTimeoutSeconds, kMaxTimeoutSeconds, seconds);
 }
 // --spp as a render option: a square k*k with 1 <= k <= max_k.
 inline std::string check_spp(int spp, int max_k) {

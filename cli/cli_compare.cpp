@@ -63,9 +63,9 @@ std::string refuse_aux_image(const std::string& path) {
 int run_compare(const CompareArgs& args) {
     std::string bad;
     if (!(args.fail >= 0.0) || !std::isfinite(args.fail))
-        bad = fmt::format("--fail must be a finite number >= 0, got {:g}", args.fail);
+        bad = fmt::format("--fail must be a finite number >= 0, got {}", args.fail);
     else if (!(args.failpercent >= 0.0 && args.failpercent <= 100.0))
-        bad = fmt::format("--failpercent must be a finite percentage in 0..100, got {:g}",
+        bad = fmt::format("--failpercent must be a finite percentage in 0..100, got {}",
                           args.failpercent);
     if (!bad.empty()) {
         std::fprintf(stderr, "shadeval compare: %s\n", bad.c_str());

@@ -6,17 +6,20 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <nlohmann/json.hpp>
 
 #include "cli/cli.h"
 #include "core/exit_codes.h"
 #include "core/image_io.h"
+#include "core/input_file.h"
 #include "exporters/common/readback.h"
 #include "exporters/pov/pov_writer.h"
 
@@ -25,6 +28,9 @@ namespace shadeval {
 namespace {
 
 namespace fs = std::filesystem;
+
+// NAME.shadeval.json: a few hundred bytes as exported.
+constexpr int64_t kMaxSidecarBytes = int64_t(1) << 20;
 
 struct ReadbackArgs {
     std::string dir;
@@ -68,18 +74,23 @@ std::string read_sidecar(const fs::path& dir, Export& e) {
                            names);
     }
     e.sidecar = found.front();
-    std::ifstream in(e.sidecar, std::ios::binary);
-    std::stringstream text;
-    text << in.rdbuf();
-    if (!in) return fmt::format("{}: cannot read the file", e.sidecar.string());
-    const nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
+    std::string text;
+    if (auto err = read_regular_file(e.sidecar, kMaxSidecarBytes, text); !err.empty()) return err;
+    const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
     auto bad = [&](const std::string& what) {
         return fmt::format("{}: {}; expected the file `shadeval export --to povray` writes",
                            e.sidecar.string(), what);
     };
     if (j.is_discarded() || !j.is_object()) return bad("not a JSON object");
-    if (j.value("format", "") != pov::kSidecarFormat)
-        return bad(fmt::format("\"format\" is not \"{}\"", pov::kSidecarFormat));
+    // Each field's type is checked before it is read: json's value() and get() throw on
+    // another type (a "format": 5 was an internal error).
+    if (!j.contains("format") || !j["format"].is_string() ||
+        j["format"].get<std::string>() != pov::kSidecarFormat)
+        return bad(fmt::format(
+            "\"format\" is not \"{}\" (got {})", pov::kSidecarFormat,
+            j.contains("format")
+                ? j["format"].dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
+                : std::string("nothing")));
     for (const char* key : {"width", "height", "k"})
         if (!j.contains(key) || !j[key].is_number_integer() || j[key].get<long long>() < 1 ||
             j[key].get<long long>() > 1000000)
@@ -130,6 +141,20 @@ int run_readback(const ReadbackArgs& a) {
                                            (dir / ini).string()));
             continue;
         }
+        // A pass image older than the export is an earlier export's render: a re-export into
+        // the folder must not be summed with the old images (render it again).
+        struct stat image_st {
+        }, sidecar_st{};
+        if (::stat(p.c_str(), &image_st) == 0 && ::stat(e.sidecar.c_str(), &sidecar_st) == 0 &&
+            (image_st.st_mtim.tv_sec < sidecar_st.st_mtim.tv_sec ||
+             (image_st.st_mtim.tv_sec == sidecar_st.st_mtim.tv_sec &&
+              image_st.st_mtim.tv_nsec < sidecar_st.st_mtim.tv_nsec))) {
+            problems.push_back(fmt::format(
+                "{}: older than the export {} (an earlier export's render); render it again "
+                "with povray {}.ini",
+                p.string(), e.sidecar.filename().string(), (dir / ini).string()));
+            continue;
+        }
         RgbImage probe;
         if (auto err = read_render_back(p, big_w, big_h, probe); !err.empty())
             problems.push_back(err);
@@ -163,7 +188,22 @@ int run_readback(const ReadbackArgs& a) {
     out.width = e.width;
     out.height = e.height;
     out.rgb.resize(sum.size());
-    for (size_t i = 0; i < sum.size(); ++i) out.rgb[i] = float(sum[i] / double(e.k * e.k));
+    // No Inf or NaN in an output: a scale that takes a value past float32's range (a
+    // hand-edited "scale": 1e308) is an input error, not an image of Inf.
+    size_t overflow = 0;
+    for (size_t i = 0; i < sum.size(); ++i) {
+        const double v = sum[i] / double(e.k * e.k);
+        overflow += !(std::abs(v) <= double(std::numeric_limits<float>::max()));
+        out.rgb[i] = float(v);
+    }
+    if (overflow > 0) {
+        std::fprintf(stderr,
+                     "shadeval readback: %s: \"scale\" %g takes %zu values past float32's range "
+                     "(%g); expected the scale the export wrote\n",
+                     e.sidecar.string().c_str(), e.scale, overflow,
+                     double(std::numeric_limits<float>::max()));
+        return kExitUsageOrInput;
+    }
     if (auto err = write_rgb_exr(a.out, out); !err.empty()) {
         std::fprintf(stderr, "shadeval readback: %s\n", err.c_str());
         return kExitUsageOrInput;

@@ -61,7 +61,7 @@ std::string check_options(RenderArgs& a) {
         if (auto e = check_spp(a.spp, kMaxGridK); !e.empty()) return e;
     if (auto e = check_timeout(a.timeout); !e.empty()) return e;
     if (!(a.adaptive_threshold >= 0.0))
-        return fmt::format("--adaptive-threshold must be >= 0, got {:g}", a.adaptive_threshold);
+        return fmt::format("--adaptive-threshold must be >= 0, got {}", a.adaptive_threshold);
     if (was("--samples") && a.samples < 1)
         return fmt::format("--samples must be >= 1, got {}", a.samples);
     if (reference) {

@@ -225,16 +225,28 @@ std::unique_lock<std::mutex> commit_lock() {
     return std::unique_lock<std::mutex>(reg().commit_mutex);
 }
 
-fs::path make_temp_dir(const std::string& prefix, std::string& error) {
+fs::path temp_root(std::string& error) {
     error.clear();
+    // TMPDIR set to "" means unset, as for mktemp(1) (std::filesystem would take "" as is).
+    const char* env = std::getenv("TMPDIR");
+    const fs::path tmp = env && *env ? fs::path(env) : fs::path("/tmp");
+    const std::string named = env && *env ? fmt::format("TMPDIR={}", env) : tmp.string();
+    struct stat st {};
+    if (::stat(tmp.c_str(), &st) != 0)
+        error =
+            fmt::format("cannot create a temporary folder: {}: {}", named, std::strerror(errno));
+    else if (!S_ISDIR(st.st_mode))
+        error = fmt::format("cannot create a temporary folder: {}: not a folder", named);
+    else if (::access(tmp.c_str(), W_OK | X_OK) != 0)
+        error =
+            fmt::format("cannot create a temporary folder: {}: {}", named, std::strerror(errno));
+    return error.empty() ? tmp : fs::path();
+}
+
+fs::path make_temp_dir(const std::string& prefix, std::string& error) {
+    const fs::path tmp = temp_root(error);
+    if (tmp.empty()) return {};
     std::error_code ec;
-    const fs::path tmp = fs::temp_directory_path(ec);
-    if (ec) {
-        const char* env = std::getenv("TMPDIR");
-        error = fmt::format("cannot create a temporary folder: TMPDIR={}: {}", env ? env : "",
-                            ec.message());
-        return {};
-    }
     // Folders of runs that were killed (SIGKILL) before they could remove them.
     const std::string start = prefix + "-";
     for (auto it = fs::directory_iterator(tmp, ec); !ec && it != fs::directory_iterator();

@@ -49,6 +49,11 @@ void remove_temp(const std::filesystem::path& path);
 // signal waits for it, so a commit is never cut between two renames by SIGINT or SIGTERM.
 std::unique_lock<std::mutex> commit_lock();
 
+// The folder for temporary files: $TMPDIR, or /tmp when it is unset or empty. "" with
+// `error` ("cannot create a temporary folder: TMPDIR=/x: No such file or directory") when it
+// is missing, not a folder or not writable: commands check it before their first render.
+std::filesystem::path temp_root(std::string& error);
+
 // A fresh folder `TMPDIR/<prefix>-<pid>-XXXXXX` (e.g. prefix "shadeval-povray"), registered
 // with add_temp. Folders `<prefix>-<pid>-*` of processes that are no longer alive (a run
 // killed with SIGKILL) are removed first. Returns the folder, or "" with `error` set to a

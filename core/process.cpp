@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <deque>
 #include <fstream>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -265,7 +266,7 @@ void kill_descendants_of_self() {
 // `serve`: a job server's keeper (ServerProcess), whose fd 0 (the requests) and fd 3 (the
 // answers) the renderer keeps.
 [[noreturn]] void keeper_main(pid_t shadeval, int report_fd, const char* exe, char* const* argv,
-                              const char* log, const char* cwd, bool serve) {
+                              char* const* envp, const char* log, const char* cwd, bool serve) {
     ::prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0);
     // Only the report pipe and 0, 1, 2 (and a server's 3): a copy of another run's pipe here
     // would keep that run from seeing its keeper's end.
@@ -316,7 +317,7 @@ void kill_descendants_of_self() {
             if (cwd[0] != '\0' && ::chdir(cwd) != 0) {
                 f = {2, errno};
             } else {
-                ::execve(exe, argv, environ);
+                ::execve(exe, argv, envp);
                 f = {3, errno};
             }
         }
@@ -439,12 +440,26 @@ fs::path resolve(const std::vector<std::string>& argv) {
 // with core/cleanup.h. Returns the keeper's pid with `report_fd` the read end of its report
 // pipe, or -1 with r.start_error set (then nothing runs).
 pid_t spawn(const std::vector<std::string>& argv, const fs::path& exe, const fs::path& cwd,
-            const fs::path& log, int stdin_fd, int answer_fd, int& report_fd, ProcessResult& r) {
+            const fs::path& log, const std::vector<std::string>& env, int stdin_fd, int answer_fd,
+            int& report_fd, ProcessResult& r) {
     // Everything the child needs is ready before the fork: after it, in the child of a
     // threaded process, only system calls (async-signal-safe) are allowed.
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
+    // Our environment with `env`'s NAME=value entries in place of (or beside) ours.
+    std::vector<char*> envp;
+    for (char** e = environ; *e; ++e) {
+        const std::string_view entry(*e);
+        const std::string_view name = entry.substr(0, entry.find('='));
+        bool replaced = false;
+        for (const auto& x : env)
+            replaced = replaced || (x.size() > name.size() && x[name.size()] == '=' &&
+                                    std::string_view(x).substr(0, name.size()) == name);
+        if (!replaced) envp.push_back(*e);
+    }
+    for (const auto& x : env) envp.push_back(const_cast<char*>(x.c_str()));
+    envp.push_back(nullptr);
     const std::string exe_s = exe.string(), log_s = log.string(), cwd_s = cwd.string();
     const bool serve = stdin_fd >= 0;
     int pipe_fds[2];
@@ -469,7 +484,7 @@ pid_t spawn(const std::vector<std::string>& argv, const fs::path& exe, const fs:
                 ::dup2(stdin_fd, 0);
                 ::dup2(answer_fd, 3);
             }
-            keeper_main(parent, pipe_fds[1], exe_s.c_str(), args.data(), log_s.c_str(),
+            keeper_main(parent, pipe_fds[1], exe_s.c_str(), args.data(), envp.data(), log_s.c_str(),
                         cwd_s.c_str(), serve);
         }
         if (pid > 0) {
@@ -530,7 +545,8 @@ void finish(pid_t pid, int status, int report_fd, const fs::path& log, std::stre
 }  // namespace
 
 ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
-                          const fs::path& log, double timeout_seconds, int tail_lines) {
+                          const fs::path& log, double timeout_seconds, int tail_lines,
+                          const std::vector<std::string>& env) {
     ProcessResult r;
     r.timeout_seconds = timeout_seconds;
     const fs::path exe = resolve(argv);
@@ -539,7 +555,7 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
         return r;
     }
     int report_fd = -1;
-    const pid_t pid = spawn(argv, exe, cwd, log, -1, -1, report_fd, r);
+    const pid_t pid = spawn(argv, exe, cwd, log, env, -1, -1, report_fd, r);
     if (pid < 0) return r;
     int status = 0;
     const auto deadline =
@@ -594,7 +610,7 @@ ServerProcess::~ServerProcess() {
 }
 
 ProcessResult ServerProcess::start(const std::vector<std::string>& argv, const fs::path& cwd,
-                                   const fs::path& log) {
+                                   const fs::path& log, const std::vector<std::string>& env) {
     ProcessResult r;
     if (running()) stop(0.0);
     const fs::path exe = resolve(argv);
@@ -620,7 +636,7 @@ ProcessResult ServerProcess::start(const std::vector<std::string>& argv, const f
     ::fcntl(answers[0], F_SETFL, O_NONBLOCK);
     start_log_size_ = log_size(log);  // before it can print anything
     int report_fd = -1;
-    const pid_t pid = spawn(argv, exe, cwd, log, requests[1], answers[1], report_fd, r);
+    const pid_t pid = spawn(argv, exe, cwd, log, env, requests[1], answers[1], report_fd, r);
     ::close(requests[1]);
     ::close(answers[1]);
     if (pid < 0) {

@@ -58,9 +58,11 @@ std::string log_tail_since(const std::filesystem::path& log, long long from, int
 // keeper process (the group leader, a child subreaper) that kills every descendant of the
 // renderer, also one that called setsid, when the renderer ends and when shadeval is gone,
 // even killed with SIGKILL; a timeout kills the whole group and shadeval reaps the rest.
+// `env`: NAME=value entries that replace or add to shadeval's environment for the child
+// (e.g. its TMPDIR inside a folder shadeval removes).
 ProcessResult run_process(const std::vector<std::string>& argv, const std::filesystem::path& cwd,
                           const std::filesystem::path& log, double timeout_seconds,
-                          int tail_lines = 15);
+                          int tail_lines = 15, const std::vector<std::string>& env = {});
 
 // A long-running child that serves requests: one line on its stdin per request, one line
 // back on its file descriptor 3 per answer (Blender rendering job after job in one process,
@@ -79,7 +81,7 @@ class ServerProcess {
     // Starts argv[0] with argv in `cwd`, stdout and stderr appended to `log`. On failure the
     // result has not_found or start_error set (ok() is false) and nothing runs.
     ProcessResult start(const std::vector<std::string>& argv, const std::filesystem::path& cwd,
-                        const std::filesystem::path& log);
+                        const std::filesystem::path& log, const std::vector<std::string>& env = {});
     bool running() const { return pid_ > 0; }
     // Where the log stood when the last request began (the start of what it printed for it).
     long long request_log_from() const { return request_log_from_; }

@@ -12,6 +12,7 @@
 #include "core/hash.h"
 #include "core/image_io.h"
 #include "core/process.h"
+#include "validate/renderer_config.h"
 
 namespace shadeval {
 
@@ -118,6 +119,8 @@ std::string external_cache_key(const std::string& scene_key, RendererId id,
     k.add(self_hash());
     k.add(std::string(renderer_name(id)));
     k.add(executable_identity(program));
+    // The INI and configuration files POV-Ray reads on its own (validate/renderer_config.h).
+    if (id == RendererId::Povray) k.add(povray_config_identity());
     return k.hex();
 }
 

@@ -130,7 +130,10 @@ ExternalRender render_one_shot(const Scene& scene, const ExternalOptions& option
                                      exr.string()};
     argv.insert(argv.end(), mode_args.begin(), mode_args.end());
     const fs::path log = dir.path() / log_name;
-    const ProcessResult run = run_process(argv, dir.path(), log, options.timeout_seconds);
+    std::string tmp_env;
+    if (auto err = job_tmpdir(dir.path(), tmp_env); !err.empty()) return fail(r, kJobDirExit, err);
+    const ProcessResult run =
+        run_process(argv, dir.path(), log, options.timeout_seconds, 15, {tmp_env});
     if (!run.start_error.empty())
         return fail(r, kExitRendererFailed,
                     fmt::format("--blender {}: {}", options.blender, run.start_error));

@@ -56,7 +56,13 @@ std::string BlenderServer::start(const std::string& program, int threads, int& e
                                            "--",
                                            "--serve",
                                            "3"};
-    const ProcessResult p = process_.start(argv, dir_.path(), dir_.path() / "blender.log");
+    std::string tmp_env;
+    if (auto err = job_tmpdir(dir_.path(), tmp_env); !err.empty()) {
+        exit_code = kJobDirExit;
+        return err;
+    }
+    const ProcessResult p =
+        process_.start(argv, dir_.path(), dir_.path() / "blender.log", {tmp_env});
     if (p.not_found) return fmt::format("--blender {}: not found", program);
     if (!p.start_error.empty()) return fmt::format("--blender {}: {}", program, p.start_error);
     program_ = program;

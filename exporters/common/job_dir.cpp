@@ -61,4 +61,15 @@ std::string JobDir::remove_outputs(const std::vector<std::string>& names) const 
     return {};
 }
 
+std::string job_tmpdir(const std::filesystem::path& job, std::string& env_entry) {
+    const std::filesystem::path tmp = job / "tmp";
+    std::error_code ec;
+    std::filesystem::create_directories(tmp, ec);
+    if (ec)
+        return fmt::format("{}: cannot create the renderer's temporary folder: {}", tmp.string(),
+                           ec.message());
+    env_entry = "TMPDIR=" + tmp.string();
+    return {};
+}
+
 }  // namespace shadeval

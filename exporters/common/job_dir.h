@@ -51,4 +51,10 @@ class JobDir {
     bool remove_ = false;
 };
 
+// A renderer's own temporary folder inside its job folder, `JOB/tmp` (created), as the
+// environment entry "TMPDIR=JOB/tmp" to start it with: what it leaves there when it is
+// killed (Blender's blender_XXXXXX session folder) goes with the job folder. "" or the error
+// naming the folder (exit kJobDirExit).
+std::string job_tmpdir(const std::filesystem::path& job, std::string& env_entry);
+
 }  // namespace shadeval

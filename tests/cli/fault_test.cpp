@@ -22,6 +22,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
@@ -159,6 +160,8 @@ class FaultTest : public ::testing::Test {
                    sleep_ + " & sleep " + sleep_ + "' &\necho 'FAKE-LOG: hanging'\nsleep " + sleep_;
         else if (mode == "exechang")  // the renderer process itself hangs (no grandchild)
             body = "exec sleep " + sleep_;
+        else if (mode == "tmphang")  // as Blender: a session folder in TMPDIR, then a hang
+            body = "mkdir -p \"${TMPDIR:-/tmp}/blender_stand_in_$$\"\nexec sleep " + sleep_;
         else if (mode == "good")
             body = "cp " + shell_quote((fix / ("good." + ext)).string()) + " \"$out\"";
         else if (mode == "nofile")
@@ -855,7 +858,7 @@ TEST_F(FaultTest, LimitOptionValuesMustBeFinite) {
             const Run r = shadeval(args);
             EXPECT_EQ(r.exit_code, 2) << cmd << value << "\n" << r.err;
             EXPECT_TRUE(contains(r.err, "--timeout") &&
-                        contains(r.err, "expected a finite number in (0, 1e+06], got " + value))
+                        contains(r.err, "expected a finite number in [0.001, 1e+06], got " + value))
                 << cmd << value << "\n"
                 << r.err;
         }
@@ -1217,6 +1220,370 @@ TEST_F(FaultTest, AtomicInterruptedWritesLeaveNothingTrusted) {
     const json rep = json::parse(read_text(work_ / "rep" / "report.json"));
     EXPECT_FALSE(rep["scenes"][0]["results"][0]["cached"].get<bool>());
     EXPECT_EQ(rep["scenes"][0]["results"][0]["status"], "pass");
+}
+
+// ---- the second fault probe -------------------------------------------------------------
+
+// What a test run leaves in `dir` that is a FIFO: the named pipe at `path`.
+void make_fifo(const fs::path& path) {
+    fs::create_directories(path.parent_path());
+    ASSERT_EQ(::mkfifo(path.c_str(), 0644), 0) << path;
+}
+
+// --bench DIR and --stress DIR take only regular files: a FIFO blocked the run at its end,
+// /dev/zero grew a buffer until bad_alloc, a folder was embedded as nothing. Each is exit 2
+// before any render, naming the file and what it is.
+TEST_F(FaultTest, InputBenchAndStressFilesMustBeRegularFiles) {
+    scene_file("scene.json", small_scene("embed"));
+    spit(work_ / "b" / "bench.svg", "<svg/>");
+    spit(work_ / "s" / "index.html", "<p>stress</p>");
+    struct Case {
+        std::string option, dir, file, kind;
+    };
+    for (const Case& c : {Case{"--bench", "b", "bench-section.html", "a FIFO"},
+                          Case{"--bench", "b", "bench-section.html", "a character device"},
+                          Case{"--bench", "b", "bench-section.html", "a folder"},
+                          Case{"--stress", "s", "stress.json", "a FIFO"},
+                          Case{"--stress", "s", "stress.json", "a character device"}}) {
+        const fs::path f = work_ / c.dir / c.file;
+        fs::remove_all(f);
+        if (c.kind == "a FIFO") make_fifo(f);
+        if (c.kind == "a character device") fs::create_symlink("/dev/zero", f);
+        if (c.kind == "a folder") fs::create_directories(f);
+        const Run r = shadeval(
+            {"validate", "scene.json", "--renderers", "reference", "--out", "rep", c.option, c.dir},
+            {.timeout_s = 60});
+        EXPECT_FALSE(r.timed_out) << c.option << " " << c.kind;
+        EXPECT_EQ(r.exit_code, 2) << c.option << " " << c.kind << ": " << r.err;
+        EXPECT_TRUE(
+            contains(r.err, f.filename().string() + ": is " + c.kind + "; expected a regular file"))
+            << r.err;
+        EXPECT_FALSE(fs::exists(work_ / "rep" / "report.json")) << "refused before any render";
+    }
+}
+
+// `bench --replot` reads bench.json back as an input: a FIFO, a wrong type or an impossible
+// number is exit 2 naming the file, the JSON path and what was expected.
+TEST_F(FaultTest, InputBenchReplotChecksBenchJson) {
+    const json good = json::parse(R"({"format": "shadeval-bench/1",
+      "machine": {"threads": 2, "process_start_s": 0.1, "cpu": "test"},
+      "runs_per_point": 1, "truth_spp": 4,
+      "scenes": [{"scene": "s", "width": 4, "height": 4}],
+      "runs": [{"scene": "s", "renderer": "reference", "setting": "1 spp", "time_s": 0.5,
+                "rmse": 0.01}]})");
+    spit(work_ / "b" / "bench.json", good.dump());
+    Run r = shadeval({"bench", "--replot", "--out", "b"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_TRUE(fs::exists(work_ / "b" / "bench.svg"));
+    struct Case {
+        std::string pointer;
+        json value;
+        std::string expect;
+    };
+    for (const Case& c :
+         {Case{"/runs/0/rmse", -1, "runs[0].rmse: expected a finite number >= 0, got -1"},
+          Case{"/runs/0/time_s", -3.5, "runs[0].time_s: expected a finite number >= 0, got -3.5"},
+          Case{"/runs/0/time_s", "fast", "runs[0].time_s: expected a finite number >= 0"},
+          Case{"/format", 5, "format: expected a string, got 5"},
+          Case{"/machine/threads", 0, "machine.threads: expected an integer >= 1, got 0"},
+          Case{"/scenes/0", json::array(), "scenes[0]: expected an object, got []"}}) {
+        json j = good;
+        j[json::json_pointer(c.pointer)] = c.value;
+        spit(work_ / "b" / "bench.json", j.dump());
+        r = shadeval({"bench", "--replot", "--out", "b"});
+        EXPECT_EQ(r.exit_code, 2) << c.pointer << ": " << r.err;
+        EXPECT_TRUE(contains(r.err, "b/bench.json: not a bench.json: " + c.expect)) << r.err;
+        EXPECT_FALSE(contains(r.err, "[json.exception")) << r.err;
+    }
+    fs::remove(work_ / "b" / "bench.json");
+    make_fifo(work_ / "b" / "bench.json");
+    r = shadeval({"bench", "--replot", "--out", "b"}, {.timeout_s = 60});
+    EXPECT_FALSE(r.timed_out);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "bench.json: is a FIFO; expected a regular file")) << r.err;
+}
+
+// bench and stress take the --out lock that validate takes: one writer per folder.
+TEST_F(FaultTest, LockBenchAndStressTakeTheOutLock) {
+    scene_file("scene.json", small_scene("lock"));
+    for (const std::string dir : {"b", "s"}) {
+        fs::create_directories(work_ / dir);
+        const int fd =
+            ::open((work_ / dir / ".shadeval-lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        ASSERT_GE(fd, 0);
+        ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+        const Run r =
+            dir == "b"
+                ? shadeval({"bench", "scene.json", "--out", "b", "--renderers", "reference",
+                            "--runs", "1", "--truth-spp", "4", "--spp", "1", "--no-optimisations"})
+                : shadeval({"stress", "--out", "s", "--renderers", "reference", "--scale", "0.01"});
+        ::close(fd);
+        EXPECT_EQ(r.exit_code, 2) << dir << ": " << r.err;
+        EXPECT_TRUE(contains(r.err, "is writing " + dir + " (pid")) << r.err;
+        EXPECT_FALSE(fs::exists(work_ / dir / (dir == "b" ? "bench.json" : "stress.json")));
+    }
+}
+
+// A relative --povray path names a file from the caller's folder, also in bench, whose
+// points run in a folder of their own.
+TEST_F(FaultTest, BenchTakesARelativeRendererPathFromTheCallersFolder) {
+    scene_file("scene.json", small_scene("relative"));
+    fake("povray", "good");
+    const Run r = shadeval({"bench", "scene.json", "--out", "b", "--renderers", "povray",
+                            "--povray", "./fakes/povray-good", "--runs", "1", "--truth-spp", "4",
+                            "--spp", "1", "--pov-aa", "0.3:2", "--no-optimisations"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_FALSE(contains(r.err, "not found")) << r.err;
+    const json j = json::parse(read_text(work_ / "b" / "bench.json"));
+    ASSERT_FALSE(j["runs"].empty());
+    for (const auto& run : j["runs"]) EXPECT_FALSE(run.contains("error")) << run.dump();
+}
+
+// A SIGTERM to bench takes its `shadeval render` child and that child's POV-Ray job folder
+// along: the child's TMPDIR is inside the bench's own scratch folder.
+TEST_F(FaultTest, SigtermToBenchLeavesNoTempFolder) {
+    scene_file("scene.json", small_scene("benchterm"));
+    test::Running run =
+        start_shadeval({"bench", "scene.json", "--out", "b", "--renderers", "povray", "--povray",
+                        fake("povray", "hang").string(), "--runs", "1", "--truth-spp", "4", "--spp",
+                        "1", "--pov-aa", "0.3:2", "--no-optimisations"});
+    ASSERT_TRUE(stand_in_running()) << run.err_so_far();
+    ::kill(run.pid(), SIGTERM);
+    const Run r = run.wait();
+    EXPECT_EQ(r.exit_code, 128 + SIGTERM) << r.err;
+    expect_no_leftovers("bench");
+}
+
+// Blender's session folder (TMPDIR/blender_XXXXXX, left when it is killed) is made inside
+// shadeval's job folder, which goes with the run: nothing is left in TMPDIR.
+TEST_F(FaultTest, BlenderTmpdirIsInsideTheJobFolder) {
+    scene_file("scene.json", small_scene("blendertmp"));
+    const fs::path stand_in = fake("blender", "tmphang");
+    Run r = shadeval({"render", "scene.json", "--renderer", "blender", "--blender",
+                      stand_in.string(), "--timeout", "1", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 3) << r.err;
+    EXPECT_TRUE(contains(r.err, "timed out")) << r.err;
+    expect_no_leftovers("render");
+    r = shadeval({"validate", "scene.json", "--renderers", "reference,blender", "--blender",
+                  stand_in.string(), "--timeout", "1", "--out", "rep"});
+    EXPECT_EQ(r.exit_code, 3) << r.err;
+    expect_no_leftovers("validate");
+}
+
+// readback: a pass image older than the export, a scale that overflows float32, and a field
+// of the wrong type are input errors (exit 2) that say so.
+TEST_F(FaultTest, ReadbackRefusesStaleImagesOverflowAndWrongTypes) {
+    scene_file("scene.json", small_scene("rb"));
+    Run r = shadeval({"export", "scene.json", "--to", "povray", "-o", "ex"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const fs::path sidecar = work_ / "ex" / "rb.shadeval.json";
+    const json side = json::parse(read_text(sidecar));
+    const int w = side["width"].get<int>() * side["k"].get<int>();
+    const int h = side["height"].get<int>() * side["k"].get<int>();
+    for (const auto& p : side["passes"])
+        write_image(work_ / "ex" / p["image"].get<std::string>(), w, h,
+                    [](size_t, size_t) { return 0.25f; });
+    r = shadeval({"readback", "ex", "-o", "rb.exr"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+
+    // Exported again: the old renders are stale.
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    r = shadeval({"export", "scene.json", "--to", "povray", "-o", "ex"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = shadeval({"readback", "ex", "-o", "rb.exr"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "older than the export rb.shadeval.json")) << r.err;
+    for (const auto& p : side["passes"])
+        write_image(work_ / "ex" / p["image"].get<std::string>(), w, h,
+                    [](size_t, size_t) { return 0.25f; });
+    ASSERT_EQ(shadeval({"readback", "ex", "-o", "rb.exr"}).exit_code, 0);
+
+    const fs::path images_time = work_ / "ex" / side["passes"][0]["image"].get<std::string>();
+    const auto keep_older = [&] {  // the edited sidecar must stay older than the images
+        const auto t = fs::last_write_time(images_time);
+        fs::last_write_time(sidecar, t - std::chrono::seconds(10));
+    };
+    json j = side;
+    j["scale"] = 1e308;
+    spit(sidecar, j.dump());
+    keep_older();
+    r = shadeval({"readback", "ex", "-o", "big.exr"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "past float32's range")) << r.err;
+    EXPECT_FALSE(fs::exists(work_ / "big.exr"));
+    j = side;
+    j["format"] = 5;
+    spit(sidecar, j.dump());
+    keep_older();
+    r = shadeval({"readback", "ex", "-o", "f.exr"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "\"format\" is not \"shadeval-povray-export/1\" (got 5)")) << r.err;
+    EXPECT_FALSE(contains(r.err, "internal error")) << r.err;
+}
+
+// Every write failure says why; a device or FIFO is never replaced by an output.
+TEST_F(FaultTest, WriteFailuresSayWhyAndSpareDevices) {
+    write_image(work_ / "a.exr", 16, 12, noise);
+    write_image(work_ / "b.exr", 16, 12, [](size_t p, size_t c) { return noise(p, c) * 0.5f; });
+    make_fifo(work_ / "fifo.png");
+    Run r = shadeval({"compare", "a.exr", "b.exr", "--heatmap", "fifo.png"}, {.timeout_s = 60});
+    EXPECT_NE(r.exit_code, 0) << r.err;
+    EXPECT_TRUE(contains(r.err, "fifo.png: cannot write the file: it is a FIFO")) << r.err;
+    struct stat st {};
+    ASSERT_EQ(::lstat((work_ / "fifo.png").c_str(), &st), 0);
+    EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the FIFO is still there";
+    // A PNG cut short by the file size limit: the reason is named, never "".
+    r = shadeval({"compare", "a.exr", "b.exr", "--heatmap", "out/h.png"},
+                 {.max_file_bytes = 512, .ignore_sigxfsz = true});
+    EXPECT_NE(r.exit_code, 0) << r.err;
+    const auto at = r.err.find("cannot write the ");
+    ASSERT_NE(at, std::string::npos) << r.err;
+    const auto colon = r.err.find(": ", at);
+    ASSERT_NE(colon, std::string::npos) << r.err;
+    EXPECT_GT(r.err.find_first_not_of(" \n", colon + 1), colon + 1) << r.err;
+    EXPECT_NE(r.err.substr(colon + 2, 1), "\n") << "an empty reason: " << r.err;
+    EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
+}
+
+// A path that is not a regular file says what it is.
+TEST_F(FaultTest, InputNonRegularFilesSayWhatTheyAre) {
+    json j = small_scene("fifo");
+    j["objects"] = json::parse(R"([{"type": "mesh", "file": "m.obj", "material": "m"}])");
+    scene_file("scene.json", j);
+    make_fifo(work_ / "m.obj");
+    Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"}, {.timeout_s = 60});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "is a FIFO; expected a regular file")) << r.err;
+    EXPECT_FALSE(contains(r.err, "file not found")) << r.err;
+    r = shadeval({"validate", "/dev/zero", "--renderers", "reference", "--out", "rep"},
+                 {.timeout_s = 60});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "/dev/zero: is a character device")) << r.err;
+    EXPECT_FALSE(contains(r.err, "no such scene")) << r.err;
+}
+
+// A NUL inside objects[].file is refused, and the message shows it escaped with what follows.
+TEST_F(FaultTest, InputNulInAnObjPathIsEscaped) {
+    json j = small_scene("nul");
+    j["objects"] = json::array(
+        {{{"type", "mesh"}, {"file", std::string("a\0b-after-nul.obj", 17)}, {"material", "m"}}});
+    scene_file("scene.json", j);
+    spit(work_ / "a", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "objects[0].file: the path contains a NUL byte")) << r.err;
+    EXPECT_TRUE(contains(r.err, "a\\u0000b-after-nul.obj")) << r.err;
+}
+
+// Option values are printed as given: 100.0000001 is not "100", 1e-320 not out of (0, 1e6].
+TEST_F(FaultTest, LimitOptionValuesArePrintedAsGiven) {
+    write_image(work_ / "a.exr", 4, 4, noise);
+    Run r = shadeval({"compare", "a.exr", "a.exr", "--failpercent", "100.0000001"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "got 100.0000001")) << r.err;
+    scene_file("scene.json", small_scene("denormal"));
+    r = shadeval(
+        {"render", "scene.json", "--renderer", "povray", "--timeout", "1e-320", "-o", "out/o.exr"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "expected a finite number in [0.001, 1e+06], got 1e-320")) << r.err;
+}
+
+// The renderer's --version probe runs under --timeout (at most 60 s), not a fixed 10 s.
+TEST_F(FaultTest, VersionProbeFollowsTheTimeout) {
+    scene_file("scene.json", small_scene("version"));
+    const Run r = shadeval({"validate", "scene.json", "--renderers", "reference,povray", "--povray",
+                            fake("povray", "hang").string(), "--timeout", "1", "--out", "rep"});
+    EXPECT_EQ(r.exit_code, 3) << r.err;
+    const json rep = json::parse(read_text(work_ / "rep" / "report.json"));
+    const std::string version = rep["provenance"]["povray"].get<std::string>();
+    EXPECT_TRUE(contains(version, "timed out") && contains(version, "after 1 s")) << version;
+}
+
+// Folder-level problems are named with the folder and found before the first render.
+TEST_F(FaultTest, FolderProblemsAreNamedBeforeTheFirstRender) {
+    scene_file("scene.json", small_scene("folders"));
+    // An --out that cannot take files: the folder is named, not the lock file.
+    Run r = shadeval({"validate", "scene.json", "--renderers", "reference", "--out", "/proc"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "cannot write /proc: ")) << r.err;
+    EXPECT_FALSE(contains(r.err, ".shadeval-lock")) << r.err;
+    // TMPDIR missing: refused before the reference is rendered, no report.
+    r = shadeval({"validate", "scene.json", "--renderers", "reference,povray", "--povray",
+                  fake("povray", "good").string(), "--out", "rep"},
+                 {.env = {{"TMPDIR", (work_ / "no-such-tmp").string()}}});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(
+        r.err, "TMPDIR=" + (work_ / "no-such-tmp").string() + ": No such file or directory"))
+        << r.err;
+    EXPECT_FALSE(fs::exists(work_ / "rep" / "report.json"));
+    EXPECT_FALSE(contains(r.err, "[1/1]")) << "nothing rendered: " << r.err;
+    // TMPDIR="" is unset: /tmp.
+    for (const std::vector<std::string>& args :
+         {std::vector<std::string>{"validate", "scene.json", "--renderers", "reference,povray",
+                                   "--povray", fake("povray", "good").string(), "--out", "rep"},
+          std::vector<std::string>{"render", "scene.json", "--renderer", "povray", "--povray",
+                                   fake("povray", "good").string(), "-o", "out/o.exr"}}) {
+        r = test::run_shadeval(args, {.cwd = work_, .env = {{"TMPDIR", ""}}});
+        EXPECT_EQ(r.exit_code, 0) << args[0] << ": " << r.err;
+    }
+    // --baseline FILE: a clear message, not a filesystem exception.
+    spit(work_ / "base.txt", "not a folder");
+    r = shadeval({"validate", "scene.json", "--renderers", "reference", "--baseline", "base.txt",
+                  "--update-baseline", "--out", "rep"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "--baseline base.txt: is a regular file; expected a folder"))
+        << r.err;
+    EXPECT_FALSE(contains(r.err, "filesystem error")) << r.err;
+}
+
+// A failure to write a render's cache image is the row's error for POV-Ray as for the
+// reference (the image is the file the report links), never a warning beside a pass.
+TEST_F(FaultTest, CacheImageWriteFailureIsARowError) {
+    scene_file("scene.json", small_scene("cachewrite"));
+    const std::vector<std::string> cmd = {"validate",    "scene.json",
+                                          "--renderers", "reference,povray",
+                                          "--povray",    fake("povray", "good").string(),
+                                          "--out",       "rep"};
+    Run r = shadeval(cmd);
+    ASSERT_LE(r.exit_code, 1) << r.err;
+    fs::path entry;
+    for (const auto& e : fs::directory_iterator(work_ / "rep" / "cache"))
+        if (e.path().filename().string().rfind("povray-", 0) == 0) entry = e.path();
+    ASSERT_FALSE(entry.empty());
+    fs::remove(entry / "meta.json");
+    fs::remove(entry / "image.exr");
+    fs::create_directories(entry / "image.exr");  // the write cannot replace a folder
+    r = shadeval(cmd);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    const json rep = json::parse(read_text(work_ / "rep" / "report.json"));
+    const json& row = rep["scenes"][0]["results"][1];
+    EXPECT_EQ(row["status"], "error") << row.dump(2);
+    EXPECT_TRUE(contains(row["reason"].get<std::string>(), "cannot write the render")) << row;
+    EXPECT_FALSE(fs::exists(entry / "meta.json")) << "nothing left to serve";
+}
+
+// POV-Ray's own INI file ($HOME/.povray/3.7/povray.ini here) is part of its cache key: an
+// edit that changes the image is rendered again, never served from the cache.
+TEST_F(FaultTest, CacheKeyHasPovraysIniFile) {
+    scene_file("scene.json", small_scene("ini"));
+    const fs::path ini = work_ / "home" / ".povray" / "3.7" / "povray.ini";
+    spit(ini, "Library_Path=\"/usr/share/povray-3.7/include\"\n");
+    const test::RunOptions home{.env = {{"HOME", (work_ / "home").string()}}};
+    const std::vector<std::string> cmd = {"validate",         "scene.json", "--renderers",
+                                          "reference,povray", "--out",      "rep"};
+    auto row = [&] {
+        return json::parse(read_text(work_ / "rep" / "report.json"))["scenes"][0]["results"][1];
+    };
+    Run r = shadeval(cmd, home);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = shadeval(cmd, home);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_TRUE(row()["cached"].get<bool>());
+    // Quality 0: only the pigments' colours, no lighting. Rendered again (and judged).
+    spit(ini, "Library_Path=\"/usr/share/povray-3.7/include\"\nQuality=0\n");
+    r = shadeval(cmd, home);
+    EXPECT_FALSE(row()["cached"].get<bool>()) << row().dump(2);
+    EXPECT_EQ(r.exit_code, 1) << "the INI changes the image: " << r.err;
 }
 
 }  // namespace

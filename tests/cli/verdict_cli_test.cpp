@@ -136,8 +136,8 @@ TEST_F(ValidateVerdict, OptionValuesAndOptionsThatDoNotApplyAreUsageErrors) {
     };
     const Case cases[] = {
         {"--jobs", "0", "--jobs must be >= 1, got 0"},
-        {"--timeout", "nan", "expected a finite number in (0, 1e+06], got nan"},
-        {"--timeout", "0", "expected a finite number in (0, 1e+06], got 0"},
+        {"--timeout", "nan", "expected a finite number in [0.001, 1e+06], got nan"},
+        {"--timeout", "0", "expected a finite number in [0.001, 1e+06], got 0"},
         {"--povray", "/x", "--povray applies only when --renderers includes povray"},
         {"--blender", "/x", "--blender applies only when --renderers includes blender"},
         {"--timeout", "5", "--timeout applies only to the external renderers"}};
