@@ -605,8 +605,10 @@ std::string renderer_version(const std::string& program, const std::string& word
     std::string error;
     const fs::path dir = cleanup::make_temp_dir("shadeval-version", error);
     if (dir.empty()) return "unknown (" + error + ")";
-    const ProcessResult p = run_process({program, "--version"}, dir, dir / "log",
-                                        std::min(timeout, kVersionProbeMaxSeconds), 40);
+    // TMPDIR inside the probe's folder: what the renderer leaves there goes with it.
+    const ProcessResult p =
+        run_process({program, "--version"}, dir, dir / "log",
+                    std::min(timeout, kVersionProbeMaxSeconds), 40, {"TMPDIR=" + dir.string()});
     std::string version = "unknown (" + p.describe(program) + ")";
     if (p.not_found) version = "not found";
     std::istringstream lines(p.log_tail);

@@ -1423,8 +1423,9 @@ TEST_F(FaultTest, ReadbackRefusesStaleImagesOverflowAndWrongTypes) {
 
 // Every write failure says why; a device or FIFO is never replaced by an output.
 TEST_F(FaultTest, WriteFailuresSayWhyAndSpareDevices) {
-    write_image(work_ / "a.exr", 16, 12, noise);
-    write_image(work_ / "b.exr", 16, 12, [](size_t p, size_t c) { return noise(p, c) * 0.5f; });
+    // Noise: a heat map of a few hundred KB, well over the file size limit below.
+    write_image(work_ / "a.exr", 320, 240, noise);
+    write_image(work_ / "b.exr", 320, 240, [](size_t p, size_t c) { return noise(p, c) * 0.5f; });
     make_fifo(work_ / "fifo.png");
     Run r = shadeval({"compare", "a.exr", "b.exr", "--heatmap", "fifo.png"}, {.timeout_s = 60});
     EXPECT_NE(r.exit_code, 0) << r.err;
@@ -1435,13 +1436,9 @@ TEST_F(FaultTest, WriteFailuresSayWhyAndSpareDevices) {
     // A PNG cut short by the file size limit: the reason is named, never "".
     r = shadeval({"compare", "a.exr", "b.exr", "--heatmap", "out/h.png"},
                  {.max_file_bytes = 512, .ignore_sigxfsz = true});
-    EXPECT_NE(r.exit_code, 0) << r.err;
-    const auto at = r.err.find("cannot write the ");
-    ASSERT_NE(at, std::string::npos) << r.err;
-    const auto colon = r.err.find(": ", at);
-    ASSERT_NE(colon, std::string::npos) << r.err;
-    EXPECT_GT(r.err.find_first_not_of(" \n", colon + 1), colon + 1) << r.err;
-    EXPECT_NE(r.err.substr(colon + 2, 1), "\n") << "an empty reason: " << r.err;
+    // (Before, the PNG writer missed the failed fwrite: a truncated h.png, and no error.)
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(contains(r.err, "out/h.png: cannot write the file: File too large")) << r.err;
     EXPECT_EQ(listing(work_ / "out"), std::set<std::string>{});
 }
 
@@ -1524,7 +1521,9 @@ TEST_F(FaultTest, FolderProblemsAreNamedBeforeTheFirstRender) {
           std::vector<std::string>{"render", "scene.json", "--renderer", "povray", "--povray",
                                    fake("povray", "good").string(), "-o", "out/o.exr"}}) {
         r = test::run_shadeval(args, {.cwd = work_, .env = {{"TMPDIR", ""}}});
-        EXPECT_EQ(r.exit_code, 0) << args[0] << ": " << r.err;
+        // (The stand-in's image is noise: validate judges it a fail, exit 1.)
+        EXPECT_EQ(r.exit_code, args[0] == "validate" ? 1 : 0) << args[0] << ": " << r.err;
+        EXPECT_FALSE(contains(r.err, "temporary folder")) << r.err;
     }
     // --baseline FILE: a clear message, not a filesystem exception.
     spit(work_ / "base.txt", "not a folder");
