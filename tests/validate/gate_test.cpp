@@ -27,8 +27,8 @@ RgbImage image_of(const RenderResult& r) {
     return {r.width, r.height, r.rgb};
 }
 
-Scene load(const std::string& json) {
-    LoadResult r = load_scene_text(json, "gate-test.json");
+Scene load(const std::string& text) {
+    LoadResult r = load_scene_text(text, "gate-test.json");
     EXPECT_TRUE(r) << r.error;
     return *r.scene;
 }
