@@ -104,6 +104,14 @@ int run_compare(const CompareArgs& args) {
     }
     const Mask* mp = mask.empty() ? nullptr : &mask;
     const PointwiseStats s = pointwise(a, b, mp, args.fail);
+    // NaN and Inf fail wherever they are, edges included: no mask makes them agree.
+    size_t nonfinite_anywhere = 0;
+    for (size_t v = 0; v < a.rgb.size(); v += 3) {
+        bool nonfinite = false;
+        for (size_t c = 0; c < 3; ++c)
+            nonfinite = nonfinite || !std::isfinite(a.rgb[v + c]) || !std::isfinite(b.rgb[v + c]);
+        nonfinite_anywhere += nonfinite;
+    }
     zero_nonfinite(a);  // counted above; SSIM, FLIP and the heat map see them as 0
     zero_nonfinite(b);
     const double ss = ssim(a, b, mp);
@@ -115,7 +123,9 @@ int run_compare(const CompareArgs& args) {
     // FLIP is spatial, so it is computed on the whole image, then averaged over the mask.
     const double flip_mean = mp ? masked_mean(f.error_map, mp) : f.mean;
     // A NaN or Inf pixel is never a pass, whatever --failpercent allows.
-    const bool pass = s.nonfinite == 0 && s.fail_fraction * 100.0 <= args.failpercent;
+    // Nor is a comparison of no pixel at all (a mask that marks every pixel an edge).
+    const bool pass =
+        nonfinite_anywhere == 0 && s.pixels > 0 && s.fail_fraction * 100.0 <= args.failpercent;
 
     if (!args.heatmap.empty())
         if (auto err = write_heatmap(args.heatmap, a, b); !err.empty()) {
@@ -139,7 +149,7 @@ int run_compare(const CompareArgs& args) {
         j["fail_fraction"] = s.fail_fraction;
         j["fail_threshold"] = args.fail;
         j["pixels"] = s.pixels;
-        j["nonfinite_pixels"] = s.nonfinite;
+        j["nonfinite_pixels"] = nonfinite_anywhere;
         j["pass"] = pass;
         std::printf("%s\n", j.dump(2).c_str());
     } else {
@@ -155,11 +165,16 @@ int run_compare(const CompareArgs& args) {
         std::printf("  SSIM          %.6g\n", ss);
         std::printf("  FLIP (%s)    %.6g\n", hdr ? "HDR" : "LDR", flip_mean);
         std::printf("  over %.3g     %.4g %%\n", args.fail, s.fail_fraction * 100.0);
-        if (s.nonfinite > 0)
+        if (nonfinite_anywhere > 0)
             std::printf(
-                "  %zu NaN/Inf pixel%s (in A or B): failing, left out of the "
+                "  %zu NaN/Inf pixel%s (in A or B%s): failing, left out of the "
                 "statistics above\n",
-                s.nonfinite, s.nonfinite == 1 ? "" : "s");
+                nonfinite_anywhere, nonfinite_anywhere == 1 ? "" : "s",
+                mp ? ", anywhere in the image" : "");
+        if (s.pixels == 0)
+            std::printf(
+                "  no interior pixel: the mask marks every pixel an edge, so nothing "
+                "was compared\n");
         std::printf("%s\n", pass ? "PASS" : "FAIL");
     }
     return pass ? kExitOk : kExitComparisonFailed;

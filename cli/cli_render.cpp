@@ -1,4 +1,5 @@
 // `shadeval render SCENE -o OUT.exr`: the reference image of a scene, plus its aux channels.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -6,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -65,13 +67,18 @@ std::string check_options(RenderArgs& a) {
     if (was("--samples") && a.samples < 1)
         return fmt::format("--samples must be >= 1, got {}", a.samples);
     if (reference) {
-        for (const char* o :
-             {"--keep", "--povray", "--blender", "--timeout", "--samples", "--pov-aa"})
+        const std::pair<const char*, const char*> external_only[] = {
+            {"--keep", "povray, blender or blender-physical"},
+            {"--timeout", "povray, blender or blender-physical"},
+            {"--povray", "povray"},
+            {"--pov-aa", "povray"},
+            {"--blender", "blender or blender-physical"},
+            {"--samples", "blender-physical"}};
+        for (const auto& [o, for_whom] : external_only)
             if (was(o))
                 return fmt::format(
-                    "{} does not apply to the reference renderer (it is for "
-                    "--renderer povray, blender or blender-physical)",
-                    o);
+                    "{} does not apply to the reference renderer (it is for --renderer {})", o,
+                    for_whom);
     } else {
         if (a.adaptive)
             return "--adaptive applies to the reference renderer only; " + a.renderer +
@@ -96,6 +103,16 @@ std::string check_options(RenderArgs& a) {
         return "--adaptive-threshold applies only with --adaptive";
     if (!a.png.empty() && a.out.empty())
         return "--png needs -o OUT.exr: with --explain alone nothing is rendered";
+    if (!a.png.empty()) {
+        // The preview is a PNG beside the EXR, never one of the render's own files.
+        const fs::path png = fs::absolute(a.png).lexically_normal();
+        if (png.extension() != ".png")
+            return fmt::format("--png must name a .png file, got {}", a.png);
+        if (png == fs::absolute(a.out).lexically_normal() ||
+            png == fs::absolute(aux_path_for(a.out)).lexically_normal())
+            return fmt::format("--png {} is one of the render's own files (-o {} and its aux)",
+                               a.png, a.out);
+    }
     if (was("--pov-aa"))
         if (auto e = parse_pov_aa(a.pov_aa, a.pov_aa_threshold, a.pov_aa_depth); !e.empty())
             return e;
@@ -124,6 +141,21 @@ class Progress {
 };
 
 // POV-Ray or Blender: export, run headless, read back into OUT.exr (R, G, B float32).
+// NaN and Inf values in a render: the spec's pixels are finite, so an image holding them
+// (radiance past float32's range) is refused rather than written.
+size_t nonfinite_values(const RgbImage& image) {
+    return size_t(std::count_if(image.rgb.begin(), image.rgb.end(),
+                                [](float v) { return !std::isfinite(v); }));
+}
+
+int refuse_nonfinite(const std::string& scene, size_t bad) {
+    std::fprintf(stderr,
+                 "shadeval render: %s: the render has %zu NaN/Inf values (radiance beyond "
+                 "float32's range; lower the lights' intensity): nothing written\n",
+                 scene.c_str(), bad);
+    return kExitUsageOrInput;
+}
+
 int run_external(const RenderArgs& a, const Scene& scene, std::optional<int> grid_k) {
     ExternalOptions opt;
     opt.povray = a.povray;
@@ -163,6 +195,8 @@ int run_external(const RenderArgs& a, const Scene& scene, std::optional<int> gri
                      "none)\n",
                      stale_aux.c_str(), a.renderer.c_str());
     }
+    if (const size_t bad = nonfinite_values(r.image); bad > 0)
+        return refuse_nonfinite(a.scene, bad);
     if (auto err = write_rgb_exr(a.out, r.image); !err.empty()) {
         std::fprintf(stderr, "shadeval render: %s\n", err.c_str());
         return kExitUsageOrInput;
@@ -223,6 +257,7 @@ int run_render(RenderArgs& a) {
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
+    if (const size_t bad = nonfinite_values(image); bad > 0) return refuse_nonfinite(a.scene, bad);
     WriteRequest req;
     req.exr = a.out;
     req.png_preview = a.png;

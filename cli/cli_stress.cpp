@@ -3,10 +3,12 @@
 // Writes DIR/stress.json and DIR/index.html; exit 0 when every stated bound holds, 1 when
 // one fails (named on stderr), 3 when an external renderer is missing or failed, 2 on usage.
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <set>
 #include <sstream>
@@ -29,10 +31,12 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
+constexpr double kMaxStressScale = 100.0;
+
 struct StressArgs {
     std::string out;
     std::vector<std::string> scenes;
-    uint64_t seed = kStressDefaultSeed;
+    std::string seed = std::to_string(kStressDefaultSeed);  // parsed strictly (parse_seed)
     double scale = 1.0;
     std::string renderers = "reference,povray,blender";
     std::string povray = "povray";
@@ -82,9 +86,25 @@ int run_stress_command(const StressArgs& a) {
             return kExitUsageOrInput;
         }
     }
-    if (!(a.scale > 0) || !std::isfinite(a.scale)) {
-        std::fprintf(stderr, "shadeval stress: --scale must be > 0, got %g\n", a.scale);
+    // Case counts grow with --scale and so does memory: 100 x is about a hundred times the
+    // full run, past which the counts are not worth their allocation.
+    if (!(a.scale > 0) || !std::isfinite(a.scale) || a.scale > kMaxStressScale) {
+        std::fprintf(stderr, "shadeval stress: --scale must be > 0 and <= %g, got %s\n",
+                     kMaxStressScale, fmt::format("{}", a.scale).c_str());
         return kExitUsageOrInput;
+    }
+    uint64_t seed = 0;
+    {
+        // CLI11 would take "-1" as 2^64 - 1 and wrap a number past 2^64: only digits, in range.
+        const std::string& t = a.seed;
+        const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), seed);
+        if (t.empty() || ec != std::errc() || end != t.data() + t.size()) {
+            std::fprintf(stderr,
+                         "shadeval stress: --seed must be a whole number from 0 to %llu, got "
+                         "'%s'\n",
+                         (unsigned long long)std::numeric_limits<uint64_t>::max(), t.c_str());
+            return kExitUsageOrInput;
+        }
     }
     std::error_code ec;
     fs::create_directories(a.out, ec);
@@ -102,7 +122,7 @@ int run_stress_command(const StressArgs& a) {
 
     const auto start = std::chrono::steady_clock::now();
     StressOptions opt;
-    opt.seed = a.seed;
+    opt.seed = seed;
     opt.scale = a.scale;
     opt.threads = a.threads;
     StressReport report = run_stress(opt);

@@ -1,7 +1,9 @@
 #include "core/image_io.h"
 
 #include <atomic>
+#include <cctype>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -34,10 +36,45 @@ fs::path aux_path_for(const fs::path& exr) {
 
 namespace {
 
+// Removes the temporaries of `target` (temp_name's ".STEM.tmpPID-N.EXT") left by writers
+// that are gone: a process killed between writing and renaming (SIGKILL cannot be caught)
+// leaves one, and the next write of the same file sweeps it. Live writers' are kept.
+void sweep_dead_temps(const fs::path& dir, const fs::path& target) {
+    const std::string prefix = "." + target.stem().string() + ".tmp";
+    const std::string ext = target.extension().string();
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        if (name.size() <= prefix.size() + ext.size() || name.rfind(prefix, 0) != 0 ||
+            name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+            continue;
+        const std::string mid =
+            name.substr(prefix.size(), name.size() - prefix.size() - ext.size());
+        const size_t dash = mid.find('-');
+        if (dash == 0 || dash == std::string::npos || dash > 9 ||
+            mid.find_first_not_of("0123456789-") != std::string::npos)
+            continue;
+        const long pid = std::stol(mid.substr(0, dash));
+        if (pid == ::getpid() || ::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;
+        std::error_code rm;
+        fs::remove(it->path(), rm);
+    }
+}
+
+// Whether the file starts with the magic of a binary PNM or PFM raster (P5, P6, PF, Pf),
+// whose size the header fixes.
+bool binary_pnm_magic(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    char m[2] = {0, 0};
+    in.read(m, 2);
+    return in && m[0] == 'P' && (m[1] == '5' || m[1] == '6' || m[1] == 'F' || m[1] == 'f');
+}
+
 // A sibling temporary name with the same extension (OpenImageIO picks the format from it).
 fs::path temp_name(const fs::path& target) {
     static std::atomic<unsigned> counter{0};
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+    sweep_dead_temps(dir, target);
     return dir / fmt::format(".{}.tmp{}-{}{}", target.stem().string(), ::getpid(), counter++,
                              target.extension().string());
 }
@@ -380,6 +417,35 @@ std::string read_rgb(const fs::path& path, RgbImage& out) {
             "{}: the image is {} x {} = {} pixels, over the limit of {} (e.g. 4096 "
             "x 4096)",
             path.string(), spec.width, spec.height, int64_t(spec.width) * spec.height, kMaxPixels);
+    // The first three channels are compared as R, G, B: an image of other channels (X, Y, Z;
+    // depth) or of several parts would compare something else, and pass.
+    for (int c = 0; c < 3; ++c) {
+        const std::string name = spec.channel_name(c);
+        const size_t dot = name.rfind('.');
+        const std::string last = dot == std::string::npos ? name : name.substr(dot + 1);
+        if (last.size() != 1 || std::toupper(static_cast<unsigned char>(last[0])) != "RGB"[c])
+            return fmt::format("{}: channel {} is '{}'; expected R, G and B as the first three",
+                               path.string(), c + 1, name);
+    }
+    if (spec.deep) return fmt::format("{}: a deep image; expected flat R, G, B", path.string());
+    if (in->seek_subimage(1, 0))
+        return fmt::format("{}: holds more than one image (parts or subimages); expected one",
+                           path.string());
+    if (!in->seek_subimage(0, 0))
+        return fmt::format("{}: cannot read the image: {}", path.string(), in->geterror());
+    // OpenImageIO's PNM reader (PFM too) fills what a truncated binary file lacks instead of
+    // failing: its raster must be all there (P5, P6, PF, Pf: width x height x channels
+    // values of the header's type).
+    if (std::string(in->format_name()) == "pnm" && binary_pnm_magic(path)) {
+        std::error_code ec;
+        const auto bytes = fs::file_size(path, ec);
+        const uint64_t need = uint64_t(spec.width) * uint64_t(spec.height) *
+                              uint64_t(spec.nchannels) * uint64_t(spec.format.size());
+        if (ec || bytes < need)
+            return fmt::format("{}: truncated: {} bytes, the header's {}x{}x{} floats need {}",
+                               path.string(), ec ? 0 : uint64_t(bytes), spec.width, spec.height,
+                               spec.nchannels, need);
+    }
     out.width = spec.width;
     out.height = spec.height;
     out.rgb.assign(size_t(spec.width) * size_t(spec.height) * 3, 0.0f);

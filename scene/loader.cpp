@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
@@ -10,8 +11,10 @@
 #include <sstream>
 #include <string_view>
 #include <type_traits>
+#include <unordered_set>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/matrix.hpp>
@@ -90,8 +93,20 @@ std::string describe(const json& j) {
     return s;
 }
 
+// A key as a path step: plain when it is a name ("materials.glossy"), else quoted as a JSON
+// string in brackets (materials["a\nb"]), so that a message never breaks on a newline or
+// a quote of the scene's own, and an empty key stays visible.
+std::string path_step(const std::string& parent, std::string_view key) {
+    const bool plain = !key.empty() && std::all_of(key.begin(), key.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+    });
+    if (plain) return parent.empty() ? std::string(key) : parent + "." + std::string(key);
+    return parent + "[" +
+           json(std::string(key)).dump(-1, ' ', true, json::error_handler_t::replace) + "]";
+}
+
 std::string child(const std::string& parent, std::string_view key) {
-    return parent.empty() ? std::string(key) : parent + "." + std::string(key);
+    return path_step(parent, key);
 }
 std::string item(const std::string& parent, size_t i) {
     return fmt::format("{}[{}]", parent, i);
@@ -689,11 +704,18 @@ class PathTrackingSax {
     bool binary(json::binary_t& v) { return value(dom_.binary(v)); }
     bool start_object(std::size_t n) {
         if (too_deep()) return false;
-        frames_.push_back({false, 0, {}});
+        frames_.push_back({false, 0, {}, {}});
         return dom_.start_object(n);
     }
     bool key(std::string& k) {
         frames_.back().key = k;
+        // JSON leaves a repeated key to the reader; nlohmann keeps the last, which would
+        // silently replace an earlier material or object list. A scene says each key once.
+        if (!frames_.back().keys.insert(k).second) {
+            failed = duplicate = true;
+            path = current_path(frames_.size());
+            return false;
+        }
         return dom_.key(k);
     }
     bool end_object() {
@@ -702,7 +724,7 @@ class PathTrackingSax {
     }
     bool start_array(std::size_t n) {
         if (too_deep()) return false;
-        frames_.push_back({true, 0, {}});
+        frames_.push_back({true, 0, {}, {}});
         return dom_.start_array(n);
     }
     bool end_array() {
@@ -719,7 +741,7 @@ class PathTrackingSax {
         return false;
     }
 
-    bool failed = false, overflow = false, deep = false;
+    bool failed = false, overflow = false, deep = false, duplicate = false;
     std::size_t byte = 0;
     std::string message, path;
 
@@ -728,6 +750,7 @@ class PathTrackingSax {
         bool array;
         std::size_t index;
         std::string key;
+        std::unordered_set<std::string> keys;  // an object's keys so far
     };
     bool value(bool ok) {
         if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
@@ -738,7 +761,7 @@ class PathTrackingSax {
         std::string p;
         for (size_t i = 0; i < depth && i < frames_.size(); ++i) {
             const Frame& f = frames_[i];
-            p += f.array ? fmt::format("[{}]", f.index) : (p.empty() ? f.key : "." + f.key);
+            p = f.array ? p + fmt::format("[{}]", f.index) : path_step(p, f.key);
         }
         return p;
     }
@@ -816,6 +839,11 @@ LoadResult load_scene_text(std::string_view text, const fs::path& path) {
                                 "most {} levels",
                                 name, sax.path.empty() ? "(root)" : sax.path, kMaxJsonDepth,
                                 kMaxJsonDepth)};
+        if (sax.duplicate)
+            return {std::nullopt,
+                    fmt::format("{}: {}: the key appears twice in its object; expected each key "
+                                "once (JSON keeps only one of them)",
+                                name, sax.path)};
         // nlohmann reports the byte just past the problem.
         const auto [line, col] = line_column(text, sax.byte > 0 ? sax.byte - 1 : 0);
         std::string what = sax.message;
@@ -886,7 +914,10 @@ std::vector<fs::path> scene_files(const std::vector<std::string>& inputs, std::s
             return {};
         }
     }
-    if (files.empty()) error = "no scene files (*.json) found";
+    if (files.empty())
+        error = inputs.empty()
+                    ? "no scene files (*.json) found"
+                    : fmt::format("no scene files (*.json) found in {}", fmt::join(inputs, ", "));
     return files;
 }
 

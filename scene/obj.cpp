@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <string_view>
 #include <system_error>
 
@@ -91,6 +92,17 @@ bool is_corner(std::string_view t) {
         const bool empty = i == start;
         // Only the texture index (the second part) may be empty, as in i//k.
         if (empty ? parts != 1 : (digits == 0 || nonzero == 0)) return false;
+        // tinyobjloader reads an index into an int, wrapping past 2^31 (4294967299 became 3):
+        // an index must fit, whatever the file's vertex count (checked later).
+        if (!empty) {
+            const std::string_view number = t.substr(start, i - start);
+            long long v = 0;
+            const char* b = number.data() + (number[0] == '+' ? 1 : 0);
+            const auto [end, ec] = std::from_chars(b, number.data() + number.size(), v);
+            if (ec != std::errc() || end != number.data() + number.size() ||
+                v > std::numeric_limits<int>::max() || v < -std::numeric_limits<int>::max())
+                return false;
+        }
         ++parts;
         if (i == t.size()) return !(empty && parts == 2);
         if (t[i] != '/' || parts == 3) return false;
@@ -168,6 +180,8 @@ std::string check_text(const std::filesystem::path& path) {
             for (const auto& a : args)
                 if (auto err = check_number(a); !err.empty())
                     return fmt::format("line {}: {}", number, err);
+        } else if (s == "f" || (s.size() > 1 && s[0] == 'f' && s[1] == '#')) {
+            return fmt::format("line {}: a face with no corners; expected at least 3", number);
         } else if (statement("f")) {
             const auto corners = tokens(s.substr(2));
             if (corners.size() < 3)
@@ -177,7 +191,7 @@ std::string check_text(const std::filesystem::path& path) {
                 if (!is_corner(c))
                     return fmt::format(
                         "line {}: face corner \"{}\" is not i, i/j, i//k or "
-                        "i/j/k with non-zero integer indices",
+                        "i/j/k with non-zero integer indices (each within +-2147483647)",
                         number, c);
         }
     }

@@ -131,6 +131,13 @@ Verdict judge(const RgbImage& ref, const RgbImage& img, const Mask& interior, co
         v.reason = fmt::format("{} pixel{} with NaN or Inf in the render; ", v.nonfinite,
                                v.nonfinite == 1 ? "" : "s") +
                    v.reason;
+    } else if (v.interior == 0) {
+        // A gate over no pixel would pass anything: every pixel is an edge (a scene of a few
+        // pixels, or objects smaller than one), so the render cannot be judged.
+        v.status = "fail";
+        v.reason =
+            "no interior pixel to judge: the reference's aux mask marks every pixel an edge "
+            "(make the image larger or the objects bigger)";
     } else if (double(v.over) <= allowed_pixels) {
         v.status = "pass";
     } else if (double(v.unexplained) <= allowed_pixels) {

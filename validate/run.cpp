@@ -758,9 +758,15 @@ std::string validate_options_error(const ValidateOptions& o) {
     if (o.update_baseline && o.baseline.empty())
         return "--update-baseline needs --baseline DIR (the folder of the baselines to write)";
     if (!o.baseline.empty()) {
-        // A folder of baselines. (A missing one is fine: every scene is then "new", with the
-        // command that adds its baseline.)
+        // A folder of baselines. A missing one is an error unless it is to be written: a
+        // mistyped name would make every scene "new" and the regression gate pass unchecked.
+        // (A scene missing from an existing folder is "new", with the command that adds it.)
         const std::string kind = file_kind_problem(o.baseline);
+        if (kind.rfind("missing: ", 0) == 0 && !o.update_baseline)
+            return fmt::format(
+                "--baseline {}: no such folder (write the baselines first with "
+                "--update-baseline, or check the name)",
+                o.baseline);
         if (kind.rfind("missing: ", 0) != 0 && kind != "a folder")
             return fmt::format("--baseline {}: {}; expected a folder of baselines", o.baseline,
                                kind.empty()               ? "is a regular file"
@@ -807,6 +813,9 @@ std::string parse_renderer_list(const std::string& list, std::vector<RendererId>
                                    fmt::join(renderer_names(), ", "));
             out.push_back(*id);
         }
+    if (out.empty())
+        return fmt::format("--renderers is empty; expected a comma-separated list of {}",
+                           fmt::join(renderer_names(), ", "));
     return {};
 }
 

@@ -24,6 +24,7 @@
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
@@ -1589,6 +1590,166 @@ TEST_F(FaultTest, CacheKeyHasPovraysIniFile) {
     EXPECT_EQ(r.exit_code, 1) << "the INI changes the image: " << r.err;
 }
 
+// --- a second fault probe ------------------------------------------------------------------
+
+// Radiance past float32's range (an inverse-square light 1e-4 from the surface; the loader's
+// bound cannot see how close a surface comes) made `render` write an EXR of Inf with exit 0,
+// where validate called it an error. Now nothing is written and the exit is 2.
+TEST_F(FaultTest, ProbeRenderRefusesNonfiniteOutput) {
+    json s = small_scene("infpix");
+    s["camera"] = {{"type", "orthographic"},
+                   {"position", {0, 0, 5}},
+                   {"look_at", {0, 0, 0}},
+                   {"height", 0.01}};
+    s["lights"].push_back({{"type", "point"},
+                           {"position", {0, 0, 1.0001}},
+                           {"falloff", "inverse_square"},
+                           {"intensity", 1.5e37}});
+    scene_file("scene.json", s);
+    for (const char* precision : {"double", "float"}) {
+        const Run r = shadeval({"render", "scene.json", "-o", "out/inf.exr", "--png", "out/inf.png",
+                                "--precision", precision});
+        EXPECT_EQ(r.exit_code, 2) << precision << r.err;
+        EXPECT_TRUE(contains(r.err, "NaN/Inf values")) << r.err;
+        EXPECT_FALSE(fs::exists(work_ / "out" / "inf.exr")) << precision;
+        EXPECT_FALSE(fs::exists(work_ / "out" / "inf.png")) << precision;
+    }
+}
+
+// A mask that marks every pixel an edge (a 2 x 2 image: every pixel touches the border)
+// left `compare` nothing to judge, and it said PASS even for an all-NaN image; and NaN on
+// the edges was not counted at all.
+TEST_F(FaultTest, ProbeCompareOfNoInteriorPixelFails) {
+    json s = small_scene("tiny");
+    s["image"] = {{"width", 2}, {"height", 2}};
+    scene_file("scene.json", s);
+    ASSERT_EQ(shadeval({"render", "scene.json", "-o", "a.exr"}).exit_code, 0);
+    write_image(work_ / "nan.exr", 2, 2,
+                [](size_t, size_t) { return std::numeric_limits<float>::quiet_NaN(); });
+    Run r = shadeval({"compare", "a.exr", "a.exr", "--mask", "a.aux.exr"});
+    EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+    EXPECT_TRUE(contains(r.out, "no interior pixel")) << r.out;
+    r = shadeval({"compare", "a.exr", "nan.exr", "--mask", "a.aux.exr", "--json"});
+    EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_FALSE(j["pass"].get<bool>());
+    EXPECT_EQ(j["nonfinite_pixels"], 4);
+    // Without the mask the exact copy is judged on its 4 pixels, and passes.
+    EXPECT_EQ(shadeval({"compare", "a.exr", "a.exr"}).exit_code, 0);
+}
+
+// A render killed between writing its temporary and renaming it (SIGKILL) left
+// ".o.tmp<pid>-0.exr" beside the output for ever; the next write of the same file removes
+// those of writers that are gone, and keeps a live writer's.
+TEST_F(FaultTest, ProbeDeadWritersTemporariesAreSwept) {
+    scene_file("scene.json", small_scene("sweep"));
+    const pid_t child = ::fork();
+    if (child == 0) ::_exit(0);
+    ASSERT_GT(child, 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);  // a pid that is gone
+    fs::create_directories(work_ / "out");
+    const fs::path dead = work_ / "out" / fmt::format(".o.tmp{}-0.exr", child);
+    const fs::path dead_aux = work_ / "out" / fmt::format(".o.aux.tmp{}-3.exr", child);
+    const fs::path live = work_ / "out" / fmt::format(".o.tmp{}-0.exr", ::getpid());
+    const fs::path other = work_ / "out" / fmt::format(".p.tmp{}-0.exr", child);
+    for (const auto& p : {dead, dead_aux, live, other}) spit(p, "partial");
+    const Run r = shadeval({"render", "scene.json", "-o", "out/o.exr"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_FALSE(fs::exists(dead));
+    EXPECT_FALSE(fs::exists(dead_aux));
+    EXPECT_TRUE(fs::exists(live)) << "a live writer's temporary is kept";
+    EXPECT_TRUE(fs::exists(other)) << "another file's temporaries are not this write's business";
+}
+
+// Option values the probe found taken: --png naming the EXR itself (or any extension), a
+// stress --scale of 1e300 (std::bad_alloc, "internal error"), a --seed of -1 or past 2^64
+// (wrapped to 2^64 - 1), and --pov-aa's message for the reference naming Blender.
+TEST_F(FaultTest, ProbeOptionValues) {
+    scene_file("scene.json", small_scene("opts"));
+    struct Case {
+        std::vector<std::string> args;
+        std::string message;
+    };
+    const std::vector<Case> cases = {
+        {{"render", "scene.json", "-o", "out/w.exr", "--png", "out/w.exr"},
+         "--png must name a .png file"},
+        {{"render", "scene.json", "-o", "out/w.exr", "--png", "out/w.tif"},
+         "--png must name a .png file, got out/w.tif"},
+        {{"render", "scene.json", "-o", "out/w.exr", "--pov-aa", "0.3"},
+         "--pov-aa does not apply to the reference renderer (it is for --renderer povray)"},
+        {{"stress", "--out", "st", "--renderers", "reference", "--scale", "1e300"},
+         "--scale must be > 0 and <= 100, got 1e+300"},
+        {{"stress", "--out", "st", "--renderers", "reference", "--seed", "-1"},
+         "--seed must be a whole number from 0 to 18446744073709551615, got '-1'"},
+        {{"stress", "--out", "st", "--renderers", "reference", "--seed", "99999999999999999999999"},
+         "--seed must be a whole number"},
+    };
+    for (const auto& c : cases) {
+        const Run r = shadeval(c.args);
+        EXPECT_EQ(r.exit_code, 2) << c.args.back() << ": " << r.err;
+        EXPECT_TRUE(contains(r.err, c.message)) << r.err;
+        EXPECT_FALSE(contains(r.err, "internal error")) << r.err;
+    }
+    EXPECT_FALSE(fs::exists(work_ / "out" / "w.exr"));
+    EXPECT_FALSE(fs::exists(work_ / "st")) << "refused before the folder is made";
+    // The .png preview beside the EXR is still fine.
+    EXPECT_EQ(shadeval({"render", "scene.json", "-o", "out/w.exr", "--png", "out/w.png"}).exit_code,
+              0);
+}
+
+// compare read the first part of an EXR and its first three channels whatever they were
+// named, and OpenImageIO's PFM reader filled a truncated file: each passed against a
+// matching image. Now each is an input error naming the file.
+TEST_F(FaultTest, ProbeCompareRefusesOtherChannelsPartsAndTruncatedPfm) {
+    const auto value = [](size_t p, size_t c) { return 0.1f * float(c + 1) + 0.01f * float(p); };
+    write_image(work_ / "a.exr", 8, 4, value);
+    {  // X, Y, Z channels with the same values
+        OIIO::ImageSpec spec(8, 4, 3, OIIO::TypeDesc::FLOAT);
+        spec.channelnames = {"X", "Y", "Z"};
+        std::vector<float> px(8 * 4 * 3);
+        for (size_t i = 0; i < px.size(); ++i) px[i] = value(i / 3, i % 3);
+        auto out = OIIO::ImageOutput::create("xyz.exr");
+        const std::string f = (work_ / "xyz.exr").string();
+        ASSERT_TRUE(out && out->open(f, spec) &&
+                    out->write_image(OIIO::TypeDesc::FLOAT, px.data()) && out->close());
+        // Two parts, the first equal to a.exr.
+        OIIO::ImageSpec rgb(8, 4, 3, OIIO::TypeDesc::FLOAT);
+        rgb.channelnames = {"R", "G", "B"};
+        OIIO::ImageSpec specs[2] = {rgb, rgb};
+        specs[0].attribute("name", "one");
+        specs[1].attribute("name", "two");
+        const std::string two = (work_ / "two.exr").string();
+        auto multi = OIIO::ImageOutput::create("two.exr");
+        ASSERT_TRUE(multi && multi->supports("multiimage"));
+        ASSERT_TRUE(multi->open(two, 2, specs) &&
+                    multi->write_image(OIIO::TypeDesc::FLOAT, px.data()) &&
+                    multi->open(two, specs[1], OIIO::ImageOutput::AppendSubimage) &&
+                    multi->write_image(OIIO::TypeDesc::FLOAT, px.data()) && multi->close())
+            << multi->geterror();
+    }
+    // PFM by hand: "PF", the size, a negative scale (little-endian), rows bottom to top.
+    std::string whole = "PF\n8 4\n-1.0\n";
+    for (int y = 3; y >= 0; --y)
+        for (int x = 0; x < 8; ++x)
+            for (size_t c = 0; c < 3; ++c) {
+                const float f = value(size_t(y * 8 + x), c);
+                whole.append(reinterpret_cast<const char*>(&f), sizeof f);
+            }
+    spit(work_ / "a.pfm", whole);
+    spit(work_ / "cut.pfm", whole.substr(0, whole.size() - 40));
+    ASSERT_EQ(shadeval({"compare", "a.exr", "a.pfm"}).exit_code, 0) << "the whole PFM matches";
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"xyz.exr", "channel 1 is 'X'; expected R, G and B"},
+        {"two.exr", "holds more than one image"},
+        {"cut.pfm", "truncated"},
+    };
+    for (const auto& [file, message] : cases) {
+        const Run r = shadeval({"compare", "a.exr", file});
+        EXPECT_EQ(r.exit_code, 2) << file << ": " << r.out << r.err;
+        EXPECT_TRUE(contains(r.err, file) && contains(r.err, message)) << r.err;
+    }
+}
+
 }  // namespace
 }  // namespace shadeval
-

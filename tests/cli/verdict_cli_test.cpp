@@ -257,6 +257,21 @@ TEST_F(ValidateVerdict, AMissingBaselineIsNewWithTheCommandThatAddsIt) {
     EXPECT_EQ(j["summary"]["by_status"]["new"], 1);
 }
 
+// A mistyped baseline folder is an error, not a run where every scene is "new" and passes.
+TEST_F(ValidateVerdict, AMissingBaselineFolderIsAnError) {
+    write("s.json", verdict_scene("s"));
+    const CliResult r = shadeval(
+        {"validate", "s.json", "--renderers", "reference", "--out", "rep", "--baseline", "basse"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("--baseline basse: no such folder"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "rep" / "report.json"));
+    // Writing them creates it.
+    const CliResult w = shadeval({"validate", "s.json", "--renderers", "reference", "--out", "rep",
+                                  "--baseline", "basse", "--update-baseline"});
+    EXPECT_EQ(w.exit_code, 0) << w.err;
+    EXPECT_TRUE(fs::is_regular_file(dir_ / "basse" / "s.exr"));
+}
+
 TEST_F(ValidateVerdict, TheReportRecordsItsProvenance) {
     write("s.json", verdict_scene("s"));
     ASSERT_EQ(

@@ -370,6 +370,43 @@ TEST(LoaderMalformed, TrailingCommaReportsLineAndColumn) {
     EXPECT_TRUE(ContainsText(r.error, "malformed"));
 }
 
+// JSON leaves repeated keys to the reader and nlohmann keeps the last: a second "name", or a
+// second material of one name, silently replaced the first. A scene names each key once.
+TEST(LoaderMalformed, RepeatedKeysAreErrorsWithTheirPath) {
+    const std::string name_twice = R"({"format": "shadeval-scene/1", "name": "one", "name": "other",
+        "camera": {"type": "perspective", "position": [0, 0, 5], "look_at": [0, 0, 0], "fov_y": 40}})";
+    EXPECT_TRUE(IsLoadError(load_scene_text(name_twice, kSceneName), kSceneName.string(), "name",
+                            "the key appears twice"));
+    const std::string material_twice = R"({"format": "shadeval-scene/1", "name": "m",
+        "camera": {"type": "perspective", "position": [0, 0, 5], "look_at": [0, 0, 0], "fov_y": 40},
+        "materials": {"exact": {"kd": 0.5}, "exact": {"kd": 0.9}}})";
+    EXPECT_TRUE(IsLoadError(load_scene_text(material_twice, kSceneName), kSceneName.string(),
+                            "materials.exact", "expected each key once"));
+    // The same key in two different objects is fine.
+    json ok = MinimalScene();
+    ok["lights"] = json::array({{{"type", "directional"}, {"direction", {0, -1, 0}}},
+                                {{"type", "directional"}, {"direction", {0, -1, 1}}}});
+    EXPECT_TRUE(Load(ok)) << Load(ok).error;
+}
+
+// A key with a newline, a quote or nothing in it is quoted in the path, so the message
+// stays on one line and shows the key.
+TEST(LoaderMalformed, OddKeysAreQuotedInThePath) {
+    json j = BaseScene();
+    j["materials"]["a\nb\"c"] = {{"fresnel", "sometimes"}};
+    j["materials"][""] = {{"kd", 0.5}};
+    LoadResult r = Load(j);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error.find('\n'), std::string::npos) << r.error;
+    EXPECT_TRUE(ContainsText(r.error, R"(materials[""])") ||
+                ContainsText(r.error, R"(materials["a\nb\"c"].fresnel)"))
+        << r.error;
+    j["materials"].erase("");
+    r = Load(j);
+    EXPECT_TRUE(
+        IsLoadError(r, kSceneName.string(), R"(materials["a\nb\"c"].fresnel)", "sometimes"));
+}
+
 TEST(LoaderMalformed, EmptyText) {
     const LoadResult r = load_scene_text("", kSceneName);
     ASSERT_FALSE(r);
@@ -1271,6 +1308,14 @@ INSTANTIATE_TEST_SUITE_P(
         ObjCase{"ShortNormal", kTri + "vn 0 1\nf 1//1 2//1 3//1\n", "line 4: vn with 2 numbers"},
         ObjCase{"BadCorner", kTri + "f 1 2 x\n", "line 4: face corner \"x\""},
         ObjCase{"ZeroIndex", kTri + "f 1 2 0\n", "line 4: face corner \"0\""},
+        // tinyobjloader wrapped these into int: 4294967299 read as 3, 2^64 + 3 as -1.
+        ObjCase{"IndexPast32Bits", kTri + "f 1 2 4294967299\n",
+                "line 4: face corner \"4294967299\""},
+        ObjCase{"IndexPast64Bits", kTri + "f 1 2 99999999999999999999\n",
+                "line 4: face corner \"99999999999999999999\""},
+        ObjCase{"NegativeIndexPast32Bits", kTri + "f 1 2 -4294967295\n",
+                "line 4: face corner \"-4294967295\""},
+        ObjCase{"BareFace", kTri + "f 1 2 3\nf\n", "line 5: a face with no corners"},
         ObjCase{"Utf16WithBom",
                 std::string("\xFF\xFEv\0 \0"
                             "0\0 \0"

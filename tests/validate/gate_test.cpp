@@ -82,6 +82,27 @@ TEST(Gate, ExactRenderPasses) {
     EXPECT_EQ(v.over, 0u);
 }
 
+// A mask of edges only leaves nothing to judge: that is a failure, never a pass of anything
+// (the render here is 50 % off, and all NaN).
+TEST(Gate, NoInteriorPixelFails) {
+    Synthetic s;
+    const Mask edges(64, 0);
+    std::vector<ScopedDifference> none;
+    RgbImage off = s.ref;
+    for (float& v : off.rgb) v *= 1.5f;
+    Verdict v = judge(s.ref, off, edges, kAbs, none);
+    EXPECT_EQ(v.status, "fail");
+    EXPECT_EQ(v.interior, 0u);
+    EXPECT_NE(v.reason.find("no interior pixel to judge"), std::string::npos) << v.reason;
+    v = judge(s.ref, s.ref, edges, kAbs, none);
+    EXPECT_EQ(v.status, "fail") << "even an exact copy cannot be judged on no pixel";
+    RgbImage nan = s.ref;
+    for (float& x : nan.rgb) x = std::numeric_limits<float>::quiet_NaN();
+    v = judge(s.ref, nan, edges, kAbs, none);
+    EXPECT_EQ(v.status, "fail");
+    EXPECT_EQ(v.nonfinite, 64u);
+}
+
 TEST(Gate, InsideABoundedRegionWithinItsSizeIsADifference) {
     Synthetic s;
     std::vector<ScopedDifference> ds = {s.left(0.01f)};
