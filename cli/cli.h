@@ -5,7 +5,9 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <functional>
+#include <iterator>
 #include <string>
 
 #include <fmt/format.h>
@@ -19,6 +21,16 @@ namespace shadeval {
 inline constexpr int kMaxThreads = 1024;
 
 using Command = std::function<int()>;
+
+// This process's command line, space-separated, as a report's provenance records it.
+inline std::string command_line() {
+    std::ifstream in("/proc/self/cmdline", std::ios::binary);
+    std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::string cmd;
+    for (char c : all) cmd += c == '\0' ? ' ' : c;
+    while (!cmd.empty() && cmd.back() == ' ') cmd.pop_back();
+    return cmd;
+}
 
 // A finite number in [lo, hi] ((lo, hi] when lo_open): CLI11's PositiveNumber and Range let
 // nan through (every comparison with it is false), and inf past any bound.

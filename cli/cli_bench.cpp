@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -58,7 +59,26 @@ std::vector<std::string> split(const std::string& s, char sep) {
 
 // "1,4,16" -> {1, 4, 16}: positive integers (squares when `square`); false after printing
 // the error.
+// More timed runs than this measure nothing new (the median settles in a few) and a typo of
+// 10^9 would run for ever.
+constexpr int kMaxBenchRuns = 1000;
+
+// A comma-separated list has no empty item and no item twice ("1,,4" and "1,1" measured
+// fewer points than asked, "" none at all).
+bool list_is_well_formed(const std::string& text, const char* option) {
+    const std::vector<std::string> items = split(text, ',');
+    const bool empty_item = text.empty() || text.front() == ',' || text.back() == ',' ||
+                            text.find(",,") != std::string::npos;
+    const std::set<std::string> distinct(items.begin(), items.end());
+    if (!empty_item && distinct.size() == items.size()) return true;
+    std::fprintf(stderr, "shadeval bench: %s '%s': expected a comma-separated list of %s\n", option,
+                 text.c_str(),
+                 empty_item ? "values with none empty" : "different values (one appears twice)");
+    return false;
+}
+
 bool parse_ints(const std::string& text, const char* option, bool square, std::vector<int>& out) {
+    if (!list_is_well_formed(text, option)) return false;
     for (const auto& item : split(text, ',')) {
         char* end = nullptr;
         const long v = std::strtol(item.c_str(), &end, 10);
@@ -86,7 +106,9 @@ int finish(const BenchResult& r) {
 int bench_command(const BenchArgs& a) {
     for (const std::string& e :
          {check_threads(a.threads), check_timeout(a.timeout),
-          a.runs >= 1 ? std::string() : fmt::format("--runs must be >= 1, got {}", a.runs),
+          a.runs >= 1 && a.runs <= kMaxBenchRuns
+              ? std::string()
+              : fmt::format("--runs must be in 1..{}, got {}", kMaxBenchRuns, a.runs),
           a.truth_spp >= 1
               ? std::string()
               : fmt::format("--truth-spp must be a square k*k >= 1, got {}", a.truth_spp)})
@@ -128,6 +150,7 @@ int bench_command(const BenchArgs& a) {
             return kExitUsageOrInput;
         }
     }
+    if (!list_is_well_formed(a.precisions, "--precisions")) return kExitUsageOrInput;
     s.precisions = split(a.precisions, ',');
     for (const auto& p : s.precisions)
         if (p != "float" && p != "double") {

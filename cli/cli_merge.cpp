@@ -1,8 +1,6 @@
 // `shadeval merge PART_DIR... --out DIR`: the parts of a `validate --shard K/N` run joined
 // into one report (validate/merge.h); exit code the worst of the parts', 2 when refused.
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <memory>
 #include <string>
 
@@ -11,19 +9,6 @@
 #include "validate/merge.h"
 
 namespace shadeval {
-
-namespace {
-
-std::string merge_command_line() {
-    std::ifstream in("/proc/self/cmdline", std::ios::binary);
-    std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    std::string cmd;
-    for (char c : all) cmd += c == '\0' ? ' ' : c;
-    while (!cmd.empty() && cmd.back() == ' ') cmd.pop_back();
-    return cmd;
-}
-
-}  // namespace
 
 Command add_merge_command(CLI::App& app) {
     auto options = std::make_shared<MergeOptions>();
@@ -36,7 +21,7 @@ Command add_merge_command(CLI::App& app) {
     return [options]() -> int {
         options->version = SHADEVAL_VERSION;
         options->commit = SHADEVAL_GIT_COMMIT;
-        options->command = merge_command_line();
+        options->command = command_line();
         const MergeResult r = merge_parts(
             *options, [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); });
         if (!r.error.empty()) {

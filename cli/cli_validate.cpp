@@ -2,8 +2,6 @@
 // run_validation (render, compare, judge, write DIR/report.json and DIR/index.html), its
 // progress on stderr and the report's path on stdout.
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -24,16 +22,6 @@ struct ValidateArgs {
     std::string renderers = "reference,povray,blender,blender-physical";
     std::string shard;  // "K/N" or ""
 };
-
-// The command line, as the report's provenance records it.
-std::string command_line() {
-    std::ifstream in("/proc/self/cmdline", std::ios::binary);
-    std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    std::string cmd;
-    for (char c : all) cmd += c == '\0' ? ' ' : c;
-    while (!cmd.empty() && cmd.back() == ' ') cmd.pop_back();
-    return cmd;
-}
 
 int fail(const std::string& message) {
     std::fprintf(stderr, "shadeval validate: %s\n", message.c_str());

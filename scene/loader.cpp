@@ -21,7 +21,6 @@
 
 #include "core/input_file.h"
 #include "scene/obj.h"
-#include "scene/validation_settings.h"
 
 namespace shadeval {
 
@@ -299,14 +298,9 @@ Scene Loader::load(const json& root) {
     }
 
     if (auto* j = find(root, "validation")) {
+        // The format says renderers ignore it: its content is validate's to check
+        // (validation_settings_error), so render and export take any object.
         expect_object(*j, "validation");
-        // Checked here, like every other key, so that a typo is an error for every command.
-        ValidationSettings settings;
-        std::string error;
-        if (!parse_validation_settings(*j, settings, error)) {
-            const size_t colon = error.find(": ");
-            fail(error.substr(0, colon), error.substr(colon + 2));
-        }
         scene.validation = *j;
     }
     check_radiance_bound(scene);

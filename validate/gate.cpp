@@ -17,7 +17,8 @@ const Gate kPovGate{1e-4, true, 0.0}, kBlenderGate{1e-4, false, 0.1};
 Gate with_overrides(Gate g, const Scene& scene, const std::string& name) {
     ValidationSettings v;
     std::string error;
-    if (!parse_validation_settings(scene.validation, v, error)) return g;  // loader-checked
+    // Checked by validate before any gate is asked for (validation_settings_error).
+    if (!parse_validation_settings(scene.validation, v, error)) return g;
     auto apply = [&](const GateOverride& o) {
         if (o.tolerance) g.tolerance = *o.tolerance;
         if (o.fail_percent) g.fail_percent = *o.fail_percent;
@@ -39,6 +40,13 @@ Gate default_gate(RendererId renderer) {
             return kBlenderGate;
     }
     return kBlenderGate;
+}
+
+std::string validation_settings_error(const Scene& scene) {
+    ValidationSettings v;
+    std::string error;
+    if (parse_validation_settings(scene.validation, v, error)) return {};
+    return (scene.file.empty() ? std::string("<scene>") : scene.file.string()) + ": " + error;
 }
 
 Gate gate_for(const Scene& scene, RendererId renderer) {

@@ -26,6 +26,11 @@ struct Gate {
 // Blender: 1e-4 on all but 0.1 %), with the scene's `validation` overrides applied.
 Gate default_gate(RendererId renderer);
 Gate gate_for(const Scene& scene, RendererId renderer);
+
+// What is wrong with the scene's `validation` object, as "FILE: validation.PATH: what was
+// expected" ("" when nothing): validate checks it before judging (a typo such as "tolerence"
+// must not leave the default gate in place silently); the loader and the renderers do not.
+std::string validation_settings_error(const Scene& scene);
 // "max |delta| <= 0.0001 x max(1, |ref|) on interior pixels, 0 % allowed over"
 std::string describe(const Gate& gate);
 

@@ -235,6 +235,9 @@ SceneReport Validator::run(const fs::path& file, int index, int total, int& exit
         loaded = {std::nullopt, file.string() +
                                     ": the scene or one of its OBJ files changed while it was "
                                     "read; run again"};
+    if (loaded)
+        if (auto e = validation_settings_error(*loaded.scene); !e.empty())
+            loaded = {std::nullopt, e};
     if (!loaded) {
         RendererResult r = make_result(kReference, "error", loaded.error);
         rep.results.push_back(r);

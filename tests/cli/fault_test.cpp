@@ -1678,6 +1678,17 @@ TEST_F(FaultTest, ProbeOptionValues) {
          "--png must name a .png file, got out/w.tif"},
         {{"render", "scene.json", "-o", "out/w.exr", "--pov-aa", "0.3"},
          "--pov-aa does not apply to the reference renderer (it is for --renderer povray)"},
+        {{"bench", "scene.json", "--out", "b", "--renderers", "reference", "--spp", ""},
+         "--spp '': expected a comma-separated list of values with none empty"},
+        {{"bench", "scene.json", "--out", "b", "--renderers", "reference", "--spp", "1,,4"},
+         "--spp '1,,4': expected a comma-separated list of values with none empty"},
+        {{"bench", "scene.json", "--out", "b", "--renderers", "reference", "--spp", "1,1"},
+         "one appears twice"},
+        {{"bench", "scene.json", "--out", "b", "--renderers", "reference", "--precisions", ""},
+         "--precisions '': expected a comma-separated list"},
+        {{"bench", "scene.json", "--out", "b", "--renderers", "reference", "--runs", "1000000000"},
+         "--runs must be in 1..1000, got 1000000000"},
+        {{"validate", "scene.json", "--out", "v", "--renderers", ""}, "--renderers is empty"},
         {{"stress", "--out", "st", "--renderers", "reference", "--scale", "1e300"},
          "--scale must be > 0 and <= 100, got 1e+300"},
         {{"stress", "--out", "st", "--renderers", "reference", "--seed", "-1"},
@@ -1693,6 +1704,7 @@ TEST_F(FaultTest, ProbeOptionValues) {
     }
     EXPECT_FALSE(fs::exists(work_ / "out" / "w.exr"));
     EXPECT_FALSE(fs::exists(work_ / "st")) << "refused before the folder is made";
+    EXPECT_FALSE(fs::exists(work_ / "b" / "bench.json"));
     // The .png preview beside the EXR is still fine.
     EXPECT_EQ(shadeval({"render", "scene.json", "-o", "out/w.exr", "--png", "out/w.png"}).exit_code,
               0);

@@ -112,9 +112,12 @@ TEST_F(ValidateVerdict, ABadValidationObjectIsAnInputError) {
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("s.json: validation.povray.tolerence: unknown key"), std::string::npos)
         << r.err;
-    write("t.json", verdict_scene("t", R"(, "validation": {"tolerance": "big"})"));
-    EXPECT_EQ(shadeval({"render", "t.json", "-o", "t.exr"}).exit_code, 2);
-    EXPECT_FALSE(fs::exists(dir_ / "t.exr"));
+    // The scene's row is the error: nothing is judged with a gate the scene did not mean.
+    EXPECT_EQ(report("rep")["scenes"][0]["results"][0]["status"], "error");
+    // Renderers ignore the object (the format says so): render takes it as it is.
+    write("t.json", verdict_scene("t", R"(, "validation": {"tolerance": "big", "notes": 1})"));
+    EXPECT_EQ(shadeval({"render", "t.json", "-o", "t.exr"}).exit_code, 0);
+    EXPECT_TRUE(fs::exists(dir_ / "t.exr"));
 }
 
 TEST_F(ValidateVerdict, UpdateBaselineWithoutBaselineIsAUsageError) {

@@ -409,16 +409,25 @@ TEST(ValidationSettings, TyposWrongTypesAndRangesAreErrorsWithTheirPath) {
     EXPECT_FALSE(v.renderer["povray"].tolerance.has_value());
 }
 
-TEST(ValidationSettings, TheLoaderRejectsABadValidationObject) {
+// The format: renderers ignore the validation object. The loader takes any object (render
+// and export run), and validate names what is wrong in it.
+TEST(ValidationSettings, TheLoaderLeavesTheValidationObjectToValidate) {
     const LoadResult r = load_scene_text(
         R"({"format": "shadeval-scene/1", "name": "v", "camera": {"type": "perspective",
             "position": [0, 0, 3], "look_at": [0, 0, 0], "fov_y": 40},
             "validation": {"povray": {"tolerence": 1e-3}}})",
         "v.json");
-    ASSERT_FALSE(r);
-    EXPECT_EQ(r.error,
+    ASSERT_TRUE(r) << r.error;
+    EXPECT_EQ(validation_settings_error(*r.scene),
               "v.json: validation.povray.tolerence: unknown key (expected tolerance or "
               "fail_percent)");
+    const LoadResult ok = load_scene_text(
+        R"({"format": "shadeval-scene/1", "name": "v", "camera": {"type": "perspective",
+            "position": [0, 0, 3], "look_at": [0, 0, 0], "fov_y": 40},
+            "validation": {"povray": {"tolerance": 1e-3}}})",
+        "v.json");
+    ASSERT_TRUE(ok) << ok.error;
+    EXPECT_EQ(validation_settings_error(*ok.scene), "");
 }
 
 }  // namespace
