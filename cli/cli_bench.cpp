@@ -57,8 +57,6 @@ std::vector<std::string> split(const std::string& s, char sep) {
     return out;
 }
 
-// "1,4,16" -> {1, 4, 16}: positive integers (squares when `square`); false after printing
-// the error.
 // More timed runs than this measure nothing new (the median settles in a few) and a typo of
 // 10^9 would run for ever.
 constexpr int kMaxBenchRuns = 1000;
@@ -77,6 +75,8 @@ bool list_is_well_formed(const std::string& text, const char* option) {
     return false;
 }
 
+// "1,4,16" -> {1, 4, 16}: positive integers (squares when `square`); false after printing
+// the error.
 bool parse_ints(const std::string& text, const char* option, bool square, std::vector<int>& out) {
     if (!list_is_well_formed(text, option)) return false;
     for (const auto& item : split(text, ',')) {
