@@ -1,6 +1,7 @@
 // `shadeval import` end to end: imported assimp-testmodels scenes validate against POV-Ray
 // and Blender (matched) where their features are representable, and a failed import leaves
 // nothing behind. Skipped, with a message, only when assimp-testmodels is not installed.
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -21,9 +22,14 @@ const fs::path kModels = "/usr/share/assimp/models";
 class ImportCli : public ::testing::Test {
   protected:
     void SetUp() override {
-        if (!fs::exists(kModels / "OBJ" / "cube_usemtl.obj"))
+        // ./dev installs the package: in CI (CI set) a missing one is a failure, not a skip.
+        if (!fs::exists(kModels / "OBJ" / "cube_usemtl.obj")) {
+            if (std::getenv("CI") != nullptr)
+                GTEST_FAIL() << "assimp-testmodels is not installed under CI (" << kModels.string()
+                             << " is missing); ./dev install installs it";
             GTEST_SKIP() << "assimp-testmodels is not installed (" << kModels.string()
                          << " is missing): apt-get install assimp-testmodels";
+        }
         char tmpl[] = "/tmp/shadeval-import-cli-XXXXXX";
         ASSERT_NE(::mkdtemp(tmpl), nullptr);
         dir_ = tmpl;

@@ -8,6 +8,7 @@ message on failure; the table is printed either way.
 """
 import collections
 import json
+import os
 import pathlib
 import shutil
 import subprocess
@@ -19,6 +20,10 @@ models = pathlib.Path(sys.argv[2] if len(sys.argv) > 2 else "/usr/share/assimp/m
 own_out = len(sys.argv) <= 3
 out = pathlib.Path(sys.argv[3]) if not own_out else pathlib.Path(tempfile.mkdtemp())
 if not (models / "OBJ").is_dir():
+    # ./dev installs the package: in CI (CI set) a missing one fails instead of skipping.
+    if os.environ.get("CI"):
+        print(f"assimp-testmodels is not installed under CI ({models} is missing)")
+        sys.exit(1)
     print(f"assimp-testmodels is not installed ({models} is missing): skipped")
     sys.exit(77)
 files = sorted(p for d in ("OBJ", "Collada", "invalid") for p in (models / d).glob("*")

@@ -24,9 +24,13 @@ namespace {
 namespace fs = std::filesystem;
 const fs::path kModels = "/usr/share/assimp/models";
 
-#define REQUIRE_TESTMODELS()                                                   \
-    if (!fs::exists(kModels / "OBJ" / "spider.obj"))                           \
-    GTEST_SKIP() << "assimp-testmodels is not installed (" << kModels.string() \
+// ./dev installs the package: in CI (CI set) a missing one is a failure, not a skip.
+#define REQUIRE_TESTMODELS()                                                                \
+    if (!fs::exists(kModels / "OBJ" / "spider.obj") && std::getenv("CI") != nullptr)        \
+        GTEST_FAIL() << "assimp-testmodels is not installed under CI (" << kModels.string() \
+                     << " is missing); ./dev install installs it";                          \
+    if (!fs::exists(kModels / "OBJ" / "spider.obj"))                                        \
+    GTEST_SKIP() << "assimp-testmodels is not installed (" << kModels.string()              \
                  << " is missing): apt-get install assimp-testmodels"
 
 bool has_difference(const std::vector<ImportDifference>& d, const std::string& id) {
