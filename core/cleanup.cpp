@@ -209,6 +209,11 @@ void kill_orphans(double max_seconds) {
     kill_descendants(r.children, false, max_seconds);
 }
 
+bool pid_is_gone(long pid) {
+    if (pid <= 0 || pid == long(::getpid())) return false;
+    return ::kill(pid_t(pid), 0) != 0 && errno == ESRCH;
+}
+
 void add_temp(const fs::path& path) {
     Registry& r = reg();
     std::lock_guard<std::mutex> lock(r.temps_mutex);
@@ -259,8 +264,7 @@ fs::path make_temp_dir(const std::string& prefix, std::string& error) {
         if (dash == std::string::npos || digits.empty() ||
             digits.find_first_not_of("0123456789") != std::string::npos || digits.size() > 9)
             continue;
-        const pid_t pid = pid_t(std::atol(digits.c_str()));
-        if (pid <= 0 || pid == ::getpid() || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+        if (!pid_is_gone(std::atol(digits.c_str()))) continue;
         struct stat st {};
         if (::lstat(it->path().c_str(), &st) != 0 || !S_ISDIR(st.st_mode) ||
             st.st_uid != ::getuid())

@@ -41,6 +41,11 @@ void unregister_child(pid_t pid);
 // group) are left alone. Waits at most `max_seconds` for them to go.
 void kill_orphans(double max_seconds = 2.0);
 
+// Whether no process `pid` exists any more (kill(pid, 0) fails with ESRCH): the files a
+// writer of that pid left can be removed. False for pid <= 0 (not a writer's), for this
+// process, and when the answer is unknown (EPERM: a live process of another user).
+bool pid_is_gone(long pid);
+
 // Temporary files and folders, removed by the signal thread if shadeval is interrupted.
 void add_temp(const std::filesystem::path& path);
 void remove_temp(const std::filesystem::path& path);

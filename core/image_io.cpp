@@ -3,7 +3,6 @@
 #include <atomic>
 #include <cctype>
 #include <cerrno>
-#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -55,7 +54,7 @@ void sweep_dead_temps(const fs::path& dir, const fs::path& target) {
             mid.find_first_not_of("0123456789-") != std::string::npos)
             continue;
         const long pid = std::stol(mid.substr(0, dash));
-        if (pid == ::getpid() || ::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;
+        if (!cleanup::pid_is_gone(pid)) continue;
         std::error_code rm;
         fs::remove(it->path(), rm);
     }

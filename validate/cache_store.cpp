@@ -7,7 +7,6 @@
 #include <regex>
 
 #include <fmt/format.h>
-#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -41,9 +40,7 @@ fs::path private_name(const fs::path& final_dir, const char* kind) {
 }
 
 bool alive(long pid) {
-    if (pid <= 0) return true;  // not ours to judge
-    if (pid == long(::getpid())) return true;
-    return ::kill(pid_t(pid), 0) == 0 || errno != ESRCH;
+    return !cleanup::pid_is_gone(pid);
 }
 
 // Removes an entry folder that does not verify, by first moving it to a private name: a
