@@ -241,8 +241,8 @@ fs::path temp_root(std::string& error) {
         error =
             fmt::format("cannot create a temporary folder: {}: {}", named, std::strerror(errno));
     else if (!S_ISDIR(st.st_mode))
-        error = fmt::format("cannot create a temporary folder: {}: {}", named,
-                            std::strerror(ENOTDIR));
+        error =
+            fmt::format("cannot create a temporary folder: {}: {}", named, std::strerror(ENOTDIR));
     else if (::access(tmp.c_str(), W_OK | X_OK) != 0)
         error =
             fmt::format("cannot create a temporary folder: {}: {}", named, std::strerror(errno));
