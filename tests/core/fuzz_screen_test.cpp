@@ -1,6 +1,7 @@
 // The fuzz_image screens (tests/fuzz/exr_screen.h, png_screen.h) skip the recorded
 // third-party findings and nothing the target is meant to explore: every checked-in seed
 // and regression input gets through.
+#include <climits>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -47,19 +48,29 @@ TEST(FuzzScreen, LetsEverySeedAndRegressionInputThrough) {
 }
 
 TEST(FuzzScreen, ExrDataWindowLimit) {
-    // A minimal header: dataWindow box2i (0, 0) - (xmax, 0), then the end of the header.
-    auto exr = [](int32_t xmax) {
+    // A minimal header: dataWindow box2i (xmin, ymin) - (xmax, ymax), then the header's end.
+    auto exr = [](int32_t xmin, int32_t ymin, int32_t xmax, int32_t ymax) {
         std::vector<uint8_t> b = {0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0};
         const std::string head = std::string("dataWindow") + '\0' + "box2i" + '\0';
         b.insert(b.end(), head.begin(), head.end());
-        for (uint32_t v : {16u, 0u, 0u, uint32_t(xmax), 0u})
+        for (uint32_t v : {16u, uint32_t(xmin), uint32_t(ymin), uint32_t(xmax), uint32_t(ymax)})
             for (int i = 0; i < 4; ++i) b.push_back(uint8_t(v >> (8 * i)));
         b.push_back(0);
         return b;
     };
-    const auto ok = exr(65535), large = exr(65536);  // 65,536 and 65,537 pixels
+    const auto ok = exr(0, 0, 65535, 0), large = exr(0, 0, 65536, 0);  // 65,536 / 65,537 px
     EXPECT_FALSE(shadeval::fuzz::exr_declares_large_data_window(ok.data(), ok.size(), 65536));
     EXPECT_TRUE(shadeval::fuzz::exr_declares_large_data_window(large.data(), large.size(), 65536));
+    // The widest box2i, 2^32 x 2^32 pixels: w * h would overflow int64_t (the CI fuzz
+    // run's UBSan finding); it must still count as large, not wrap to 0.
+    constexpr int32_t lo = INT32_MIN, hi = INT32_MAX;
+    const auto widest = exr(lo, lo, hi, hi), tall = exr(0, lo, 0, hi);
+    EXPECT_TRUE(
+        shadeval::fuzz::exr_declares_large_data_window(widest.data(), widest.size(), 65536));
+    EXPECT_TRUE(shadeval::fuzz::exr_declares_large_data_window(tall.data(), tall.size(), 65536));
+    const auto inverted = exr(hi, hi, lo, lo);  // an empty window is not large
+    EXPECT_FALSE(
+        shadeval::fuzz::exr_declares_large_data_window(inverted.data(), inverted.size(), 65536));
 }
 
 }  // namespace

@@ -137,7 +137,8 @@ inline bool exr_declares_large_data_window(const uint8_t* data, size_t size, int
                 box[i] = int32_t(uint32_t(v[4 * i]) | uint32_t(v[4 * i + 1]) << 8 |
                                  uint32_t(v[4 * i + 2]) << 16 | uint32_t(v[4 * i + 3]) << 24);
             const int64_t w = int64_t(box[2]) - box[0] + 1, h = int64_t(box[3]) - box[1] + 1;
-            return w > 0 && h > 0 && w * h > max_pixels;
+            // Each side can reach 2^32, so w * h could overflow int64_t: divide instead.
+            return w > 0 && h > 0 && w > max_pixels / h;
         });
 }
 
