@@ -154,7 +154,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     struct Worker {
         std::vector<uint32_t> bits, centre_bits;
         std::vector<Occluder> last;
-        Candidates cand;
+        Candidates cand, tile;
         int span = -1;
         uint64_t shadow_rays = 0, primary_rays = 0, refined = 0;
         std::vector<double> sx, sy;       // sample positions of one pixel's grid, centre first
@@ -183,6 +183,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     // and their shadow rays' origins, closer together than a row of 16 (fewer candidates
     // across a crowd of small objects); the candidate list is the block's.
     constexpr int kBlock = 4;
+    constexpr int kTile = 4 * kBlock;  // the blocks of a tile narrow its candidate list
     auto centre_rows = [&](Worker& wk, int j0, int j1) {
         if (!lanes) {
             for (int j = j0; j < j1; ++j) {
@@ -202,7 +203,8 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         }
         for (int i0 = 0; i0 < w; i0 += kBlock) {
             const int i1 = std::min(w, i0 + kBlock);
-            cull.candidates(i0, i1, j0, j1, wk.cand);
+            if (i0 % kTile == 0) cull.candidates(i0, std::min(w, i0 + kTile), j0, j1, wk.tile);
+            cull.narrow(wk.tile, i0, i1, j0, j1, wk.cand);
             double x[kLanes], y[kLanes];
             size_t pix[kLanes];
             int n = 0;

@@ -105,22 +105,39 @@ T far_root_from_zero(T a, T b) {
 // vectorise; every lane gets exactly the scalar function's answer. They return whether the
 // scalar function would return true, except that sphere_roots_lane also returns false for
 // the double root at t = 0 (sphere_roots: true, t0 = t1 = 0), which no caller counts.
+// sphere_roots_lane in two halves, so that a batch can skip the square root and the
+// division (the costly half) for groups of lanes that all miss: sphere_setup_lane gives b, c
+// and the discriminant and whether the lane may cross (not wholly behind, disc >= 0);
+// sphere_finish_lane the roots from them. The same operations as sphere_roots_lane.
 template <typename T>
-SHADEVAL_INLINE bool sphere_roots_lane(T ox, T oy, T oz, T dx, T dy, T dz, T cx, T cy, T cz, T r2,
-                                       T& t0, T& t1) {
+SHADEVAL_INLINE bool sphere_setup_lane(T ox, T oy, T oz, T dx, T dy, T dz, T cx, T cy, T cz, T r2,
+                                       T& b, T& c, T& disc) {
     const T ocx = ox - cx, ocy = oy - cy, ocz = oz - cz;
-    const T b = ocx * dx + ocy * dy + ocz * dz;
-    const T c = (ocx * ocx + ocy * ocy + ocz * ocz) - r2;
+    b = ocx * dx + ocy * dy + ocz * dz;
+    c = (ocx * ocx + ocy * ocy + ocz * ocz) - r2;
     const T fx = ocx - b * dx, fy = ocy - b * dy, fz = ocz - b * dz;
-    const T disc = r2 - (fx * fx + fy * fy + fz * fz);
+    disc = r2 - (fx * fx + fy * fy + fz * fz);
+    const bool behind = (c > T(0)) & (b > T(0));
+    const bool miss = disc < T(0);
+    return !behind & !miss;
+}
+
+template <typename T>
+SHADEVAL_INLINE bool sphere_finish_lane(T b, T c, T disc, T& t0, T& t1) {
     const T q = -b - std::copysign(std::sqrt(disc), b);
     const T r = c / q;
     t0 = q > r ? r : q;
     t1 = q > r ? q : r;
-    const bool behind = (c > T(0)) & (b > T(0));
-    const bool miss = disc < T(0);
-    const bool zero = q == T(0);
-    return !behind & !miss & !zero;
+    return q != T(0);
+}
+
+template <typename T>
+SHADEVAL_INLINE bool sphere_roots_lane(T ox, T oy, T oz, T dx, T dy, T dz, T cx, T cy, T cz, T r2,
+                                       T& t0, T& t1) {
+    T b, c, disc;
+    const bool may = sphere_setup_lane(ox, oy, oz, dx, dy, dz, cx, cy, cz, r2, b, c, disc);
+    const bool nonzero = sphere_finish_lane(b, c, disc, t0, t1);
+    return may & nonzero;
 }
 
 // One axis of box_span: `outside` when the ray runs parallel to the slab outside it.

@@ -50,12 +50,46 @@ inline bool box_bound_missed(const Ray<T>& ray, const BoxP<T>& b) {
     return glm::dot(f, f) > r2;
 }
 
-// box_bound_missed for each lane (missed[l] = 1 where it is true); false when every
-// lane misses, so that the box costs its slab test's divisions only when needed.
+// The lanes of a batch in groups of one AVX2 vector (4 doubles or 8 floats): a primitive's
+// costly half (square roots, divisions) runs only for the groups that have a lane its cheap
+// half did not rule out. Across a crowd of small objects most primitives a batch meets are
+// missed by most of its lanes, and skipping a group whose lanes all miss changes no answer.
 template <typename T>
-inline bool box_bound_missed_lanes(const RayLanes<T>& rays, const BoxP<T>& b, LaneInt<T>* missed) {
+inline constexpr int kLaneGroup = 32 / int(sizeof(T));
+template <typename T>
+inline constexpr int kLaneGroups = kLanes / kLaneGroup<T>;
+static_assert(kLanes % kLaneGroup<double> == 0 && kLanes % kLaneGroup<float> == 0);
+
+// The bits of the groups with a lane where may[l] != 0.
+template <typename T>
+SHADEVAL_INLINE unsigned live_groups(const LaneInt<T>* may) {
+    unsigned live = 0;
+    for (int g = 0; g < kLaneGroups<T>; ++g) {
+        LaneInt<T> any = 0;
+        for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l) any |= may[l];
+        live |= unsigned(any != 0) << g;
+    }
+    return live;
+}
+
+// f(l) for every lane of the groups set in `live` (a group's lanes in one loop, which
+// vectorises).
+template <typename T, typename F>
+SHADEVAL_INLINE void for_live_lanes(unsigned live, F&& f) {
+    for (int g = 0; g < kLaneGroups<T>; ++g) {
+        if (!(live >> g & 1u)) continue;
+        for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l) f(l);
+    }
+}
+
+// box_bound_missed for each lane (missed[l] = 1 where it is true); returns live_groups of
+// the lanes not missed (0 when every lane misses), so that the box costs its slab test's
+// divisions only where needed.
+template <typename T>
+inline unsigned box_bound_live_groups(const RayLanes<T>& rays, const BoxP<T>& b,
+                                      LaneInt<T>* missed) {
     const T r2 = b.radius * b.radius;
-    LaneInt<T> all = 1;
+    alignas(64) LaneInt<T> may[kLanes];
     for (int l = 0; l < kLanes; ++l) {
         const T ox = rays.ox[l] - b.centre.x, oy = rays.oy[l] - b.centre.y,
                 oz = rays.oz[l] - b.centre.z;
@@ -65,9 +99,9 @@ inline bool box_bound_missed_lanes(const RayLanes<T>& rays, const BoxP<T>& b, La
         const bool behind = (along > T(0)) & ((ox * ox + oy * oy + oz * oz) > r2);
         const bool wide = (fx * fx + fy * fy + fz * fz) > r2;
         missed[l] = (behind | wide) ? 1 : 0;
-        all &= missed[l];
+        may[l] = 1 - missed[l];
     }
-    return all == 0;
+    return live_groups<T>(may);
 }
 
 // The kernels for one ray. Sphere: both crossings t0 <= t1 (sphere_roots; false when the ray
@@ -114,6 +148,25 @@ SHADEVAL_INLINE bool intersect_lane(const RayLanes<T>& rays, int l, const Sphere
                              s.cx, s.cy, s.cz, s.r2, t0, t1);
 }
 
+// The sphere kernel's cheap half for every lane (sphere_setup_lane); returns live_groups of
+// the lanes that may cross. The roots: sphere_finish_lane(b[l], c[l], disc[l], ...) & may[l].
+template <typename T>
+struct SphereSetupLanes {
+    alignas(64) T b[kLanes], c[kLanes], disc[kLanes];
+    alignas(64) LaneInt<T> may[kLanes];
+};
+template <typename T>
+SHADEVAL_INLINE unsigned sphere_setup_lanes(const RayLanes<T>& rays, const SphereLane<T>& s,
+                                            SphereSetupLanes<T>& out) {
+    for (int l = 0; l < kLanes; ++l)
+        out.may[l] =
+            sphere_setup_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
+                              rays.dz[l], s.cx, s.cy, s.cz, s.r2, out.b[l], out.c[l], out.disc[l])
+                ? 1
+                : 0;
+    return live_groups<T>(out.may);
+}
+
 template <typename T>
 struct PlaneLane {
     T px, py, pz, nx, ny, nz;
@@ -131,7 +184,7 @@ SHADEVAL_INLINE bool intersect_lane(const RayLanes<T>& rays, int l, const PlaneL
     return denom != T(0);
 }
 
-// Box: box_span_lane only; the bounding-sphere test is box_bound_missed_lanes, once for all
+// Box: box_span_lane only; the bounding-sphere test is box_bound_live_groups, once for all
 // lanes before the loop.
 template <typename T>
 SHADEVAL_INLINE bool intersect_lane(const RayLanes<T>& rays, int l, const BoxP<T>& b, T& t_near,

@@ -123,25 +123,29 @@ class LaneTracer : public Tracer<T> {
         }
         auto sphere = [&](uint32_t i) {
             const auto& s = prep_.spheres[i];
-            const SphereLane<T> sl = lane_form(s);
+            SphereSetupLanes<T> pre;
+            const unsigned live = sphere_setup_lanes(rays, lane_form(s), pre);
+            if (live == 0) return;
             const I object = I(s.object);
-            for (int l = 0; l < kLanes; ++l) {  // the crossings, then t0 > 0 ? t0 : t1
+            for_live_lanes<T>(live, [&](int l) {  // the crossings, then t0 > 0 ? t0 : t1
                 T t0, t1;
-                const bool roots = intersect_lane(rays, l, sl, t0, t1);
+                const bool roots =
+                    sphere_finish_lane(pre.b[l], pre.c[l], pre.disc[l], t0, t1) & (pre.may[l] != 0);
                 const T t = t0 > T(0) ? t0 : t1;
                 const bool hit = roots & better_lane(t, object, l);
                 out.t[l] = hit ? t : out.t[l];
                 out.object[l] = hit ? object : out.object[l];
                 out.kind[l] = hit ? I(HitKind::Sphere) : out.kind[l];
                 out.prim[l] = hit ? I(i) : out.prim[l];
-            }
+            });
         };
         auto box = [&](uint32_t i) {
             const auto& bx = prep_.boxes[i];
             alignas(64) I missed[kLanes];
-            if (!box_bound_missed_lanes(rays, bx, missed)) return;
+            const unsigned live = box_bound_live_groups(rays, bx, missed);
+            if (live == 0) return;
             const I object = I(bx.object);
-            for (int l = 0; l < kLanes; ++l) {  // the crossings, then entering ? near : far
+            for_live_lanes<T>(live, [&](int l) {  // the crossings, then entering ? near : far
                 T tn, tf;
                 I an, af;
                 const bool span = intersect_lane(rays, l, bx, tn, tf, an, af);
@@ -153,7 +157,7 @@ class LaneTracer : public Tracer<T> {
                 out.kind[l] = hit ? I(HitKind::Box) : out.kind[l];
                 out.prim[l] = hit ? I(i) : out.prim[l];
                 out.axis[l] = hit ? (entering ? an : af) : out.axis[l];
-            }
+            });
         };
         for (const uint32_t i : cand.spheres) sphere(i);
         for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
@@ -179,7 +183,7 @@ class LaneTracer : public Tracer<T> {
                 all[l] = 1;  // lanes n and up repeat lane 0: the same walk
             }
             walk_lanes(prep_.objects, rays, limit, all, true,
-                       [&](const typename ObjectBvh<T>::Item& it) {
+                       [&](const typename ObjectBvh<T>::Item& it, unsigned) {
                            it.kind == HitKind::Sphere ? sphere(it.index) : box(it.index);
                            for (int l = 0; l < kLanes; ++l) limit[l] = out.t[l] * kBoxSlack<T>;
                            return false;
@@ -201,6 +205,7 @@ class LaneTracer : public Tracer<T> {
         // The pending origins in the light's frame (LightCull), widened for their rounding.
         const LightCull& cull = prep_.light_cull[light];
         ShadowBound from{kHuge, -kHuge, kHuge, -kHuge, kHuge};
+        ShadowBound group_from[kLaneGroups<T>];
         if (cull.enabled) {
             double size = 0.0;
             for (int l = 0; l < kLanes; ++l) {
@@ -216,11 +221,39 @@ class LaneTracer : public Tracer<T> {
             }
             const double m = 1e-6 * size;
             from = {from.a0 - m, from.a1 + m, from.b0 - m, from.b1 + m, from.far - m};
+            // The same rectangle for each group of lanes (kLaneGroup), with the same margin,
+            // so that a primitive is tested only for the groups whose origins it can shadow.
+            for (int g = 0; g < kLaneGroups<T>; ++g) {
+                ShadowBound& f = group_from[g];
+                f = {kHuge, -kHuge, kHuge, -kHuge, kHuge};
+                for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l) {
+                    if (!pending[l]) continue;
+                    const dvec3 o(rays.ox[l], rays.oy[l], rays.oz[l]);
+                    const double pa = glm::dot(o, cull.a), pb = glm::dot(o, cull.b);
+                    f.a0 = std::min(f.a0, pa);
+                    f.a1 = std::max(f.a1, pa);
+                    f.b0 = std::min(f.b0, pb);
+                    f.b1 = std::max(f.b1, pb);
+                    f.far = std::min(f.far, glm::dot(o, cull.d));
+                }
+                f = {f.a0 - m, f.a1 + m, f.b0 - m, f.b1 + m, f.far - m};
+            }
         }
         // False when no pending shadow ray can meet the primitive bounded by `b`.
         auto reachable = [&](const ShadowBound& b) {
             return b.a0 <= from.a1 && from.a0 <= b.a1 && b.b0 <= from.b1 && from.b0 <= b.b1 &&
                    from.far <= b.far;
+        };
+        // The groups of lanes whose pending origins it can shadow (0: none).
+        auto reachable_groups = [&](const ShadowBound& b) {
+            unsigned groups = 0;
+            for (int g = 0; g < kLaneGroups<T>; ++g) {
+                const ShadowBound& f = group_from[g];
+                const bool meets = (b.a0 <= f.a1) & (f.a0 <= b.a1) & (b.b0 <= f.b1) &
+                                   (f.b0 <= b.b1) & (f.far <= b.far);
+                groups |= unsigned(meets) << g;
+            }
+            return groups;
         };
         alignas(64) I left[kLanes], occ[kLanes];
         int count = 0;
@@ -244,19 +277,26 @@ class LaneTracer : public Tracer<T> {
             return true;
         };
         const bool bounds = cull.enabled;
-        auto sphere = [&](uint32_t i) {
-            if (bounds && !reachable(cull.spheres[i])) return false;
+        // `groups`: the groups of lanes that may meet the primitive (a BVH leaf's).
+        constexpr unsigned kAll = (1u << kLaneGroups<T>)-1u;
+        auto sphere = [&](uint32_t i, unsigned groups) {
+            if (bounds) groups &= reachable_groups(cull.spheres[i]);
+            if (groups == 0) return false;
             const auto& s = prep_.spheres[i];
             const I object = I(s.object);
-            const SphereLane<T> sl = lane_form(s);
-            for (int l = 0; l < kLanes; ++l) {
+            SphereSetupLanes<T> pre;
+            const unsigned live = sphere_setup_lanes(rays, lane_form(s), pre) & groups;
+            if (live == 0) return false;
+            for (int l = 0; l < kLanes; ++l) occ[l] = 0;
+            for_live_lanes<T>(live, [&](int l) {
                 const bool own = at.object[l] == object, other = !own;
                 T t0, t1;
-                const bool roots = intersect_lane(rays, l, sl, t0, t1);
+                const bool roots =
+                    sphere_finish_lane(pre.b[l], pre.c[l], pre.disc[l], t0, t1) & (pre.may[l] != 0);
                 const bool blocks = (own & counts(far_root_from_zero(t0, t1), l)) |
                                     (other & (counts(t0, l) | counts(t1, l)));
                 occ[l] = I(roots & blocks) & left[l];
-            }
+            });
             return settle();
         };
         auto plane = [&](uint32_t i) {
@@ -271,13 +311,16 @@ class LaneTracer : public Tracer<T> {
             }
             return settle();
         };
-        auto box = [&](uint32_t i) {
-            if (bounds && !reachable(cull.boxes[i])) return false;
+        auto box = [&](uint32_t i, unsigned groups) {
+            if (bounds) groups &= reachable_groups(cull.boxes[i]);
+            if (groups == 0) return false;
             const auto& b = prep_.boxes[i];
             alignas(64) I missed[kLanes];
-            if (!box_bound_missed_lanes(rays, b, missed)) return false;
+            const unsigned live = box_bound_live_groups(rays, b, missed) & groups;
+            if (live == 0) return false;
             const I object = I(b.object);
-            for (int l = 0; l < kLanes; ++l) {
+            for (int l = 0; l < kLanes; ++l) occ[l] = 0;
+            for_live_lanes<T>(live, [&](int l) {
                 const bool own = at.object[l] == object, other = !own;
                 T tn, tf;
                 I an, af;
@@ -285,17 +328,17 @@ class LaneTracer : public Tracer<T> {
                 const bool blocks = (own & counts(far_root_from_zero(tn, tf), l)) |
                                     (other & (counts(tn, l) | counts(tf, l)));
                 occ[l] = I((missed[l] == 0) & span & blocks) & left[l];
-            }
+            });
             return settle();
         };
-        auto test = [&](HitKind kind, uint32_t i) {
+        auto test = [&](HitKind kind, uint32_t i, unsigned groups) {
             switch (kind) {
                 case HitKind::Sphere:
-                    return sphere(i);
+                    return sphere(i, groups);
                 case HitKind::Plane:
                     return plane(i);
                 case HitKind::Box:
-                    return box(i);
+                    return box(i, groups);
                 case HitKind::Triangle:
                 case HitKind::None:
                     break;
@@ -304,27 +347,28 @@ class LaneTracer : public Tracer<T> {
         };
         const Occluder cached = last;
         if (count == 0) return;
-        if (test(cached.kind, cached.index) && count == 0) return;
+        if (test(cached.kind, cached.index, kAll) && count == 0) return;
         auto each = [&](HitKind kind, size_t n) {
             for (uint32_t i = 0; i < n && count > 0; ++i)
-                if (!(cached.kind == kind && cached.index == i) && test(kind, i)) last = {kind, i};
+                if (!(cached.kind == kind && cached.index == i) && test(kind, i, kAll))
+                    last = {kind, i};
         };
         if (prep_.objects.empty()) {
             each(HitKind::Sphere, prep_.spheres.size());
             each(HitKind::Plane, prep_.planes.size());
             each(HitKind::Box, prep_.boxes.size());
         } else {  // the spheres and boxes in their BVH, for the lanes still left
-            auto visit = [&](const auto& it) {
+            auto visit = [&](const auto& it, unsigned groups) {
                 if (!(cached.kind == it.kind && cached.index == it.index) &&
-                    test(it.kind, it.index))
+                    test(it.kind, it.index, groups))
                     last = {it.kind, it.index};
                 return count == 0;
             };
             if (cull.enabled)  // a directional light: the nodes its rays can reach, in its frame
                 walk_nodes(
                     prep_.objects, [&](uint32_t node) { return reachable(cull.nodes[node]); },
-                    visit);
-            else
+                    [&](const auto& it) { return visit(it, kAll); });
+            else  // the groups with a lane that met the leaf's box
                 walk_lanes(prep_.objects, rays, t_max, left, false, visit);
             each(HitKind::Plane, prep_.planes.size());
         }

@@ -114,8 +114,9 @@ SHADEVAL_INLINE bool walk_any(const ObjectBvh<T>& bvh, const Ray<T>& ray, T t_ma
 
 // Lanes of rays together: a node entered when any lane in `mask` meets its box up to its own
 // limit[l] (which visit may lower); children ordered by lane 0's direction (any order gives
-// the same answer); a leaf's items go to visit(item), which tests them for every lane (its
-// kernels are branch-free) and returns true to end the walk (every lane settled).
+// the same answer); a leaf's items go to visit(item, groups), which tests them for the lanes
+// of `groups` (live_groups of the lanes that met the leaf's box: no other lane can meet its
+// items before its limit) and returns true to end the walk (every lane settled).
 template <typename T, typename Visit>
 SHADEVAL_INLINE void walk_lanes(const ObjectBvh<T>& bvh, const RayLanes<T>& rays, const T* limit,
                                 const LaneInt<T>* mask, bool front_to_back, Visit&& visit) {
@@ -137,8 +138,9 @@ SHADEVAL_INLINE void walk_lanes(const ObjectBvh<T>& bvh, const RayLanes<T>& rays
             return front_to_back && d < T(0);
         }
         SHADEVAL_INLINE bool leaf(uint32_t begin, uint32_t end) {
+            const unsigned groups = live_groups<T>(hit);  // the lanes that met the leaf's box
             for (uint32_t i = begin; i < end; ++i)
-                if (visit(bvh.items[i])) return true;
+                if (visit(bvh.items[i], groups)) return true;
             return false;
         }
     } query{bvh, rays, InverseDirs<T>(rays), limit, mask, front_to_back, visit, {}};

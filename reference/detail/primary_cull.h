@@ -96,6 +96,23 @@ class PrimaryCull {
             if (!enabled_ || boxes_[i].overlaps(pixels)) out.boxes.push_back(i);
     }
 
+    // candidates(x0, x1, y0, y1) from those of a rectangle that contains it (`wide`), by
+    // each listed primitive's own rectangle: the same lists, in the same order, as a walk of
+    // the BVH for the smaller rectangle gives, at the cost of one rectangle test per entry.
+    // A row of blocks walks the BVH once and filters its list for each block.
+    void narrow(const Candidates& wide, double x0, double x1, double y0, double y1,
+                Candidates& out) const {
+        const Rect pixels{plane_x(x0), plane_x(x1), plane_y(y1), plane_y(y0)};
+        out.spheres.clear();
+        out.boxes.clear();
+        out.bvh = wide.bvh && (!enabled_ || bvh_.overlaps(pixels));
+        out.objects = wide.objects;
+        for (const uint32_t i : wide.spheres)
+            if (!enabled_ || spheres_[i].overlaps(pixels)) out.spheres.push_back(i);
+        for (const uint32_t i : wide.boxes)
+            if (!enabled_ || boxes_[i].overlaps(pixels)) out.boxes.push_back(i);
+    }
+
   private:
     struct Rect {
         double x0, x1, y0, y1;

@@ -509,10 +509,13 @@ TEST(RenderPlanSkips, PrimaryCullingIsExactOnRandomScenes) {
 // by one gives: dense random crowds (hundreds of small spheres and boxes, many touching, some
 // listed twice so that equal t must go to the object listed first, boxes sharing faces),
 // both cameras, point and directional shadowed lights, near and far from the origin, rays one
-// at a time and in lanes, both precisions.
+// at a time and in lanes, both precisions. Trials 6 and up render the crowd at 17 x 13, so
+// that most objects are smaller than a pixel: a batch's lanes then meet different objects
+// and most of a primitive's lanes miss it (the lanes' per-group skipping, detail/intersect.h).
+// Every render must equal the scalar one that tests each primitive.
 TEST(RenderObjectBvh, BitIdenticalToTestingEachPrimitive) {
     Uniform uniform(20261217);
-    for (int trial = 0; trial < 6; ++trial) {
+    for (int trial = 0; trial < 9; ++trial) {
         const double offset = trial % 3 == 0 ? 0.0 : (trial % 3 == 1 ? 1e4 : 1e6);
         const char* type = trial % 2 ? "orthographic" : "perspective";
         const std::string lens = trial % 2 ? R"("height": 7)" : R"("fov_y": 55)";
@@ -537,29 +540,38 @@ TEST(RenderObjectBvh, BitIdenticalToTestingEachPrimitive) {
         }
         const Scene s =
             scene_from(at_offset(fmt::format(R"({{"format": "shadeval-scene/1", "name": "crowd",
-          "image": {{"width": 61, "height": 43, "samples_per_pixel": {}}},
+          "image": {{"width": {}, "height": {}, "samples_per_pixel": {}}},
           "camera": {{"type": "{}", "position": [@+0.5, @+4, @+6], "look_at": [@, @-1, @], {}}},
           "lights": [{{"type": "directional", "direction": [-1, -2, -0.5]}},
                      {{"type": "point", "position": [@+2, @+3, @+1]}}],
           "materials": {{"m0": {{"kd": 0.6, "ks": 0.4, "shininess": 25}},
                         "m1": {{"color": [0.9, 0.3, 0.2], "kd": 0.7, "ks": 0.3, "shininess": 40, "specular": "blinn"}}}},
           "objects": [{}]}})",
+                                             trial < 6 ? 61 : 17, trial < 6 ? 43 : 13,
                                              trial % 3 == 2 ? 4 : 1, type, lens, objects),
                                  offset));
         ASSERT_TRUE(make_plan(s).object_bvh);
-        for (Precision p : {Precision::Double, Precision::Float})
-            for (bool lanes : {true, false}) {
-                RenderOptions with, without;
-                with.precision = without.precision = p;
-                with.skip.ray_batches = without.skip.ray_batches = lanes;
-                without.skip.object_bvh = false;
-                EXPECT_FALSE(make_plan(s, without.skip).object_bvh);
-                const RenderResult a = render(s, with), b = render(s, without);
-                EXPECT_TRUE(same_output(a, b))
-                    << "trial " << trial << " " << type << " offset " << offset
-                    << (p == Precision::Float ? " float" : " double") << (lanes ? " lanes" : "");
-                EXPECT_EQ(a.stats.shadow_rays, b.stats.shadow_rays);
-            }
+        for (Precision p : {Precision::Double, Precision::Float}) {
+            RenderOptions scalar;  // one ray at a time, every primitive tested
+            scalar.precision = p;
+            scalar.skip.ray_batches = false;
+            scalar.skip.object_bvh = false;
+            EXPECT_FALSE(make_plan(s, scalar.skip).object_bvh);
+            const RenderResult b = render(s, scalar);
+            for (bool lanes : {true, false})
+                for (bool bvh : {true, false}) {
+                    if (!lanes && !bvh) continue;  // that is b
+                    RenderOptions o = scalar;
+                    o.skip.ray_batches = lanes;
+                    o.skip.object_bvh = bvh;
+                    const RenderResult a = render(s, o);
+                    EXPECT_TRUE(same_output(a, b))
+                        << "trial " << trial << " " << type << " offset " << offset
+                        << (p == Precision::Float ? " float" : " double") << (lanes ? " lanes" : "")
+                        << (bvh ? " bvh" : "");
+                    EXPECT_EQ(a.stats.shadow_rays, b.stats.shadow_rays);
+                }
+        }
     }
 }
 
