@@ -204,7 +204,6 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         for (int i0 = 0; i0 < w; i0 += kBlock) {
             const int i1 = std::min(w, i0 + kBlock);
             if (i0 % kTile == 0) cull.candidates(i0, std::min(w, i0 + kTile), j0, j1, wk.tile);
-            cull.narrow(wk.tile, i0, i1, j0, j1, wk.cand);
             double x[kLanes], y[kLanes];
             size_t pix[kLanes];
             int n = 0;
@@ -214,6 +213,7 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                     y[n] = j + 0.5;
                     pix[n++] = size_t(j) * size_t(w) + size_t(i);
                 }
+            cull.narrow_lanes(wk.tile, n, x, y, wk.cand);
             tracer.sample_lanes(n, x, y, wk.cand, wk.lane_aux, wk.lane_bits.data(), wk.last.data(),
                                 wk.shadow_rays, wk.lane_rgb);
             for (int l = 0; l < n; ++l) {

@@ -60,6 +60,9 @@ template <typename T>
 inline constexpr int kLaneGroups = kLanes / kLaneGroup<T>;
 static_assert(kLanes % kLaneGroup<double> == 0 && kLanes % kLaneGroup<float> == 0);
 
+template <typename T>
+inline constexpr unsigned kAllGroups = (1u << kLaneGroups<T>)-1u;
+
 // The bits of the groups with a lane where may[l] != 0.
 template <typename T>
 SHADEVAL_INLINE unsigned live_groups(const LaneInt<T>* may) {
@@ -82,26 +85,32 @@ SHADEVAL_INLINE void for_live_lanes(unsigned live, F&& f) {
     }
 }
 
-// box_bound_missed for each lane (missed[l] = 1 where it is true); returns live_groups of
-// the lanes not missed (0 when every lane misses), so that the box costs its slab test's
-// divisions only where needed.
+// box_bound_missed for the lanes of the groups in `groups` (missed[l] = 1 where it is true;
+// the other groups' lanes are left unset); returns which of those groups have a lane not
+// missed (0 when every lane misses), so that the box costs its slab test's divisions only
+// where needed.
 template <typename T>
-inline unsigned box_bound_live_groups(const RayLanes<T>& rays, const BoxP<T>& b,
-                                      LaneInt<T>* missed) {
+inline unsigned box_bound_live_groups(const RayLanes<T>& rays, const BoxP<T>& b, LaneInt<T>* missed,
+                                      unsigned groups) {
     const T r2 = b.radius * b.radius;
-    alignas(64) LaneInt<T> may[kLanes];
-    for (int l = 0; l < kLanes; ++l) {
-        const T ox = rays.ox[l] - b.centre.x, oy = rays.oy[l] - b.centre.y,
-                oz = rays.oz[l] - b.centre.z;
-        const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
-        const T along = ox * dx + oy * dy + oz * dz;
-        const T fx = ox - along * dx, fy = oy - along * dy, fz = oz - along * dz;
-        const bool behind = (along > T(0)) & ((ox * ox + oy * oy + oz * oz) > r2);
-        const bool wide = (fx * fx + fy * fy + fz * fz) > r2;
-        missed[l] = (behind | wide) ? 1 : 0;
-        may[l] = 1 - missed[l];
+    unsigned live = 0;
+    for (int g = 0; g < kLaneGroups<T>; ++g) {
+        if (!(groups >> g & 1u)) continue;
+        LaneInt<T> all = 1;
+        for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l) {
+            const T ox = rays.ox[l] - b.centre.x, oy = rays.oy[l] - b.centre.y,
+                    oz = rays.oz[l] - b.centre.z;
+            const T dx = rays.dx[l], dy = rays.dy[l], dz = rays.dz[l];
+            const T along = ox * dx + oy * dy + oz * dz;
+            const T fx = ox - along * dx, fy = oy - along * dy, fz = oz - along * dz;
+            const bool behind = (along > T(0)) & ((ox * ox + oy * oy + oz * oz) > r2);
+            const bool wide = (fx * fx + fy * fy + fz * fz) > r2;
+            missed[l] = (behind | wide) ? 1 : 0;
+            all &= missed[l];
+        }
+        live |= unsigned(all == 0) << g;
     }
-    return live_groups<T>(may);
+    return live;
 }
 
 // The kernels for one ray. Sphere: both crossings t0 <= t1 (sphere_roots; false when the ray
@@ -148,8 +157,9 @@ SHADEVAL_INLINE bool intersect_lane(const RayLanes<T>& rays, int l, const Sphere
                              s.cx, s.cy, s.cz, s.r2, t0, t1);
 }
 
-// The sphere kernel's cheap half for every lane (sphere_setup_lane); returns live_groups of
-// the lanes that may cross. The roots: sphere_finish_lane(b[l], c[l], disc[l], ...) & may[l].
+// The sphere kernel's cheap half (sphere_setup_lane) for the lanes of the groups in
+// `groups`; returns which of those groups have a lane that may cross. The roots:
+// sphere_finish_lane(b[l], c[l], disc[l], ...) & may[l].
 template <typename T>
 struct SphereSetupLanes {
     alignas(64) T b[kLanes], c[kLanes], disc[kLanes];
@@ -157,14 +167,22 @@ struct SphereSetupLanes {
 };
 template <typename T>
 SHADEVAL_INLINE unsigned sphere_setup_lanes(const RayLanes<T>& rays, const SphereLane<T>& s,
-                                            SphereSetupLanes<T>& out) {
-    for (int l = 0; l < kLanes; ++l)
-        out.may[l] =
-            sphere_setup_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l], rays.dy[l],
-                              rays.dz[l], s.cx, s.cy, s.cz, s.r2, out.b[l], out.c[l], out.disc[l])
-                ? 1
-                : 0;
-    return live_groups<T>(out.may);
+                                            SphereSetupLanes<T>& out, unsigned groups) {
+    unsigned live = 0;
+    for (int g = 0; g < kLaneGroups<T>; ++g) {
+        if (!(groups >> g & 1u)) continue;
+        LaneInt<T> any = 0;
+        for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l) {
+            out.may[l] = sphere_setup_lane(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l],
+                                           rays.dy[l], rays.dz[l], s.cx, s.cy, s.cz, s.r2, out.b[l],
+                                           out.c[l], out.disc[l])
+                             ? 1
+                             : 0;
+            any |= out.may[l];
+        }
+        live |= unsigned(any != 0) << g;
+    }
+    return live;
 }
 
 template <typename T>

@@ -121,10 +121,10 @@ class LaneTracer : public Tracer<T> {
                 out.b2[l] = b2[from];
             }
         }
-        auto sphere = [&](uint32_t i) {
+        auto sphere = [&](uint32_t i, unsigned groups) {
             const auto& s = prep_.spheres[i];
             SphereSetupLanes<T> pre;
-            const unsigned live = sphere_setup_lanes(rays, lane_form(s), pre);
+            const unsigned live = sphere_setup_lanes(rays, lane_form(s), pre, groups);
             if (live == 0) return;
             const I object = I(s.object);
             for_live_lanes<T>(live, [&](int l) {  // the crossings, then t0 > 0 ? t0 : t1
@@ -139,10 +139,10 @@ class LaneTracer : public Tracer<T> {
                 out.prim[l] = hit ? I(i) : out.prim[l];
             });
         };
-        auto box = [&](uint32_t i) {
+        auto box = [&](uint32_t i, unsigned groups) {
             const auto& bx = prep_.boxes[i];
             alignas(64) I missed[kLanes];
-            const unsigned live = box_bound_live_groups(rays, bx, missed);
+            const unsigned live = box_bound_live_groups(rays, bx, missed, groups);
             if (live == 0) return;
             const I object = I(bx.object);
             for_live_lanes<T>(live, [&](int l) {  // the crossings, then entering ? near : far
@@ -159,7 +159,12 @@ class LaneTracer : public Tracer<T> {
                 out.axis[l] = hit ? (entering ? an : af) : out.axis[l];
             });
         };
-        for (const uint32_t i : cand.spheres) sphere(i);
+        // Each candidate for the groups of lanes that may hit it (all when not recorded).
+        constexpr unsigned kAll = kAllGroups<T>;
+        const bool by_group = cand.sphere_groups.size() == cand.spheres.size() &&
+                              cand.box_groups.size() == cand.boxes.size();
+        for (size_t k = 0; k < cand.spheres.size(); ++k)
+            sphere(cand.spheres[k], by_group ? cand.sphere_groups[k] : kAll);
         for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
             const auto& p = prep_.planes[i];
             const PlaneLane<T> pl = lane_form(p);
@@ -174,7 +179,8 @@ class LaneTracer : public Tracer<T> {
                 out.prim[l] = hit ? I(i) : out.prim[l];
             }
         }
-        for (const uint32_t i : cand.boxes) box(i);
+        for (size_t k = 0; k < cand.boxes.size(); ++k)
+            box(cand.boxes[k], by_group ? cand.box_groups[k] : kAll);
         if (cand.objects) {  // the spheres and boxes in their BVH, each lane up to its best t
             alignas(64) T limit[kLanes];
             alignas(64) I all[kLanes];
@@ -184,7 +190,8 @@ class LaneTracer : public Tracer<T> {
             }
             walk_lanes(prep_.objects, rays, limit, all, true,
                        [&](const typename ObjectBvh<T>::Item& it, unsigned) {
-                           it.kind == HitKind::Sphere ? sphere(it.index) : box(it.index);
+                           it.kind == HitKind::Sphere ? sphere(it.index, kAll)
+                                                      : box(it.index, kAll);
                            for (int l = 0; l < kLanes; ++l) limit[l] = out.t[l] * kBoxSlack<T>;
                            return false;
                        });
@@ -240,9 +247,9 @@ class LaneTracer : public Tracer<T> {
             }
         }
         // False when no pending shadow ray can meet the primitive bounded by `b`.
-        auto reachable = [&](const ShadowBound& b) {
-            return b.a0 <= from.a1 && from.a0 <= b.a1 && b.b0 <= from.b1 && from.b0 <= b.b1 &&
-                   from.far <= b.far;
+        auto reachable = [&](const ShadowBound& b) {  // branch-free: hard to predict
+            return (b.a0 <= from.a1) & (from.a0 <= b.a1) & (b.b0 <= from.b1) & (from.b0 <= b.b1) &
+                   (from.far <= b.far);
         };
         // The groups of lanes whose pending origins it can shadow (0: none).
         auto reachable_groups = [&](const ShadowBound& b) {
@@ -278,14 +285,14 @@ class LaneTracer : public Tracer<T> {
         };
         const bool bounds = cull.enabled;
         // `groups`: the groups of lanes that may meet the primitive (a BVH leaf's).
-        constexpr unsigned kAll = (1u << kLaneGroups<T>)-1u;
+        constexpr unsigned kAll = kAllGroups<T>;
         auto sphere = [&](uint32_t i, unsigned groups) {
             if (bounds) groups &= reachable_groups(cull.spheres[i]);
             if (groups == 0) return false;
             const auto& s = prep_.spheres[i];
             const I object = I(s.object);
             SphereSetupLanes<T> pre;
-            const unsigned live = sphere_setup_lanes(rays, lane_form(s), pre) & groups;
+            const unsigned live = sphere_setup_lanes(rays, lane_form(s), pre, groups);
             if (live == 0) return false;
             for (int l = 0; l < kLanes; ++l) occ[l] = 0;
             for_live_lanes<T>(live, [&](int l) {
@@ -316,7 +323,7 @@ class LaneTracer : public Tracer<T> {
             if (groups == 0) return false;
             const auto& b = prep_.boxes[i];
             alignas(64) I missed[kLanes];
-            const unsigned live = box_bound_live_groups(rays, b, missed) & groups;
+            const unsigned live = box_bound_live_groups(rays, b, missed, groups);
             if (live == 0) return false;
             const I object = I(b.object);
             for (int l = 0; l < kLanes; ++l) occ[l] = 0;

@@ -20,8 +20,11 @@ namespace shadeval::detail {
 // increasing order, so the hit and its tie rule are exactly those of testing everything).
 // With the object BVH (Prepared::objects) the lists come from a walk of its nodes' rectangles;
 // with culling off they stay empty and `objects` says the rays walk the BVH themselves.
+// A lanes batch's lists (PrimaryCull::narrow_lanes) also say, per entry, which groups of its
+// lanes (kLaneGroup, detail/intersect.h) may hit it (bit g: group g); empty: every group.
 struct Candidates {
     std::vector<uint32_t> spheres, boxes;
+    std::vector<uint8_t> sphere_groups, box_groups;
     bool bvh = true;
     bool objects = false;
 };
@@ -76,6 +79,8 @@ class PrimaryCull {
         const Rect pixels{plane_x(x0), plane_x(x1), plane_y(y1), plane_y(y0)};
         out.spheres.clear();
         out.boxes.clear();
+        out.sphere_groups.clear();
+        out.box_groups.clear();
         out.bvh = has_bvh_ && (!enabled_ || bvh_.overlaps(pixels));
         out.objects = has_objects_ && !enabled_;  // the rays walk the object BVH
         if (has_objects_) {
@@ -96,28 +101,56 @@ class PrimaryCull {
             if (!enabled_ || boxes_[i].overlaps(pixels)) out.boxes.push_back(i);
     }
 
-    // candidates(x0, x1, y0, y1) from those of a rectangle that contains it (`wide`), by
-    // each listed primitive's own rectangle: the same lists, in the same order, as a walk of
-    // the BVH for the smaller rectangle gives, at the cost of one rectangle test per entry.
-    // A row of blocks walks the BVH once and filters its list for each block.
-    void narrow(const Candidates& wide, double x0, double x1, double y0, double y1,
-                Candidates& out) const {
-        const Rect pixels{plane_x(x0), plane_x(x1), plane_y(y1), plane_y(y0)};
+    // The candidates of one lanes batch, the samples (x[l], y[l]) for lanes l < n (lanes n and
+    // up repeat lane 0), from those of a rectangle of pixels that holds them all (`wide`): an
+    // entry stays when its primitive's rectangle meets the rectangle of some group's samples,
+    // and records which groups' it meets. The entries a walk of the BVH would list for those
+    // samples, in the same order, at the cost of a few rectangle tests per entry: a row of
+    // blocks walks the BVH once and narrows its list for each block.
+    void narrow_lanes(const Candidates& wide, int n, const double* x, const double* y,
+                      Candidates& out) const {
+        constexpr int kGroups = kLaneGroups<T>, kGroup = kLaneGroup<T>;
+        Rect group[kGroups], all = kNowhere;
+        for (int g = 0; g < kGroups; ++g) {
+            Rect r = kNowhere;
+            for (int l = g * kGroup; l < (g + 1) * kGroup; ++l) {
+                const int k = l < n ? l : 0;
+                const double px = plane_x(x[k]), py = plane_y(y[k]);
+                r = {std::min(r.x0, px), std::max(r.x1, px), std::min(r.y0, py),
+                     std::max(r.y1, py)};
+            }
+            group[g] = r;
+            all = {std::min(all.x0, r.x0), std::max(all.x1, r.x1), std::min(all.y0, r.y0),
+                   std::max(all.y1, r.y1)};
+        }
         out.spheres.clear();
         out.boxes.clear();
-        out.bvh = wide.bvh && (!enabled_ || bvh_.overlaps(pixels));
+        out.sphere_groups.clear();
+        out.box_groups.clear();
+        out.bvh = wide.bvh && (!enabled_ || bvh_.overlaps(all));
         out.objects = wide.objects;
+        auto groups = [&](const Rect& r) {
+            unsigned m = 0;
+            for (int g = 0; g < kGroups; ++g) m |= unsigned(r.overlaps(group[g])) << g;
+            return enabled_ ? m : (1u << kGroups) - 1u;
+        };
         for (const uint32_t i : wide.spheres)
-            if (!enabled_ || spheres_[i].overlaps(pixels)) out.spheres.push_back(i);
+            if (const unsigned m = groups(spheres_[i])) {
+                out.spheres.push_back(i);
+                out.sphere_groups.push_back(uint8_t(m));
+            }
         for (const uint32_t i : wide.boxes)
-            if (!enabled_ || boxes_[i].overlaps(pixels)) out.boxes.push_back(i);
+            if (const unsigned m = groups(boxes_[i])) {
+                out.boxes.push_back(i);
+                out.box_groups.push_back(uint8_t(m));
+            }
     }
 
   private:
     struct Rect {
         double x0, x1, y0, y1;
-        bool overlaps(const Rect& o) const {
-            return x0 <= o.x1 && o.x0 <= x1 && y0 <= o.y1 && o.y0 <= y1;
+        bool overlaps(const Rect& o) const {  // branch-free: often hard to predict
+            return (x0 <= o.x1) & (o.x0 <= x1) & (y0 <= o.y1) & (o.y0 <= y1);
         }
     };
     static constexpr double kInf = std::numeric_limits<double>::infinity();
