@@ -94,6 +94,20 @@ SHADEVAL_INLINE bool box_span(const Ray<T>& ray, const vec3t<T>& lo, const vec3t
     return t_near <= t_far;
 }
 
+// The crossing of its own sphere by a shadow ray from P on it (unit direction d), other than
+// the one at P: t = -2 (P - c).d. The two roots of |P + t d - c|^2 = r^2 sum to -2 (P - c).d
+// (Vieta), and the spec's crossing at P is t = 0. Not far_root_from_zero of sphere_roots:
+// for a grazing ray (N.L = s) the roots are 0 and -2 r s, and the discriminant r^2 - |f|^2
+// = (r s)^2 drowns in its rounding (eps r^2) once s < sqrt(eps), so the computed roots of a
+// P that rounding left inside come out as +-sqrt(eps) r, nearly symmetric, and "the one
+// farther from 0" is a coin toss: float acne at N.L up to 1e-4 (stress seeds 5, 2^64 - 1).
+// -2 (P - c).d carries the dot product's own error, ~eps r, whatever the angle.
+template <typename T>
+SHADEVAL_INLINE T sphere_far_crossing_from(const vec3t<T>& p, const vec3t<T>& d,
+                                           const vec3t<T>& center) {
+    return T(-2) * glm::dot(p - center, d);
+}
+
 // Of two crossings, the one that is not "at P" (the one farther from t = 0).
 template <typename T>
 T far_root_from_zero(T a, T b) {

@@ -253,9 +253,14 @@ class LaneTracer : public Tracer<T> {
                 const bool own = at.object[l] == object, other = !own;
                 T t0, t1;
                 const bool roots = intersect_lane(rays, l, sl, t0, t1);
-                const bool blocks = (own & counts(far_root_from_zero(t0, t1), l)) |
-                                    (other & (counts(t0, l) | counts(t1, l)));
-                occ[l] = I(roots & blocks) & left[l];
+                // sphere_far_crossing_from, in the same operations as glm::dot.
+                const T far =
+                    T(-2) *
+                    (((rays.ox[l] - sl.cx) * rays.dx[l] + (rays.oy[l] - sl.cy) * rays.dy[l]) +
+                     (rays.oz[l] - sl.cz) * rays.dz[l]);
+                const bool blocks =
+                    (own & counts(far, l)) | (other & roots & (counts(t0, l) | counts(t1, l)));
+                occ[l] = I(blocks) & left[l];
             }
             return settle();
         };
@@ -379,7 +384,7 @@ class LaneTracer : public Tracer<T> {
                 if (l < n && hit[l] && light_direction(light, surf[l].p, d, dist[l])) {
                     p = surf[l].p;
                     ndl[l] = glm::dot(surf[l].n, d);
-                    if (ndl[l] <= T(0)) {  // no light reaches: attached shadow
+                    if (!(ndl[l] > T(0))) {  // no light reaches (or NaN N): as shade()
                         if (light.shadows) bits[size_t(l) * size_t(nc) + i / 32] |= bit;
                     } else {
                         lit[l] = true;
@@ -502,8 +507,8 @@ class LaneTracer : public Tracer<T> {
             bool lit[kLanes], attached[kLanes];
             for (int l = 0; l < kLanes; ++l) {
                 ndl[l] = nx[l] * lx[l] + ny[l] * ly[l] + nz[l] * lz[l];
-                attached[l] = valid[l] && ndl[l] <= T(0);  // no light reaches
-                lit[l] = valid[l] && !(ndl[l] <= T(0));
+                attached[l] = valid[l] && !(ndl[l] > T(0));  // no light reaches (or NaN N)
+                lit[l] = valid[l] && ndl[l] > T(0);
             }
             const uint32_t bit = 1u << (i % 32);
             if (light.shadows)

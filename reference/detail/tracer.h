@@ -102,7 +102,8 @@ class Tracer {
         return h;
     }
 
-    // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P. `last` is
+    // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P (on its own
+    // sphere the other crossing is sphere_far_crossing_from, not a root). `last` is
     // the occluder this thread found last for this light (POV-Ray's shadow cache): it is
     // tested first, since neighbouring shadow rays tend to meet the same occluder. Any
     // order gives the same answer.
@@ -111,9 +112,10 @@ class Tracer {
         auto counts = [&](T t) { return t > T(0) && t < t_max; };
         auto sphere = [&](uint32_t i) {
             const auto& s = prep_.spheres[i];
+            if (s.object == at.object)
+                return counts(sphere_far_crossing_from(ray.origin, ray.dir, s.center));
             T t0, t1;
             if (!intersect(ray, s, t0, t1)) return false;
-            if (s.object == at.object) return counts(far_root_from_zero(t0, t1));
             return counts(t0) || counts(t1);
         };
         auto plane = [&](uint32_t i) {
@@ -305,7 +307,10 @@ class Tracer {
             if (!light_direction(light, s.p, l, dist)) continue;
             const T n_dot_l = glm::dot(s.n, l);
             const uint32_t bit = 1u << (i % 32);
-            if (n_dot_l <= T(0)) {  // no light reaches: attached shadow
+            // No light reaches: attached shadow. Also where N.L is NaN: a sphere whose P rounds
+            // onto its centre (radius under T's spacing at that distance) has no normal;
+            // before, its own-sphere shadow test happened to hide the NaN.
+            if (!(n_dot_l > T(0))) {
                 if (light.shadows) bits[i / 32] |= bit;
                 continue;
             }

@@ -19,6 +19,17 @@ constexpr double kLitThreshold = 1e-6;  // the issue's N.L > 1e-6
 // Float's stated range also needs N.L > 1e-5: its normal is off by ~1e-6 at a few radii
 // from the eye, so a pixel lit at N.L = 2e-6 can come out attached-shadowed.
 constexpr double kFloatLitThreshold = 1e-5;
+// A flat mesh's pair whose shadow ray clears an edge of P's triangle by less than this many
+// float units u R (u = 2^-24, R = the triangle's largest eye-relative vertex) is beyond what
+// float resolves: the ray leaves P at height 0 and is t N.L above the plane after t, so at
+// the edge it passes h = t_edge N.L above the neighbour's edge, while float's P is off its
+// plane by up to ~5 u R (vertices rounded once, then a barycentric sum of three products),
+// the shared edge by u R (its rounded vertices) and the neighbour's watertight test by ~3 u R
+// (translating and shearing its vertices): ~9 u R in all, 16 with a margin. There the
+// neighbour can be met at its edge whatever N.L is (stress seed 2^64 - 1: h = 0.19 u R at
+// N.L = 9.7e-5, P 0.002 of the triangle from the edge). Such pairs count in the fractions
+// but not in float's bound; their number is `edge_grazing`. Double's u is 2^-53: no strip.
+constexpr long double kEdgeClearanceUnits = 16;
 constexpr double kMargin = 0.01;  // of the occluder's size: leak/false-shadow certainty
 constexpr int kRanges = 8;        // 1e0 .. 1e7
 constexpr int kLights = 6;        // 4 directional + 2 point
@@ -74,7 +85,8 @@ Scene base(int side, const Frame& f, const dvec& look_at) {
 
 struct Truth {
     bool hit = false;
-    lvec p, n;  // eye-relative hit point, outward normal
+    lvec p, n;      // eye-relative hit point, outward normal
+    lvec tri[3]{};  // flat mesh: the triangle met, eye-relative
 };
 
 // Exact first crossing of the ray t d (origin at the eye) with a sphere, eye-relative.
@@ -92,12 +104,14 @@ struct Cell {  // one (precision, placement, range) of one test
     uint64_t eligible = 0, bad = 0, missed = 0, wrong_face = 0;
     uint64_t bad_above_float_threshold = 0;  // bad with true N.L > kFloatLitThreshold
     double max_n_dot_l_bad = 0;              // the most lit (truth) pair that was marked occluded
+    uint64_t edge_grazing = 0;  // flat mesh, float: pairs within float's edge strip (not bound)
     void merge(const Cell& o) {
         eligible += o.eligible;
         bad += o.bad;
         missed += o.missed;
         wrong_face += o.wrong_face;
         bad_above_float_threshold += o.bad_above_float_threshold;
+        edge_grazing += o.edge_grazing;
         max_n_dot_l_bad = std::max(max_n_dot_l_bad, o.max_n_dot_l_bad);
     }
 };
@@ -184,6 +198,9 @@ Truth truth_for(const Scene& s, const Object& obj, const lvec& d, uint32_t face)
         const auto& tri = m->triangles[face];
         const lvec p0 = to_l(m->positions[tri[0]]) - eye, p1 = to_l(m->positions[tri[1]]) - eye,
                    p2 = to_l(m->positions[tri[2]]) - eye;
+        t.tri[0] = p0;
+        t.tri[1] = p1;
+        t.tri[2] = p2;
         t.n = glm::normalize(glm::cross(p1 - p0, p2 - p0));
         const ld denom = glm::dot(d, t.n);
         if (denom == 0) return t;
@@ -191,6 +208,26 @@ Truth truth_for(const Scene& s, const Object& obj, const lvec& d, uint32_t face)
         t.hit = true;  // n stays outward: a back face here means the ray slipped
     }
     return t;
+}
+
+// How far above its triangle's plane the ray from the hit point along l passes over the
+// edge where it leaves the triangle (seen along n): t_exit N.L, t_exit the distance along l
+// to the first edge line the in-plane part of l runs toward.
+ld edge_clearance(const Truth& t, const lvec& l) {
+    const ld ndl = glm::dot(t.n, l);
+    const lvec along = l - ndl * t.n;
+    ld t_exit = std::numeric_limits<ld>::infinity();
+    for (int k = 0; k < 3; ++k) {
+        const lvec& a = t.tri[k];
+        const lvec& b = t.tri[(k + 1) % 3];
+        const lvec inward = glm::normalize(glm::cross(t.n, b - a));  // counter-clockwise faces
+        const ld rate = glm::dot(along, inward);
+        if (rate < 0) t_exit = std::min(t_exit, std::max(ld(0), glm::dot(t.p - a, inward)) / -rate);
+    }
+    return t_exit * ndl;
+}
+ld largest_length(const lvec (&tri)[3]) {
+    return std::max({glm::length(tri[0]), glm::length(tri[1]), glm::length(tri[2])});
 }
 
 // Certainly shadowed (+1), certainly lit (-1) or within the margin (0): the segment from P
@@ -297,13 +334,21 @@ JobResult run_job(const Job& job, uint64_t seed, uint64_t index, int side) {
                     ++out.acne.wrong_face;
                     continue;
                 }
+                const ld float_units = std::ldexp(ld(1), -24) *
+                                       (job.shape == Shape3::Mesh ? largest_length(occ.tri) : 0);
                 for (int li = 0; li < kLights; ++li) {
-                    const ld ndl = glm::dot(occ.n, light_dir(s, li, occ.p));
+                    const lvec l = light_dir(s, li, occ.p);
+                    const ld ndl = glm::dot(occ.n, l);
                     if (!(ndl > kLitThreshold)) continue;
                     ++out.acne.eligible;
+                    const bool in_edge_strip =
+                        job.precision == Precision::Float && job.shape == Shape3::Mesh &&
+                        edge_clearance(occ, l) < kEdgeClearanceUnits * float_units;
+                    if (in_edge_strip) ++out.acne.edge_grazing;
                     if (bits & (1u << li)) {
                         ++out.acne.bad;
-                        if (ndl > kFloatLitThreshold) ++out.acne.bad_above_float_threshold;
+                        if (ndl > kFloatLitThreshold && !in_edge_strip)
+                            ++out.acne.bad_above_float_threshold;
                         out.acne.max_n_dot_l_bad = std::max(out.acne.max_n_dot_l_bad, double(ndl));
                     }
                 }
@@ -357,6 +402,7 @@ nlohmann::json cell_json(const Cell& c) {
             {"missed", c.missed},
             {"wrong_face", c.wrong_face},
             {"bad_with_n_dot_l_above_1e-5", c.bad_above_float_threshold},
+            {"edge_grazing", c.edge_grazing},
             {"max_true_n_dot_l_of_bad", c.max_n_dot_l_bad}};
 }
 
@@ -471,7 +517,8 @@ Part scenes_part(const StressOptions& o) {
            "(the eye near the objects: render() subtracts the eye in double) with the eye up to "
            "eye_distance_max object radii away; pairs lit at 1e-6 < N.L < 1e-5 can be attached-"
            "shadowed (float's normal is off by ~1e-6); farther eyes: hit points off by ~6e-8 x "
-           "distance"}}},
+           "distance; flat-mesh pairs whose shadow ray clears an edge by < 16 x 2^-24 x the "
+           "vertices' eye distance (edge_grazing) are beyond float's resolution, not bound"}}},
         {"image_side", side},
         {"renders", jobs.size()}};
     auto bound = [&](const std::string& name, double value, double limit, const std::string& what) {
@@ -482,7 +529,9 @@ Part scenes_part(const StressOptions& o) {
           float_acne_in.eligible
               ? double(float_acne_in.bad_above_float_threshold) / double(float_acne_in.eligible)
               : 0.0,
-          0, "float, N.L > 1e-5, offsets to 1e7, eye within 10 radii");
+          0,
+          "float, N.L > 1e-5 (flat mesh: outside the edge strip), offsets to 1e7, eye within "
+          "10 radii");
     bound("leaking.double", double(leak_total[0].bad + false_total[0].bad + contact_total[0].bad),
           0, "double: contact shadows attached, no false shadows, every range");
     bound("leaking.float.within_stated_range", double(float_leak_in.bad_above_float_threshold), 0,

@@ -14,6 +14,7 @@
 
 #include "reference/detail/shading.h"
 #include "reference/stress/stress.h"
+#include "reference/stress/stress_internal.h"
 
 #include "tests/test_util.h"
 
@@ -64,6 +65,24 @@ TEST(StressEngine, SmallScaleMeetsEveryBound) {
     EXPECT_GT(j["max_rel_error"]["float"].get<double>(),
               j["max_rel_error"]["double"].get<double>());
     EXPECT_LT(j["max_rel_error"]["double"].get<double>(), 1e-12);
+}
+
+// The shadow scenes at full size (one part, ~2 s per seed) for the seeds where float once
+// broke its stated acne-free range: seed 5 (a sphere 1e4 from the origin, two pairs lit at
+// N.L = 1.6e-5 and 3.9e-5) and 2^64 - 1 (a sphere at 1e7, N.L = 7.6e-5; a flat mesh at 1e2,
+// four pixels 0.002 of a triangle from an edge, N.L = 9.7e-5). The sphere was the renderer
+// (the own sphere's far root, see sphere_far_crossing_from); the mesh the bound (pairs whose
+// shadow ray clears a convex edge by less than float resolves, see docs/stress.md).
+TEST(StressScenes, FloatStatedRangeHoldsAtOnceFailingSeeds) {
+    for (const uint64_t seed : {uint64_t(5), UINT64_MAX}) {
+        StressOptions o;
+        o.seed = seed;
+        const stress::Part p = stress::scenes_part(o);
+        for (const auto& b : p.bounds)
+            EXPECT_TRUE(b.pass) << b.name << " = " << b.value << " > " << b.limit << " (seed "
+                                << seed << ")";
+        EXPECT_GT(p.json["acne_fraction"]["pairs"].get<uint64_t>(), 500000u) << seed;
+    }
 }
 
 TEST(StressEngine, IdenticalForAnyThreadCount) {
