@@ -4,7 +4,7 @@
 add_library(shadeval_scene STATIC loader.cpp obj.cpp validation_settings.cpp discovery.cpp
             import_mapping.cpp import_write.cpp)
 if(assimp_FOUND)
-  target_sources(shadeval_scene PRIVATE import_assimp.cpp)
+  target_sources(shadeval_scene PRIVATE import_assimp.cpp import_obj_numbers.cpp)
   target_link_libraries(shadeval_scene PRIVATE assimp::assimp)
 else()
   target_sources(shadeval_scene PRIVATE import_unavailable.cpp)

@@ -29,6 +29,7 @@
 #include "core/cleanup.h"
 #include "core/image.h"
 #include "core/image_io.h"
+#include "scene/import_obj_numbers.h"
 #include "scene/loader.h"
 
 namespace shadeval {
@@ -400,6 +401,16 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     if (!fs::is_regular_file(status)) return fail("cannot import: not a regular file");
 
     const SourceFormat format = format_of(model);
+    // assimp reads "Kd nan 0 0" or "Ns 1e309" as NaN and infinity, and import would zero
+    // them: an input error instead, naming the MTL file and line.
+    ObjNumbers numbers;
+    if (format == SourceFormat::Mtl) {
+        numbers = check_obj_numbers(model);
+        if (!numbers.mtl_error.empty()) {
+            res.error = numbers.mtl_error + " (a material file of " + M + ")";
+            return res;
+        }
+    }
     LoggerScope log;
     Assimp::Importer importer;
     auto* io = new EncodingIOSystem;
@@ -483,6 +494,7 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
         std::vector<int64_t> remap(am->mNumVertices, -1);
         std::vector<int64_t> nremap(am->mNumVertices, -1);
         std::vector<char> zero_seen(am->mNumVertices, 0);
+        const int64_t nonfinite_before = nonfinite_tris;
         auto world_pos = [&](unsigned v) { return point(world, to_dvec3(am->mVertices[v])); };
         for (unsigned f = 0; f < am->mNumFaces; ++f) {
             const aiFace& face = am->mFaces[f];
@@ -551,7 +563,10 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
             bm.triangles.push_back(tri);
         }
         if (bm.triangles.empty()) {
-            empty_meshes.push_back(label);
+            // Say why: a mesh whose every triangle had a non-finite vertex is not "empty".
+            empty_meshes.push_back(nonfinite_tris > nonfinite_before
+                                       ? label + " (every triangle has a non-finite vertex)"
+                                       : label);
             continue;
         }
         bool any_area = false;
@@ -599,8 +614,15 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
     warn.add("points", points, "point primitives skipped (a scene has only surfaces)");
     warn.add("lines", lines, "line primitives skipped (a scene has only surfaces)");
     warn.add("faces", bad_faces, "faces that assimp did not triangulate, skipped");
+    const std::string first_nonfinite =
+        numbers.first_nonfinite_vertex.empty()
+            ? std::string()
+            : fmt::format("{} vertex statement{} with non-finite coordinates, the first {}",
+                          numbers.nonfinite_vertices, numbers.nonfinite_vertices == 1 ? "" : "s",
+                          numbers.first_nonfinite_vertex);
     warn.add("non-finite", nonfinite_tris,
-             "triangles with a non-finite or missing vertex, skipped");
+             "triangles with a non-finite or missing vertex, skipped" +
+                 (first_nonfinite.empty() ? "" : " (" + first_nonfinite + ")"));
     warn.add("zero-normal", zero_normals,
              fmt::format("corners whose normal has zero length (or is not finite), given their "
                          "triangle's facet normal (at {} distinct vertices)",
@@ -614,6 +636,11 @@ ImportResult import_model(const fs::path& model, const fs::path& scene_file,
              "meshes without triangles, skipped: " + join(empty_meshes));
     warn.add("degenerate-mesh", int64_t(degenerate_meshes.size()),
              "meshes of only zero-area triangles, skipped: " + join(degenerate_meshes));
+    if (meshes.empty() && nonfinite_tris > 0)
+        return fail(fmt::format(
+            "nothing to render: every triangle ({} of them) uses a vertex with non-finite "
+            "coordinates{}",
+            nonfinite_tris, first_nonfinite.empty() ? "" : ": " + first_nonfinite));
     if (meshes.empty())
         return fail(fmt::format(
             "nothing to render: no triangles ({} meshes in the file; skipped {} points, {} lines, "

@@ -57,9 +57,11 @@ std::vector<std::string_view> tokens(std::string_view s) {
     return out;
 }
 
+}  // namespace
+
 // An error message for a token that is not a finite number, or empty when it is one.
 // Underflow (1e-400) reads as 0 or a denormal, as any parser gives it; overflow is an error.
-std::string check_number(std::string_view t) {
+std::string obj_number_problem(std::string_view t) {
     std::string_view u = t;
     if (!u.empty() && u[0] == '+') u.remove_prefix(1);
     double v = 0.0;
@@ -76,6 +78,8 @@ std::string check_number(std::string_view t) {
     if (!std::isfinite(v)) return fmt::format("{} is not finite; expected a finite number", t);
     return {};
 }
+
+namespace {
 
 // A face corner: i, i/j, i//k or i/j/k, each a non-zero integer (negative counts back).
 bool is_corner(std::string_view t) {
@@ -178,7 +182,7 @@ std::string check_text(const std::filesystem::path& path) {
                                    vn ? "vn" : "v", args.size(),
                                    vn ? "vn x y z" : "v x y z (optionally w, or r g b)");
             for (const auto& a : args)
-                if (auto err = check_number(a); !err.empty())
+                if (auto err = obj_number_problem(a); !err.empty())
                     return fmt::format("line {}: {}", number, err);
         } else if (s == "f" || (s.size() > 1 && s[0] == 'f' && s[1] == '#')) {
             return fmt::format("line {}: a face with no corners; expected at least 3", number);

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -25,5 +26,9 @@ struct ObjResult {
 };
 
 ObjResult read_obj(const std::filesystem::path& path);
+
+// Why a number token of an OBJ or MTL statement is not a finite decimal number ("nan is not
+// finite; ...", "1e309 is too large for a double; ..."), or empty when it is one.
+std::string obj_number_problem(std::string_view token);
 
 }  // namespace shadeval

@@ -17,6 +17,7 @@
 #include "scene/import_assimp.h"
 #include "scene/import_mapping.h"
 #include "scene/loader.h"
+#include "tests/test_util.h"
 
 namespace shadeval {
 namespace {
@@ -386,6 +387,56 @@ TEST_F(ImportCrafted, MissingMtlIsAWarningAndTheDefaultMaterial) {
     EXPECT_TRUE(warned);
     // assimp's default material: diffuse 0.6 grey.
     EXPECT_NEAR(r.scene["materials"].begin().value()["kd"].get<double>(), 0.6, 1e-7);
+}
+
+// assimp reads these as NaN and infinity; import used to zero them without a word.
+TEST_F(ImportCrafted, NonFiniteMtlValuesAreInputErrorsNamingFileAndLine) {
+    const std::string obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n";
+    const fs::path model = write("m.obj", obj);
+    struct Case {
+        std::string mtl, where, why;
+    };
+    for (const Case& c :
+         {Case{"newmtl red\nKd nan 0 0\n", "m.mtl:2: 'Kd nan 0 0'", "nan is not finite"},
+          Case{"newmtl red\nKd 1 0 0\n  Ns 1e309 # shiny\n", "m.mtl:3: 'Ns 1e309'",
+               "1e309 is too large for a double"},
+          Case{"newmtl red\nKs 0.5 inf 0\n", "m.mtl:2: 'Ks 0.5 inf 0'", "inf is not finite"},
+          Case{"newmtl red\nd -halo NaN\n", "m.mtl:2: 'd -halo NaN'", "NaN is not finite"}}) {
+        write("m.mtl", c.mtl);
+        const ImportResult r = import_model(model, dir_ / "out" / "m.json", {});
+        ASSERT_FALSE(r) << c.mtl;
+        EXPECT_NE(r.error.find((dir_ / c.where).string()), std::string::npos) << r.error;
+        EXPECT_NE(r.error.find(c.why), std::string::npos) << r.error;
+        EXPECT_NE(r.error.find("a material file of " + model.string()), std::string::npos)
+            << r.error;
+        const auto cli = test::run_shadeval(
+            {"import", model.string(), "-o", (dir_ / "cli" / "m.json").string()});
+        EXPECT_EQ(cli.exit_code, 2) << cli.err;
+        EXPECT_NE(cli.err.find(c.why), std::string::npos) << cli.err;
+        EXPECT_FALSE(fs::exists(dir_ / "cli" / "m.json"));
+    }
+    // Finite values still import (assimp itself rejects -halo and spectral).
+    write("m.mtl", "newmtl red\nKd 1 0 0\nNs 20\nd 0.5\nKs 0.2 0.2 0.2 # grey\n");
+    const ImportResult ok = import_here(model);
+    EXPECT_TRUE(ok) << ok.error;
+}
+
+TEST_F(ImportCrafted, AllNonFiniteVerticesSayWhyNotEmpty) {
+    const fs::path model = write("nf.obj", "v nan 0 0\nv 0 inf 0\nv 0 0 1e999\nf 1 2 3\n");
+    const ImportResult r = import_model(model, dir_ / "out" / "nf.json", {});
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error.find("empty"), std::string::npos) << r.error;
+    EXPECT_NE(r.error.find("non-finite coordinates"), std::string::npos) << r.error;
+    EXPECT_NE(r.error.find(model.string() + ":1: nan is not finite"), std::string::npos) << r.error;
+    EXPECT_NE(r.error.find("3 vertex statements"), std::string::npos) << r.error;
+    // One bad vertex among good ones: its triangle is skipped, the warning says where.
+    const ImportResult some =
+        import_here(write("some.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 nan\nf 1 2 3\nf 1 2 4\n"));
+    ASSERT_TRUE(some) << some.error;
+    ASSERT_EQ(some.warnings.size(), 1u);
+    EXPECT_EQ(some.warnings[0].id, "non-finite");
+    EXPECT_NE(some.warnings[0].detail.find("some.obj:4: nan is not finite"), std::string::npos)
+        << some.warnings[0].detail;
 }
 
 TEST_F(ImportCrafted, Utf8ByteOrderMarkIsDropped) {
