@@ -366,7 +366,8 @@ std::string write_texts_atomically(
 }
 
 std::string write_report_pair(const fs::path& data, const std::string& data_text,
-                              const fs::path& page, const std::string& page_html) {
+                              const fs::path& page, const std::string& page_html,
+                              const std::vector<std::pair<fs::path, std::string>>& with) {
     const std::string placeholder = fmt::format(
         "<!doctype html><html lang=en><head><meta charset=utf-8>"
         "<meta name=shadeval-generation content=incomplete><title>shadeval: report being "
@@ -376,9 +377,11 @@ std::string write_report_pair(const fs::path& data, const std::string& data_text
         html_escape(data.filename().string()));
     AtomicBatch hold, pair;
     if (auto e = write_new_file(hold.add(page), page, placeholder); !e.empty()) return e;
-    // The batch moves the last of its list first: the data file, then the page.
+    // The batch moves the last of its list first: `with`, the data file, then the page.
     if (auto e = write_new_file(pair.add(page), page, page_html); !e.empty()) return e;
     if (auto e = write_new_file(pair.add(data), data, data_text); !e.empty()) return e;
+    for (const auto& [path, text] : with)
+        if (auto e = write_new_file(pair.add(path), path, text); !e.empty()) return e;
     if (auto e = hold.commit(); !e.empty()) return e;
     return pair.commit();
 }

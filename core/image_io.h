@@ -50,8 +50,11 @@ std::string write_texts_atomically(
 // written first; then the page is replaced by a placeholder that shows no data ("this report
 // is being written, or its run was interrupted"), the data file is moved into place, and
 // the page last. Each state in between is the old pair, the placeholder with either data
-// file, or the new pair.
-std::string write_report_pair(const std::filesystem::path& data, const std::string& data_text,
-                              const std::filesystem::path& page, const std::string& page_html);
+// file, or the new pair. `with`: files the page shows (e.g. its plot), moved into place
+// before the data file, so that the new page never appears without them.
+std::string write_report_pair(
+    const std::filesystem::path& data, const std::string& data_text,
+    const std::filesystem::path& page, const std::string& page_html,
+    const std::vector<std::pair<std::filesystem::path, std::string>>& with = {});
 
 }  // namespace shadeval

@@ -170,14 +170,17 @@ std::string bench_summary(const json& bench) {
 
 std::string write_bench_outputs(const json& j, const fs::path& out, bool with_json) {
     const std::string section = bench_section_html(j);
-    std::vector<std::pair<std::string, std::string>> files = {
-        {"bench.svg", loglog_svg(bench_panels(j))},
-        {"bench-section.html", section},
-        {"index.html", bench_index_html(section)}};
-    if (with_json) files.insert(files.begin(), {"bench.json", j.dump(2) + "\n"});
-    for (const auto& [name, text] : files)
-        if (auto e = write_text_atomically(out / name, text); !e.empty()) return e;
-    return {};
+    const std::vector<std::pair<fs::path, std::string>> shown = {
+        {out / "bench.svg", loglog_svg(bench_panels(j))}, {out / "bench-section.html", section}};
+    // bench.json and index.html committed as a pair (core/image_io.h, write_report_pair): a
+    // failure or a kill part-way never leaves a new bench.json beside the old page, or the
+    // reverse. --replot keeps bench.json: the page and what it shows go in one batch.
+    if (with_json)
+        return write_report_pair(out / "bench.json", j.dump(2) + "\n", out / "index.html",
+                                 bench_index_html(section), shown);
+    std::vector<std::pair<fs::path, std::string>> files = shown;
+    files.push_back({out / "index.html", bench_index_html(section)});
+    return write_texts_atomically(files);
 }
 
 }  // namespace shadeval

@@ -26,8 +26,9 @@ std::string bench_index_html(const std::string& section);
 // One line per point (scene, renderer, setting, time, RMSE, dominance), with a header line.
 std::string bench_summary(const nlohmann::json& bench);
 
-// bench.svg, bench-section.html and index.html in `out` (and bench.json itself first when
-// `with_json`); "" or the first write's error.
+// bench.svg, bench-section.html and index.html in `out`, with bench.json when `with_json`,
+// all committed together (bench.json and index.html as write_report_pair's pair); "" or the
+// first error, and then no file of them replaced.
 std::string write_bench_outputs(const nlohmann::json& bench, const std::filesystem::path& out,
                                 bool with_json);
 

@@ -205,6 +205,32 @@ TEST_F(BenchCli, ReferenceOnlyWritesTheJsonAndThePlot) {
 
 // The renders' scratch folder is TMPDIR/shadeval-bench-PID-XXXXXX: gone after the run, and a
 // folder left by a run killed with SIGKILL (its PID no longer alive) is swept by the next.
+// bench.json and index.html are one pair (write_report_pair): when the page cannot be
+// replaced (here a folder stands in its place), the old bench.json stays and no new plot
+// appears; before, the new bench.json was written first and sat beside the old page.
+TEST_F(BenchCli, FailedPageWriteLeavesNeitherHalfNew) {
+    fs::create_directories(dir_ / "out" / "index.html");
+    std::ofstream(dir_ / "out" / "index.html" / "keep") << "user's";
+    std::ofstream(dir_ / "out" / "bench.json") << "{\"old\": true}\n";
+    const std::vector<std::string> args = {
+        "bench", "small.json", "--out", "out",          "--renderers", "reference",   "--runs",
+        "1",     "--spp",      "1",     "--precisions", "double",      "--truth-spp", "4"};
+    const auto failed = Shadeval(args);
+    EXPECT_EQ(failed.exit_code, 2) << failed.err;
+    EXPECT_NE(failed.err.find("index.html"), std::string::npos) << failed.err;
+    EXPECT_EQ(read_text(dir_ / "out" / "bench.json"), "{\"old\": true}\n");
+    EXPECT_FALSE(fs::exists(dir_ / "out" / "bench.svg"));
+    EXPECT_FALSE(fs::exists(dir_ / "out" / "bench-section.html"));
+    for (const auto& e : fs::directory_iterator(dir_ / "out"))  // no temporary left behind
+        EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+    // With the folder gone, the pair is written.
+    fs::remove_all(dir_ / "out" / "index.html");
+    const auto ok = Shadeval(args);
+    ASSERT_EQ(ok.exit_code, 0) << ok.err;
+    EXPECT_TRUE(ReadJson(dir_ / "out" / "bench.json").contains("runs"));
+    EXPECT_NE(read_text(dir_ / "out" / "index.html").find("bench.svg"), std::string::npos);
+}
+
 TEST_F(BenchCli, ScratchFolderIsInTmpdirAndSwept) {
     const fs::path tmp = dir_ / "tmp";
     fs::create_directories(tmp);
