@@ -61,6 +61,23 @@ std::string JobDir::remove_outputs(const std::vector<std::string>& names) const 
     return {};
 }
 
+std::string remove_earlier_export_files(const fs::path& dir,
+                                        const std::vector<std::string>& names) {
+    for (const std::string& name : names) {
+        // Only a plain name: an edited record must not reach outside the folder.
+        if (name.empty() || name == "." || name == ".." || fs::path(name).filename() != name)
+            continue;
+        const fs::path p = dir / name;
+        std::error_code ec;
+        const auto st = fs::symlink_status(p, ec);
+        if (ec || !(fs::is_regular_file(st) || fs::is_symlink(st))) continue;
+        if (!fs::remove(p, ec) || ec)
+            return fmt::format("{}: cannot remove the earlier export's file{}", p.string(),
+                               ec ? ": " + ec.message() : std::string());
+    }
+    return {};
+}
+
 std::string job_tmpdir(const std::filesystem::path& job, std::string& env_entry) {
     const std::filesystem::path tmp = job / "tmp";
     std::error_code ec;

@@ -55,6 +55,15 @@ class JobDir {
 // environment entry "TMPDIR=JOB/tmp" to start it with: what it leaves there when it is
 // killed (Blender's blender_XXXXXX session folder) goes with the job folder. "" or the error
 // naming the folder (exit kJobDirExit).
+// `shadeval export` into a folder that holds an earlier export of the same scene: the files
+// that export made shadeval or the renderer write there and the new one will not replace
+// (POV-Ray's pass images, named in the earlier NAME.shadeval.json; Blender's NAME.blend beside
+// a NAME.py that shadeval wrote) would look current, so they are removed first. `names` are
+// plain file names in `dir`; anything else (a path, a folder) is left alone. "" or the error
+// naming the first file that could not be removed.
+std::string remove_earlier_export_files(const std::filesystem::path& dir,
+                                        const std::vector<std::string>& names);
+
 std::string job_tmpdir(const std::filesystem::path& job, std::string& env_entry);
 
 }  // namespace shadeval

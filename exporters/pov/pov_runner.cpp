@@ -7,9 +7,11 @@
 
 #include <fmt/format.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include "core/exit_codes.h"
 #include "core/image_io.h"
+#include "core/input_file.h"
 #include "core/process.h"
 #include "exporters/common/external.h"
 #include "exporters/common/job_dir.h"
@@ -188,7 +190,33 @@ RgbImage box_average(const std::vector<double>& sum, int width, int height, int 
 
 }  // namespace
 
+namespace {
+
+// The pass images an earlier export of this scene into `dir` named in its NAME.shadeval.json
+// (renders of that export: stale once it is replaced); none when there is no such file.
+std::vector<std::string> earlier_pass_images(const Scene& scene, const fs::path& dir) {
+    const fs::path sidecar = dir / (pov::file_stem(scene) + pov::kSidecarSuffix);
+    std::string text;
+    if (!fs::is_regular_file(sidecar) || !read_regular_file(sidecar, 1 << 20, text).empty())
+        return {};
+    const auto j = nlohmann::json::parse(text, nullptr, false);
+    std::vector<std::string> out;
+    if (j.is_discarded() || !j.is_object() || j.value("format", "") != pov::kSidecarFormat ||
+        !j.contains("passes") || !j["passes"].is_array())
+        return out;
+    for (const auto& p : j["passes"])
+        if (p.is_object() && p.contains("image") && p["image"].is_string())
+            out.push_back(p["image"].get<std::string>());
+    return out;
+}
+
+}  // namespace
+
 std::string export_povray(const Scene& scene, const fs::path& dir, const PovScaleHint& hint) {
+    // Renders of an earlier export here go first: their scale and passes may not be this
+    // export's, and a readback of the folder must not take them for its renders.
+    if (auto e = remove_earlier_export_files(dir, earlier_pass_images(scene, dir)); !e.empty())
+        return e;
     return export_into(scene, dir, scene.image.k, Hand::Required, hint);
 }
 

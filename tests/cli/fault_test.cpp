@@ -1387,10 +1387,17 @@ TEST_F(FaultTest, ReadbackRefusesStaleImagesOverflowAndWrongTypes) {
     r = shadeval({"readback", "ex", "-o", "rb.exr"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
 
-    // Exported again: the old renders are stale.
+    // Exported again: the old renders are stale, and the export removes them; one copied
+    // back in from before the export is still refused by its time.
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     r = shadeval({"export", "scene.json", "--to", "povray", "-o", "ex"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (const auto& p : side["passes"]) {
+        const fs::path image = work_ / "ex" / p["image"].get<std::string>();
+        EXPECT_FALSE(fs::exists(image)) << image;
+        write_image(image, w, h, [](size_t, size_t) { return 0.25f; });
+        fs::last_write_time(image, fs::last_write_time(sidecar) - std::chrono::seconds(10));
+    }
     r = shadeval({"readback", "ex", "-o", "rb.exr"});
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_TRUE(contains(r.err, "older than the export rb.shadeval.json")) << r.err;
@@ -1420,6 +1427,61 @@ TEST_F(FaultTest, ReadbackRefusesStaleImagesOverflowAndWrongTypes) {
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_TRUE(contains(r.err, "\"format\" is not \"shadeval-povray-export/1\" (got 5)")) << r.err;
     EXPECT_FALSE(contains(r.err, "internal error")) << r.err;
+}
+
+// An export into a folder holding an earlier export of the same scene: the earlier export's
+// renders (POV-Ray pass images named in its NAME.shadeval.json, Blender's NAME.blend beside
+// a NAME.py shadeval wrote) are removed, so none looks current; the user's files, other
+// scenes' exports and folders stay. Before, every old pass image was left behind.
+TEST_F(FaultTest, ExportRemovesTheEarlierExportsRendersOnly) {
+    json scene = small_scene("again");
+    scene["lights"] =
+        json::array({{{"type", "directional"}, {"direction", {0, -1, -1}}, {"shadows", true}},
+                     {{"type", "directional"}, {"direction", {1, -1, -1}}, {"shadows", false}}});
+    scene_file("two.json", scene);
+    Run r = shadeval({"export", "two.json", "--to", "povray", "-o", "ex"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json side = json::parse(read_text(work_ / "ex" / "again.shadeval.json"));
+    ASSERT_EQ(side["passes"].size(), 2u);
+    for (const auto& p : side["passes"]) spit(work_ / "ex" / p["image"].get<std::string>(), "old");
+    spit(work_ / "ex" / "notes.txt", "mine");
+    spit(work_ / "ex" / "again.png", "mine too: no earlier export named it");
+    fs::create_directories(work_ / "ex" / "again1.png.d");
+    scene_file("other.json", small_scene("other"));
+    ASSERT_EQ(shadeval({"export", "other.json", "--to", "povray", "-o", "ex"}).exit_code, 0);
+    spit(work_ / "ex" / "other.png", "other scene's render");
+
+    scene["lights"][1]["shadows"] = true;  // one pass now: again.png
+    scene_file("one.json", scene);
+    r = shadeval({"export", "one.json", "--to", "povray", "-o", "ex"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (const auto& p : side["passes"])
+        EXPECT_FALSE(fs::exists(work_ / "ex" / p["image"].get<std::string>())) << p;
+    EXPECT_EQ(read_text(work_ / "ex" / "notes.txt"), "mine");
+    EXPECT_TRUE(fs::exists(work_ / "ex" / "again.png"));
+    EXPECT_TRUE(fs::is_directory(work_ / "ex" / "again1.png.d"));
+    EXPECT_EQ(read_text(work_ / "ex" / "other.png"), "other scene's render");
+    EXPECT_TRUE(fs::exists(work_ / "ex" / "other.pov"));
+    // Exported again with one pass: that export's render, again.png, is now stale.
+    r = shadeval({"export", "one.json", "--to", "povray", "-o", "ex"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_FALSE(fs::exists(work_ / "ex" / "again.png"));
+    // A forged sidecar naming files outside the folder reaches nothing.
+    json forged = json::parse(read_text(work_ / "ex" / "again.shadeval.json"));
+    forged["passes"][0]["image"] = "../two.json";
+    spit(work_ / "ex" / "again.shadeval.json", forged.dump());
+    ASSERT_EQ(shadeval({"export", "one.json", "--to", "povray", "-o", "ex"}).exit_code, 0);
+    EXPECT_TRUE(fs::exists(work_ / "two.json"));
+
+    // Blender: the script's default NAME.blend goes with the script it came from.
+    ASSERT_EQ(shadeval({"export", "one.json", "--to", "blender", "-o", "bl"}).exit_code, 0);
+    spit(work_ / "bl" / "again.blend", "old scene");
+    ASSERT_EQ(shadeval({"export", "one.json", "--to", "blender", "-o", "bl"}).exit_code, 0);
+    EXPECT_FALSE(fs::exists(work_ / "bl" / "again.blend"));
+    spit(work_ / "bl2" / "again.py", "# my own script\n");
+    spit(work_ / "bl2" / "again.blend", "my own file");
+    ASSERT_EQ(shadeval({"export", "one.json", "--to", "blender", "-o", "bl2"}).exit_code, 0);
+    EXPECT_EQ(read_text(work_ / "bl2" / "again.blend"), "my own file");
 }
 
 // Every write failure says why; a device or FIFO is never replaced by an output.
