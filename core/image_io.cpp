@@ -21,6 +21,7 @@
 #include "core/html.h"
 #include "core/image_read.h"
 #include "core/limits.h"
+#include "core/temp_names.h"
 
 namespace shadeval {
 
@@ -39,22 +40,13 @@ namespace {
 // that are gone: a process killed between writing and renaming (SIGKILL cannot be caught)
 // leaves one, and the next write of the same file sweeps it. Live writers' are kept.
 void sweep_dead_temps(const fs::path& dir, const fs::path& target) {
-    const std::string prefix = "." + target.stem().string() + ".tmp";
-    const std::string ext = target.extension().string();
+    const std::string stem = target.stem().string(), ext = target.extension().string();
     std::error_code ec;
     for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-        const std::string name = it->path().filename().string();
-        if (name.size() <= prefix.size() + ext.size() || name.rfind(prefix, 0) != 0 ||
-            name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+        const TempName t = parse_temp_name(it->path().filename().string());
+        if (t.kind != TempName::Kind::File || t.stem != stem || t.ext != ext ||
+            !cleanup::pid_is_gone(t.pid))
             continue;
-        const std::string mid =
-            name.substr(prefix.size(), name.size() - prefix.size() - ext.size());
-        const size_t dash = mid.find('-');
-        if (dash == 0 || dash == std::string::npos || dash > 9 ||
-            mid.find_first_not_of("0123456789-") != std::string::npos)
-            continue;
-        const long pid = std::stol(mid.substr(0, dash));
-        if (!cleanup::pid_is_gone(pid)) continue;
         std::error_code rm;
         fs::remove(it->path(), rm);
     }
@@ -74,8 +66,8 @@ fs::path temp_name(const fs::path& target) {
     static std::atomic<unsigned> counter{0};
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
     sweep_dead_temps(dir, target);
-    return dir / fmt::format(".{}.tmp{}-{}{}", target.stem().string(), ::getpid(), counter++,
-                             target.extension().string());
+    return dir / temp_file_name(target.stem().string(), ::getpid(), counter++,
+                                target.extension().string());
 }
 
 // The system's reason when a write failed for one of the reasons a user can act on (OpenEXR's

@@ -4,13 +4,13 @@
 #include <cctype>
 #include <cerrno>
 #include <cstring>
-#include <regex>
 
 #include <fmt/format.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include "core/cleanup.h"
+#include "core/temp_names.h"
 #include "validate/cache.h"
 
 namespace shadeval {
@@ -35,8 +35,8 @@ const std::string& host_name() {
 // A private name beside `final_dir`: .<kind>-<host>-<pid>-<n>-<entry name>.
 fs::path private_name(const fs::path& final_dir, const char* kind) {
     static std::atomic<unsigned> counter{0};
-    return final_dir.parent_path() / fmt::format(".{}-{}-{}-{}-{}", kind, host_name(), ::getpid(),
-                                                 counter++, final_dir.filename().string());
+    return final_dir.parent_path() / staged_folder_name(kind, host_name(), ::getpid(), counter++,
+                                                        final_dir.filename().string());
 }
 
 bool alive(long pid) {
@@ -56,12 +56,8 @@ void discard_invalid(const fs::path& final_dir) {
 }  // namespace
 
 TempOwner temp_owner(const std::string& name) {
-    static const std::regex temp_file(R"(^\..*\.tmp([0-9]{1,9})-[0-9]+(\.[^.]*)?$)");
-    static const std::regex staged(R"(^\.(stage|trash)-([^-]+)-([0-9]{1,9})-[0-9]+-.*$)");
-    std::smatch m;
-    if (std::regex_match(name, m, staged)) return {std::stol(m[3].str()), m[2].str()};
-    if (std::regex_match(name, m, temp_file)) return {std::stol(m[1].str()), ""};
-    return {};
+    const TempName t = parse_temp_name(name);  // core/temp_names.h, as core/image_io reads it
+    return {t.pid, t.host};
 }
 
 fs::path begin_entry(const fs::path& final_dir, std::string& error) {
