@@ -158,8 +158,9 @@ int run_compare(const CompareArgs& args) {
         std::printf("  pixels        %zu\n", s.pixels);
         std::printf("  mean abs      %.6g\n", s.mean_abs);
         std::printf("  RMSE          %.6g\n", s.rmse);
-        std::printf("  PSNR          %s\n",
-                    s.psnr ? fmt::format("{:.6g}", *s.psnr).c_str() : "inf");
+        std::printf("  PSNR          %s\n", s.psnr
+                                                ? fmt::format("{:.6g}", *s.psnr).c_str()
+                                                : "inf (RMSE 0: identical images; null in --json)");
         std::printf("  max abs       %.6g @ (%d, %d, %c)\n", s.max_abs, s.max_at[0], s.max_at[1],
                     s.max_at[2] >= 0 ? "RGB"[s.max_at[2]] : '-');
         std::printf("  SSIM          %.6g\n", ss);

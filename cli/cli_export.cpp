@@ -19,6 +19,14 @@ struct ExportArgs {
 };
 
 int run_export(const ExportArgs& a) {
+    // An empty -o would reach the file system as "" ("cannot create the folder: Invalid
+    // argument"): it is a usage error, said as one.
+    if (a.dir.empty()) {
+        std::fprintf(stderr,
+                     "shadeval export: -o: the output folder is an empty path; expected a "
+                     "folder (e.g. -o .)\n");
+        return kExitUsageOrInput;
+    }
     LoadResult loaded = load_scene_file(a.scene);
     if (!loaded) {
         std::fprintf(stderr, "%s\n", loaded.error.c_str());

@@ -380,7 +380,10 @@ void kill_descendants_of_self() {
 
 std::string executable_problem(const std::string& option, const std::string& program,
                                const std::string& debian_package) {
-    if (program.find('/') == std::string::npos) {
+    if (program.empty())
+        return fmt::format("{} '': an empty name; expected a program on PATH or a path", option);
+    // "." and ".." hold no '/' but are folders, never names on PATH: said as paths are.
+    if (program.find('/') == std::string::npos && program != "." && program != "..") {
         if (!find_executable(program).empty()) return {};
         return fmt::format("{} not found on PATH (install the Debian package {}, or give {} PATH)",
                            program, debian_package, option);

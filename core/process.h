@@ -36,6 +36,7 @@ std::filesystem::path find_executable(const std::string& program);
 // cannot be run, or "" when it can: "--povray /x: is a directory", "--povray /x: permission
 // denied (not executable)", "--povray /x: not found (No such file or directory)", or for a name not
 // on PATH "povray not found on PATH (install the Debian package povray, or give --povray PATH)".
+// "." and ".." are paths ("--povray .: is a directory"); "" is "an empty name".
 std::string executable_problem(const std::string& option, const std::string& program,
                                const std::string& debian_package);
 

@@ -304,6 +304,60 @@ TEST_F(Cli, BadObjPathsExitTwo) {
     }
 }
 
+// A mesh file that is a folder: the JSON path and "is a folder" (it was already so; kept).
+TEST_F(Cli, MeshFileThatIsAFolderSaysSo) {
+    fs::create_directories(work_ / "sub" / "dir.obj");
+    for (const std::string& file : {std::string("."), std::string("dir.obj")}) {
+        std::string scene = kGoodScene;
+        scene.replace(scene.find("{\"type\": \"sphere\""), std::string::npos,
+                      "{\"type\": \"mesh\", \"file\": \"" + file + "\", \"material\": \"m\"}]}");
+        Write("sub/scene.json", scene);
+        const Outcome r = Shadeval({"render", "sub/scene.json", "-o", "sub/OUT.exr"});
+        EXPECT_EQ(r.exit_code, 2) << file << "\n" << Describe(r);
+        EXPECT_NE(r.err.find("objects[0].file: cannot load OBJ file"), std::string::npos)
+            << Describe(r);
+        EXPECT_NE(r.err.find("is a folder; expected a regular file"), std::string::npos)
+            << Describe(r);
+        EXPECT_FALSE(fs::exists(work_ / "sub" / "OUT.exr"));
+    }
+}
+
+// `export -o ''`: a usage error that says the path is empty (before: "cannot create the
+// folder: Invalid argument", with an empty name).
+TEST_F(Cli, ExportToAnEmptyPathIsAUsageError) {
+    Write("scene.json", kGoodScene);
+    for (const char* to : {"povray", "blender"}) {
+        const Outcome r = Shadeval({"export", "scene.json", "--to", to, "-o", ""});
+        EXPECT_EQ(r.exit_code, 2) << Describe(r);
+        EXPECT_NE(r.err.find("-o: the output folder is an empty path"), std::string::npos)
+            << Describe(r);
+        EXPECT_EQ(Files(), std::set<std::string>{"scene.json"});
+    }
+}
+
+// The same file twice: a pass with every difference 0, SSIM 1, and PSNR said as infinite
+// (null in JSON, which has no infinity) rather than a bare "inf".
+TEST_F(Cli, CompareAFileWithItselfIsAnExactPass) {
+    Write("scene.json", kGoodScene);
+    ASSERT_EQ(Shadeval({"render", "scene.json", "-o", "a.exr"}).exit_code, 0);
+    const Outcome text = Shadeval({"compare", "a.exr", "a.exr"});
+    EXPECT_EQ(text.exit_code, 0) << Describe(text);
+    EXPECT_NE(text.out.find("PSNR          inf (RMSE 0: identical images; null in --json)"),
+              std::string::npos)
+        << text.out;
+    EXPECT_NE(text.out.find("PASS"), std::string::npos) << text.out;
+    const Outcome js = Shadeval({"compare", "a.exr", "./a.exr", "--json"});
+    ASSERT_EQ(js.exit_code, 0) << Describe(js);
+    const nlohmann::json j = nlohmann::json::parse(js.out);
+    EXPECT_EQ(j["rmse"].get<double>(), 0.0);
+    EXPECT_EQ(j["max_abs"].get<double>(), 0.0);
+    EXPECT_TRUE(j["psnr"].is_null());
+    EXPECT_EQ(j["ssim"].get<double>(), 1.0);
+    EXPECT_EQ(j["flip"].get<double>(), 0.0);
+    EXPECT_TRUE(j["pass"].get<bool>());
+    EXPECT_GT(j["pixels"].get<uint64_t>(), 0u);
+}
+
 TEST_F(Cli, UnwritableOutputFolderExitsTwo) {
     Write("scene.json", kGoodScene);
     const Outcome r = Shadeval({"render", "scene.json", "-o", "nodir/OUT.exr"});

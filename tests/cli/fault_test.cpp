@@ -576,6 +576,7 @@ TEST_F(FaultTest, ExplicitRendererPathsThatCannotRunSayWhy) {
     for (const std::string renderer : {"povray", "blender"}) {
         for (const Case& c :
              {Case{"./fakes", "--" + renderer + " ./fakes: is a directory"},
+              Case{".", "--" + renderer + " .: is a directory"},  // no '/': was "not on PATH"
               Case{"fakes/plain", "--" + renderer + " fakes/plain: permission denied"},
               Case{"fakes/missing", "--" + renderer + " fakes/missing: not found"},
               Case{"fakes/badshebang", "--" + renderer +

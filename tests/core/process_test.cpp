@@ -159,6 +159,11 @@ TEST_F(ProcessTest, ExecutableProblemsNameThePathAndTheReason) {
               "shadeval-no-such-program not found on PATH (install the Debian package povray, "
               "or give --povray PATH)");
     EXPECT_EQ(executable_problem("--povray", "sh", "povray"), "");
+    // No '/', yet folders: before, "." not found on PATH (with the package hint).
+    EXPECT_EQ(executable_problem("--povray", ".", "povray"), "--povray .: is a directory");
+    EXPECT_EQ(executable_problem("--blender", "..", "blender"), "--blender ..: is a directory");
+    EXPECT_EQ(executable_problem("--povray", "", "povray"),
+              "--povray '': an empty name; expected a program on PATH or a path");
 }
 
 // The last 64 KiB of a log with no newline (one long line, or '\r' progress) still show
