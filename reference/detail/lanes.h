@@ -291,18 +291,30 @@ class LaneTracer : public Tracer<T> {
             if (groups == 0) return false;
             const auto& s = prep_.spheres[i];
             const I object = I(s.object);
+            const SphereLane<T> sl = lane_form(s);
+            // A lane leaving its own sphere is decided by the far crossing
+            // (sphere_far_crossing_from), not by the roots (whose discriminant a grazing ray
+            // can round below 0): its group stays live whatever the set-up says.
+            alignas(64) I own_lane[kLanes];
+            for (int l = 0; l < kLanes; ++l) own_lane[l] = at.object[l] == object ? 1 : 0;
             SphereSetupLanes<T> pre;
-            const unsigned live = sphere_setup_lanes(rays, lane_form(s), pre, groups);
+            const unsigned live =
+                (sphere_setup_lanes(rays, sl, pre, groups) | live_groups<T>(own_lane)) & groups;
             if (live == 0) return false;
             for (int l = 0; l < kLanes; ++l) occ[l] = 0;
             for_live_lanes<T>(live, [&](int l) {
-                const bool own = at.object[l] == object, other = !own;
+                const bool own = own_lane[l] != 0, other = !own;
                 T t0, t1;
                 const bool roots =
                     sphere_finish_lane(pre.b[l], pre.c[l], pre.disc[l], t0, t1) & (pre.may[l] != 0);
-                const bool blocks = (own & counts(far_root_from_zero(t0, t1), l)) |
-                                    (other & (counts(t0, l) | counts(t1, l)));
-                occ[l] = I(roots & blocks) & left[l];
+                // sphere_far_crossing_from, in the same operations as glm::dot.
+                const T far =
+                    T(-2) *
+                    (((rays.ox[l] - sl.cx) * rays.dx[l] + (rays.oy[l] - sl.cy) * rays.dy[l]) +
+                     (rays.oz[l] - sl.cz) * rays.dz[l]);
+                const bool blocks =
+                    (own & counts(far, l)) | (other & roots & (counts(t0, l) | counts(t1, l)));
+                occ[l] = I(blocks) & left[l];
             });
             return settle();
         };
@@ -430,7 +442,7 @@ class LaneTracer : public Tracer<T> {
                 if (l < n && hit[l] && light_direction(light, surf[l].p, d, dist[l])) {
                     p = surf[l].p;
                     ndl[l] = glm::dot(surf[l].n, d);
-                    if (ndl[l] <= T(0)) {  // no light reaches: attached shadow
+                    if (!(ndl[l] > T(0))) {  // no light reaches (or NaN N): as shade()
                         if (light.shadows) bits[size_t(l) * size_t(nc) + i / 32] |= bit;
                     } else {
                         lit[l] = true;
@@ -553,8 +565,8 @@ class LaneTracer : public Tracer<T> {
             bool lit[kLanes], attached[kLanes];
             for (int l = 0; l < kLanes; ++l) {
                 ndl[l] = nx[l] * lx[l] + ny[l] * ly[l] + nz[l] * lz[l];
-                attached[l] = valid[l] && ndl[l] <= T(0);  // no light reaches
-                lit[l] = valid[l] && !(ndl[l] <= T(0));
+                attached[l] = valid[l] && !(ndl[l] > T(0));  // no light reaches (or NaN N)
+                lit[l] = valid[l] && ndl[l] > T(0);
             }
             const uint32_t bit = 1u << (i % 32);
             if (light.shadows)
