@@ -16,19 +16,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<std::string_view> split(std::string_view s) {
-    std::vector<std::string_view> out;
-    size_t i = 0;
-    while (i < s.size()) {
-        while (i < s.size() && (s[i] == ' ' || s[i] == '\t')) ++i;
-        size_t j = i;
-        while (j < s.size() && s[j] != ' ' && s[j] != '\t') ++j;
-        if (j > i) out.push_back(s.substr(i, j - i));
-        i = j;
-    }
-    return out;
-}
-
 std::string lower(std::string_view s) {
     std::string out(s);
     std::transform(out.begin(), out.end(), out.begin(),
@@ -64,7 +51,7 @@ bool is_mtl_number_statement(const std::string& kw) {
 std::string check_mtl(const fs::path& mtl) {
     std::string error;
     for_each_line(mtl, [&](int64_t number, std::string_view s) {
-        const auto t = split(s);
+        const auto t = obj_tokens(s);
         if (t.size() < 2) return true;
         const std::string kw = lower(t[0]);
         if (!is_mtl_number_statement(kw)) return true;
@@ -95,7 +82,7 @@ ObjNumbers check_obj_numbers(const fs::path& model) {
     ObjNumbers out;
     std::vector<fs::path> mtls;
     for_each_line(model, [&](int64_t number, std::string_view s) {
-        const auto t = split(s);
+        const auto t = obj_tokens(s);
         if (t.empty()) return true;
         if (t[0] == "v") {
             for (size_t i = 1; i < t.size(); ++i) {

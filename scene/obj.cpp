@@ -42,9 +42,9 @@ size_t utf8_length(std::string_view s, size_t i) {
     return 0;
 }
 
-// The whitespace-separated tokens of a statement's arguments (spaces and tabs, as
-// tinyobjloader splits them).
-std::vector<std::string_view> tokens(std::string_view s) {
+}  // namespace
+
+std::vector<std::string_view> obj_tokens(std::string_view s) {
     std::vector<std::string_view> out;
     size_t i = 0;
     while (i < s.size()) {
@@ -56,8 +56,6 @@ std::vector<std::string_view> tokens(std::string_view s) {
     }
     return out;
 }
-
-}  // namespace
 
 // An error message for a token that is not a finite number, or empty when it is one.
 // Underflow (1e-400) reads as 0 or a denormal, as any parser gives it; overflow is an error.
@@ -171,7 +169,7 @@ std::string check_text(const std::filesystem::path& path) {
         };
         if (statement("v") || statement("vn")) {
             const bool vn = statement("vn");
-            auto args = tokens(s.substr(vn ? 3 : 2));
+            auto args = obj_tokens(s.substr(vn ? 3 : 2));
             for (size_t i = 0; i < args.size(); ++i)
                 if (args[i][0] == '#') {
                     args.resize(i);
@@ -187,7 +185,7 @@ std::string check_text(const std::filesystem::path& path) {
         } else if (s == "f" || (s.size() > 1 && s[0] == 'f' && s[1] == '#')) {
             return fmt::format("line {}: a face with no corners; expected at least 3", number);
         } else if (statement("f")) {
-            const auto corners = tokens(s.substr(2));
+            const auto corners = obj_tokens(s.substr(2));
             if (corners.size() < 3)
                 return fmt::format("line {}: a face with {} corner{}; expected at least 3", number,
                                    corners.size(), corners.size() == 1 ? "" : "s");

@@ -27,6 +27,10 @@ struct ObjResult {
 
 ObjResult read_obj(const std::filesystem::path& path);
 
+// The whitespace-separated tokens of an OBJ or MTL statement's arguments (spaces and tabs,
+// as tinyobjloader splits them).
+std::vector<std::string_view> obj_tokens(std::string_view statement);
+
 // Why a number token of an OBJ or MTL statement is not a finite decimal number ("nan is not
 // finite; ...", "1e309 is too large for a double; ..."), or empty when it is one.
 std::string obj_number_problem(std::string_view token);
