@@ -214,22 +214,10 @@ class LaneTracer : public Tracer<T> {
         ShadowBound from{kHuge, -kHuge, kHuge, -kHuge, kHuge};
         ShadowBound group_from[kLaneGroups<T>];
         if (cull.enabled) {
+            // Each group's pending origins (kLaneGroup lanes), then their union, both widened
+            // by one margin: a primitive is tested only for the groups whose origins it can
+            // shadow, a node of the object BVH when the union's can.
             double size = 0.0;
-            for (int l = 0; l < kLanes; ++l) {
-                if (!pending[l]) continue;
-                const dvec3 o(rays.ox[l], rays.oy[l], rays.oz[l]);
-                const double pa = glm::dot(o, cull.a), pb = glm::dot(o, cull.b);
-                from.a0 = std::min(from.a0, pa);
-                from.a1 = std::max(from.a1, pa);
-                from.b0 = std::min(from.b0, pb);
-                from.b1 = std::max(from.b1, pb);
-                from.far = std::min(from.far, glm::dot(o, cull.d));  // the nearest start
-                size = std::max(size, std::abs(o.x) + std::abs(o.y) + std::abs(o.z));
-            }
-            const double m = 1e-6 * size;
-            from = {from.a0 - m, from.a1 + m, from.b0 - m, from.b1 + m, from.far - m};
-            // The same rectangle for each group of lanes (kLaneGroup), with the same margin,
-            // so that a primitive is tested only for the groups whose origins it can shadow.
             for (int g = 0; g < kLaneGroups<T>; ++g) {
                 ShadowBound& f = group_from[g];
                 f = {kHuge, -kHuge, kHuge, -kHuge, kHuge};
@@ -241,10 +229,18 @@ class LaneTracer : public Tracer<T> {
                     f.a1 = std::max(f.a1, pa);
                     f.b0 = std::min(f.b0, pb);
                     f.b1 = std::max(f.b1, pb);
-                    f.far = std::min(f.far, glm::dot(o, cull.d));
+                    f.far = std::min(f.far, glm::dot(o, cull.d));  // the nearest start
+                    size = std::max(size, std::abs(o.x) + std::abs(o.y) + std::abs(o.z));
                 }
-                f = {f.a0 - m, f.a1 + m, f.b0 - m, f.b1 + m, f.far - m};
+                from = {std::min(from.a0, f.a0), std::max(from.a1, f.a1), std::min(from.b0, f.b0),
+                        std::max(from.b1, f.b1), std::min(from.far, f.far)};
             }
+            const double m = 1e-6 * size;
+            auto widen = [m](const ShadowBound& b) {
+                return ShadowBound{b.a0 - m, b.a1 + m, b.b0 - m, b.b1 + m, b.far - m};
+            };
+            from = widen(from);
+            for (ShadowBound& f : group_from) f = widen(f);
         }
         // False when no pending shadow ray can meet the primitive bounded by `b`.
         auto reachable = [&](const ShadowBound& b) {  // branch-free: hard to predict
