@@ -12,6 +12,7 @@
 #include <tbb/task_arena.h>
 #include <glm/geometric.hpp>
 
+#include "core/fresh_memory.h"
 #include "reference/detail/lanes.h"
 #include "reference/detail/parallel.h"
 #include "reference/detail/prepared.h"
@@ -122,11 +123,13 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     out.aux.width = w;
     out.aux.height = h;
     out.aux.shadow_channels = nc;
-    out.rgb.assign(npix * 3, 0.0f);
-    out.aux.id.assign(npix, kNoObject);
-    out.aux.face.assign(npix, kNoObject);
-    out.aux.shadow.assign(npix * size_t(nc), 0u);
-    if (k > 1) out.aux.mixed.assign(npix, 0u);
+    // Populated before they are filled (core/fresh_memory.h): their page faults were most
+    // of a small scene's set-up.
+    assign_prefaulted(out.rgb, npix * 3, 0.0f);
+    assign_prefaulted(out.aux.id, npix, kNoObject);
+    assign_prefaulted(out.aux.face, npix, kNoObject);
+    assign_prefaulted(out.aux.shadow, npix * size_t(nc), 0u);
+    if (k > 1) assign_prefaulted(out.aux.mixed, npix, 0u);
     std::vector<uint8_t> refine;  // adaptive: pixels that get the full grid
 
     std::atomic<uint64_t> primary{0}, shadow{0}, refined{0};

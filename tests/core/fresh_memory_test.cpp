@@ -1,0 +1,82 @@
+// prefault_for_writing: the pages it reports populated are resident before any write, and no
+// value changes (a fresh page reads 0, a written one keeps what it holds).
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/fresh_memory.h"
+
+using shadeval::prefault_for_writing;
+
+namespace {
+
+size_t resident_pages(void* p, size_t bytes) {
+    const size_t page = size_t(sysconf(_SC_PAGESIZE));
+    std::vector<unsigned char> v((bytes + page - 1) / page);
+    EXPECT_EQ(mincore(p, bytes, v.data()), 0);
+    size_t n = 0;
+    for (unsigned char c : v) n += (c & 1u);
+    return n;
+}
+
+struct Mapping {
+    size_t bytes;
+    void* p;
+    explicit Mapping(size_t b)
+        : bytes(b),
+          p(mmap(nullptr, b, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0)) {}
+    ~Mapping() { munmap(p, bytes); }
+};
+
+TEST(FreshMemory, PopulatesEveryWholePageBeforeAWrite) {
+    const size_t page = size_t(sysconf(_SC_PAGESIZE));
+    Mapping m(1024 * page);  // 4 MiB: at least one aligned 2 MiB inside for the huge-page path
+    ASSERT_NE(m.p, MAP_FAILED);
+    ASSERT_EQ(resident_pages(m.p, m.bytes), 0u);
+    // From one byte in: the first and last pages are partial, the 1022 between are whole.
+    char* const base = static_cast<char*>(m.p);
+    const bool populated = prefault_for_writing(base + 1, m.bytes - 2);
+    if (!populated) {
+        // Only a kernel without MADV_POPULATE_WRITE (before Linux 5.14) says no here.
+        EXPECT_EQ(resident_pages(m.p, m.bytes), 0u);
+        GTEST_FAIL() << "MADV_POPULATE_WRITE refused: " << std::strerror(errno);
+    }
+    EXPECT_GE(resident_pages(m.p, m.bytes), 1022u);
+    for (size_t i = 0; i < m.bytes; i += 997) ASSERT_EQ(base[i], 0) << i;
+}
+
+TEST(FreshMemory, KeepsWrittenValuesAndRefusesBuffersWithoutAWholePage) {
+    const size_t page = size_t(sysconf(_SC_PAGESIZE));
+    Mapping m(64 * page);
+    ASSERT_NE(m.p, MAP_FAILED);
+    auto* const words = static_cast<uint32_t*>(m.p);
+    const size_t n = m.bytes / sizeof(uint32_t);
+    for (size_t i = 0; i < n / 2; ++i) words[i] = uint32_t(i * 2654435761u);
+    EXPECT_TRUE(prefault_for_writing(m.p, m.bytes));
+    for (size_t i = 0; i < n / 2; ++i) ASSERT_EQ(words[i], uint32_t(i * 2654435761u)) << i;
+    for (size_t i = n / 2; i < n; ++i) ASSERT_EQ(words[i], 0u) << i;
+    // Less than a page, or a span that holds no whole page: nothing to ask for.
+    EXPECT_FALSE(prefault_for_writing(static_cast<char*>(m.p) + 1, page - 2));
+    EXPECT_FALSE(prefault_for_writing(static_cast<char*>(m.p) + page / 2, page));
+    EXPECT_FALSE(prefault_for_writing(nullptr, m.bytes));
+}
+
+TEST(FreshMemory, AssignPrefaultedEqualsAssign) {
+    for (size_t n : {size_t(0), size_t(1), size_t(1000), size_t(3) << 20}) {
+        std::vector<uint32_t> a, b{7u, 8u};
+        a.assign(n, 0xFFFFFFFFu);
+        shadeval::assign_prefaulted(b, n, 0xFFFFFFFFu);
+        EXPECT_EQ(a, b) << n;
+        std::vector<float> f;
+        shadeval::assign_prefaulted(f, n, 0.0f);
+        ASSERT_EQ(f.size(), n);
+        for (float x : f) ASSERT_EQ(x, 0.0f);
+    }
+}
+
+}  // namespace
