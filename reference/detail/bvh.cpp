@@ -208,8 +208,10 @@ struct Builder {
         measure(begin, end, bounds, centroids);
         auto finish = [&](uint32_t offset, uint32_t count, int axis) {
             auto& n = nodes[node_index];
-            n.lo = vec3t<T>(bounds.lo);
-            n.hi = vec3t<T>(bounds.hi);
+            n.lo = vec3t<float>(float_below(bounds.lo.x), float_below(bounds.lo.y),
+                                float_below(bounds.lo.z));
+            n.hi = vec3t<float>(float_above(bounds.hi.x), float_above(bounds.hi.y),
+                                float_above(bounds.hi.z));
             n.offset = offset;
             n.count = uint16_t(count);
             n.axis = uint16_t(axis);

@@ -10,13 +10,19 @@
 
 namespace shadeval {
 
+// 32 bytes in both precisions: the bounds are floats rounded outward (float_below and
+// float_above), so a node's box holds its items' boxes exactly as the double ones did, a
+// little larger (a node is entered a little more often; no answer changes, since the box
+// only decides what is tested). In double that halves the nodes' memory (56 bytes before:
+// 64 of a 10^6-triangle mesh's ~270 MB of set-up) at the cost of two conversions a test.
 template <typename T>
 struct BvhNode {
-    vec3t<T> lo, hi;
+    vec3t<float> lo, hi;
     uint32_t offset;  // leaf: first item; interior: index of the second child
     uint16_t count;   // leaf: item count (> 0); interior: 0
     uint16_t axis;    // interior: split axis, for front-to-back traversal
 };
+static_assert(sizeof(BvhNode<double>) == 32);
 
 // One item to build over: its bounds (in double) and what it stands for.
 struct BvhBuildItem {
@@ -54,12 +60,13 @@ constexpr T kSlabWiden = [] {
 
 // Slab test against a node, conservative for rounding (pbrt's 1 + 2*gamma(3) on t_far),
 // so that a triangle is never lost to its box. NaNs (0 * inf) are ignored by the compares.
+// The box's bounds are a node's floats (exact in T).
 template <typename T>
-SHADEVAL_INLINE bool hit_box(const vec3t<T>& lo, const vec3t<T>& hi, const vec3t<T>& origin,
+SHADEVAL_INLINE bool hit_box(const vec3t<float>& lo, const vec3t<float>& hi, const vec3t<T>& origin,
                              const vec3t<T>& inv_dir, T t_max) {
     T t0 = T(0), t1 = t_max;
     for (int a = 0; a < 3; ++a) {
-        slab(lo[a], hi[a], origin[a], inv_dir[a], kSlabWiden<T>, t0, t1);
+        slab(T(lo[a]), T(hi[a]), origin[a], inv_dir[a], kSlabWiden<T>, t0, t1);
         if (t0 > t1) return false;
     }
     return true;
@@ -70,11 +77,11 @@ SHADEVAL_INLINE bool hit_box(const vec3t<T>& lo, const vec3t<T>& hi, const vec3t
 // shrinks, so testing t0 > t1 once at the end is the early return's answer). `limit[l]`:
 // the lane's t_max; lanes with active[l] = 0 miss. True when any lane hits.
 template <typename T>
-SHADEVAL_INLINE bool hit_box_lanes(const vec3t<T>& lo, const vec3t<T>& hi, const T* ox, const T* oy,
-                                   const T* oz, const T* ix, const T* iy, const T* iz,
+SHADEVAL_INLINE bool hit_box_lanes(const vec3t<float>& lo, const vec3t<float>& hi, const T* ox,
+                                   const T* oy, const T* oz, const T* ix, const T* iy, const T* iz,
                                    const T* limit, const LaneInt<T>* active, LaneInt<T>* hit) {
     constexpr T widen = kSlabWiden<T>;
-    const T lx = lo.x, ly = lo.y, lz = lo.z, hx = hi.x, hy = hi.y, hz = hi.z;
+    const T lx = T(lo.x), ly = T(lo.y), lz = T(lo.z), hx = T(hi.x), hy = T(hi.y), hz = T(hi.z);
     LaneInt<T> any = 0;
     for (int l = 0; l < kRayLanes; ++l) {
         T t0 = T(0), t1 = limit[l];

@@ -22,6 +22,18 @@ struct Ray {
     vec3t<T> dir;  // unit
 };
 
+// x as a float no greater (float_below) or no less (float_above) than x: bounds kept in
+// float (BVH nodes, grid footprints) stay conservative. Beyond float's range the bound is
+// the largest float or an infinity, still on the right side.
+inline float float_below(double x) {
+    const float f = float(x);
+    return double(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity()) : f;
+}
+inline float float_above(double x) {
+    const float f = float(x);
+    return double(f) < x ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
+}
+
 // Rays kRayLanes at a time, as structure of arrays, so that loops over lanes compile to SIMD
 // instructions (detail/lanes.h, Bvh::closest_lanes).
 inline constexpr int kRayLanes = 16;

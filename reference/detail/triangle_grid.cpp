@@ -43,17 +43,6 @@ int cell(double x, double x0, double scale, int n) {
     return !(c > 0.0) ? 0 : (c >= double(n - 1) ? n - 1 : int(c));  // NaN: cell 0
 }
 
-// x as a float no greater (below) or no less (above) than x: a footprint or key rounded to
-// float stays conservative, so the grid keeps a superset of what the query can accept.
-float below(double x) {
-    const float f = float(x);
-    return double(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity()) : f;
-}
-float above(double x) {
-    const float f = float(x);
-    return double(f) < x ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
-}
-
 }  // namespace
 
 // 24 bytes: a face holds one per triangle it sees while it is built.
@@ -63,7 +52,11 @@ struct TriangleGrid<T>::Footprint {
     Entry entry;
     // From the bounds in double (relative to the grid's reference point).
     Footprint(double ul, double uh, double vl, double vh, Entry e)
-        : u_lo(below(ul)), u_hi(above(uh)), v_lo(below(vl)), v_hi(above(vh)), entry(e) {}
+        : u_lo(float_below(ul)),
+          u_hi(float_above(uh)),
+          v_lo(float_below(vl)),
+          v_hi(float_above(vh)),
+          entry(e) {}
 };
 
 // The cells of a face's footprints at one resolution: counting (how many references) and
@@ -128,7 +121,7 @@ TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& 
         }
         // The ray runs from P toward +d: the triangle must reach beyond P's depth.
         footprints.emplace_back(u_lo - widen, u_hi + widen, v_lo - widen, v_hi + widen,
-                                Entry{below(-(far + widen)), i});
+                                Entry{float_below(-(far + widen)), i});
     }
     std::vector<Face> faces;
     faces.push_back(make_face(std::move(footprints), {}));
@@ -159,7 +152,11 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Bvh<T>& bvh, in
                                                            double light) const {
     const int ia = (axis + 1) % 3, ib = (axis + 2) % 3;
     const auto& triangles = bvh.triangles();
+    // Room for every triangle at once: a vector grown by doubling would hold the old and the
+    // new array together at each step (the peak memory of a big mesh's set-up); the pages a
+    // face does not fill are never touched, so they cost no memory.
     std::vector<Footprint> footprints;
+    footprints.reserve(triangles.size());
     std::vector<Entry> everywhere;
     for (uint32_t i = 0; i < triangles.size(); ++i) {
         const auto& t = triangles[i];
@@ -174,7 +171,7 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Bvh<T>& bvh, in
         if (z_hi <= -widen) continue;  // wholly behind the face's plane
         // The ray runs from P toward the light: the triangle must come nearer to the light
         // than P does.
-        const Entry entry{below(z_lo - widen), i};
+        const Entry entry{float_below(z_lo - widen), i};
         if (z_lo <= 2.0 * widen) {  // reaches the plane: its projection is unbounded
             everywhere.push_back(entry);
             continue;

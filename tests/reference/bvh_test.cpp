@@ -127,6 +127,55 @@ TEST(Bvh, OneTreeHoweverBuiltInFloat) {
     one_tree<float>();
 }
 
+// Nodes keep their bounds in float, rounded outward: every node's box holds every box below
+// it in double, for coordinates float cannot hold exactly, tiny ones and ones beyond its
+// range (where the bound becomes the largest float or an infinity); and a node costs 32 bytes.
+TEST(Bvh, FloatNodeBoundsHoldTheirItemsInDouble) {
+    static_assert(sizeof(BvhNode<double>) == 32 && sizeof(BvhNode<float>) == 32);
+    std::vector<BvhBuildItem> items;
+    uint64_t state = 12345;
+    auto next = [&] {  // a small LCG: deterministic, spread over many binades
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        return double(state >> 11) * 0x1p-53;
+    };
+    for (uint32_t i = 0; i < 3000; ++i) {
+        const double scale = i < 1000 ? 1.0 : (i < 2000 ? 1e-30 : 1e300);
+        const glm::dvec3 c = scale * glm::dvec3(next() - 0.5, next() - 0.5, next() - 0.5) +
+                             glm::dvec3(i < 1000 ? 0.1 * i : 0.0);
+        const glm::dvec3 h = scale * 1e-3 * glm::dvec3(next(), next(), next());
+        items.push_back({c - h, c + h, c, i});
+    }
+    const std::vector<BvhBuildItem> original = items;
+    const std::vector<BvhNode<double>> nodes = build_bvh_nodes<double>(items);
+    ASSERT_FALSE(nodes.empty());
+    size_t checked = 0, inexact = 0;
+    // Walk down: each leaf's items lie in every ancestor's box.
+    std::vector<std::pair<uint32_t, std::vector<uint32_t>>> stack{{0u, {}}};
+    while (!stack.empty()) {
+        auto [i, ancestors] = stack.back();
+        stack.pop_back();
+        ancestors.push_back(i);
+        const BvhNode<double>& n = nodes[i];
+        if (n.count == 0) {
+            stack.push_back({i + 1, ancestors});
+            stack.push_back({n.offset, ancestors});
+            continue;
+        }
+        for (uint32_t k = n.offset; k < n.offset + n.count; ++k) {
+            const BvhBuildItem& it = items[k];
+            for (uint32_t a : ancestors)
+                for (int ax = 0; ax < 3; ++ax) {
+                    ASSERT_LE(double(nodes[a].lo[ax]), it.lo[ax]) << "item " << it.source;
+                    ASSERT_GE(double(nodes[a].hi[ax]), it.hi[ax]) << "item " << it.source;
+                }
+            inexact += double(float(it.lo.x)) != it.lo.x;
+            ++checked;
+        }
+    }
+    EXPECT_EQ(checked, original.size());
+    EXPECT_GT(inexact, 2000u);  // the bounds really were rounded
+}
+
 // Shared vertices are stored once: a closed mesh costs its vertices plus 20 bytes a triangle.
 TEST(Bvh, MeshVerticesAreShared) {
     const Torus a(64, 32, glm::dvec3(0, 0, -4));
