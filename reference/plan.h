@@ -19,6 +19,14 @@ inline constexpr size_t kTriangleGridMinTriangles = 32;
 // From this many spheres and boxes on, they are walked in a BVH of their own
 // (detail/object_bvh.h); fewer are tested one by one, cheaper than a walk.
 inline constexpr size_t kObjectBvhMinPrimitives = 8;
+// From this many, and at least kObjectGridMinPerPixel of them per pixel (and with their
+// BVH), the shadow rays in lanes find the spheres and boxes that can block them in each
+// light's grid of their bounds (detail/triangle_grid.h): where the objects are a few pixels
+// wide or less, a batch's lanes start on different objects and share little of a BVH walk.
+// Measured on the scale sweep's crowds (render loop, min of 5, against the walk): 10^4
+// objects (0.058 per pixel) x1.15, 10^5 x1.31; 10^3 (0.006 per pixel) x0.96, so none there.
+inline constexpr size_t kObjectGridMinPrimitives = 64;
+inline constexpr double kObjectGridMinPerPixel = 0.02;
 
 struct RenderPlan {
     struct LightPlan {

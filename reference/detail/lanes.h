@@ -23,6 +23,11 @@
 
 namespace shadeval::detail {
 
+// A batch's shadow rays use the light's object grid (Prepared::object_grids) when their
+// origins lie on this many objects or more: 2, any batch not wholly on one object (measured
+// on the scale sweep's crowds: 2, 3 and 5 gave 0.0132, 0.0133 and 0.0151 s at 10^4 objects).
+inline constexpr int kGridMinObjects = 2;
+
 template <typename T>
 class LaneTracer : public Tracer<T> {
   public:
@@ -372,6 +377,10 @@ class LaneTracer : public Tracer<T> {
             each(HitKind::Sphere, prep_.spheres.size());
             each(HitKind::Plane, prep_.planes.size());
             each(HitKind::Box, prep_.boxes.size());
+        } else if (!prep_.object_grids[light].empty() && incoherent(at, left) &&
+                   grid_objects(prep_.object_grids[light], rays, t_max, at, left, count, cached,
+                                last, out)) {
+            each(HitKind::Plane, prep_.planes.size());
         } else {  // the spheres and boxes in their BVH, for the lanes still left
             auto visit = [&](const auto& it, unsigned groups) {
                 if (!(cached.kind == it.kind && cached.index == it.index) &&
@@ -399,6 +408,81 @@ class LaneTracer : public Tracer<T> {
             prep_.bvh.any_lanes(rays, unoccluded, t_max, skip, out);
         else
             grid.any_lanes(prep_.bvh, rays, unoccluded, t_max, skip, out);
+    }
+
+    // Whether the lanes left start on kGridMinObjects or more objects: then their walks share
+    // few nodes, and one grid cell per lane costs less than the walk.
+    static bool incoherent(const HitLanes<T>& at, const LaneInt<T>* left) {
+        using I = LaneInt<T>;
+        I seen[kLanes];
+        int n = 0;
+        for (int l = 0; l < kLanes; ++l) {
+            if (!left[l]) continue;
+            const I o = I(at.object[l]);
+            bool known = false;
+            for (int k = 0; k < n; ++k) known = known || seen[k] == o;
+            if (!known && (seen[n++] = o, n >= kGridMinObjects)) return true;
+        }
+        return false;
+    }
+
+    // occluded_lanes' spheres and boxes through the light's object grid: each lane left tests
+    // the objects of its origin's cell (and the face's everywhere list) that come nearer to
+    // the light than it, one ray at a time with occluded()'s tests, until one blocks it. The
+    // grid holds every object the ray can meet (triangle_grid.h), so this is the walk's
+    // answer. False, with nothing changed, when the grid cannot answer some lane (an origin
+    // beyond its query limit): then the BVH walk answers them all.
+    bool grid_objects(const TriangleGrid<T>& grid, const RayLanes<T>& rays, const T* t_max,
+                      const HitLanes<T>& at, LaneInt<T>* left, int& count, const Occluder& cached,
+                      Occluder& last, bool* out) const {
+        using Span = typename TriangleGrid<T>::Span;
+        Span spans[kLanes];
+        for (int l = 0; l < kLanes; ++l)
+            if (left[l] && !grid.shadow_span(rays.ray(l), spans[l])) return false;
+        const auto nspheres = uint32_t(prep_.spheres.size());
+        for (int l = 0; l < kLanes; ++l) {
+            if (!left[l]) continue;
+            const Ray<T> ray = rays.ray(l);
+            const T limit = t_max[l];
+            const auto object = uint32_t(at.object[l]);
+            auto counts = [&](T t) { return t > T(0) && t < limit; };
+            auto blocks = [&](uint32_t k) {  // occluded()'s sphere and box tests
+                if (k < nspheres) {
+                    const auto& sp = prep_.spheres[k];
+                    if (sp.object == object)
+                        return counts(sphere_far_crossing_from(ray.origin, ray.dir, sp.center));
+                    T t0, t1;
+                    return intersect(ray, sp, t0, t1) && (counts(t0) || counts(t1));
+                }
+                const auto& bx = prep_.boxes[k - nspheres];
+                T tn, tf;
+                int an, af;
+                if (!intersect(ray, bx, tn, tf, an, af)) return false;
+                if (bx.object == object) return counts(far_root_from_zero(tn, tf));
+                return counts(tn) || counts(tf);
+            };
+            auto is_cached = [&](uint32_t k) {
+                return k < nspheres ? cached.kind == HitKind::Sphere && cached.index == k
+                                    : cached.kind == HitKind::Box && cached.index == k - nspheres;
+            };
+            const Span& sp = spans[l];
+            auto scan = [&](const auto* e, const auto* end) {
+                for (; e != end && double(e->key) <= sp.key; ++e)
+                    if (!is_cached(e->triangle) && blocks(e->triangle)) {
+                        last = e->triangle < nspheres
+                                   ? Occluder{HitKind::Sphere, e->triangle}
+                                   : Occluder{HitKind::Box, e->triangle - nspheres};
+                        return true;
+                    }
+                return false;
+            };
+            if (scan(sp.cell, sp.cell_end) || scan(sp.all, sp.all_end)) {
+                out[l] = true;
+                left[l] = 0;
+                --count;
+            }
+        }
+        return true;
     }
 
     // shade() for lanes 0..n-1 that hit different objects (or nothing): each lane shaded by

@@ -92,6 +92,10 @@ struct Prepared {
     std::vector<LightCull> light_cull;  // by light
     // By light; empty where its shadow rays walk the BVH (kTriangleGridMinTriangles).
     std::vector<TriangleGrid<T>> light_grids;
+    // Per light, its spheres and boxes in a grid of their bounds as seen from it (POV-Ray's
+    // light buffer; entry k: spheres[k], then boxes[k - spheres.size()]), for the lanes'
+    // shadow rays; empty: they walk the object BVH.
+    std::vector<TriangleGrid<T>> object_grids;
     TriangleGrid<T> primary_grid;  // the camera's (empty: primary rays walk the BVH)
     std::vector<MaterialP> materials;
     std::vector<MeshP> meshes;  // by object index (empty for non-meshes)
@@ -159,6 +163,11 @@ struct Prepared {
         }
         light_grids.resize(lights.size());
         if (use_triangle_grids) make_grids();
+        object_grids.resize(lights.size());
+        const auto bounded = double(spheres.size() + boxes.size());
+        if (plan.object_bvh && bounded >= double(kObjectGridMinPrimitives) &&
+            bounded >= kObjectGridMinPerPixel * double(scene.image.width) * scene.image.height)
+            make_object_grids();
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
             MaterialP mp{};
@@ -235,6 +244,23 @@ struct Prepared {
         };
         keep(primary_grid);
         for (auto& g : light_grids) keep(g);
+    }
+    // Each shadowed light's grid of the spheres' and boxes' bounds (in T's values, exactly).
+    void make_object_grids() {
+        std::vector<GridBox> bounds;
+        bounds.reserve(spheres.size() + boxes.size());
+        for (const auto& sp : spheres) {
+            const dvec3 c(sp.center), r(double(sp.radius));
+            bounds.push_back({c - r, c + r});
+        }
+        for (const auto& bx : boxes) bounds.push_back({dvec3(bx.lo), dvec3(bx.hi)});
+        parallel_for_each_index(size_t(0), lights.size(), [&](size_t i) {
+            const LightP& lp = lights[i];
+            if (!lp.trace) return;
+            object_grids[i] = lp.directional
+                                  ? TriangleGrid<T>::directional_boxes(bounds, lp.to_light)
+                                  : TriangleGrid<T>::point_boxes(bounds, lp.position);
+        });
     }
     // Around the eye (perspective; eye-relative, so at 0) or along the view direction
     // (orthographic: its rays carry f exactly).

@@ -24,17 +24,57 @@ double l1(const dvec3& p) {
     return std::abs(p.x) + std::abs(p.y) + std::abs(p.z);
 }
 
+// What a grid is built over: primitives given by the corners of a convex hull around each
+// (a triangle's 3 vertices; the 8 corners of a sphere's or a box's bounds), in double.
 template <typename T>
-double magnitude(const BvhTriangle<T>& t) {
-    return std::max({l1(dvec3(t.p0)), l1(dvec3(t.p1)), l1(dvec3(t.p2))});
+struct TrianglePoints {
+    static constexpr int kCorners = 3;
+    static constexpr GridCost kCost{kGridCellsPerTriangle, kGridReferencesPerTriangle};
+    const Bvh<T>& bvh;
+    size_t size() const { return bvh.triangles().size(); }
+    void get(uint32_t i, dvec3* p) const {
+        const auto& t = bvh.triangles();
+        p[0] = dvec3(t.p0(i)), p[1] = dvec3(t.p1(i)), p[2] = dvec3(t.p2(i));
+    }
+    dvec3 centre() const {
+        const auto& root = bvh.nodes()[0];
+        return 0.5 * (dvec3(root.lo) + dvec3(root.hi));
+    }
+};
+struct BoxPoints {
+    static constexpr int kCorners = 8;
+    static constexpr GridCost kCost{kGridCellsPerBox, kGridReferencesPerBox};
+    const std::vector<GridBox>& boxes;
+    size_t size() const { return boxes.size(); }
+    void get(uint32_t i, dvec3* p) const {
+        const GridBox& b = boxes[i];
+        for (int c = 0; c < 8; ++c)
+            p[c] = dvec3(c & 1 ? b.hi.x : b.lo.x, c & 2 ? b.hi.y : b.lo.y, c & 4 ? b.hi.z : b.lo.z);
+    }
+    dvec3 centre() const {
+        dvec3 lo(std::numeric_limits<double>::max()), hi(std::numeric_limits<double>::lowest());
+        for (const GridBox& b : boxes) lo = glm::min(lo, b.lo), hi = glm::max(hi, b.hi);
+        return 0.5 * (lo + hi);
+    }
+};
+
+template <int N>
+double magnitude(const dvec3 (&p)[N]) {
+    double m = 0.0;
+    for (const dvec3& v : p) m = std::max(m, l1(v));
+    return m;
 }
 
-// Origins that query the grid (the rest ask the BVH): well beyond the triangles and the
+// Origins that query the grid (the rest ask the BVH): well beyond the primitives and the
 // light, so that the widening, which covers them, stays small.
-template <typename T>
-double origin_limit(const Bvh<T>& bvh, double light) {
+template <typename Points>
+double origin_limit(const Points& points, double light) {
     double m = 0.0;
-    for (const auto& t : bvh.triangles()) m = std::max(m, magnitude(t));
+    dvec3 p[Points::kCorners];
+    for (uint32_t i = 0; i < points.size(); ++i) {
+        points.get(i, p);
+        m = std::max(m, magnitude(p));
+    }
     return 4.0 * (m + light);
 }
 
@@ -89,8 +129,23 @@ SHADEVAL_INLINE const typename TriangleGrid<T>::Face* TriangleGrid<T>::cube_face
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
                                              size_t max_references) {
+    if (bvh.empty()) return {};
+    return directional_of(TrianglePoints<T>{bvh}, to_light, max_references);
+}
+
+template <typename T>
+TriangleGrid<T> TriangleGrid<T>::directional_boxes(const std::vector<GridBox>& boxes,
+                                                   const vec3t<T>& to_light,
+                                                   size_t max_references) {
+    if (boxes.empty()) return {};
+    return directional_of(BoxPoints{boxes}, to_light, max_references);
+}
+
+template <typename T>
+template <typename Points>
+TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3t<T>& to_light,
+                                                size_t max_references) {
     TriangleGrid g;
-    if (bvh.empty()) return g;
     g.directional_ = true;
     g.to_light_ = to_light;
     g.d_ = glm::normalize(dvec3(to_light));
@@ -98,19 +153,17 @@ TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& 
     const dvec3 helper = std::abs(g.d_.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0);
     g.a_ = glm::normalize(glm::cross(helper, g.d_));
     g.b_ = glm::cross(g.d_, g.a_);
-    g.query_limit_ = origin_limit(bvh, 0.0);
-    const auto& root = bvh.nodes()[0];
-    const dvec3 centre = 0.5 * (dvec3(root.lo) + dvec3(root.hi));
+    g.query_limit_ = origin_limit(points, 0.0);
+    const dvec3 centre = points.centre();
     g.ru_ = glm::dot(centre, g.a_);
     g.rv_ = glm::dot(centre, g.b_);
 
-    const auto& triangles = bvh.triangles();
     std::vector<Footprint> footprints;
-    footprints.reserve(triangles.size());
-    for (uint32_t i = 0; i < triangles.size(); ++i) {
-        const auto& t = triangles[i];
-        const double widen = kWiden<T> * (magnitude(t) + g.query_limit_);
-        const dvec3 p[3] = {dvec3(t.p0), dvec3(t.p1), dvec3(t.p2)};
+    footprints.reserve(points.size());
+    dvec3 p[Points::kCorners];
+    for (uint32_t i = 0; i < points.size(); ++i) {
+        points.get(i, p);
+        const double widen = kWiden<T> * (magnitude(p) + g.query_limit_);
         double u_lo = std::numeric_limits<double>::max(), u_hi = -u_lo, v_lo = u_lo, v_hi = -u_lo;
         double far = std::numeric_limits<double>::lowest();
         for (const dvec3& v : p) {
@@ -119,12 +172,12 @@ TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& 
             v_lo = std::min(v_lo, w), v_hi = std::max(v_hi, w);
             far = std::max(far, glm::dot(v, g.d_));
         }
-        // The ray runs from P toward +d: the triangle must reach beyond P's depth.
+        // The ray runs from P toward +d: the primitive must reach beyond P's depth.
         footprints.emplace_back(u_lo - widen, u_hi + widen, v_lo - widen, v_hi + widen,
                                 Entry{float_below(-(far + widen)), i});
     }
     std::vector<Face> faces;
-    faces.push_back(make_face(std::move(footprints), {}));
+    faces.push_back(make_face(std::move(footprints), {}, Points::kCost));
     if (!g.keep_faces(std::move(faces), max_references)) return {};
     return g;
 }
@@ -132,36 +185,51 @@ TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& 
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position,
                                        size_t max_references) {
+    if (bvh.empty()) return {};
+    return point_of(TrianglePoints<T>{bvh}, position, max_references);
+}
+
+template <typename T>
+TriangleGrid<T> TriangleGrid<T>::point_boxes(const std::vector<GridBox>& boxes,
+                                             const vec3t<T>& position, size_t max_references) {
+    if (boxes.empty()) return {};
+    return point_of(BoxPoints{boxes}, position, max_references);
+}
+
+template <typename T>
+template <typename Points>
+TriangleGrid<T> TriangleGrid<T>::point_of(const Points& points, const vec3t<T>& position,
+                                          size_t max_references) {
     TriangleGrid g;
-    if (bvh.empty()) return g;
     g.directional_ = false;
     g.light_ = dvec3(position);
     const double light = l1(g.light_);
-    g.query_limit_ = origin_limit(bvh, light);
+    g.query_limit_ = origin_limit(points, light);
     // The six faces are independent: built side by side (face 2 * axis + (sign < 0)).
     std::vector<Face> faces(6);
     detail::parallel_for_each_index(0, 6, [&](int f) {
-        faces[size_t(f)] = g.point_face(bvh, f / 2, f % 2 ? -1.0 : 1.0, light);
+        faces[size_t(f)] = g.point_face(points, f / 2, f % 2 ? -1.0 : 1.0, light);
     });
     if (!g.keep_faces(std::move(faces), max_references)) return {};
     return g;
 }
 
 template <typename T>
-typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Bvh<T>& bvh, int axis, double sign,
-                                                           double light) const {
+template <typename Points>
+typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Points& points, int axis,
+                                                           double sign, double light) const {
     const int ia = (axis + 1) % 3, ib = (axis + 2) % 3;
-    const auto& triangles = bvh.triangles();
-    // Room for every triangle at once: a vector grown by doubling would hold the old and the
-    // new array together at each step (the peak memory of a big mesh's set-up); the pages a
-    // face does not fill are never touched, so they cost no memory.
+    // Room for every primitive at once: a vector grown by doubling would hold the old and
+    // the new array together at each step (the peak memory of a big mesh's set-up); the
+    // pages a face does not fill are never touched, so they cost no memory.
     std::vector<Footprint> footprints;
-    footprints.reserve(triangles.size());
+    footprints.reserve(points.size());
     std::vector<Entry> everywhere;
-    for (uint32_t i = 0; i < triangles.size(); ++i) {
-        const auto& t = triangles[i];
-        const double widen = kWiden<T> * (magnitude(t) + query_limit_ + light);
-        const dvec3 q[3] = {dvec3(t.p0) - light_, dvec3(t.p1) - light_, dvec3(t.p2) - light_};
+    dvec3 q[Points::kCorners];
+    for (uint32_t i = 0; i < points.size(); ++i) {
+        points.get(i, q);
+        const double widen = kWiden<T> * (magnitude(q) + query_limit_ + light);
+        for (dvec3& v : q) v -= light_;
         double z_lo = std::numeric_limits<double>::max(),
                z_hi = std::numeric_limits<double>::lowest();
         for (const dvec3& v : q) {
@@ -169,7 +237,22 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Bvh<T>& bvh, in
             z_hi = std::max(z_hi, sign * v[axis]);
         }
         if (z_hi <= -widen) continue;  // wholly behind the face's plane
-        // The ray runs from P toward the light: the triangle must come nearer to the light
+        // Wholly outside the face's pyramid (the directions with |u|, |v| <= 1, where z >=
+        // |q[ia]| and z >= |q[ib]|) by more than the widening, beyond one of its four sides:
+        // no ray through this face meets it, however near the face's plane it comes (else a
+        // row of objects across a light's side planes would be tested by every ray there).
+        bool outside = false;
+        for (const double s : {1.0, -1.0}) {
+            bool beyond_a = true, beyond_b = true;
+            for (const dvec3& v : q) {
+                const double z = sign * v[axis];
+                beyond_a = beyond_a && z - s * v[ia] < -4.0 * widen;
+                beyond_b = beyond_b && z - s * v[ib] < -4.0 * widen;
+            }
+            outside = outside || beyond_a || beyond_b;
+        }
+        if (outside) continue;
+        // The ray runs from P toward the light: the primitive must come nearer to the light
         // than P does.
         const Entry entry{float_below(z_lo - widen), i};
         if (z_lo <= 2.0 * widen) {  // reaches the plane: its projection is unbounded
@@ -186,7 +269,7 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Bvh<T>& bvh, in
         }
         // A point at depth z >= z_lo moved by up to `widen` in each coordinate moves by at
         // most widen (1 + |u|) / (z - widen) in u (and likewise in v); the projection is
-        // convex, so |u| <= extent over the triangle. The last term covers this
+        // convex, so |u| <= extent over the primitive's hull. The last term covers this
         // computation's own rounding.
         const double m =
             widen * (1.0 + extent) / (z_lo - widen) * (1.0 + 1e-6) + 1e-12 * (1.0 + extent);
@@ -197,12 +280,13 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Bvh<T>& bvh, in
         footprints.emplace_back(std::max(u_lo, -1.0), std::min(u_hi, 1.0), std::max(v_lo, -1.0),
                                 std::min(v_hi, 1.0), entry);
     }
-    return make_face(std::move(footprints), std::move(everywhere));
+    return make_face(std::move(footprints), std::move(everywhere), Points::kCost);
 }
 
 template <typename T>
 typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint> footprints,
-                                                          std::vector<Entry> everywhere) {
+                                                          std::vector<Entry> everywhere,
+                                                          const GridCost& cost) {
     auto by_key = [](const Entry& x, const Entry& y) {
         return x.key < y.key || (x.key == y.key && x.triangle < y.triangle);
     };
@@ -226,8 +310,8 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint>
     auto axis_cells = [](double c) {
         return int(std::clamp(std::ceil(c), 1.0, double(kMaxCellsPerAxis)));
     };
-    f.nu = axis_cells(std::sqrt(kGridCellsPerTriangle * n * aspect));
-    f.nv = axis_cells(std::sqrt(kGridCellsPerTriangle * n / aspect));
+    f.nu = axis_cells(std::sqrt(cost.cells * n * aspect));
+    f.nv = axis_cells(std::sqrt(cost.cells * n / aspect));
     for (;;) {
         f.su = wu > 0.0 ? double(f.nu) / wu : 0.0;
         f.sv = wv > 0.0 ? double(f.nv) / wv : 0.0;
@@ -235,8 +319,7 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint>
         for (const auto& p : footprints)
             total += size_t(cell(p.u_hi, f.u0, f.su, f.nu) - cell(p.u_lo, f.u0, f.su, f.nu) + 1) *
                      size_t(cell(p.v_hi, f.v0, f.sv, f.nv) - cell(p.v_lo, f.v0, f.sv, f.nv) + 1);
-        if (double(total) <= kGridReferencesPerTriangle * n + 4096.0 || (f.nu == 1 && f.nv == 1))
-            break;
+        if (double(total) <= cost.references * n + 4096.0 || (f.nu == 1 && f.nv == 1)) break;
         f.nu = std::max(1, f.nu * 3 / 4);
         f.nv = std::max(1, f.nv * 3 / 4);
     }
@@ -267,21 +350,20 @@ bool TriangleGrid<T>::keep_faces(std::vector<Face> faces, size_t budget) {
 }
 
 template <typename T>
-bool TriangleGrid<T>::test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin,
-                           uint32_t end, double key, const TriangleRay<T>& tri_ray, T t_max,
-                           uint32_t skip) const {
+bool TriangleGrid<T>::test(const Bvh<T>& bvh, const Entry* begin, const Entry* end, double key,
+                           const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const {
     const auto& triangles = bvh.triangles();
-    for (uint32_t k = begin; k < end; ++k) {
-        const Entry& e = list[k];
-        if (e.key > key) break;  // this triangle and the rest lie wholly behind P
-        if (e.triangle == skip) continue;
-        if (meets_triangle(tri_ray, triangles, e.triangle, t_max)) return true;
+    for (const Entry* e = begin; e < end; ++e) {
+        if (e->key > key) break;  // this triangle and the rest lie wholly behind P
+        if (e->triangle == skip) continue;
+        if (meets_triangle(tri_ray, triangles, e->triangle, t_max)) return true;
     }
     return false;
 }
 
 template <typename T>
-std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double u, double v) const {
+SHADEVAL_INLINE std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double u,
+                                                                          double v) const {
     if (!(f.nu > 0 && u >= f.u0 && u <= f.u1 && v >= f.v0 && v <= f.v1)) return {0u, 0u};
     const size_t c =
         size_t(cell(v, f.v0, f.sv, f.nv)) * size_t(f.nu) + size_t(cell(u, f.u0, f.su, f.nu));
@@ -289,30 +371,44 @@ std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double 
 }
 
 template <typename T>
-bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
+SHADEVAL_INLINE bool TriangleGrid<T>::span_of(const Ray<T>& ray, Span& out) const {
     const dvec3 p(ray.origin);
     if (faces_.empty() || !(l1(p) <= query_limit_) || (directional_ && ray.dir != to_light_))
-        return bvh.any(ray, t_max, skip);
+        return false;
     const Face* f;
-    double u, v, key;
+    double u, v;
     if (directional_) {
         f = &faces_[0];
         u = glm::dot(p, a_) - ru_;
         v = glm::dot(p, b_) - rv_;
-        key = -glm::dot(p, d_);
+        out.key = -glm::dot(p, d_);
     } else {
-        f = cube_face(p - light_, u, v, key);                // key: P's depth toward the light
-        if (f == nullptr) return bvh.any(ray, t_max, skip);  // P at the light
+        f = cube_face(p - light_, u, v, out.key);  // key: P's depth toward the light
+        if (f == nullptr) return false;            // P at the light
     }
     const auto [begin, end] = cell_range(*f, u, v);
-    const auto& everywhere = f->everywhere;
-    const bool in_cell = begin < end && f->entries[begin].key <= key;
-    const bool in_everywhere = !everywhere.empty() && everywhere[0].key <= key;
+    out.cell = f->entries.data() + begin;
+    out.cell_end = f->entries.data() + end;
+    out.all = f->everywhere.data();
+    out.all_end = out.all + f->everywhere.size();
+    return true;
+}
+
+template <typename T>
+bool TriangleGrid<T>::shadow_span(const Ray<T>& ray, Span& out) const {
+    return span_of(ray, out);
+}
+
+template <typename T>
+bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
+    Span span;
+    if (!span_of(ray, span)) return bvh.any(ray, t_max, skip);
+    const bool in_cell = span.cell != span.cell_end && span.cell->key <= span.key;
+    const bool in_everywhere = span.all != span.all_end && span.all->key <= span.key;
     if (!in_cell && !in_everywhere) return false;  // most lit origins: no triangle to test
     const TriangleRay<T> tri_ray(ray);
-    return (in_cell && test(bvh, f->entries, begin, end, key, tri_ray, t_max, skip)) ||
-           (in_everywhere &&
-            test(bvh, everywhere, 0, uint32_t(everywhere.size()), key, tri_ray, t_max, skip));
+    return (in_cell && test(bvh, span.cell, span.cell_end, span.key, tri_ray, t_max, skip)) ||
+           (in_everywhere && test(bvh, span.all, span.all_end, span.key, tri_ray, t_max, skip));
 }
 
 template <typename T>

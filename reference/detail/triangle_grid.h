@@ -19,6 +19,13 @@
 // rays that do not start at the grid's point or run along its direction, the BVH answers).
 // Rounding can therefore move a hit across a cell boundary or past the depth at which a
 // query stops, but never out of the triangle's cells.
+//
+// The same grid is built over boxes for a light's spheres and boxes (directional_boxes,
+// point_boxes: each primitive's hull is its bounds' 8 corners instead of 3 vertices), and
+// shadow_span hands a shadow ray's cell to the caller, which tests those objects itself
+// (detail/lanes.h). A point grid's face keeps only what can meet its pyramid of directions,
+// so that a row of objects across one of the light's axis planes is not tested by every ray
+// through the faces beside it.
 #pragma once
 
 #include <cstdint>
@@ -45,15 +52,38 @@ namespace shadeval {
 // references and 1 cell per triangle the 1e5 sphere is x0.69 (slower).
 inline constexpr double kGridCellsPerTriangle = 2.0;
 inline constexpr double kGridReferencesPerTriangle = 4.0;
+// The same for the object grids' boxes (a light's spheres and boxes; reference/plan.h says
+// when they are built). Measured on the scale sweep's crowds against 2 and 4 (render loop,
+// min of 5): 10^4 objects 0.0134 s against 0.0147, 10^5 0.0245 against 0.0226; 8 and 16
+// cost 5 ms more set-up at 10^4. These grids are not counted in kTriangleGridMaxReferences:
+// at most 8 references (64 bytes) per object and light.
+inline constexpr double kGridCellsPerBox = 4.0;
+inline constexpr double kGridReferencesPerBox = 8.0;
+struct GridCost {
+    double cells, references;  // per primitive
+};
 
 // kTriangleGridMinTriangles: reference/plan.h (which meshes get grids is part of the plan).
 // All the grids of one render together hold at most this many triangle references (8 bytes
 // each: 512 MiB); a grid that would not fit is not built, and its rays walk the BVH.
 inline constexpr size_t kTriangleGridMaxReferences = size_t(1) << 26;
 
+// A sphere's or a box's bounds (eye-relative, in double), for the object grids.
+struct GridBox {
+    dvec3 lo, hi;
+};
+
 template <typename T>
 class TriangleGrid {
   public:
+    // `key` orders a cell's triangles: a query stops at the first key above its own. It is a
+    // lower bound of the triangle's depth (below), rounded down to float, which only makes a
+    // query stop later: 8 bytes an entry.
+    struct Entry {
+        float key;
+        uint32_t triangle;  // or, in a grid over boxes, the box
+    };
+
     TriangleGrid() = default;
     // `to_light` is the shadow rays' direction, exactly as they carry it (unit, in T).
     // Empty (not built) when it would hold more than max_references triangle references.
@@ -62,6 +92,24 @@ class TriangleGrid {
     // `position` as the renderer holds it (eye-relative, in T).
     static TriangleGrid point(const Bvh<T>& bvh, const vec3t<T>& position,
                               size_t max_references = kTriangleGridMaxReferences);
+
+    // The same grids over boxes instead of triangles (the spheres' and boxes' bounds, POV-Ray's
+    // light buffers), for the shadow rays toward spheres and boxes: entry k is boxes[k].
+    static TriangleGrid directional_boxes(const std::vector<GridBox>& boxes,
+                                          const vec3t<T>& to_light,
+                                          size_t max_references = kTriangleGridMaxReferences);
+    static TriangleGrid point_boxes(const std::vector<GridBox>& boxes, const vec3t<T>& position,
+                                    size_t max_references = kTriangleGridMaxReferences);
+
+    // What a shadow ray toward this grid's light can meet (ray as any() takes it): the cell
+    // of its origin and the face's entries everywhere, each in order of `key`; an entry whose
+    // key is above `key` lies wholly behind the origin, as do all after it.
+    struct Span {
+        const Entry *cell = nullptr, *cell_end = nullptr, *all = nullptr, *all_end = nullptr;
+        double key = 0.0;
+    };
+    // False when the grid cannot answer this ray (then the BVH must).
+    bool shadow_span(const Ray<T>& ray, Span& out) const;
 
     bool empty() const { return faces_.empty(); }
     // bvh.any(ray, t_max, skip) for a shadow ray toward this grid's light: ray.origin = P,
@@ -89,13 +137,6 @@ class TriangleGrid {
     size_t bytes() const;    // memory held (for measurements)
 
   private:
-    // `key` orders a cell's triangles: a query stops at the first key above its own. It is a
-    // lower bound of the triangle's depth (below), rounded down to float, which only makes a
-    // query stop later: 8 bytes an entry.
-    struct Entry {
-        float key;
-        uint32_t triangle;
-    };
     // (u, v) on a face are taken relative to the grid's reference point (ru_, rv_).
     struct Face {
         double u0 = 0, v0 = 0, su = 0, sv = 0;  // cell (floor((u - u0) su), floor((v - v0) sv))
@@ -110,19 +151,30 @@ class TriangleGrid {
 
     // The face of these footprints (the finest cells within the cost model) and triangles
     // reaching its plane everywhere.
-    static Face make_face(std::vector<Footprint> footprints, std::vector<Entry> everywhere);
+    static Face make_face(std::vector<Footprint> footprints, std::vector<Entry> everywhere,
+                          const GridCost& cost);
+    // The grids over triangles or boxes (Points: triangle_grid.cpp).
+    template <typename Points>
+    static TriangleGrid directional_of(const Points& points, const vec3t<T>& to_light,
+                                       size_t max_references);
+    template <typename Points>
+    static TriangleGrid point_of(const Points& points, const vec3t<T>& position,
+                                 size_t max_references);
     // The face for direction axis `axis`, sign `sign` (+1 or -1) of a point grid.
-    Face point_face(const Bvh<T>& bvh, int axis, double sign, double light) const;
+    template <typename Points>
+    Face point_face(const Points& points, int axis, double sign, double light) const;
     // False, with nothing kept, when the faces hold more than `budget` references.
     bool keep_faces(std::vector<Face> faces, size_t budget);
-    bool test(const Bvh<T>& bvh, const std::vector<Entry>& list, uint32_t begin, uint32_t end,
-              double key, const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
+    bool test(const Bvh<T>& bvh, const Entry* begin, const Entry* end, double key,
+              const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
 
     // A point grid's face for the direction q from its point, with q's coordinates (u, v) on
     // it and its depth z along the face's axis; null for q = 0.
-    const Face* cube_face(const dvec3& q, double& u, double& v, double& z) const;
+    SHADEVAL_INLINE const Face* cube_face(const dvec3& q, double& u, double& v, double& z) const;
+    SHADEVAL_INLINE bool span_of(const Ray<T>& ray, Span& out) const;  // shadow_span, inlined
     // The cell of (u, v) in face f, as [begin, end) of f.entries ({0, 0} outside the grid).
-    std::pair<uint32_t, uint32_t> cell_range(const Face& f, double u, double v) const;
+    SHADEVAL_INLINE std::pair<uint32_t, uint32_t> cell_range(const Face& f, double u,
+                                                             double v) const;
 
     bool directional_ = true;
     dvec3 a_{}, b_{}, d_{};   // directional: the frame across d (the direction to the light)
