@@ -73,6 +73,9 @@ RenderPlan make_plan(const Scene& scene, const Skips& skips) {
     }
     plan.build_bvh = !skips.bvh || any_mesh;
     plan.object_bvh = skips.object_bvh && bounded >= kObjectBvhMinPrimitives;
+    plan.object_grids = plan.object_bvh && bounded >= kObjectGridMinPrimitives &&
+                        double(bounded) >= kObjectGridMinPerPixel * double(scene.image.width) *
+                                               double(scene.image.height);
     return plan;
 }
 
@@ -96,6 +99,11 @@ std::string RenderPlan::explain(const Scene& scene) const {
                        object_bvh ? fmt::format("in a BVH ({} or more)", kObjectBvhMinPrimitives)
                                   : fmt::format("tested one by one (fewer than {}, or disabled)",
                                                 kObjectBvhMinPrimitives));
+    if (object_grids)
+        out += fmt::format(
+            "  their shadow rays: through each light's grid of them ({} or more, {} or more per "
+            "pixel)\n",
+            kObjectGridMinPrimitives, kObjectGridMinPerPixel);
     return out;
 }
 

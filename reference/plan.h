@@ -43,6 +43,9 @@ struct RenderPlan {
     std::vector<MaterialPlan> materials;
     bool build_bvh = true;    // the scene has triangles
     bool object_bvh = false;  // spheres and boxes in a BVH (kObjectBvhMinPrimitives or more)
+    // and their shadow rays through each light's grid of them (kObjectGridMinPrimitives and
+    // kObjectGridMinPerPixel)
+    bool object_grids = false;
 
     // A readable summary, one decision a line.
     std::string explain(const Scene& scene) const;

@@ -164,10 +164,7 @@ struct Prepared {
         light_grids.resize(lights.size());
         if (use_triangle_grids) make_grids();
         object_grids.resize(lights.size());
-        const auto bounded = double(spheres.size() + boxes.size());
-        if (plan.object_bvh && bounded >= double(kObjectGridMinPrimitives) &&
-            bounded >= kObjectGridMinPerPixel * double(scene.image.width) * scene.image.height)
-            make_object_grids();
+        if (plan.object_grids) make_object_grids();
         for (size_t i = 0; i < scene.materials.size(); ++i) {
             const Material& m = scene.materials[i];
             MaterialP mp{};

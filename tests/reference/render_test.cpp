@@ -551,6 +551,7 @@ TEST(RenderObjectBvh, BitIdenticalToTestingEachPrimitive) {
                                              trial % 3 == 2 ? 4 : 1, type, lens, objects),
                                  offset));
         ASSERT_TRUE(make_plan(s).object_bvh);
+        ASSERT_TRUE(make_plan(s).object_grids);  // the lanes' shadow rays use the light grids
         for (Precision p : {Precision::Double, Precision::Float}) {
             RenderOptions scalar;  // one ray at a time, every primitive tested
             scalar.precision = p;
@@ -573,6 +574,37 @@ TEST(RenderObjectBvh, BitIdenticalToTestingEachPrimitive) {
                 }
         }
     }
+}
+
+// The object light grids are planned from kObjectGridMinPrimitives spheres and boxes and
+// kObjectGridMinPerPixel of them per pixel, only with their BVH, and --explain says so.
+TEST(RenderPlan, ObjectGridsFromEnoughObjectsPerPixel) {
+    auto crowd = [](int n, int width, int height) {
+        std::string objects;
+        for (int i = 0; i < n; ++i)
+            objects += fmt::format(
+                R"({{"type": "sphere", "center": [{}, 0, -5], "radius": 0.1, "material": "m"}}, )",
+                0.3 * i);
+        objects +=
+            R"({"type": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "material": "m"})";
+        return scene_from(fmt::format(R"({{"format": "shadeval-scene/1", "name": "c",
+          "image": {{"width": {}, "height": {}}},
+          "camera": {{"type": "perspective", "position": [0, 0, 0], "look_at": [0, 0, -1], "fov_y": 50}},
+          "lights": [{{"type": "point", "position": [0, 5, 0]}}], "materials": {{"m": {{}}}},
+          "objects": [{}]}})",
+                                      width, height, objects));
+    };
+    // 64 objects: planned at 40 x 80 (3200 pixels: 0.02 per pixel), not at 41 x 80.
+    EXPECT_TRUE(make_plan(crowd(64, 40, 80)).object_grids);
+    EXPECT_FALSE(make_plan(crowd(64, 41, 80)).object_grids);
+    EXPECT_FALSE(make_plan(crowd(63, 10, 10)).object_grids);  // too few, however small
+    Skips no_bvh;
+    no_bvh.object_bvh = false;
+    EXPECT_FALSE(make_plan(crowd(64, 10, 10), no_bvh).object_grids);
+    const Scene s = crowd(64, 10, 10);
+    EXPECT_NE(make_plan(s).explain(s).find("through each light's grid"), std::string::npos);
+    EXPECT_EQ(make_plan(crowd(8, 10, 10)).explain(s).find("through each light's grid"),
+              std::string::npos);
 }
 
 // Rays in lanes (16 at a time, shaded in lanes where they all hit one object) must give
