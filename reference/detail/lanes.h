@@ -443,23 +443,10 @@ class LaneTracer : public Tracer<T> {
         for (int l = 0; l < kLanes; ++l) {
             if (!left[l]) continue;
             const Ray<T> ray = rays.ray(l);
-            const T limit = t_max[l];
-            const auto object = uint32_t(at.object[l]);
-            auto counts = [&](T t) { return t > T(0) && t < limit; };
+            const auto from = uint32_t(at.object[l]);
             auto blocks = [&](uint32_t k) {  // occluded()'s sphere and box tests
-                if (k < nspheres) {
-                    const auto& sp = prep_.spheres[k];
-                    if (sp.object == object)
-                        return counts(sphere_far_crossing_from(ray.origin, ray.dir, sp.center));
-                    T t0, t1;
-                    return intersect(ray, sp, t0, t1) && (counts(t0) || counts(t1));
-                }
-                const auto& bx = prep_.boxes[k - nspheres];
-                T tn, tf;
-                int an, af;
-                if (!intersect(ray, bx, tn, tf, an, af)) return false;
-                if (bx.object == object) return counts(far_root_from_zero(tn, tf));
-                return counts(tn) || counts(tf);
+                return k < nspheres ? this->sphere_blocks(k, ray, t_max[l], from)
+                                    : this->box_blocks(k - nspheres, ray, t_max[l], from);
             };
             auto is_cached = [&](uint32_t k) {
                 return k < nspheres ? cached.kind == HitKind::Sphere && cached.index == k

@@ -107,31 +107,38 @@ class Tracer {
     // the occluder this thread found last for this light (POV-Ray's shadow cache): it is
     // tested first, since neighbouring shadow rays tend to meet the same occluder. Any
     // order gives the same answer.
+    // Whether sphere i (box i) meets the shadow ray at 0 < t < t_max, from a point on object
+    // `from` (whose own crossing at P it ignores): occluded()'s tests, one ray at a time.
+    bool sphere_blocks(uint32_t i, const Ray<T>& ray, T t_max, uint32_t from) const {
+        auto counts = [&](T t) { return t > T(0) && t < t_max; };
+        const auto& s = prep_.spheres[i];
+        if (s.object == from)
+            return counts(sphere_far_crossing_from(ray.origin, ray.dir, s.center));
+        T t0, t1;
+        if (!intersect(ray, s, t0, t1)) return false;
+        return counts(t0) || counts(t1);
+    }
+    bool box_blocks(uint32_t i, const Ray<T>& ray, T t_max, uint32_t from) const {
+        auto counts = [&](T t) { return t > T(0) && t < t_max; };
+        const auto& b = prep_.boxes[i];
+        T tn, tf;
+        int an, af;
+        if (!intersect(ray, b, tn, tf, an, af)) return false;
+        if (b.object == from) return counts(far_root_from_zero(tn, tf));
+        return counts(tn) || counts(tf);
+    }
+
     bool occluded(size_t light, const Ray<T>& ray, T t_max, const Hit<T>& at,
                   Occluder& last) const {
         auto counts = [&](T t) { return t > T(0) && t < t_max; };
-        auto sphere = [&](uint32_t i) {
-            const auto& s = prep_.spheres[i];
-            if (s.object == at.object)
-                return counts(sphere_far_crossing_from(ray.origin, ray.dir, s.center));
-            T t0, t1;
-            if (!intersect(ray, s, t0, t1)) return false;
-            return counts(t0) || counts(t1);
-        };
+        auto sphere = [&](uint32_t i) { return sphere_blocks(i, ray, t_max, at.object); };
         auto plane = [&](uint32_t i) {
             const auto& p = prep_.planes[i];
             if (p.object == at.object) return false;  // a plane's only crossing is at P
             T t;
             return intersect(ray, p, t) && counts(t);
         };
-        auto box = [&](uint32_t i) {
-            const auto& b = prep_.boxes[i];
-            T tn, tf;
-            int an, af;
-            if (!intersect(ray, b, tn, tf, an, af)) return false;
-            if (b.object == at.object) return counts(far_root_from_zero(tn, tf));
-            return counts(tn) || counts(tf);
-        };
+        auto box = [&](uint32_t i) { return box_blocks(i, ray, t_max, at.object); };
         auto triangles = [&] {
             const uint32_t skip = at.kind == HitKind::Triangle ? at.prim : UINT32_MAX;
             const TriangleGrid<T>& grid = prep_.light_grids[light];

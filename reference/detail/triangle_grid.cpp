@@ -302,9 +302,8 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint>
         f.v0 = std::min(f.v0, double(p.v_lo));
         f.v1 = std::max(f.v1, double(p.v_hi));
     }
-    // The finest cells (kGridCellsPerTriangle per triangle, the face's aspect) whose
-    // references keep to kGridReferencesPerTriangle per triangle (the cost model, in the
-    // header), or one cell.
+    // The finest cells (cost.cells per primitive, the face's aspect) whose references keep
+    // to cost.references per primitive (the cost model, in the header), or one cell.
     const double wu = f.u1 - f.u0, wv = f.v1 - f.v0, n = double(footprints.size());
     const double aspect = wu > 0.0 && wv > 0.0 ? wu / wv : 1.0;
     auto axis_cells = [](double c) {
