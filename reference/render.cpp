@@ -152,8 +152,10 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     // What one worker keeps between pixels: shadow-bit scratch, the current span's
     // candidate list, its shadow cache (one Occluder per light) and the lanes of a batch.
     constexpr int kSpan = kLanes;  // pixels of a row that share one candidate list
-    const PrimaryCull cull(scene, prep, skips.primary_culling);
+    // The lanes' batches are blocks of kBlock x kBlock pixels (centre_rows).
+    constexpr int kBlock = 4;
     const bool lanes = skips.ray_batches;
+    const PrimaryCull cull(scene, prep, skips.primary_culling, lanes ? kBlock : 0);
     struct Worker {
         std::vector<uint32_t> bits, centre_bits;
         std::vector<Occluder> last;
@@ -184,8 +186,8 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
     // The centre samples of rows [j0, j1) (k = 1, or adaptive pass 1). In lanes, a block of
     // kBlock x (j1 - j0) pixels at a time: a square of 16 pixels keeps the rays of a batch,
     // and their shadow rays' origins, closer together than a row of 16 (fewer candidates
-    // across a crowd of small objects); the candidate list is the block's.
-    constexpr int kBlock = 4;
+    // across a crowd of small objects); the candidate list is the block's, from the cull's
+    // block lists where it has them, else narrowed from a walk for a tile of four blocks.
     constexpr int kTile = 4 * kBlock;  // the blocks of a tile narrow its candidate list
     auto centre_rows = [&](Worker& wk, int j0, int j1) {
         if (!lanes) {
@@ -206,7 +208,9 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
         }
         for (int i0 = 0; i0 < w; i0 += kBlock) {
             const int i1 = std::min(w, i0 + kBlock);
-            if (i0 % kTile == 0) cull.candidates(i0, std::min(w, i0 + kTile), j0, j1, wk.tile);
+            const bool blocks = cull.has_blocks();
+            if (!blocks && i0 % kTile == 0)
+                cull.candidates(i0, std::min(w, i0 + kTile), j0, j1, wk.tile);
             double x[kLanes], y[kLanes];
             size_t pix[kLanes];
             int n = 0;
@@ -216,7 +220,10 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
                     y[n] = j + 0.5;
                     pix[n++] = size_t(j) * size_t(w) + size_t(i);
                 }
-            cull.narrow_lanes(wk.tile, n, x, y, wk.cand);
+            if (blocks)
+                cull.block_lanes(i0 / kBlock, j0 / kBlock, n, x, y, wk.cand);
+            else
+                cull.narrow_lanes(wk.tile, n, x, y, wk.cand);
             tracer.sample_lanes(n, x, y, wk.cand, wk.lane_aux, wk.lane_bits.data(), wk.last.data(),
                                 wk.shadow_rays, wk.lane_rgb);
             for (int l = 0; l < n; ++l) {

@@ -41,11 +41,17 @@ struct Candidates {
 // box (widened ten times more than a primitive's): a node's box holds its primitives'
 // widened bounds, so its rectangle holds theirs, and a walk that skips the nodes whose
 // rectangles miss the pixels' lists exactly the primitives a test of every one would list.
+//
+// The lanes' batches (blocks of B x B pixels) need no walk: the constructor sorts every
+// sphere and box into the blocks its rectangle can meet, once (a crowd of 10^5 objects about
+// 1.5 pixels wide: 43 entries per walk of a 16 x 4 tile, 4 per block; the primary loop went
+// 13.3 -> 8.4 ms), unless that would pass kBlockBudget references.
 template <typename T>
 class PrimaryCull {
   public:
-    // enabled = false: every primitive is a candidate (Skips::primary_culling off).
-    PrimaryCull(const Scene& scene, const Prepared<T>& prep, bool enabled)
+    // enabled = false: every primitive is a candidate (Skips::primary_culling off). block > 0:
+    // also sort the primitives into blocks of block x block pixels (has_blocks, block_lanes).
+    PrimaryCull(const Scene& scene, const Prepared<T>& prep, bool enabled, int block = 0)
         : enabled_(enabled),
           objects_bvh_(prep.objects),
           perspective_(scene.camera.type == CameraType::Perspective),
@@ -72,6 +78,7 @@ class PrimaryCull {
         }
         has_bvh_ = !prep.bvh.empty();
         if (has_bvh_) bvh_ = box_rect(dvec3(prep.bvh.nodes()[0].lo), dvec3(prep.bvh.nodes()[0].hi));
+        if (enabled_ && block > 0) make_blocks(block);
     }
 
     // Primary rays through pixel coordinates x in [x0, x1], y in [y0, y1].
@@ -109,6 +116,36 @@ class PrimaryCull {
     // blocks walks the BVH once and narrows its list for each block.
     void narrow_lanes(const Candidates& wide, int n, const double* x, const double* y,
                       Candidates& out) const {
+        narrow({wide.spheres.data(), wide.spheres.data() + wide.spheres.size()},
+               {wide.boxes.data(), wide.boxes.data() + wide.boxes.size()}, wide.bvh, wide.objects,
+               n, x, y, out);
+    }
+
+    // Whether the primitives were sorted into blocks (culling on, and within kBlockBudget).
+    bool has_blocks() const { return !sphere_blocks_.start.empty(); }
+
+    // narrow_lanes for a batch whose samples all lie in block (bx, by) (pixel centres x in
+    // [bx B, (bx + 1) B), y likewise), from the block's own lists instead of a walk of the
+    // BVH: each list holds every primitive whose rectangle can meet the block's samples (and
+    // a few more), in increasing order, so narrowing it gives exactly narrow_lanes' lists.
+    void block_lanes(int bx, int by, int n, const double* x, const double* y,
+                     Candidates& out) const {
+        const size_t b = size_t(by) * size_t(blocks_x_) + size_t(bx);
+        narrow(sphere_blocks_.of(b), box_blocks_.of(b), has_bvh_, false, n, x, y, out);
+    }
+
+  private:
+    struct Range {
+        const uint32_t *begin, *end;
+    };
+    // Indices by block: block b's are items[start[b] .. start[b + 1]).
+    struct BlockLists {
+        std::vector<uint32_t> start, items;
+        Range of(size_t b) const { return {items.data() + start[b], items.data() + start[b + 1]}; }
+    };
+
+    void narrow(Range spheres, Range boxes, bool bvh, bool objects, int n, const double* x,
+                const double* y, Candidates& out) const {
         constexpr int kGroups = kLaneGroups<T>, kGroup = kLaneGroup<T>;
         Rect group[kGroups], all = kNowhere;
         for (int g = 0; g < kGroups; ++g) {
@@ -127,26 +164,25 @@ class PrimaryCull {
         out.boxes.clear();
         out.sphere_groups.clear();
         out.box_groups.clear();
-        out.bvh = wide.bvh && (!enabled_ || bvh_.overlaps(all));
-        out.objects = wide.objects;
+        out.bvh = bvh && (!enabled_ || bvh_.overlaps(all));
+        out.objects = objects;
         auto groups = [&](const Rect& r) {
             unsigned m = 0;
             for (int g = 0; g < kGroups; ++g) m |= unsigned(r.overlaps(group[g])) << g;
             return enabled_ ? m : (1u << kGroups) - 1u;
         };
-        for (const uint32_t i : wide.spheres)
-            if (const unsigned m = groups(spheres_[i])) {
-                out.spheres.push_back(i);
+        for (const uint32_t* i = spheres.begin; i < spheres.end; ++i)
+            if (const unsigned m = groups(spheres_[*i])) {
+                out.spheres.push_back(*i);
                 out.sphere_groups.push_back(uint8_t(m));
             }
-        for (const uint32_t i : wide.boxes)
-            if (const unsigned m = groups(boxes_[i])) {
-                out.boxes.push_back(i);
+        for (const uint32_t* i = boxes.begin; i < boxes.end; ++i)
+            if (const unsigned m = groups(boxes_[*i])) {
+                out.boxes.push_back(*i);
                 out.box_groups.push_back(uint8_t(m));
             }
     }
 
-  private:
     struct Rect {
         double x0, x1, y0, y1;
         bool overlaps(const Rect& o) const {  // branch-free: often hard to predict
@@ -230,6 +266,74 @@ class PrimaryCull {
         return widen(r, 1e-6 * (1.0 + m * m));
     }
 
+    // The block lists' references stay within this many (else the walk of the BVH serves):
+    // about 4 MB, enough for a crowd of a million small objects.
+    static constexpr size_t kBlockBudget = size_t(1) << 20;
+
+    // The blocks whose sample rectangles rectangle r can meet: those within 1e-3 pixel of it
+    // by the inverses of plane_x and plane_y, whose rounding is some 1e-12 pixel. False when
+    // there are none.
+    bool block_span(const Rect& r, int block, int& bx0, int& bx1, int& by0, int& by1) const {
+        if (!(r.x0 <= r.x1 && r.y0 <= r.y1)) return false;  // nowhere (or NaN: never overlaps)
+        constexpr double kMargin = 1e-3;
+        auto pixel_x = [&](double px) { return (px / (aspect_ * scale_) + 1.0) * width_ / 2.0; };
+        auto pixel_y = [&](double py) { return (1.0 - py / scale_) * height_ / 2.0; };
+        auto first = [&](double p, int count) {  // the first block whose last centre is >= p
+            const double b = std::ceil((p - kMargin - block + 0.5) / block);
+            return b >= double(count) ? count : b > 0.0 ? int(b) : 0;  // NaN: 0
+        };
+        auto last = [&](double p, int count) {  // the last block whose first centre is <= p
+            const double b = std::floor((p + kMargin - 0.5) / block);
+            return b < 0.0 ? -1 : b < double(count - 1) ? int(b) : count - 1;  // NaN: count - 1
+        };
+        bx0 = first(pixel_x(r.x0), blocks_x_);
+        bx1 = last(pixel_x(r.x1), blocks_x_);
+        by0 = first(pixel_y(r.y1), blocks_y_);  // plane y falls as pixel y grows
+        by1 = last(pixel_y(r.y0), blocks_y_);
+        return bx0 <= bx1 && by0 <= by1;
+    }
+
+    // Sorts the spheres and boxes into the blocks their rectangles meet (two passes: count,
+    // then fill), unless that takes more than kBlockBudget references.
+    void make_blocks(int block) {
+        blocks_x_ = (int(width_) + block - 1) / block;
+        blocks_y_ = (int(height_) + block - 1) / block;
+        const size_t blocks = size_t(blocks_x_) * size_t(blocks_y_);
+        size_t total = 0;
+        auto count = [&](const std::vector<Rect>& rects, BlockLists& lists) {
+            lists.start.assign(blocks + 1, 0);
+            for (const Rect& r : rects) {
+                int bx0, bx1, by0, by1;
+                if (!block_span(r, block, bx0, bx1, by0, by1)) continue;
+                total += size_t(bx1 - bx0 + 1) * size_t(by1 - by0 + 1);
+                if (total > kBlockBudget) return false;
+                for (int by = by0; by <= by1; ++by)
+                    for (int bx = bx0; bx <= bx1; ++bx)
+                        ++lists.start[size_t(by) * size_t(blocks_x_) + size_t(bx) + 1];
+            }
+            for (size_t b = 0; b < blocks; ++b) lists.start[b + 1] += lists.start[b];
+            return true;
+        };
+        auto fill = [&](const std::vector<Rect>& rects, BlockLists& lists) {
+            lists.items.resize(lists.start.back());
+            std::vector<uint32_t> next(lists.start.begin(), lists.start.end() - 1);
+            for (uint32_t i = 0; i < rects.size(); ++i) {
+                int bx0, bx1, by0, by1;
+                if (!block_span(rects[i], block, bx0, bx1, by0, by1)) continue;
+                for (int by = by0; by <= by1; ++by)
+                    for (int bx = bx0; bx <= bx1; ++bx)
+                        lists.items[next[size_t(by) * size_t(blocks_x_) + size_t(bx)]++] = i;
+            }
+        };
+        if (!count(spheres_, sphere_blocks_) || !count(boxes_, box_blocks_)) {
+            sphere_blocks_ = {};
+            box_blocks_ = {};
+            return;
+        }
+        fill(spheres_, sphere_blocks_);
+        fill(boxes_, box_blocks_);
+    }
+
     bool enabled_;
     const ObjectBvh<T>& objects_bvh_;
     bool perspective_;
@@ -239,6 +343,8 @@ class PrimaryCull {
     std::vector<Rect> nodes_;  // the object BVH's, by node
     Rect bvh_ = kNowhere;
     bool has_bvh_ = false, has_objects_ = false;
+    int blocks_x_ = 0, blocks_y_ = 0;
+    BlockLists sphere_blocks_, box_blocks_;  // empty: no blocks
 };
 
 }  // namespace shadeval::detail

@@ -1,0 +1,169 @@
+// PrimaryCull's block lists (reference/detail/primary_cull.h) must give each lanes batch
+// exactly the candidates that narrowing a walk of the object BVH gives: the same spheres and
+// boxes, the same groups of lanes per entry, the same flags. Checked block by block on random
+// crowds (objects on block edges, larger than the image, around and behind the eye, and a
+// triangle), both cameras, image sizes that are not a multiple of the block, near and far
+// from the origin, in both precisions; and a crowd whose lists would pass the budget must
+// get none.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "reference/detail/prepared.h"
+#include "reference/detail/primary_cull.h"
+#include "reference/plan.h"
+#include "reference/render.h"
+#include "scene/loader.h"
+
+namespace shadeval {
+namespace {
+
+constexpr int kCullBlock = 4;  // render.cpp's kBlock: 4 x 4 = kLanes pixels a batch
+
+class CullUniform {  // seeded uniform numbers in [lo, hi) (a 64-bit LCG)
+  public:
+    explicit CullUniform(uint64_t seed) : state_(seed) {}
+    double operator()(double lo, double hi) {
+        state_ = state_ * 6364136223846793005ULL + 1442695040888963407ULL;
+        return lo + (hi - lo) * double(state_ >> 11) * 0x1.0p-53;
+    }
+
+  private:
+    uint64_t state_;
+};
+
+Scene cull_scene(const std::string& json) {
+    LoadResult r = load_scene_text(json, "cull.json");
+    EXPECT_TRUE(r.scene.has_value()) << r.error;
+    return r.scene ? *r.scene : Scene{};
+}
+
+// A crowd of `count` spheres and boxes around the look-at point (offset o): mostly small,
+// every seventh large, a few around or behind the eye.
+std::string crowd_json(CullUniform& u, int count, double o, bool ortho, int width, int height) {
+    std::string objects = fmt::format(
+        R"({{"type": "plane", "point": [{}, {}, {}], "normal": [0, 1, 0], "material": "m"}})", o,
+        o - 2, o);
+    for (int i = 0; i < count; ++i) {
+        double x = u(-4, 4), y = u(-1.5, 1.5), z = u(-4, 2);
+        const double r = i % 7 == 0 ? u(0.5, 2.5) : u(0.005, 0.2);
+        if (i % 23 == 0) x = u(-0.3, 0.3), y = 1.0 + u(-0.3, 0.3), z = 6.0 + u(-1, 2);  // eye
+        if (i % 2)
+            objects += fmt::format(
+                R"(, {{"type": "sphere", "center": [{}, {}, {}], "radius": {}, "material": "m"}})",
+                o + x, o + y, o + z, r);
+        else
+            objects += fmt::format(
+                R"(, {{"type": "box", "min": [{}, {}, {}], "max": [{}, {}, {}], "material": "m"}})",
+                o + x, o + y, o + z, o + x + r, o + y + 2 * r, o + z + r);
+    }
+    objects += fmt::format(  // a triangle over part of the image: the BVH flag varies
+        R"(, {{"type": "mesh", "material": "m", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+              "triangles": [[0, 1, 2]], "transform": {{"translate": [{}, {}, {}]}}}})",
+        o + 0.7, o + 0.2, o - 0.5);
+    const std::string lens =
+        ortho ? R"("type": "orthographic", "height": 6)" : R"("type": "perspective", "fov_y": 55)";
+    return fmt::format(R"({{"format": "shadeval-scene/1", "name": "cull",
+      "image": {{"width": {}, "height": {}}},
+      "camera": {{{}, "position": [{}, {}, {}], "look_at": [{}, {}, {}]}},
+      "lights": [{{"type": "directional", "direction": [-1, -2, -0.5]}}],
+      "materials": {{"m": {{"kd": 0.6}}}},
+      "objects": [{}]}})",
+                       width, height, lens, o + 0.3, o + 1.0, o + 6.0, o, o, o, objects);
+}
+
+// Every block's batch, as render.cpp's centre_rows lays it out, through block_lanes and
+// through the walk of its tile narrowed: the same lists. Returns the blocks compared.
+template <typename T>
+int expect_blocks_match_walk(const Scene& scene, const std::string& what) {
+    const detail::Prepared<T> prep(scene, make_plan(scene), true);
+    const detail::PrimaryCull<T> blocks(scene, prep, true, kCullBlock), walk(scene, prep, true);
+    EXPECT_TRUE(blocks.has_blocks()) << what;
+    EXPECT_FALSE(walk.has_blocks()) << what;
+    if (!blocks.has_blocks()) return 0;
+    const int w = scene.image.width, h = scene.image.height;
+    int compared = 0, with_bvh = 0;
+    detail::Candidates tile, from_walk, from_blocks;
+    for (int j0 = 0; j0 < h; j0 += kCullBlock)
+        for (int i0 = 0; i0 < w; i0 += kCullBlock) {
+            const int j1 = std::min(h, j0 + kCullBlock), i1 = std::min(w, i0 + kCullBlock);
+            const int t0 = i0 - i0 % (4 * kCullBlock);
+            walk.candidates(t0, std::min(w, t0 + 4 * kCullBlock), j0, j1, tile);
+            double x[detail::kLanes], y[detail::kLanes];
+            int n = 0;
+            for (int j = j0; j < j1; ++j)
+                for (int i = i0; i < i1; ++i) x[n] = i + 0.5, y[n++] = j + 0.5;
+            walk.narrow_lanes(tile, n, x, y, from_walk);
+            blocks.block_lanes(i0 / kCullBlock, j0 / kCullBlock, n, x, y, from_blocks);
+            const std::string at = fmt::format("{}: block at ({}, {})", what, i0, j0);
+            EXPECT_EQ(from_blocks.spheres, from_walk.spheres) << at;
+            EXPECT_EQ(from_blocks.boxes, from_walk.boxes) << at;
+            EXPECT_EQ(from_blocks.sphere_groups, from_walk.sphere_groups) << at;
+            EXPECT_EQ(from_blocks.box_groups, from_walk.box_groups) << at;
+            EXPECT_EQ(from_blocks.bvh, from_walk.bvh) << at;
+            EXPECT_EQ(from_blocks.objects, from_walk.objects) << at;
+            compared += !from_walk.spheres.empty() || !from_walk.boxes.empty();
+            with_bvh += from_walk.bvh;
+        }
+    EXPECT_GT(with_bvh, 0) << what;
+    EXPECT_LT(with_bvh, (w / kCullBlock) * (h / kCullBlock)) << what;
+    return compared;
+}
+
+TEST(PrimaryCullBlocks, SameCandidatesAsTheWalkOnRandomCrowds) {
+    CullUniform u(20261225);
+    int compared = 0;
+    for (int trial = 0; trial < 8; ++trial) {
+        const double offset =
+            trial % 4 == 0 ? 0.0 : (trial % 4 == 1 ? 1e4 : (trial % 4 == 2 ? 1e6 : -3e5));
+        const bool ortho = trial % 2 == 1;
+        const int width = 61 + 7 * trial, height = 45 + 3 * trial;  // not all multiples of 4
+        const Scene s = cull_scene(crowd_json(u, 300 + 40 * trial, offset, ortho, width, height));
+        const std::string what = fmt::format("trial {} ({}, offset {})", trial,
+                                             ortho ? "orthographic" : "perspective", offset);
+        compared += expect_blocks_match_walk<double>(s, what + " double");
+        compared += expect_blocks_match_walk<float>(s, what + " float");
+    }
+    EXPECT_GT(compared, 2000);  // blocks with candidates, so the lists were really compared
+}
+
+// `count` spheres that each cover the whole image, at width x height.
+Scene covering_spheres(int count, int width, int height) {
+    std::string objects;
+    for (int i = 0; i < count; ++i)
+        objects += fmt::format(
+            R"({}{{"type": "sphere", "center": [{}, 0, {}], "radius": 3, "material": "m"}})",
+            i ? ", " : "", 0.001 * i, -0.002 * i);
+    return cull_scene(fmt::format(R"({{"format": "shadeval-scene/1", "name": "budget",
+      "image": {{"width": {}, "height": {}}},
+      "camera": {{"type": "perspective", "position": [0, 0, 6], "look_at": [0, 0, 0], "fov_y": 30}},
+      "lights": [{{"type": "point", "position": [2, 5, 9]}}],
+      "materials": {{"m": {{"kd": 0.6, "ks": 0.3}}}},
+      "objects": [{}]}})",
+                                  width, height, objects));
+}
+
+// Far more references than kBlockBudget: no block lists, and the lanes batches narrow the
+// walk's lists as before, the image still that of one ray at a time.
+TEST(PrimaryCullBlocks, NoBlockListsPastTheBudget) {
+    // 256 x 192: 3072 blocks, so 350 covering spheres make 1.08 million references.
+    const Scene over = covering_spheres(350, 256, 192), under = covering_spheres(300, 256, 192);
+    const detail::Prepared<double> over_prep(over, make_plan(over), true);
+    const detail::Prepared<double> under_prep(under, make_plan(under), true);
+    EXPECT_FALSE(detail::PrimaryCull<double>(over, over_prep, true, kCullBlock).has_blocks());
+    EXPECT_TRUE(detail::PrimaryCull<double>(under, under_prep, true, kCullBlock).has_blocks());
+    RenderOptions lanes, one_at_a_time;
+    lanes.threads = one_at_a_time.threads = 1;
+    one_at_a_time.skip.ray_batches = false;
+    const RenderResult a = render(over, lanes), b = render(over, one_at_a_time);
+    EXPECT_EQ(a.rgb, b.rgb);
+    EXPECT_EQ(a.aux.id, b.aux.id);
+    EXPECT_EQ(a.aux.shadow, b.aux.shadow);
+}
+
+}  // namespace
+}  // namespace shadeval
