@@ -53,6 +53,12 @@ class BvhTriangles {
     SHADEVAL_INLINE const vec3t<T>& p1(uint32_t i) const { return vertices_[corners_[i][1]]; }
     SHADEVAL_INLINE const vec3t<T>& p2(uint32_t i) const { return vertices_[corners_[i][2]]; }
     SHADEVAL_INLINE TriangleId id(uint32_t i) const { return ids_[i]; }
+    // Ask for triangle i's corner indices, then (once they are read) its vertices, ahead of
+    // a test, so that a batch of rays waits for its cache misses together.
+    void prefetch_corners(uint32_t i) const { __builtin_prefetch(&corners_[i]); }
+    void prefetch_vertices(uint32_t i) const {
+        for (const uint32_t v : corners_[i]) __builtin_prefetch(&vertices_[v]);
+    }
     // Triangle i as a value (for code off the hot paths and for tests).
     BvhTriangle<T> operator[](size_t i) const {
         const auto k = uint32_t(i);

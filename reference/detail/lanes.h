@@ -435,11 +435,34 @@ class LaneTracer : public Tracer<T> {
     bool grid_objects(const TriangleGrid<T>& grid, const RayLanes<T>& rays, const T* t_max,
                       const HitLanes<T>& at, LaneInt<T>* left, int& count, const Occluder& cached,
                       Occluder& last, bool* out) const {
+        // In stages over the lanes, each prefetching what the next reads (for a large grid,
+        // TriangleGrid::prefetches): the cells' offsets, their first entries, their objects;
+        // then the scans.
+        const bool prefetch = grid.prefetches();
         using Span = typename TriangleGrid<T>::Span;
         Span spans[kLanes];
-        for (int l = 0; l < kLanes; ++l)
-            if (left[l] && !grid.shadow_span(rays.ray(l), spans[l])) return false;
+        {
+            typename TriangleGrid<T>::Cell cells[kLanes];
+            for (int l = 0; l < kLanes; ++l) {
+                if (!left[l]) continue;
+                if (!grid.shadow_cell(rays.ray(l), cells[l])) return false;
+                if (prefetch) __builtin_prefetch(cells[l].start);
+            }
+            for (int l = 0; l < kLanes; ++l)
+                if (left[l]) {
+                    spans[l] = TriangleGrid<T>::span_at(cells[l]);
+                    if (prefetch) __builtin_prefetch(spans[l].cell);
+                }
+        }
         const auto nspheres = uint32_t(prep_.spheres.size());
+        for (int l = 0; l < kLanes; ++l) {
+            if (!prefetch || !left[l] || spans[l].cell == spans[l].cell_end) continue;
+            const uint32_t k = spans[l].cell->triangle;
+            if (k < nspheres)
+                __builtin_prefetch(&prep_.spheres[k]);
+            else
+                __builtin_prefetch(&prep_.boxes[k - nspheres]);
+        }
         for (int l = 0; l < kLanes; ++l) {
             if (!left[l]) continue;
             const Ray<T> ray = rays.ray(l);

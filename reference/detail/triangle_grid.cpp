@@ -345,6 +345,7 @@ bool TriangleGrid<T>::keep_faces(std::vector<Face> faces, size_t budget) {
     for (const Face& f : faces) total += f.references();
     if (total > budget) return false;
     faces_ = std::move(faces);
+    prefetch_ = total >= kPrefetchReferences;
     return true;
 }
 
@@ -361,16 +362,24 @@ bool TriangleGrid<T>::test(const Bvh<T>& bvh, const Entry* begin, const Entry* e
 }
 
 template <typename T>
-SHADEVAL_INLINE std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double u,
-                                                                          double v) const {
-    if (!(f.nu > 0 && u >= f.u0 && u <= f.u1 && v >= f.v0 && v <= f.v1)) return {0u, 0u};
+SHADEVAL_INLINE const uint32_t* TriangleGrid<T>::cell_start(const Face& f, double u,
+                                                            double v) const {
+    static constexpr uint32_t kNone[2] = {0u, 0u};
+    if (!(f.nu > 0 && u >= f.u0 && u <= f.u1 && v >= f.v0 && v <= f.v1)) return kNone;
     const size_t c =
         size_t(cell(v, f.v0, f.sv, f.nv)) * size_t(f.nu) + size_t(cell(u, f.u0, f.su, f.nu));
-    return {f.start[c], f.start[c + 1]};
+    return f.start.data() + c;
 }
 
 template <typename T>
-SHADEVAL_INLINE bool TriangleGrid<T>::span_of(const Ray<T>& ray, Span& out) const {
+SHADEVAL_INLINE std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double u,
+                                                                          double v) const {
+    const uint32_t* start = cell_start(f, u, v);
+    return {start[0], start[1]};
+}
+
+template <typename T>
+SHADEVAL_INLINE bool TriangleGrid<T>::cell_of(const Ray<T>& ray, Cell& out) const {
     const dvec3 p(ray.origin);
     if (faces_.empty() || !(l1(p) <= query_limit_) || (directional_ && ray.dir != to_light_))
         return false;
@@ -385,23 +394,29 @@ SHADEVAL_INLINE bool TriangleGrid<T>::span_of(const Ray<T>& ray, Span& out) cons
         f = cube_face(p - light_, u, v, out.key);  // key: P's depth toward the light
         if (f == nullptr) return false;            // P at the light
     }
-    const auto [begin, end] = cell_range(*f, u, v);
-    out.cell = f->entries.data() + begin;
-    out.cell_end = f->entries.data() + end;
+    out.start = cell_start(*f, u, v);
+    out.entries = f->entries.data();
     out.all = f->everywhere.data();
     out.all_end = out.all + f->everywhere.size();
     return true;
 }
 
 template <typename T>
-bool TriangleGrid<T>::shadow_span(const Ray<T>& ray, Span& out) const {
-    return span_of(ray, out);
+SHADEVAL_INLINE bool TriangleGrid<T>::span_of(const Ray<T>& ray, Span& out) const {
+    Cell c;
+    if (!cell_of(ray, c)) return false;
+    out = span_at(c);
+    return true;
 }
 
 template <typename T>
-bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
-    Span span;
-    if (!span_of(ray, span)) return bvh.any(ray, t_max, skip);
+bool TriangleGrid<T>::shadow_cell(const Ray<T>& ray, Cell& out) const {
+    return cell_of(ray, out);
+}
+
+template <typename T>
+SHADEVAL_INLINE bool TriangleGrid<T>::any_in(const Bvh<T>& bvh, const Span& span, const Ray<T>& ray,
+                                             T t_max, uint32_t skip) const {
     const bool in_cell = span.cell != span.cell_end && span.cell->key <= span.key;
     const bool in_everywhere = span.all != span.all_end && span.all->key <= span.key;
     if (!in_cell && !in_everywhere) return false;  // most lit origins: no triangle to test
@@ -411,10 +426,46 @@ bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_
 }
 
 template <typename T>
+bool TriangleGrid<T>::any(const Bvh<T>& bvh, const Ray<T>& ray, T t_max, uint32_t skip) const {
+    Span span;
+    if (!span_of(ray, span)) return bvh.any(ray, t_max, skip);
+    return any_in(bvh, span, ray, t_max, skip);
+}
+
+template <typename T>
 void TriangleGrid<T>::any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* pending,
                                 const T* t_max, const uint32_t* skip, bool* occluded) const {
+    // In stages over the lanes, each prefetching what the next reads (prefetches(); as the
+    // object grids' lanes do, detail/lanes.h): the cells' offsets, their first entries,
+    // those triangles' corners and vertices; then each lane's test.
+    Cell cells[kRayLanes];
+    bool gridded[kRayLanes];
+    for (int l = 0; l < kRayLanes; ++l) {
+        gridded[l] = pending[l] && cell_of(rays.ray(l), cells[l]);
+        if (gridded[l] && prefetch_) __builtin_prefetch(cells[l].start);
+    }
+    Span spans[kRayLanes];
     for (int l = 0; l < kRayLanes; ++l)
-        if (pending[l]) occluded[l] = any(bvh, rays.ray(l), t_max[l], skip[l]);
+        if (gridded[l]) {
+            spans[l] = span_at(cells[l]);
+            if (prefetch_) __builtin_prefetch(spans[l].cell);
+        }
+    const BvhTriangles<T>& triangles = bvh.triangles();
+    uint32_t first[kRayLanes];
+    for (int l = 0; l < kRayLanes; ++l) {
+        first[l] = UINT32_MAX;
+        const Span& sp = spans[l];
+        if (prefetch_ && gridded[l] && sp.cell != sp.cell_end && sp.cell->key <= sp.key) {
+            first[l] = sp.cell->triangle;
+            triangles.prefetch_corners(first[l]);
+        }
+    }
+    for (int l = 0; l < kRayLanes; ++l)
+        if (first[l] != UINT32_MAX) triangles.prefetch_vertices(first[l]);
+    for (int l = 0; l < kRayLanes; ++l)
+        if (pending[l])
+            occluded[l] = gridded[l] ? any_in(bvh, spans[l], rays.ray(l), t_max[l], skip[l])
+                                     : bvh.any(rays.ray(l), t_max[l], skip[l]);
 }
 
 template <typename T>

@@ -22,7 +22,7 @@
 //
 // The same grid is built over boxes for a light's spheres and boxes (directional_boxes,
 // point_boxes: each primitive's hull is its bounds' 8 corners instead of 3 vertices), and
-// shadow_span hands a shadow ray's cell to the caller, which tests those objects itself
+// shadow_cell and span_at hand a shadow ray's cell to the caller, which tests those objects itself
 // (detail/lanes.h). A point grid's face keeps only what can meet its pyramid of directions,
 // so that a row of objects across one of the light's axis planes is not tested by every ray
 // through the faces beside it.
@@ -67,6 +67,8 @@ struct GridCost {
 // All the grids of one render together hold at most this many triangle references (8 bytes
 // each: 512 MiB); a grid that would not fit is not built, and its rays walk the BVH.
 inline constexpr size_t kTriangleGridMaxReferences = size_t(1) << 26;
+// From this many references (4 MB of entries) a grid's batches prefetch (prefetches()).
+inline constexpr size_t kPrefetchReferences = size_t(1) << 19;
 
 // A sphere's or a box's bounds (eye-relative, in double), for the object grids.
 struct GridBox {
@@ -108,8 +110,27 @@ class TriangleGrid {
         const Entry *cell = nullptr, *cell_end = nullptr, *all = nullptr, *all_end = nullptr;
         double key = 0.0;
     };
-    // False when the grid cannot answer this ray (then the BVH must).
-    bool shadow_span(const Ray<T>& ray, Span& out) const;
+    // The span in two steps, so that a batch of rays can prefetch between them: where the
+    // ray's cell keeps its offsets (shadow_cell, which reads nothing of the cell; false when
+    // the grid cannot answer this ray, and then the BVH must), then the span (span_at). At
+    // 10^5 objects a cell is finer than a pixel, and each lane's cell, its entries and its
+    // objects are cache misses: one lane at a time, a lane there cost 240 cycles against 100
+    // at 10^4 objects, for the same 1.6 objects tested.
+    struct Cell {
+        const uint32_t* start = nullptr;  // the cell's [begin, end) in entries
+        const Entry *entries = nullptr, *all = nullptr, *all_end = nullptr;
+        double key = 0.0;
+    };
+    bool shadow_cell(const Ray<T>& ray, Cell& out) const;
+    // Whether batches should prefetch between those steps: for grids of kPrefetchReferences
+    // references or more, whose cells and primitives no longer stay in cache (measured, the
+    // scale sweep's scenes on one pinned CPU: a crowd of 10^5 objects' render loop 0.0222 ->
+    // 0.0177 s, a mesh of 10^6 triangles' 0.094 -> 0.082 s; at 10^3 and 10^4 triangles the
+    // prefetches cost about 1 %, so smaller grids go without).
+    bool prefetches() const { return prefetch_; }
+    static Span span_at(const Cell& c) {
+        return {c.entries + c.start[0], c.entries + c.start[1], c.all, c.all_end, c.key};
+    }
 
     bool empty() const { return faces_.empty(); }
     // bvh.any(ray, t_max, skip) for a shadow ray toward this grid's light: ray.origin = P,
@@ -167,12 +188,19 @@ class TriangleGrid {
     bool keep_faces(std::vector<Face> faces, size_t budget);
     bool test(const Bvh<T>& bvh, const Entry* begin, const Entry* end, double key,
               const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
+    // any() for a ray the grid answers, from its span.
+    SHADEVAL_INLINE bool any_in(const Bvh<T>& bvh, const Span& span, const Ray<T>& ray, T t_max,
+                                uint32_t skip) const;
 
     // A point grid's face for the direction q from its point, with q's coordinates (u, v) on
     // it and its depth z along the face's axis; null for q = 0.
     SHADEVAL_INLINE const Face* cube_face(const dvec3& q, double& u, double& v, double& z) const;
-    SHADEVAL_INLINE bool span_of(const Ray<T>& ray, Span& out) const;  // shadow_span, inlined
-    // The cell of (u, v) in face f, as [begin, end) of f.entries ({0, 0} outside the grid).
+    SHADEVAL_INLINE bool cell_of(const Ray<T>& ray, Cell& out) const;  // shadow_cell, inlined
+    SHADEVAL_INLINE bool span_of(const Ray<T>& ray, Span& out) const;  // both steps
+    // The offsets of the cell of (u, v) in face f: [begin, end) of f.entries at [0], [1]
+    // (an empty range outside the grid).
+    SHADEVAL_INLINE const uint32_t* cell_start(const Face& f, double u, double v) const;
+    // cell_start's range, read.
     SHADEVAL_INLINE std::pair<uint32_t, uint32_t> cell_range(const Face& f, double u,
                                                              double v) const;
 
@@ -183,6 +211,7 @@ class TriangleGrid {
                               // footprints' floats keep their precision; point: 0
     dvec3 light_{};           // point: the position
     double query_limit_ = 0;
+    bool prefetch_ = false;
     std::vector<Face> faces_;  // directional: 1; point: 6, indexed 2 * axis + (q[axis] < 0)
 };
 
