@@ -469,31 +469,37 @@ void TriangleGrid<T>::any_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, cons
 }
 
 template <typename T>
-bool TriangleGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint32_t& index,
-                              T& b1, T& b2) const {
+SHADEVAL_INLINE bool TriangleGrid<T>::aim(const Ray<T>& ray, Aim& out) const {
     const dvec3 o(ray.origin);
     if (faces_.empty() || !(l1(o) <= query_limit_) ||
         (directional_ ? ray.dir != -to_light_ : o != light_))
-        return bvh.closest(ray, t_max, index, b1, b2);
+        return false;
     // The ray's point o + t dir lies at depth base + t scale along the face's axis (a
     // triangle's key is its least depth there, less its widening).
-    const Face* f;
-    double u, v, base, scale;
+    double u, v;
     if (directional_) {
-        f = &faces_[0];
+        out.face = &faces_[0];
         u = glm::dot(o, a_) - ru_;
         v = glm::dot(o, b_) - rv_;
-        base = -glm::dot(o, d_);
-        scale = 1.0;
+        out.base = -glm::dot(o, d_);
+        out.scale = 1.0;
     } else {
-        f = cube_face(dvec3(ray.dir), u, v, scale);
-        if (f == nullptr) return bvh.closest(ray, t_max, index, b1, b2);
-        base = 0.0;
+        out.face = cube_face(dvec3(ray.dir), u, v, out.scale);
+        if (out.face == nullptr) return false;
+        out.base = 0.0;
     }
+    out.start = cell_start(*out.face, u, v);
+    return true;
+}
+
+template <typename T>
+SHADEVAL_INLINE bool TriangleGrid<T>::closest_from(const Aim& aim, const Bvh<T>& bvh,
+                                                   const Ray<T>& ray, T& t_max, uint32_t& index,
+                                                   T& b1, T& b2) const {
     // Keys above this cannot give a hit at t <= t_max: their triangles (widened) lie wholly
     // deeper, by more than the rounding of the test's t.
     auto limit_for = [&](T t) {
-        const double z = base + double(t * kBoxSlack<T>) * scale;
+        const double z = aim.base + double(t * kBoxSlack<T>) * aim.scale;
         return z + kWiden<T> * (std::abs(z) + query_limit_);
     };
     double limit = limit_for(t_max);
@@ -509,17 +515,51 @@ bool TriangleGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, ui
                 limit = limit_for(t_max);
         }
     };
-    const auto [begin, end] = cell_range(*f, u, v);
-    scan(f->entries, begin, end);
-    scan(f->everywhere, 0, uint32_t(f->everywhere.size()));
+    const Face& f = *aim.face;
+    scan(f.entries, aim.start[0], aim.start[1]);
+    scan(f.everywhere, 0, uint32_t(f.everywhere.size()));
     return found;
+}
+
+template <typename T>
+bool TriangleGrid<T>::closest(const Bvh<T>& bvh, const Ray<T>& ray, T& t_max, uint32_t& index,
+                              T& b1, T& b2) const {
+    Aim a;
+    if (!aim(ray, a)) return bvh.closest(ray, t_max, index, b1, b2);
+    return closest_from(a, bvh, ray, t_max, index, b1, b2);
 }
 
 template <typename T>
 void TriangleGrid<T>::closest_lanes(const Bvh<T>& bvh, const RayLanes<T>& rays, const bool* active,
                                     T* t_max, uint32_t* index, T* b1, T* b2, bool* found) const {
+    // In stages over the lanes for a large grid, as any_lanes: each lane's cell offsets,
+    // then its first entry, that triangle's corners and vertices; then the scans.
+    Aim aims[kRayLanes];
+    bool gridded[kRayLanes];
+    for (int l = 0; l < kRayLanes; ++l) {
+        gridded[l] = active[l] && aim(rays.ray(l), aims[l]);
+        if (gridded[l] && prefetch_) __builtin_prefetch(aims[l].start);
+    }
+    if (prefetch_) {
+        const Entry* first[kRayLanes];
+        for (int l = 0; l < kRayLanes; ++l) {
+            first[l] = nullptr;
+            if (gridded[l] && aims[l].start[0] != aims[l].start[1]) {
+                first[l] = aims[l].face->entries.data() + aims[l].start[0];
+                __builtin_prefetch(first[l]);
+            }
+        }
+        const BvhTriangles<T>& triangles = bvh.triangles();
+        for (int l = 0; l < kRayLanes; ++l)
+            if (first[l] != nullptr) triangles.prefetch_corners(first[l]->triangle);
+        for (int l = 0; l < kRayLanes; ++l)
+            if (first[l] != nullptr) triangles.prefetch_vertices(first[l]->triangle);
+    }
     for (int l = 0; l < kRayLanes; ++l)
-        found[l] = active[l] && closest(bvh, rays.ray(l), t_max[l], index[l], b1[l], b2[l]);
+        found[l] =
+            active[l] &&
+            (gridded[l] ? closest_from(aims[l], bvh, rays.ray(l), t_max[l], index[l], b1[l], b2[l])
+                        : bvh.closest(rays.ray(l), t_max[l], index[l], b1[l], b2[l]));
 }
 
 template <typename T>

@@ -188,6 +188,17 @@ class TriangleGrid {
     bool keep_faces(std::vector<Face> faces, size_t budget);
     bool test(const Bvh<T>& bvh, const Entry* begin, const Entry* end, double key,
               const TriangleRay<T>& tri_ray, T t_max, uint32_t skip) const;
+    // Where closest() starts for a ray the grid answers (aim false: the BVH answers): the
+    // face, the cell's offsets, and the depth of o + t dir along the face's axis, base + t
+    // scale. closest_from is the rest of closest().
+    struct Aim {
+        const Face* face = nullptr;
+        const uint32_t* start = nullptr;
+        double base = 0.0, scale = 1.0;
+    };
+    SHADEVAL_INLINE bool aim(const Ray<T>& ray, Aim& out) const;
+    SHADEVAL_INLINE bool closest_from(const Aim& aim, const Bvh<T>& bvh, const Ray<T>& ray,
+                                      T& t_max, uint32_t& index, T& b1, T& b2) const;
     // any() for a ray the grid answers, from its span.
     SHADEVAL_INLINE bool any_in(const Bvh<T>& bvh, const Span& span, const Ray<T>& ray, T t_max,
                                 uint32_t skip) const;
