@@ -10,10 +10,13 @@
 #include "cli/cli.h"
 #include "core/cleanup.h"
 #include "core/exit_codes.h"
+#include "core/fresh_memory.h"
 
 int main(int argc, char** argv) {
-    // Before any thread starts: signals, SIGXFSZ and the subreaper (core/cleanup.h).
+    // Before any thread starts: signals, SIGXFSZ and the subreaper (core/cleanup.h), and the
+    // heap in huge pages (core/fresh_memory.h; a render's set-up is mostly small blocks).
     shadeval::cleanup::install();
+    shadeval::use_huge_pages_for_the_heap();
     CLI::App app{
         "shadeval: cross-validation of Phong/Blinn local illumination between a reference "
         "renderer, POV-Ray and Blender.\nExit codes: 0 ok, 1 comparison failed, 2 usage or "

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <vector>
 
+#include <malloc.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -44,6 +45,30 @@ void assign_prefaulted(std::vector<T>& v, size_t n, const T& value) {
     v.reserve(n);
     prefault_for_writing(v.data(), n * sizeof(T));
     v.assign(n, value);
+}
+
+// The heap's next kHugeHeapBytes of growth in huge pages: a process calls this once, first
+// thing (before its threads start). The set-up's allocations (a scene's JSON, a mesh's
+// arrays, the BVH and the grids) are mostly small blocks on the heap, whose first touches
+// cost a page fault per 4 KiB, and whose memory malloc would hand back to the kernel (and
+// fault in again) as blocks are freed. This grows the heap by that much at once (M_TOP_PAD:
+// an address range, not memory, and kept rather than trimmed) and marks the new range
+// MADV_HUGEPAGE, so that its pages come 2 MiB at a time. It changes no value; where the
+// kernel gives no huge pages (THP "never") only the padding stays. False when the heap did
+// not grow or the range could not be marked.
+inline constexpr size_t kHugeHeapBytes = size_t(256) << 20;
+inline bool use_huge_pages_for_the_heap() {
+    if (mallopt(M_TOP_PAD, int(kHugeHeapBytes)) != 1) return false;
+    // Blocks below the mmap threshold come from the heap: allocate until it grows (by the
+    // pad), then free them back into its top.
+    const auto before = uintptr_t(sbrk(0));
+    std::vector<void*> held;
+    while (uintptr_t(sbrk(0)) == before && held.size() < 4096) held.push_back(malloc(64 << 10));
+    for (void* p : held) free(p);
+    const auto after = uintptr_t(sbrk(0));
+    constexpr uintptr_t kHuge = uintptr_t(2) << 20;
+    const uintptr_t from = (before + kHuge - 1) / kHuge * kHuge;
+    return after > from && madvise(reinterpret_cast<void*>(from), after - from, MADV_HUGEPAGE) == 0;
 }
 
 }  // namespace shadeval

@@ -37,6 +37,7 @@
 
 #include "core/cleanup.h"
 #include "core/exit_codes.h"
+#include "core/fresh_memory.h"
 #include "core/image_io.h"
 #include "core/process.h"
 #include "exporters/pov/pov_writer.h"
@@ -83,6 +84,7 @@ std::string read_text(const fs::path& path) {
 
 // --reference-child SCENE --result FILE: load, render on one thread, write the timings.
 int reference_child(const Args& a) {
+    shadeval::use_huge_pages_for_the_heap();  // as `shadeval` does first (cli/main.cpp)
     const auto t0 = std::chrono::steady_clock::now();
     shadeval::LoadResult loaded = shadeval::load_scene_file(a.reference_child);
     const double load = seconds_since(t0);

@@ -1,10 +1,14 @@
 // prefault_for_writing: the pages it reports populated are resident before any write, and no
 // value changes (a fresh page reads 0, a written one keeps what it holds).
+// use_huge_pages_for_the_heap: the heap's next blocks lie in a huge-page mapping.
 #include <sys/mman.h>
 #include <unistd.h>
 
 #include <cstdint>
 #include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -76,6 +80,44 @@ TEST(FreshMemory, AssignPrefaultedEqualsAssign) {
         shadeval::assign_prefaulted(f, n, 0.0f);
         ASSERT_EQ(f.size(), n);
         for (float x : f) ASSERT_EQ(x, 0.0f);
+    }
+}
+
+// The VmFlags of the mapping that holds address a (from /proc/self/smaps), "" if none does.
+std::string vm_flags_at(uintptr_t a) {
+    std::ifstream smaps("/proc/self/smaps");
+    std::string line;
+    bool inside = false;
+    while (std::getline(smaps, line)) {
+        uintptr_t lo = 0, hi = 0;
+        char dash = 0;
+        std::istringstream head(line);
+        if (head >> std::hex >> lo >> dash >> hi && dash == '-') {
+            inside = lo <= a && a < hi;
+        } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+            return line;
+        }
+    }
+    return "";
+}
+
+// The heap grows by about kHugeHeapBytes, and the blocks malloc hands out next lie in a mapping
+// marked for huge pages ("hg"); what they hold is what was written.
+TEST(FreshMemory, HeapGrowsInHugePages) {
+    const auto before = uintptr_t(sbrk(0));
+    ASSERT_TRUE(shadeval::use_huge_pages_for_the_heap());
+    // By the pad, less what its top already had free.
+    EXPECT_GE(uintptr_t(sbrk(0)) - before, shadeval::kHugeHeapBytes / 2);
+    std::vector<uint32_t*> blocks;
+    for (uint32_t i = 0; i < 20000; ++i) {
+        blocks.push_back(static_cast<uint32_t*>(malloc(400)));
+        blocks.back()[0] = i * 2654435761u;
+    }
+    const std::string flags = vm_flags_at(uintptr_t(blocks.back()));
+    EXPECT_NE(flags.find(" hg"), std::string::npos) << flags;
+    for (uint32_t i = 0; i < blocks.size(); ++i) {
+        ASSERT_EQ(blocks[i][0], i * 2654435761u) << i;
+        free(blocks[i]);
     }
 }
 
