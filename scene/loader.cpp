@@ -104,11 +104,48 @@ std::string path_step(const std::string& parent, std::string_view key) {
            json(std::string(key)).dump(-1, ' ', true, json::error_handler_t::replace) + "]";
 }
 
-std::string child(const std::string& parent, std::string_view key) {
-    return path_step(parent, key);
+// A JSON path ("objects[3].center[1]"), spelled out only when a message needs it: each step
+// refers to its parent step, which lives in a caller's frame (or the same full expression)
+// for as long as the step is used, so loading a scene builds no path strings at all unless
+// it fails (a crowd of 10^4 objects built some 10^5 of them, a fifth of its Loader time).
+class JsonPath {
+  public:
+    JsonPath() = default;                                      // the root
+    JsonPath(const char* key) : key_(key), is_root_(false) {}  // a key of the root
+    JsonPath child(std::string_view key) const {
+        JsonPath p;
+        p.parent_ = this;
+        p.key_ = key;
+        p.is_root_ = false;
+        return p;
+    }
+    JsonPath item(size_t i) const {
+        JsonPath p;
+        p.parent_ = this;
+        p.index_ = i;
+        p.is_item_ = true;
+        p.is_root_ = false;
+        return p;
+    }
+    bool is_root() const { return is_root_; }
+    std::string str() const {
+        if (is_root_) return "";
+        const std::string parent = parent_ ? parent_->str() : std::string();
+        return is_item_ ? fmt::format("{}[{}]", parent, index_) : path_step(parent, key_);
+    }
+
+  private:
+    const JsonPath* parent_ = nullptr;
+    std::string_view key_;
+    size_t index_ = 0;
+    bool is_item_ = false, is_root_ = true;
+};
+
+JsonPath child(const JsonPath& parent, std::string_view key) {
+    return parent.child(key);
 }
-std::string item(const std::string& parent, size_t i) {
-    return fmt::format("{}[{}]", parent, i);
+JsonPath item(const JsonPath& parent, size_t i) {
+    return parent.item(i);
 }
 
 class Loader {
@@ -122,17 +159,18 @@ class Loader {
     std::string file_;
     fs::path dir_;
 
-    [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-        throw LoadFailure{fmt::format("{}: {}: {}", file_, path.empty() ? "(root)" : path, what)};
+    [[noreturn]] void fail(const JsonPath& path, const std::string& what) const {
+        throw LoadFailure{
+            fmt::format("{}: {}: {}", file_, path.is_root() ? "(root)" : path.str(), what)};
     }
 
     // --- keys -------------------------------------------------------------------------
-    void expect_object(const json& j, const std::string& path) const {
+    void expect_object(const json& j, const JsonPath& path) const {
         if (!j.is_object()) fail(path, "expected an object, got " + describe(j));
     }
     // Every key must be known for this kind of thing; "_"-keys are comments.
-    void check_keys(const json& j, const std::string& path,
-                    std::span<const std::string_view> allowed, std::string_view kind = {}) const {
+    void check_keys(const json& j, const JsonPath& path, std::span<const std::string_view> allowed,
+                    std::string_view kind = {}) const {
         expect_object(j, path);
         for (const auto& [key, value] : j.items()) {
             if (!key.empty() && key[0] == '_') continue;
@@ -151,7 +189,7 @@ class Loader {
         auto it = j.find(key);
         return it == j.end() ? nullptr : &*it;
     }
-    const json& require(const json& j, const std::string& path, std::string_view key,
+    const json& require(const json& j, const JsonPath& path, std::string_view key,
                         std::string_view what) const {
         const json* v = find(j, key);
         if (!v) fail(child(path, key), fmt::format("missing; expected {}", what));
@@ -159,56 +197,57 @@ class Loader {
     }
 
     // --- values -----------------------------------------------------------------------
-    double number(const json& j, const std::string& path) const {
+    double number(const json& j, const JsonPath& path) const {
         if (!j.is_number()) fail(path, "expected a number, got " + describe(j));
         const double v = j.get<double>();
         if (!std::isfinite(v)) fail(path, "expected a finite number, got " + describe(j));
         return v;
     }
-    double number_at_least_zero(const json& j, const std::string& path) const {
+    double number_at_least_zero(const json& j, const JsonPath& path) const {
         const double v = number(j, path);
         if (!(v >= 0.0)) fail(path, "expected a number >= 0, got " + describe(j));
         return v;
     }
-    double positive(const json& j, const std::string& path) const {
+    double positive(const json& j, const JsonPath& path) const {
         const double v = number(j, path);
         if (!(v > 0.0)) fail(path, "expected a number > 0, got " + describe(j));
         return v;
     }
-    int64_t integer(const json& j, const std::string& path, int64_t lo, int64_t hi) const {
-        const std::string range = fmt::format("an integer in {}..{}", lo, hi);
-        if (!j.is_number()) fail(path, "expected " + range + ", got " + describe(j));
+    int64_t integer(const json& j, const JsonPath& path, int64_t lo, int64_t hi) const {
+        auto wrong = [&] {
+            fail(path, fmt::format("expected an integer in {}..{}, got {}", lo, hi, describe(j)));
+        };
+        if (!j.is_number()) wrong();
         const double v = j.get<double>();
-        if (!std::isfinite(v) || std::floor(v) != v || v < double(lo) || v > double(hi))
-            fail(path, "expected " + range + ", got " + describe(j));
+        if (!std::isfinite(v) || std::floor(v) != v || v < double(lo) || v > double(hi)) wrong();
         return j.is_number_float() ? int64_t(v) : j.get<int64_t>();
     }
-    bool boolean(const json& j, const std::string& path) const {
+    bool boolean(const json& j, const JsonPath& path) const {
         if (!j.is_boolean()) fail(path, "expected true or false, got " + describe(j));
         return j.get<bool>();
     }
-    std::string string(const json& j, const std::string& path) const {
+    std::string string(const json& j, const JsonPath& path) const {
         if (!j.is_string()) fail(path, "expected a string, got " + describe(j));
         return j.get<std::string>();
     }
     template <typename Enum>
-    Enum choice(const json& j, const std::string& path,
+    Enum choice(const json& j, const JsonPath& path,
                 std::span<const std::pair<std::string_view, Enum>> options) const {
+        if (j.is_string())
+            for (const auto& [name, value] : options)
+                if (j.get_ref<const std::string&>() == name) return value;
         std::string list;
         for (const auto& [name, value] : options)
             list += (list.empty() ? "" : ", ") + std::string(name);
-        if (j.is_string())
-            for (const auto& [name, value] : options)
-                if (j.get<std::string>() == name) return value;
         fail(path, fmt::format("expected one of {}, got {}", list, describe(j)));
     }
-    dvec3 vec3(const json& j, const std::string& path) const {
+    dvec3 vec3(const json& j, const JsonPath& path) const {
         if (!j.is_array() || j.size() != 3)
             fail(path, "expected an array of 3 numbers, got " + describe(j));
         return {number(j[0], item(path, 0)), number(j[1], item(path, 1)),
                 number(j[2], item(path, 2))};
     }
-    dvec3 nonzero_vec3(const json& j, const std::string& path) const {
+    dvec3 nonzero_vec3(const json& j, const JsonPath& path) const {
         const dvec3 v = vec3(j, path);
         if (v == dvec3(0.0)) fail(path, "expected a non-zero vector, got " + describe(j));
         return v;
@@ -224,7 +263,7 @@ class Loader {
         const dvec3 u = unit(v);
         return std::isfinite(u.x) && std::isfinite(u.y) && std::isfinite(u.z) ? u : dvec3(0.0);
     }
-    dvec3 colour(const json& j, const std::string& path) const {
+    dvec3 colour(const json& j, const JsonPath& path) const {
         const dvec3 c = vec3(j, path);
         for (int i = 0; i < 3; ++i)
             if (c[i] < 0.0)
@@ -234,25 +273,26 @@ class Loader {
     }
 
     // --- sections ---------------------------------------------------------------------
-    ImageSettings image(const json& j, const std::string& path) const;
-    Camera camera(const json& j, const std::string& path) const;
-    Light light(const json& j, const std::string& path) const;
-    Material material(const json& j, const std::string& path, const std::string& name) const;
-    Object object(const json& j, const std::string& path,
+    ImageSettings image(const json& j, const JsonPath& path) const;
+    Camera camera(const json& j, const JsonPath& path) const;
+    Light light(const json& j, const JsonPath& path) const;
+    Material material(const json& j, const JsonPath& path, const std::string& name) const;
+    Object object(const json& j, const JsonPath& path,
                   const std::map<std::string, int>& material_index) const;
-    Mesh mesh(const json& j, const std::string& path) const;
-    MeshTransform transform(const json& j, const std::string& path) const;
+    Mesh mesh(const json& j, const JsonPath& path) const;
+    MeshTransform transform(const json& j, const JsonPath& path) const;
     void check_radiance_bound(const Scene& scene) const;
 };
 
 Scene Loader::load(const json& root) {
-    check_keys(root, "", kRootKeys);
+    const JsonPath top;  // the root's path, "(root)" in messages
+    check_keys(root, top, kRootKeys);
     Scene scene;
-    const json& format = require(root, "", "format", "\"shadeval-scene/1\"");
+    const json& format = require(root, top, "format", "\"shadeval-scene/1\"");
     if (!format.is_string() || format.get<std::string>() != "shadeval-scene/1")
         fail("format", "expected \"shadeval-scene/1\", got " + describe(format));
 
-    scene.name = string(require(root, "", "name", "a name matching [a-z0-9-]+"), "name");
+    scene.name = string(require(root, top, "name", "a name matching [a-z0-9-]+"), "name");
     bool name_ok = !scene.name.empty();
     for (char c : scene.name)
         name_ok = name_ok && ((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-');
@@ -261,7 +301,7 @@ Scene Loader::load(const json& root) {
     if (auto* d = find(root, "description")) scene.description = string(*d, "description");
 
     if (auto* j = find(root, "image")) scene.image = image(*j, "image");
-    scene.camera = camera(require(root, "", "camera", "a camera object"), "camera");
+    scene.camera = camera(require(root, top, "camera", "a camera object"), "camera");
     if (auto* j = find(root, "background")) scene.background = colour(*j, "background");
     if (auto* j = find(root, "ambient")) scene.ambient = colour(*j, "ambient");
 
@@ -321,17 +361,17 @@ void Loader::check_radiance_bound(const Scene& scene) const {
         for (int c = 0; c < 3; ++c) {
             const double ambient = m.ka * m.color[c] * scene.ambient[c];
             double total = ambient, largest = ambient;
-            std::string culprit = "ambient";
+            size_t culprit = scene.lights.size();  // the light, or (none) the ambient term
             for (size_t i = 0; i < scene.lights.size(); ++i) {
                 const double term = scene.lights[i].radiance()[c] * (m.kd * m.color[c] + m.ks);
                 total += term;
                 if (!(term <= largest)) {
                     largest = term;
-                    culprit = item("lights", i);
+                    culprit = i;
                 }
             }
             if (!(total <= kMaxRadiance))
-                fail(culprit,
+                fail(culprit < scene.lights.size() ? item("lights", culprit) : JsonPath("ambient"),
                      fmt::format("on objects[{}] (material \"{}\") the radiance can reach {:.3g} "
                                  "in channel {}, over the limit of {:.3g} (FLT_MAX/16) for "
                                  "float32 output; expected a smaller intensity, color or "
@@ -341,7 +381,7 @@ void Loader::check_radiance_bound(const Scene& scene) const {
     }
 }
 
-ImageSettings Loader::image(const json& j, const std::string& path) const {
+ImageSettings Loader::image(const json& j, const JsonPath& path) const {
     check_keys(j, path, kImageKeys);
     ImageSettings s;
     if (auto* v = find(j, "width"))
@@ -353,7 +393,7 @@ ImageSettings Loader::image(const json& j, const std::string& path) const {
                                "(e.g. 4096 x 4096)",
                                s.width, s.height, int64_t(s.width) * s.height, kMaxPixels));
     if (auto* v = find(j, "samples_per_pixel")) {
-        const std::string p = child(path, "samples_per_pixel");
+        const JsonPath p = child(path, "samples_per_pixel");
         const auto spp = integer(*v, p, 1, int64_t(kMaxGridK) * kMaxGridK);
         const auto k = int64_t(std::llround(std::sqrt(double(spp))));
         if (k * k != spp)
@@ -363,7 +403,7 @@ ImageSettings Loader::image(const json& j, const std::string& path) const {
     return s;
 }
 
-Camera Loader::camera(const json& j, const std::string& path) const {
+Camera Loader::camera(const json& j, const JsonPath& path) const {
     expect_object(j, path);
     Camera c;
     c.type = choice<CameraType>(require(j, path, "type", "\"perspective\" or \"orthographic\""),
@@ -392,7 +432,7 @@ Camera Loader::camera(const json& j, const std::string& path) const {
     return c;
 }
 
-Light Loader::light(const json& j, const std::string& path) const {
+Light Loader::light(const json& j, const JsonPath& path) const {
     expect_object(j, path);
     Light l;
     l.type = choice<LightType>(require(j, path, "type", "\"directional\" or \"point\""),
@@ -414,7 +454,7 @@ Light Loader::light(const json& j, const std::string& path) const {
     return l;
 }
 
-Material Loader::material(const json& j, const std::string& path, const std::string& name) const {
+Material Loader::material(const json& j, const JsonPath& path, const std::string& name) const {
     check_keys(j, path, kMaterialKeys);
     Material m;
     m.name = name;
@@ -435,12 +475,12 @@ Material Loader::material(const json& j, const std::string& path, const std::str
     return m;
 }
 
-Object Loader::object(const json& j, const std::string& path,
+Object Loader::object(const json& j, const JsonPath& path,
                       const std::map<std::string, int>& material_index) const {
     expect_object(j, path);
     Object o;
     const json& type = require(j, path, "type", "\"sphere\", \"plane\", \"box\" or \"mesh\"");
-    const std::string tp = child(path, "type");
+    const JsonPath tp = child(path, "type");
     const Kind kind = choice<Kind>(type, tp, kObjectTypes);
 
     switch (kind) {
@@ -491,11 +531,11 @@ Object Loader::object(const json& j, const std::string& path,
     return o;
 }
 
-MeshTransform Loader::transform(const json& j, const std::string& path) const {
+MeshTransform Loader::transform(const json& j, const JsonPath& path) const {
     check_keys(j, path, kTransformKeys);
     MeshTransform t;
     if (auto* v = find(j, "scale")) {
-        const std::string p = child(path, "scale");
+        const JsonPath p = child(path, "scale");
         if (v->is_array()) {
             t.scale = vec3(*v, p);
         } else if (v->is_number()) {
@@ -512,7 +552,7 @@ MeshTransform Loader::transform(const json& j, const std::string& path) const {
     return t;
 }
 
-Mesh Loader::mesh(const json& j, const std::string& path) const {
+Mesh Loader::mesh(const json& j, const JsonPath& path) const {
     Mesh m;
     if (auto* v = find(j, "smooth")) m.smooth = boolean(*v, child(path, "smooth"));
     MeshTransform xf;
@@ -533,7 +573,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     std::vector<std::array<int64_t, 3>> obj_nidx;  // per corner, -1 when absent
 
     if (file) {
-        const std::string fp = child(path, "file");
+        const JsonPath fp = child(path, "file");
         const std::string rel = string(*file, fp);
         const fs::path relp(rel);
         if (rel.empty() || relp.is_absolute())
@@ -564,13 +604,13 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
         obj_normals = std::move(r.mesh->normals);
         obj_nidx = std::move(r.mesh->normal_index);
     } else {
-        const std::string vp = child(path, "vertices");
+        const JsonPath vp = child(path, "vertices");
         if (!vertices->is_array())
             fail(vp, "expected an array of [x, y, z], got " + describe(*vertices));
         m.positions.reserve(vertices->size());
         for (size_t i = 0; i < vertices->size(); ++i)
             m.positions.push_back(vec3((*vertices)[i], item(vp, i)));
-        const std::string tp = child(path, "triangles");
+        const JsonPath tp = child(path, "triangles");
         if (!triangles) fail(tp, "missing; expected an array of [i, j, k] vertex indices");
         if (!triangles->is_array())
             fail(tp, "expected an array of [i, j, k], got " + describe(*triangles));
@@ -580,7 +620,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
         const auto n = int64_t(m.positions.size());
         for (size_t i = 0; i < triangles->size(); ++i) {
             const json& t = (*triangles)[i];
-            const std::string ip = item(tp, i);
+            const JsonPath ip = item(tp, i);
             if (!t.is_array() || t.size() != 3) fail(ip, "expected [i, j, k], got " + describe(t));
             std::array<uint32_t, 3> tri{};
             for (size_t c = 0; c < 3; ++c) {
@@ -594,7 +634,7 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     // Inline per-vertex normals (one per position), allowed for file meshes as well.
     std::vector<dvec3> inline_normals;
     if (auto* v = find(j, "normals")) {
-        const std::string np = child(path, "normals");
+        const JsonPath np = child(path, "normals");
         if (!v->is_array()) fail(np, "expected an array of [x, y, z], got " + describe(*v));
         if (v->size() != m.positions.size())
             fail(np, fmt::format("expected one normal per vertex ({}), got {}", m.positions.size(),
@@ -624,11 +664,12 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
     if (!m.smooth) return m;
 
     const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(lin));
-    auto world_normal = [&](const dvec3& n, const std::string& where, const std::string& what) {
+    // `what` names the normal, for the message only.
+    auto world_normal = [&](const dvec3& n, const JsonPath& where, auto&& what) {
         const dvec3 w = normal_matrix * n;
         const double len = glm::length(w);
         if (!(len > 0.0) || !std::isfinite(len))
-            fail(where, fmt::format("{} has zero length; expected a non-zero normal", what));
+            fail(where, fmt::format("{} has zero length; expected a non-zero normal", what()));
         return w / len;
     };
 
@@ -645,16 +686,17 @@ Mesh Loader::mesh(const json& j, const std::string& path) const {
                 const auto src = size_t(obj_nidx[t][c]);
                 if (remap[src] < 0) {
                     remap[src] = int64_t(m.normals.size());
-                    m.normals.push_back(world_normal(obj_normals[src], child(path, "file"),
-                                                     fmt::format("OBJ normal vn #{}", src + 1)));
+                    m.normals.push_back(world_normal(obj_normals[src], child(path, "file"), [&] {
+                        return fmt::format("OBJ normal vn #{}", src + 1);
+                    }));
                 }
                 m.normal_indices[t][c] = uint32_t(remap[src]);
             }
     } else if (!inline_normals.empty()) {
         m.normals.reserve(inline_normals.size());
         for (size_t i = 0; i < inline_normals.size(); ++i)
-            m.normals.push_back(
-                world_normal(inline_normals[i], item(child(path, "normals"), i), "the normal"));
+            m.normals.push_back(world_normal(inline_normals[i], item(child(path, "normals"), i),
+                                             [] { return std::string("the normal"); }));
         m.normal_indices = m.triangles;
     } else {
         // Per vertex, the normalised sum of the world-space facet cross products (larger
