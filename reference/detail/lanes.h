@@ -119,7 +119,7 @@ class LaneTracer : public Tracer<T> {
                 const int from = l < n ? l : 0;
                 if (!found[from]) continue;
                 out.t[l] = t_max[from];
-                out.object[l] = I(prep_.bvh.triangles()[index[from]].object);
+                out.object[l] = I(prep_.bvh.triangles().id(index[from]).object);
                 out.kind[l] = I(HitKind::Triangle);
                 out.prim[l] = I(index[from]);
                 out.b1[l] = b1[from];
@@ -571,7 +571,7 @@ class LaneTracer : public Tracer<T> {
         const bool flat = kind == HitKind::Triangle && !prep_.meshes[object].smooth;
         for (int l = 0; l < n; ++l) {
             aux[l].id = object;
-            aux[l].face = flat ? prep_.bvh.triangles()[uint32_t(hits.prim[l])].local : kNoObject;
+            aux[l].face = flat ? prep_.bvh.triangles().id(uint32_t(hits.prim[l])).local : kNoObject;
         }
 
         // P and N (hit_point, surface_normal, then N turned toward the viewer).

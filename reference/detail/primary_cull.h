@@ -146,6 +146,24 @@ class PrimaryCull {
 
     void narrow(Range spheres, Range boxes, bool bvh, bool objects, int n, const double* x,
                 const double* y, Candidates& out) const {
+        if (spheres.begin == spheres.end && boxes.begin == boxes.end) {
+            // Nothing to narrow (a mesh's blocks, the ground's): only the BVH's flag, from the
+            // samples' rectangle (plane_x rises and plane_y falls with x and y, rounding
+            // included, so this is the groups' union below).
+            out.spheres.clear();
+            out.boxes.clear();
+            out.sphere_groups.clear();
+            out.box_groups.clear();
+            out.objects = objects;
+            double x0 = x[0], x1 = x[0], y0 = y[0], y1 = y[0];
+            for (int l = 1; l < n; ++l) {
+                x0 = std::min(x0, x[l]), x1 = std::max(x1, x[l]);
+                y0 = std::min(y0, y[l]), y1 = std::max(y1, y[l]);
+            }
+            out.bvh = bvh && (!enabled_ ||
+                              bvh_.overlaps({plane_x(x0), plane_x(x1), plane_y(y1), plane_y(y0)}));
+            return;
+        }
         constexpr int kGroups = kLaneGroups<T>, kGroup = kLaneGroup<T>;
         Rect group[kGroups], all = kNowhere;
         for (int g = 0; g < kGroups; ++g) {

@@ -61,7 +61,7 @@ class Tracer {
                     ? prep_.bvh.closest(ray, t_max, index, b1, b2)
                     : prep_.primary_grid.closest(prep_.bvh, ray, t_max, index, b1, b2)) {
                 h.t = t_max;
-                h.object = prep_.bvh.triangles()[index].object;
+                h.object = prep_.bvh.triangles().id(index).object;
                 h.kind = HitKind::Triangle;
                 h.prim = index;
                 h.b1 = b1;
@@ -192,8 +192,9 @@ class Tracer {
     // tiny t (float acne on concave meshes).
     V hit_point(const Ray<T>& ray, const Hit<T>& h) const {
         if (h.kind == HitKind::Triangle) {
-            const auto& tri = prep_.bvh.triangles()[h.prim];
-            return (T(1) - h.b1 - h.b2) * tri.p0 + h.b1 * tri.p1 + h.b2 * tri.p2;
+            const auto& tri = prep_.bvh.triangles();
+            return (T(1) - h.b1 - h.b2) * tri.p0(h.prim) + h.b1 * tri.p1(h.prim) +
+                   h.b2 * tri.p2(h.prim);
         }
         V p = ray.origin + h.t * ray.dir;
         if (h.kind == HitKind::Box) {
@@ -206,8 +207,8 @@ class Tracer {
     }
 
     V facet_normal(uint32_t prim) const {
-        const auto& tri = prep_.bvh.triangles()[prim];
-        return glm::normalize(glm::cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
+        const auto& tri = prep_.bvh.triangles();
+        return glm::normalize(glm::cross(tri.p1(prim) - tri.p0(prim), tri.p2(prim) - tri.p0(prim)));
     }
 
     V surface_normal(const Hit<T>& h, const V& p) const {
@@ -222,7 +223,7 @@ class Tracer {
                 return n;  // flipped toward the viewer by the caller, giving the face's normal
             }
             case HitKind::Triangle: {
-                const auto& tri = prep_.bvh.triangles()[h.prim];
+                const TriangleId tri = prep_.bvh.triangles().id(h.prim);
                 const auto& m = prep_.meshes[tri.object];
                 if (!m.smooth) return facet_normal(h.prim);
                 const auto& ni = (*m.normal_indices)[tri.local];
@@ -247,7 +248,7 @@ class Tracer {
         aux.id = hit.object;
         aux.face = kNoObject;
         if (hit.kind == HitKind::Triangle && !prep_.meshes[hit.object].smooth)
-            aux.face = prep_.bvh.triangles()[hit.prim].local;
+            aux.face = prep_.bvh.triangles().id(hit.prim).local;
         Surface s;
         s.p = hit_point(ray, hit);
         s.n = surface_normal(hit, s.p);
