@@ -104,6 +104,16 @@ std::string vm_flags_at(uintptr_t a) {
 // The heap grows by about kHugeHeapBytes, and the blocks malloc hands out next lie in a mapping
 // marked for huge pages ("hg"); what they hold is what was written.
 TEST(FreshMemory, HeapGrowsInHugePages) {
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SHADEVAL_UNDER_ASAN 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(SHADEVAL_UNDER_ASAN)
+    // The sanitizer's allocator stands in for malloc's: it refuses mallopt, nothing changes.
+    EXPECT_FALSE(shadeval::use_huge_pages_for_the_heap());
+    return;
+#endif
     const auto before = uintptr_t(sbrk(0));
     ASSERT_TRUE(shadeval::use_huge_pages_for_the_heap());
     // By the pad, less what its top already had free.
