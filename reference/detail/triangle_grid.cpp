@@ -29,8 +29,8 @@ double l1(const dvec3& p) {
 template <typename T>
 struct TrianglePoints {
     static constexpr int kCorners = 3;
-    static constexpr GridCost kCost{kGridCellsPerTriangle, kGridReferencesPerTriangle};
     const Bvh<T>& bvh;
+    GridCost cost() const { return triangle_grid_cost(size()); }
     size_t size() const { return bvh.triangles().size(); }
     void get(uint32_t i, dvec3* p) const {
         const auto& t = bvh.triangles();
@@ -43,8 +43,8 @@ struct TrianglePoints {
 };
 struct BoxPoints {
     static constexpr int kCorners = 8;
-    static constexpr GridCost kCost{kGridCellsPerBox, kGridReferencesPerBox};
     const std::vector<GridBox>& boxes;
+    static GridCost cost() { return {kGridCellsPerBox, kGridReferencesPerBox}; }
     size_t size() const { return boxes.size(); }
     void get(uint32_t i, dvec3* p) const {
         const GridBox& b = boxes[i];
@@ -177,7 +177,7 @@ TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3
                                 Entry{float_below(-(far + widen)), i});
     }
     std::vector<Face> faces;
-    faces.push_back(make_face(std::move(footprints), {}, Points::kCost));
+    faces.push_back(make_face(std::move(footprints), {}, points.cost()));
     if (!g.keep_faces(std::move(faces), max_references)) return {};
     return g;
 }
@@ -280,7 +280,7 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Points& points,
         footprints.emplace_back(std::max(u_lo, -1.0), std::min(u_hi, 1.0), std::max(v_lo, -1.0),
                                 std::min(v_hi, 1.0), entry);
     }
-    return make_face(std::move(footprints), std::move(everywhere), Points::kCost);
+    return make_face(std::move(footprints), std::move(everywhere), points.cost());
 }
 
 template <typename T>

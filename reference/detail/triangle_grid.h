@@ -44,14 +44,21 @@ namespace shadeval {
 // cells wide. Larger cells mean fewer references per triangle but more triangles per cell for
 // a ray to test. A face starts at kGridCellsPerTriangle cells per triangle it holds and is made
 // coarser (3/4 per axis at a time) until it holds at most kGridReferencesPerTriangle
-// references per triangle (+ 4096): a grid costs at most about 8 * 4 + 4 * 2 = 40 bytes per
-// triangle per face that sees it (a point grid's six faces share the triangles out; one
-// across faces counts in each). Measured (1 thread, loop CPU time, min of 7, against the
-// earlier 16-byte entries at up to 32 references per triangle): 1e5- and 1e6-triangle smooth
-// spheres x1.16 and x1.32 faster, smooth-mesh-obj x1.05 (fewer bytes per ray); at 2
-// references and 1 cell per triangle the 1e5 sphere is x0.69 (slower).
+// references per triangle (+ 4096; both doubled below kFineGridTriangles, triangle_grid_cost):
+// a grid costs at most about 8 * 4 + 4 * 2 = 40 bytes per triangle per face that sees it (a point
+// grid's six faces share the triangles out; one across faces counts in each). Measured (1 thread,
+// loop CPU time, min of 7, against the earlier 16-byte entries at up to 32 references per
+// triangle): 1e5- and 1e6-triangle smooth spheres x1.16 and x1.32 faster, smooth-mesh-obj x1.05
+// (fewer bytes per ray); at 2 references and 1 cell per triangle the 1e5 sphere is x0.69 (slower).
 inline constexpr double kGridCellsPerTriangle = 2.0;
 inline constexpr double kGridReferencesPerTriangle = 4.0;
+// Below this many triangles a grid takes twice the cells and references per triangle: it is
+// a few MB at most, far under the process's own floor, and the rays test fewer triangles.
+// Measured (the scale sweep's meshes, render loop min of 6, one pinned CPU; 2/4 -> 4/8):
+// 10^3 triangles 0.0320 -> 0.0296 s, 10^4 0.0447 -> 0.0363 s, set-up unchanged within
+// noise; at 10^5 0.0521 -> 0.0433 s but +8 MB and +9 % set-up, at 10^6 -11 % but +77 MB,
+// so large meshes keep 2/4. 8/16 gained 5-8 % more at 10^3-10^4 for 40 % more set-up.
+inline constexpr size_t kFineGridTriangles = size_t(1) << 16;
 // The same for the object grids' boxes (a light's spheres and boxes; reference/plan.h says
 // when they are built). Measured on the scale sweep's crowds against 2 and 4 (render loop,
 // min of 5): 10^4 objects 0.0134 s against 0.0147, 10^5 0.0245 against 0.0226; 8 and 16
@@ -62,6 +69,11 @@ inline constexpr double kGridReferencesPerBox = 8.0;
 struct GridCost {
     double cells, references;  // per primitive
 };
+// The cost model of a grid over `triangles` triangles.
+inline GridCost triangle_grid_cost(size_t triangles) {
+    const double f = triangles < kFineGridTriangles ? 2.0 : 1.0;
+    return {f * kGridCellsPerTriangle, f * kGridReferencesPerTriangle};
+}
 
 // kTriangleGridMinTriangles: reference/plan.h (which meshes get grids is part of the plan).
 // All the grids of one render together hold at most this many triangle references (8 bytes

@@ -292,8 +292,13 @@ TEST(TriangleGrid, CellsStaySmallWithinABudget) {
     GridUniform uniform(5);
     const Bvh<double> bvh(soup(uniform, dvec3(0, 0, -10), 64, 24, 0));
     const auto directional = TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0));
-    EXPECT_LE(double(directional.entries()),
-              kGridReferencesPerTriangle * double(bvh.triangles().size()) + 4096.0);
+    ASSERT_LT(bvh.triangles().size(), kFineGridTriangles);  // the fine budget: twice the refs
+    EXPECT_LE(double(directional.entries()), triangle_grid_cost(bvh.triangles().size()).references *
+                                                     double(bvh.triangles().size()) +
+                                                 4096.0);
+    EXPECT_EQ(triangle_grid_cost(bvh.triangles().size()).references,
+              2 * kGridReferencesPerTriangle);
+    EXPECT_EQ(triangle_grid_cost(kFineGridTriangles).references, kGridReferencesPerTriangle);
     EXPECT_LT(directional.entries(), 24 * bvh.triangles().size());
     EXPECT_GE(directional.entries(), bvh.triangles().size());
     const auto point = TriangleGrid<double>::point(bvh, dvec3(0, 5, -10));
