@@ -18,23 +18,14 @@
 #include "reference/plan.h"
 #include "reference/render.h"
 #include "scene/loader.h"
+#include "tests/seeded_uniform.h"
 
 namespace shadeval {
 namespace {
 
 constexpr int kCullBlock = 4;  // render.cpp's kBlock: 4 x 4 = kLanes pixels a batch
 
-class CullUniform {  // seeded uniform numbers in [lo, hi) (a 64-bit LCG)
-  public:
-    explicit CullUniform(uint64_t seed) : state_(seed) {}
-    double operator()(double lo, double hi) {
-        state_ = state_ * 6364136223846793005ULL + 1442695040888963407ULL;
-        return lo + (hi - lo) * double(state_ >> 11) * 0x1.0p-53;
-    }
-
-  private:
-    uint64_t state_;
-};
+using CullUniform = test::SeededUniform;
 
 Scene cull_scene(const std::string& json) {
     LoadResult r = load_scene_text(json, "cull.json");

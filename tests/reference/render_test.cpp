@@ -11,6 +11,7 @@
 #include "reference/detail/shading.h"
 #include "reference/render.h"
 #include "scene/loader.h"
+#include "tests/seeded_uniform.h"
 
 namespace shadeval {
 namespace {
@@ -451,18 +452,7 @@ TEST(RenderPlanSkips, ConstantHalfVectorSpecularAndFresnelSkips) {
     expect_skips_bit_identical(s, "ks = 0");
 }
 
-// Seeded uniform numbers in [lo, hi) (a 64-bit LCG), so random scenes are the same each run.
-class Uniform {
-  public:
-    explicit Uniform(uint64_t seed) : state_(seed) {}
-    double operator()(double lo, double hi) {
-        state_ = state_ * 6364136223846793005ULL + 1442695040888963407ULL;
-        return lo + (hi - lo) * double(state_ >> 11) * 0x1.0p-53;
-    }
-
-  private:
-    uint64_t state_;
-};
+using Uniform = test::SeededUniform;  // random scenes, the same each run
 
 // Primary-ray culling (part of the plan's skips) may drop a primitive only where no ray of
 // the span can hit it: random crowds of small spheres and boxes (many near span and

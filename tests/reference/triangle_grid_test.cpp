@@ -12,22 +12,12 @@
 
 #include "reference/detail/bvh.h"
 #include "reference/detail/triangle_grid.h"
+#include "tests/seeded_uniform.h"
 
 namespace shadeval {
 namespace {
 
-class GridUniform {  // seeded uniform numbers in [lo, hi) (a 64-bit LCG)
-  public:
-    explicit GridUniform(uint64_t seed) : state_(seed) {}
-    double operator()(double lo, double hi) {
-        state_ = state_ * 6364136223846793005ULL + 1442695040888963407ULL;
-        return lo + (hi - lo) * double(state_ >> 11) * 0x1.0p-53;
-    }
-    int index(size_t n) { return int((*this)(0, double(n))) % int(n); }
-
-  private:
-    uint64_t state_;
-};
+using GridUniform = test::SeededUniform;
 
 // A bumpy closed torus (shared edges and vertices everywhere) plus loose triangles of every
 // size, some crossing the light's axis planes, all around `centre`.
