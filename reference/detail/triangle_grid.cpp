@@ -372,13 +372,6 @@ SHADEVAL_INLINE const uint32_t* TriangleGrid<T>::cell_start(const Face& f, doubl
 }
 
 template <typename T>
-SHADEVAL_INLINE std::pair<uint32_t, uint32_t> TriangleGrid<T>::cell_range(const Face& f, double u,
-                                                                          double v) const {
-    const uint32_t* start = cell_start(f, u, v);
-    return {start[0], start[1]};
-}
-
-template <typename T>
 SHADEVAL_INLINE bool TriangleGrid<T>::cell_of(const Ray<T>& ray, Cell& out) const {
     const dvec3 p(ray.origin);
     if (faces_.empty() || !(l1(p) <= query_limit_) || (directional_ && ray.dir != to_light_))

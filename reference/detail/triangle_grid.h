@@ -223,9 +223,6 @@ class TriangleGrid {
     // The offsets of the cell of (u, v) in face f: [begin, end) of f.entries at [0], [1]
     // (an empty range outside the grid).
     SHADEVAL_INLINE const uint32_t* cell_start(const Face& f, double u, double v) const;
-    // cell_start's range, read.
-    SHADEVAL_INLINE std::pair<uint32_t, uint32_t> cell_range(const Face& f, double u,
-                                                             double v) const;
 
     bool directional_ = true;
     dvec3 a_{}, b_{}, d_{};   // directional: the frame across d (the direction to the light)
