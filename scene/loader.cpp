@@ -107,7 +107,7 @@ std::string path_step(const std::string& parent, std::string_view key) {
 // A JSON path ("objects[3].center[1]"), spelled out only when a message needs it: each step
 // refers to its parent step, which lives in a caller's frame (or the same full expression)
 // for as long as the step is used, so loading a scene builds no path strings at all unless
-// it fails (a crowd of 10^4 objects built some 10^5 of them, a fifth of its Loader time).
+// it fails (a crowd of 10^4 objects built some 10^5 of them; its load went 0.054 -> 0.046 s).
 class JsonPath {
   public:
     JsonPath() = default;                                      // the root
