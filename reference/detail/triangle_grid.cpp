@@ -322,7 +322,10 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint>
         f.nu = std::max(1, f.nu * 3 / 4);
         f.nv = std::max(1, f.nv * 3 / 4);
     }
-    // Count, then fill cell by cell (start[c] is where cell c's entries begin).
+    // Count, then fill cell by cell (start[c] is where cell c's entries begin), in key
+    // order: the footprints sorted once, so that every cell's entries come out sorted.
+    std::sort(footprints.begin(), footprints.end(),
+              [&](const Footprint& x, const Footprint& y) { return by_key(x.entry, y.entry); });
     f.start.assign(size_t(f.nu) * size_t(f.nv) + 1, 0u);
     for_each_cell(footprints, f.u0, f.su, f.nu, f.v0, f.sv, f.nv,
                   [&](size_t c, const Entry&) { ++f.start[c + 1]; });
@@ -331,11 +334,6 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint>
     std::vector<uint32_t> fill(f.start.begin(), f.start.end() - 1);
     for_each_cell(footprints, f.u0, f.su, f.nu, f.v0, f.sv, f.nv,
                   [&](size_t c, const Entry& e) { f.entries[fill[c]++] = e; });
-    footprints = {};
-    fill = {};
-    for (size_t c = 0; c + 1 < f.start.size(); ++c)
-        std::sort(f.entries.begin() + std::ptrdiff_t(f.start[c]),
-                  f.entries.begin() + std::ptrdiff_t(f.start[c + 1]), by_key);
     return f;
 }
 
