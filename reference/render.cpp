@@ -206,9 +206,9 @@ RenderResult render_with(const Scene& scene, const RenderOptions& opt) {
             }
             return;
         }
+        const bool blocks = cull.has_blocks();
         for (int i0 = 0; i0 < w; i0 += kBlock) {
             const int i1 = std::min(w, i0 + kBlock);
-            const bool blocks = cull.has_blocks();
             if (!blocks && i0 % kTile == 0)
                 cull.candidates(i0, std::min(w, i0 + kTile), j0, j1, wk.tile);
             double x[kLanes], y[kLanes];

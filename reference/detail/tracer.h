@@ -102,11 +102,6 @@ class Tracer {
         return h;
     }
 
-    // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P (on its own
-    // sphere the other crossing is sphere_far_crossing_from, not a root). `last` is
-    // the occluder this thread found last for this light (POV-Ray's shadow cache): it is
-    // tested first, since neighbouring shadow rays tend to meet the same occluder. Any
-    // order gives the same answer.
     // Whether sphere i (box i) meets the shadow ray at 0 < t < t_max, from a point on object
     // `from` (whose own crossing at P it ignores): occluded()'s tests, one ray at a time.
     bool sphere_blocks(uint32_t i, const Ray<T>& ray, T t_max, uint32_t from) const {
@@ -128,6 +123,11 @@ class Tracer {
         return counts(tn) || counts(tf);
     }
 
+    // vis_i = 0: the spec's shadow ray from P, ignoring only the crossing at P (on its own
+    // sphere the other crossing is sphere_far_crossing_from, not a root). `last` is
+    // the occluder this thread found last for this light (POV-Ray's shadow cache): it is
+    // tested first, since neighbouring shadow rays tend to meet the same occluder. Any
+    // order gives the same answer.
     bool occluded(size_t light, const Ray<T>& ray, T t_max, const Hit<T>& at,
                   Occluder& last) const {
         auto counts = [&](T t) { return t > T(0) && t < t_max; };

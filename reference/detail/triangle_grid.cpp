@@ -129,7 +129,6 @@ SHADEVAL_INLINE const typename TriangleGrid<T>::Face* TriangleGrid<T>::cube_face
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
                                              size_t max_references) {
-    if (bvh.empty()) return {};
     return directional_of(TrianglePoints<T>{bvh}, to_light, max_references);
 }
 
@@ -137,7 +136,6 @@ template <typename T>
 TriangleGrid<T> TriangleGrid<T>::directional_boxes(const std::vector<GridBox>& boxes,
                                                    const vec3t<T>& to_light,
                                                    size_t max_references) {
-    if (boxes.empty()) return {};
     return directional_of(BoxPoints{boxes}, to_light, max_references);
 }
 
@@ -145,6 +143,7 @@ template <typename T>
 template <typename Points>
 TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3t<T>& to_light,
                                                 size_t max_references) {
+    if (points.size() == 0) return {};  // nothing to hold (and no centre to take)
     TriangleGrid g;
     g.directional_ = true;
     g.to_light_ = to_light;
@@ -185,14 +184,12 @@ TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position,
                                        size_t max_references) {
-    if (bvh.empty()) return {};
     return point_of(TrianglePoints<T>{bvh}, position, max_references);
 }
 
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::point_boxes(const std::vector<GridBox>& boxes,
                                              const vec3t<T>& position, size_t max_references) {
-    if (boxes.empty()) return {};
     return point_of(BoxPoints{boxes}, position, max_references);
 }
 
@@ -200,6 +197,7 @@ template <typename T>
 template <typename Points>
 TriangleGrid<T> TriangleGrid<T>::point_of(const Points& points, const vec3t<T>& position,
                                           size_t max_references) {
+    if (points.size() == 0) return {};
     TriangleGrid g;
     g.directional_ = false;
     g.light_ = dvec3(position);
