@@ -45,7 +45,8 @@ struct Candidates {
 // The lanes' batches (blocks of B x B pixels) need no walk: the constructor sorts every
 // sphere and box into the blocks its rectangle can meet, once (a crowd of 10^5 objects about
 // 1.5 pixels wide: 43 entries per walk of a 16 x 4 tile, 4 per block; the primary loop went
-// 13.3 -> 8.4 ms), unless that would pass kBlockBudget references.
+// 13.3 -> 8.4 ms), unless that would pass kBlockBudget references. A block that more than
+// kListAtMost rectangles meet gets no list: its batches walk the object BVH front to back.
 template <typename T>
 class PrimaryCull {
   public:
@@ -123,6 +124,8 @@ class PrimaryCull {
 
     // Whether the primitives were sorted into blocks (culling on, and within kBlockBudget).
     bool has_blocks() const { return !sphere_blocks_.start.empty(); }
+    // How many blocks walk the object BVH rather than a list (kListAtMost; for tests).
+    size_t walked_blocks() const { return size_t(std::count(walk_.begin(), walk_.end(), 1)); }
 
     // narrow_lanes for a batch whose samples all lie in block (bx, by) (pixel centres x in
     // [bx B, (bx + 1) B), y likewise), from the block's own lists instead of a walk of the
@@ -131,7 +134,10 @@ class PrimaryCull {
     void block_lanes(int bx, int by, int n, const double* x, const double* y,
                      Candidates& out) const {
         const size_t b = size_t(by) * size_t(blocks_x_) + size_t(bx);
-        narrow(sphere_blocks_.of(b), box_blocks_.of(b), has_bvh_, false, n, x, y, out);
+        if (walk_[b])
+            narrow({nullptr, nullptr}, {nullptr, nullptr}, has_bvh_, true, n, x, y, out);
+        else
+            narrow(sphere_blocks_.of(b), box_blocks_.of(b), has_bvh_, false, n, x, y, out);
     }
 
   private:
@@ -287,6 +293,11 @@ class PrimaryCull {
     // The block lists' references stay within this many (else the walk of the BVH serves):
     // about 4 MB, enough for a crowd of a million small objects.
     static constexpr size_t kBlockBudget = size_t(1) << 20;
+    // A block whose rectangle meets more primitives' than this walks the object BVH instead
+    // (front to back, each lane up to its best hit): a list that long is a view into the
+    // depth of a crowd (a camera low over it, or inside it), where testing every entry costs
+    // several times the walk (a crowd of 10^5 seen from inside: 60 ms against 14 ms).
+    static constexpr uint32_t kListAtMost = 48;
 
     // The blocks whose sample rectangles rectangle r can meet: those within 1e-3 pixel of it
     // by the inverses of plane_x and plane_y, whose rounding is some 1e-12 pixel. False when
@@ -311,45 +322,75 @@ class PrimaryCull {
         return bx0 <= bx1 && by0 <= by1;
     }
 
-    // Sorts the spheres and boxes into the blocks their rectangles meet (two passes: count,
-    // then fill), unless that takes more than kBlockBudget references.
+    // Sorts the spheres and boxes into the blocks their rectangles meet, except the blocks
+    // that meet more than kListAtMost (walked), unless the lists would take more than
+    // kBlockBudget references. Each block's count comes from a difference array (four
+    // updates per rectangle, whatever its size), and the fill steps over walked blocks, so
+    // that objects wider than the image cost no more than their rows.
     void make_blocks(int block) {
         blocks_x_ = (int(width_) + block - 1) / block;
         blocks_y_ = (int(height_) + block - 1) / block;
-        const size_t blocks = size_t(blocks_x_) * size_t(blocks_y_);
-        size_t total = 0;
-        auto count = [&](const std::vector<Rect>& rects, BlockLists& lists) {
-            lists.start.assign(blocks + 1, 0);
+        const size_t bx_n = size_t(blocks_x_), blocks = bx_n * size_t(blocks_y_);
+        const size_t stride = bx_n + 1;  // the difference arrays' rows: one past the last block
+        auto counts = [&](const std::vector<Rect>& rects) {
+            std::vector<uint32_t> c(stride * (size_t(blocks_y_) + 1), 0);  // modular sums
             for (const Rect& r : rects) {
                 int bx0, bx1, by0, by1;
                 if (!block_span(r, block, bx0, bx1, by0, by1)) continue;
-                total += size_t(bx1 - bx0 + 1) * size_t(by1 - by0 + 1);
-                if (total > kBlockBudget) return false;
-                for (int by = by0; by <= by1; ++by)
-                    for (int bx = bx0; bx <= bx1; ++bx)
-                        ++lists.start[size_t(by) * size_t(blocks_x_) + size_t(bx) + 1];
+                c[size_t(by0) * stride + size_t(bx0)] += 1;
+                c[size_t(by0) * stride + size_t(bx1) + 1] -= 1;
+                c[size_t(by1 + 1) * stride + size_t(bx0)] -= 1;
+                c[size_t(by1 + 1) * stride + size_t(bx1) + 1] += 1;
             }
-            for (size_t b = 0; b < blocks; ++b) lists.start[b + 1] += lists.start[b];
-            return true;
+            for (size_t y = 0; y < size_t(blocks_y_); ++y)
+                for (size_t x = 0; x < bx_n; ++x) {
+                    uint32_t& v = c[y * stride + x];
+                    if (x > 0) v += c[y * stride + x - 1];
+                    if (y > 0) v += c[(y - 1) * stride + x];
+                    if (x > 0 && y > 0) v -= c[(y - 1) * stride + x - 1];
+                }
+            return c;
         };
-        auto fill = [&](const std::vector<Rect>& rects, BlockLists& lists) {
+        const std::vector<uint32_t> sphere_count = counts(spheres_), box_count = counts(boxes_);
+        walk_.assign(blocks, 0);
+        // Per row, the first listed block at or after each one (bx_n: none), for the fill.
+        std::vector<uint32_t> next_listed(stride * size_t(blocks_y_));
+        size_t total = 0;
+        for (size_t y = 0; y < size_t(blocks_y_); ++y) {
+            next_listed[y * stride + bx_n] = uint32_t(bx_n);
+            for (size_t x = bx_n; x-- > 0;) {
+                const size_t at = y * stride + x;
+                const uint64_t n = uint64_t(sphere_count[at]) + box_count[at];
+                walk_[y * bx_n + x] = has_objects_ && n > kListAtMost;
+                if (!walk_[y * bx_n + x]) total += n;
+                next_listed[at] = walk_[y * bx_n + x] ? next_listed[at + 1] : uint32_t(x);
+            }
+        }
+        if (total > kBlockBudget) {
+            walk_.clear();
+            return;
+        }
+        auto fill = [&](const std::vector<Rect>& rects, const std::vector<uint32_t>& count,
+                        BlockLists& lists) {
+            lists.start.assign(blocks + 1, 0);
+            for (size_t b = 0; b < blocks; ++b) {
+                const size_t at = (b / bx_n) * stride + b % bx_n;
+                lists.start[b + 1] = lists.start[b] + (walk_[b] ? 0 : count[at]);
+            }
             lists.items.resize(lists.start.back());
-            std::vector<uint32_t> next(lists.start.begin(), lists.start.end() - 1);
+            std::vector<uint32_t> cursor(lists.start.begin(), lists.start.end() - 1);
             for (uint32_t i = 0; i < rects.size(); ++i) {
                 int bx0, bx1, by0, by1;
                 if (!block_span(rects[i], block, bx0, bx1, by0, by1)) continue;
-                for (int by = by0; by <= by1; ++by)
-                    for (int bx = bx0; bx <= bx1; ++bx)
-                        lists.items[next[size_t(by) * size_t(blocks_x_) + size_t(bx)]++] = i;
+                for (int by = by0; by <= by1; ++by) {
+                    const uint32_t* row = next_listed.data() + size_t(by) * stride;
+                    for (uint32_t bx = row[bx0]; bx <= uint32_t(bx1); bx = row[bx + 1])
+                        lists.items[cursor[size_t(by) * bx_n + bx]++] = i;
+                }
             }
         };
-        if (!count(spheres_, sphere_blocks_) || !count(boxes_, box_blocks_)) {
-            sphere_blocks_ = {};
-            box_blocks_ = {};
-            return;
-        }
-        fill(spheres_, sphere_blocks_);
-        fill(boxes_, box_blocks_);
+        fill(spheres_, sphere_count, sphere_blocks_);
+        fill(boxes_, box_count, box_blocks_);
     }
 
     bool enabled_;
@@ -363,6 +404,7 @@ class PrimaryCull {
     bool has_bvh_ = false, has_objects_ = false;
     int blocks_x_ = 0, blocks_y_ = 0;
     BlockLists sphere_blocks_, box_blocks_;  // empty: no blocks
+    std::vector<uint8_t> walk_;              // by block: walks the object BVH (kListAtMost)
 };
 
 }  // namespace shadeval::detail

@@ -34,7 +34,8 @@ Scene cull_scene(const std::string& json) {
 }
 
 // A crowd of `count` spheres and boxes around the look-at point (offset o): mostly small,
-// every seventh large, a few around or behind the eye.
+// every seventh large, a few around or behind the eye, a quarter in a column along the view
+// (blocks that meet more than kListAtMost of them walk the BVH).
 std::string crowd_json(CullUniform& u, int count, double o, bool ortho, int width, int height) {
     std::string objects = fmt::format(
         R"({{"type": "plane", "point": [{}, {}, {}], "normal": [0, 1, 0], "material": "m"}})", o,
@@ -43,6 +44,7 @@ std::string crowd_json(CullUniform& u, int count, double o, bool ortho, int widt
         double x = u(-4, 4), y = u(-1.5, 1.5), z = u(-4, 2);
         const double r = i % 7 == 0 ? u(0.5, 2.5) : u(0.005, 0.2);
         if (i % 23 == 0) x = u(-0.3, 0.3), y = 1.0 + u(-0.3, 0.3), z = 6.0 + u(-1, 2);  // eye
+        if (i % 4 == 1) x = u(-0.4, 0.4), y = u(-0.3, 0.3);  // a column down the view: deep
         if (i % 2)
             objects += fmt::format(
                 R"(, {{"type": "sphere", "center": [{}, {}, {}], "radius": {}, "material": "m"}})",
@@ -70,14 +72,14 @@ std::string crowd_json(CullUniform& u, int count, double o, bool ortho, int widt
 // Every block's batch, as render.cpp's centre_rows lays it out, through block_lanes and
 // through the walk of its tile narrowed: the same lists. Returns the blocks compared.
 template <typename T>
-int expect_blocks_match_walk(const Scene& scene, const std::string& what) {
+int expect_blocks_match_walk(const Scene& scene, const std::string& what, int& walked_total) {
     const detail::Prepared<T> prep(scene, make_plan(scene), true);
     const detail::PrimaryCull<T> blocks(scene, prep, true, kCullBlock), walk(scene, prep, true);
     EXPECT_TRUE(blocks.has_blocks()) << what;
     EXPECT_FALSE(walk.has_blocks()) << what;
     if (!blocks.has_blocks()) return 0;
     const int w = scene.image.width, h = scene.image.height;
-    int compared = 0, with_bvh = 0;
+    int compared = 0, with_bvh = 0, walked = 0;
     detail::Candidates tile, from_walk, from_blocks;
     for (int j0 = 0; j0 < h; j0 += kCullBlock)
         for (int i0 = 0; i0 < w; i0 += kCullBlock) {
@@ -91,6 +93,13 @@ int expect_blocks_match_walk(const Scene& scene, const std::string& what) {
             walk.narrow_lanes(tile, n, x, y, from_walk);
             blocks.block_lanes(i0 / kCullBlock, j0 / kCullBlock, n, x, y, from_blocks);
             const std::string at = fmt::format("{}: block at ({}, {})", what, i0, j0);
+            if (from_blocks.objects) {  // walked (kListAtMost): no lists, the BVH flag as ever
+                EXPECT_TRUE(from_blocks.spheres.empty() && from_blocks.boxes.empty()) << at;
+                EXPECT_EQ(from_blocks.bvh, from_walk.bvh) << at;
+                EXPECT_FALSE(from_walk.spheres.empty() && from_walk.boxes.empty()) << at;
+                ++walked;
+                continue;
+            }
             EXPECT_EQ(from_blocks.spheres, from_walk.spheres) << at;
             EXPECT_EQ(from_blocks.boxes, from_walk.boxes) << at;
             EXPECT_EQ(from_blocks.sphere_groups, from_walk.sphere_groups) << at;
@@ -102,12 +111,14 @@ int expect_blocks_match_walk(const Scene& scene, const std::string& what) {
         }
     EXPECT_GT(with_bvh, 0) << what;
     EXPECT_LT(with_bvh, (w / kCullBlock) * (h / kCullBlock)) << what;
+    EXPECT_EQ(size_t(walked), blocks.walked_blocks()) << what;
+    walked_total += walked;
     return compared;
 }
 
 TEST(PrimaryCullBlocks, SameCandidatesAsTheWalkOnRandomCrowds) {
     CullUniform u(20261225);
-    int compared = 0;
+    int compared = 0, walked = 0;
     for (int trial = 0; trial < 8; ++trial) {
         const double offset =
             trial % 4 == 0 ? 0.0 : (trial % 4 == 1 ? 1e4 : (trial % 4 == 2 ? 1e6 : -3e5));
@@ -116,10 +127,11 @@ TEST(PrimaryCullBlocks, SameCandidatesAsTheWalkOnRandomCrowds) {
         const Scene s = cull_scene(crowd_json(u, 300 + 40 * trial, offset, ortho, width, height));
         const std::string what = fmt::format("trial {} ({}, offset {})", trial,
                                              ortho ? "orthographic" : "perspective", offset);
-        compared += expect_blocks_match_walk<double>(s, what + " double");
-        compared += expect_blocks_match_walk<float>(s, what + " float");
+        compared += expect_blocks_match_walk<double>(s, what + " double", walked);
+        compared += expect_blocks_match_walk<float>(s, what + " float", walked);
     }
     EXPECT_GT(compared, 2000);  // blocks with candidates, so the lists were really compared
+    EXPECT_GT(walked, 0);       // and some blocks past kListAtMost, that walk instead
 }
 
 // `count` spheres that each cover the whole image, at width x height.
@@ -138,22 +150,47 @@ Scene covering_spheres(int count, int width, int height) {
                                   width, height, objects));
 }
 
-// Far more references than kBlockBudget: no block lists, and the lanes batches narrow the
-// walk's lists as before, the image still that of one ray at a time.
-TEST(PrimaryCullBlocks, NoBlockListsPastTheBudget) {
-    // 256 x 192: 3072 blocks, so 350 covering spheres make 1.08 million references.
-    const Scene over = covering_spheres(350, 256, 192), under = covering_spheres(300, 256, 192);
-    const detail::Prepared<double> over_prep(over, make_plan(over), true);
-    const detail::Prepared<double> under_prep(under, make_plan(under), true);
-    EXPECT_FALSE(detail::PrimaryCull<double>(over, over_prep, true, kCullBlock).has_blocks());
-    EXPECT_TRUE(detail::PrimaryCull<double>(under, under_prep, true, kCullBlock).has_blocks());
+void expect_lanes_match_one_at_a_time(const Scene& scene) {
     RenderOptions lanes, one_at_a_time;
     lanes.threads = one_at_a_time.threads = 1;
     one_at_a_time.skip.ray_batches = false;
-    const RenderResult a = render(over, lanes), b = render(over, one_at_a_time);
+    const RenderResult a = render(scene, lanes), b = render(scene, one_at_a_time);
     EXPECT_EQ(a.rgb, b.rgb);
     EXPECT_EQ(a.aux.id, b.aux.id);
     EXPECT_EQ(a.aux.shadow, b.aux.shadow);
+}
+
+// Lists within kListAtMost per block but past kBlockBudget references in all: no block lists,
+// and the lanes batches narrow the walk's lists as before, the image still that of one ray at
+// a time. 640 x 576 is 23040 blocks: 48 covering spheres make 1.1 million references.
+TEST(PrimaryCullBlocks, NoBlockListsPastTheBudget) {
+    const Scene over = covering_spheres(48, 640, 576), under = covering_spheres(45, 640, 576);
+    const detail::Prepared<double> over_prep(over, make_plan(over), true);
+    const detail::Prepared<double> under_prep(under, make_plan(under), true);
+    EXPECT_FALSE(detail::PrimaryCull<double>(over, over_prep, true, kCullBlock).has_blocks());
+    const detail::PrimaryCull<double> listed(under, under_prep, true, kCullBlock);
+    EXPECT_TRUE(listed.has_blocks());
+    EXPECT_EQ(listed.walked_blocks(), 0u);
+    expect_lanes_match_one_at_a_time(over);
+}
+
+// More than kListAtMost primitives over every block: every block walks the object BVH (and
+// holds no references, so this is within any budget), the image that of one ray at a time.
+TEST(PrimaryCullBlocks, LongListsWalkTheObjectBvh) {
+    const Scene deep = covering_spheres(49, 96, 64);
+    const detail::Prepared<double> prep(deep, make_plan(deep), true);
+    const detail::PrimaryCull<double> cull(deep, prep, true, kCullBlock);
+    EXPECT_TRUE(cull.has_blocks());
+    EXPECT_EQ(cull.walked_blocks(), size_t(96 / kCullBlock) * size_t(64 / kCullBlock));
+    expect_lanes_match_one_at_a_time(deep);
+    // A random crowd, some of its blocks walked and most listed.
+    CullUniform u(7);
+    const Scene mixed = cull_scene(crowd_json(u, 600, 0.0, false, 96, 72));
+    const detail::Prepared<double> mixed_prep(mixed, make_plan(mixed), true);
+    const detail::PrimaryCull<double> mixed_cull(mixed, mixed_prep, true, kCullBlock);
+    EXPECT_GT(mixed_cull.walked_blocks(), 0u);
+    EXPECT_LT(mixed_cull.walked_blocks(), size_t(24 * 18) / 2);
+    expect_lanes_match_one_at_a_time(mixed);
 }
 
 }  // namespace
