@@ -24,5 +24,5 @@ endif()
 target_compile_definitions(shadeval PRIVATE SHADEVAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SHADEVAL_VERSION="${PROJECT_VERSION}"
                            SHADEVAL_GIT_COMMIT="${SHADEVAL_GIT_COMMIT}")
-target_link_libraries(shadeval PRIVATE shadeval_validate CLI11::CLI11 TBB::tbb
+target_link_libraries(shadeval PRIVATE shadeval_validate shadeval_scene_import CLI11::CLI11 TBB::tbb
                       shadeval_warnings)

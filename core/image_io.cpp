@@ -17,15 +17,17 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "core/cleanup.h"
-#include "core/html.h"
+#include "core/atomic_files.h"
 #include "core/image_read.h"
 #include "core/limits.h"
-#include "core/temp_names.h"
 
 namespace shadeval {
 
 namespace fs = std::filesystem;
+using atomic_files::AtomicBatch;
+using atomic_files::create_problem;
+using atomic_files::system_reason;
+using atomic_files::write_new_file;
 
 fs::path aux_path_for(const fs::path& exr) {
     fs::path p = exr;
@@ -36,22 +38,6 @@ fs::path aux_path_for(const fs::path& exr) {
 
 namespace {
 
-// Removes the temporaries of `target` (temp_name's ".STEM.tmpPID-N.EXT") left by writers
-// that are gone: a process killed between writing and renaming (SIGKILL cannot be caught)
-// leaves one, and the next write of the same file sweeps it. Live writers' are kept.
-void sweep_dead_temps(const fs::path& dir, const fs::path& target) {
-    const std::string stem = target.stem().string(), ext = target.extension().string();
-    std::error_code ec;
-    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-        const TempName t = parse_temp_name(it->path().filename().string());
-        if (t.kind != TempName::Kind::File || t.stem != stem || t.ext != ext ||
-            !cleanup::pid_is_gone(t.pid))
-            continue;
-        std::error_code rm;
-        fs::remove(it->path(), rm);
-    }
-}
-
 // Whether the file starts with the magic of a binary PNM or PFM raster (P5, P6, PF, Pf),
 // whose size the header fixes.
 bool binary_pnm_magic(const fs::path& path) {
@@ -61,34 +47,6 @@ bool binary_pnm_magic(const fs::path& path) {
     return in && m[0] == 'P' && (m[1] == '5' || m[1] == '6' || m[1] == 'F' || m[1] == 'f');
 }
 
-// A sibling temporary name with the same extension (OpenImageIO picks the format from it).
-fs::path temp_name(const fs::path& target) {
-    static std::atomic<unsigned> counter{0};
-    const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    sweep_dead_temps(dir, target);
-    return dir / temp_file_name(target.stem().string(), ::getpid(), counter++,
-                                target.extension().string());
-}
-
-// The system's reason when a write failed for one of the reasons a user can act on (OpenEXR's
-// and libpng's messages do not carry errno); "" otherwise.
-std::string system_reason(int e) {
-    switch (e) {
-        case EFBIG:
-        case ENOSPC:
-        case EDQUOT:
-        case EIO:
-        case EACCES:
-        case EPERM:
-        case EROFS:
-        case ENOENT:
-        case ENOTDIR:
-            return std::string(" (") + std::strerror(e) + ")";
-        default:
-            return {};
-    }
-}
-
 // A write failure's reason, never empty: the writer's own message, else OpenImageIO's global
 // one, else the system's errno text, else a plain statement that none was given.
 std::string write_reason(std::string writer_error, int saved_errno) {
@@ -96,29 +54,6 @@ std::string write_reason(std::string writer_error, int saved_errno) {
     if (writer_error.empty() && saved_errno != 0) writer_error = std::strerror(saved_errno);
     if (writer_error.empty()) writer_error = "the image library gave no reason";
     return writer_error;
-}
-
-// Why no file can be created at `tmp`, beside `shown` ("" when one can), as a message naming
-// `shown`, the operation and the reason: the folder missing or not a folder, or the system's
-// reason (OpenImageIO's own messages say only "Could not open").
-std::string create_problem(const fs::path& tmp, const fs::path& shown, const char* what) {
-    const fs::path folder = shown.parent_path().empty() ? fs::path(".") : shown.parent_path();
-    struct stat st {};
-    if (::stat(folder.c_str(), &st) != 0)
-        return fmt::format(
-            "{}: cannot write the {}: the folder {} {}", shown.string(), what, folder.string(),
-            errno == ENOENT ? std::string("does not exist")
-                            : std::string("cannot be read: ") + std::strerror(errno));
-    if (!S_ISDIR(st.st_mode))
-        return fmt::format("{}: cannot write the {}: {} is not a folder", shown.string(), what,
-                           folder.string());
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-    if (fd < 0)
-        return fmt::format("{}: cannot write the {}: cannot create a file in the folder {}: {}",
-                           shown.string(), what, folder.string(), std::strerror(errno));
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    return {};
 }
 
 // Writes to `tmp`; errors name `shown`, the file the caller asked for.
@@ -139,105 +74,6 @@ std::string write_pixels(const fs::path& tmp, const fs::path& shown, const OIIO:
     }
     return {};
 }
-
-// Writes every (temp, final) pair, then moves them all into place; cleans up on any failure.
-//
-// The commit renames the files in the reverse order of add(): the first file added (OUT.exr,
-// the one callers look for) is moved last, so once it is new, every other file of the batch
-// (OUT.aux.exr, the preview) is new too. A final name that is a folder is refused before
-// anything moves. A file that replaces an old one is swapped with it
-// (renameat2(RENAME_EXCHANGE)), so the old file sits at the temporary name until the end:
-// if a later rename fails, the earlier ones are swapped back (or, for a file that had no old
-// version, moved away again) and no old file is left replaced. The renames run under
-// cleanup::commit_lock(), so SIGINT/SIGTERM cannot stop the process between two of them.
-// Only SIGKILL or a crash in that window (a few system calls) can leave a half commit, and
-// then the one file that is new is never OUT.exr alone. Filesystems without RENAME_EXCHANGE
-// fall back to a plain rename, which cannot be undone.
-class AtomicBatch {
-  public:
-    ~AtomicBatch() {
-        std::error_code ec;
-        for (auto& [tmp, final] : files_) {
-            fs::remove(tmp, ec);
-            cleanup::remove_temp(tmp);
-        }
-    }
-    fs::path add(const fs::path& final) {
-        files_.emplace_back(temp_name(final), final);
-        cleanup::add_temp(files_.back().first);
-        return files_.back().first;
-    }
-    std::string commit() {
-        auto lock = cleanup::commit_lock();
-        for (auto& [tmp, final] : files_) {
-            struct stat st {};
-            if (::stat(final.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
-                return fmt::format("{}: is a folder; cannot replace it with the file",
-                                   final.string());
-            // A device, FIFO or socket is never replaced by a rename (as root, "--heatmap
-            // /dev/full" would have put a PNG where the device was).
-            if (::lstat(final.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISLNK(st.st_mode))
-                return fmt::format(
-                    "{}: cannot write the file: it is {}; expected a regular file or a new name",
-                    final.string(),
-                    S_ISFIFO(st.st_mode)   ? "a FIFO"
-                    : S_ISCHR(st.st_mode)  ? "a character device"
-                    : S_ISBLK(st.st_mode)  ? "a block device"
-                    : S_ISSOCK(st.st_mode) ? "a socket"
-                                           : "a special file");
-        }
-        struct Moved {
-            const fs::path* tmp;
-            const fs::path* final;
-            bool swapped;  // the old file is now at *tmp
-        };
-        std::vector<Moved> moved;
-        auto undo = [&] {
-            for (auto it = moved.rbegin(); it != moved.rend(); ++it) {
-                if (it->swapped)
-                    ::renameat2(AT_FDCWD, it->tmp->c_str(), AT_FDCWD, it->final->c_str(),
-                                RENAME_EXCHANGE);
-                else
-                    ::rename(it->final->c_str(), it->tmp->c_str());
-            }
-        };
-        for (auto it = files_.rbegin(); it != files_.rend(); ++it) {
-            const fs::path& tmp = it->first;
-            const fs::path& final = it->second;
-            struct stat st {};
-            bool swapped = false;
-            int rc = -1;
-            if (::lstat(final.c_str(), &st) == 0) {
-                rc = ::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, final.c_str(), RENAME_EXCHANGE);
-                swapped = rc == 0;
-                if (rc != 0 && (errno == EINVAL || errno == ENOSYS || errno == EOPNOTSUPP))
-                    rc = ::rename(tmp.c_str(), final.c_str());
-            } else {
-                rc = ::rename(tmp.c_str(), final.c_str());
-            }
-            if (rc != 0) {
-                const int e = errno;
-                undo();
-                return fmt::format("{}: cannot move the finished file into place: {}",
-                                   final.string(), std::strerror(e));
-            }
-            moved.push_back({&tmp, &final, swapped});
-        }
-        // Committed: what the temporary names hold now is the old files (or nothing).
-        std::error_code ec;
-        for (auto& [tmp, final] : files_) {
-            fs::remove(tmp, ec);
-            cleanup::remove_temp(tmp);
-        }
-        files_.clear();
-        return {};
-    }
-
-  private:
-    std::vector<std::pair<fs::path, fs::path>> files_;
-};
-
-std::string write_new_file(const fs::path& tmp, const fs::path& shown, const std::string& text);
 
 // sRGB-encoded 8-bit preview of linear RGB (clipped to [0, 1] by the encoding).
 std::string write_png(const fs::path& tmp, const fs::path& shown, int width, int height,
@@ -317,65 +153,6 @@ std::string write_png_preview(const fs::path& path, const RgbImage& image) {
         !e.empty())
         return e;
     return batch.commit();
-}
-
-namespace {
-
-// `text` into a new file `tmp`; errors name `shown` and the system's reason.
-std::string write_new_file(const fs::path& tmp, const fs::path& shown, const std::string& text) {
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-    if (fd < 0)
-        return fmt::format("{}: cannot create the file {}: {}", shown.string(), tmp.string(),
-                           std::strerror(errno));
-    size_t done = 0;
-    while (done < text.size()) {
-        const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) {
-            const int e = n < 0 ? errno : EIO;
-            ::close(fd);
-            return fmt::format("{}: cannot write the file: {}", shown.string(), std::strerror(e));
-        }
-        done += size_t(n);
-    }
-    if (::close(fd) != 0)
-        return fmt::format("{}: cannot write the file: {}", shown.string(), std::strerror(errno));
-    return {};
-}
-
-}  // namespace
-
-std::string write_text_atomically(const fs::path& path, const std::string& text) {
-    return write_texts_atomically({{path, text}});
-}
-
-std::string write_texts_atomically(
-    const std::vector<std::pair<std::filesystem::path, std::string>>& files) {
-    AtomicBatch batch;
-    for (const auto& [path, text] : files)
-        if (auto e = write_new_file(batch.add(path), path, text); !e.empty()) return e;
-    return batch.commit();
-}
-
-std::string write_report_pair(const fs::path& data, const std::string& data_text,
-                              const fs::path& page, const std::string& page_html,
-                              const std::vector<std::pair<fs::path, std::string>>& with) {
-    const std::string placeholder = fmt::format(
-        "<!doctype html><html lang=en><head><meta charset=utf-8>"
-        "<meta name=shadeval-generation content=incomplete><title>shadeval: report being "
-        "written</title></head><body><h1>This report is being written</h1><p>Or the run that "
-        "was writing it was interrupted. {} beside this page may belong to a newer run than "
-        "the page that was here; run the command again for a whole report.</p></body></html>\n",
-        html_escape(data.filename().string()));
-    AtomicBatch hold, pair;
-    if (auto e = write_new_file(hold.add(page), page, placeholder); !e.empty()) return e;
-    // The batch moves the last of its list first: `with`, the data file, then the page.
-    if (auto e = write_new_file(pair.add(page), page, page_html); !e.empty()) return e;
-    if (auto e = write_new_file(pair.add(data), data, data_text); !e.empty()) return e;
-    for (const auto& [path, text] : with)
-        if (auto e = write_new_file(pair.add(path), path, text); !e.empty()) return e;
-    if (auto e = hold.commit(); !e.empty()) return e;
-    return pair.commit();
 }
 
 std::string check_image_file(const fs::path& path) {

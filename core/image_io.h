@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/atomic_files.h"  // the text writers, for the files beside images
 #include "core/image.h"
 
 namespace shadeval {
@@ -35,26 +36,5 @@ std::string check_image_file(const std::filesystem::path& path);
 std::string read_rgb(const std::filesystem::path& path, RgbImage& out);
 std::string write_rgb_exr(const std::filesystem::path& path, const RgbImage& image);
 std::string write_png_preview(const std::filesystem::path& path, const RgbImage& image);
-
-// Text files (reports, cache records) by the same temporary-name-and-rename rule.
-// Errors name the file and the system's reason ("... cannot write the file: File too large").
-std::string write_text_atomically(const std::filesystem::path& path, const std::string& text);
-// Several text files committed together (AtomicBatch in image_io.cpp): all written to
-// temporary names first, then moved into place with the first one of the list moved last;
-// on a failure no old file is left replaced.
-std::string write_texts_atomically(
-    const std::vector<std::pair<std::filesystem::path, std::string>>& files);
-
-// A data file and the page that shows it (report.json and index.html), committed so that no
-// interruption, SIGKILL included, leaves a page beside a data file of another run: all is
-// written first; then the page is replaced by a placeholder that shows no data ("this report
-// is being written, or its run was interrupted"), the data file is moved into place, and
-// the page last. Each state in between is the old pair, the placeholder with either data
-// file, or the new pair. `with`: files the page shows (e.g. its plot), moved into place
-// before the data file, so that the new page never appears without them.
-std::string write_report_pair(
-    const std::filesystem::path& data, const std::string& data_text,
-    const std::filesystem::path& page, const std::string& page_html,
-    const std::vector<std::pair<std::filesystem::path, std::string>>& with = {});
 
 }  // namespace shadeval

@@ -7,7 +7,7 @@ file(GLOB SHADEVAL_EXPORTER_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/blender/*.cpp)
 add_library(shadeval_exporters STATIC ${SHADEVAL_EXPORTER_SOURCES})
 target_include_directories(shadeval_exporters PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(shadeval_exporters PUBLIC shadeval_scene PRIVATE shadeval_warnings)
+target_link_libraries(shadeval_exporters PUBLIC shadeval_scene shadeval_image_io PRIVATE shadeval_warnings)
 
 # The Blender script is a real Python file (exporters/blender/shadeval_blender.py, parsed and
 # linted by tests without Blender), embedded at build time as kScriptTemplate

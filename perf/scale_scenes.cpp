@@ -9,7 +9,7 @@
 
 #include <fmt/format.h>
 
-#include "core/image_io.h"
+#include "core/atomic_files.h"
 
 namespace shadeval::perf {
 

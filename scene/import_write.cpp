@@ -9,7 +9,7 @@
 #include <fmt/format.h>
 
 #include "core/cleanup.h"
-#include "core/image_io.h"
+#include "core/atomic_files.h"
 #include "scene/import_assimp.h"
 #include "scene/loader.h"
 

@@ -4,13 +4,13 @@ find_package(GTest CONFIG REQUIRED)
 # cannot lean on the renderer. Tests that run the `shadeval` binary use tests/test_util.h.
 set(_test_folders core scene reference exporters compare validate scenes cli)
 set(_lib_core shadeval_core shadeval_compare)  # + compare: aux files read back as masks
-set(_lib_scene shadeval_scene)
+set(_lib_scene shadeval_scene_import)  # the loaders and the importers
 set(_lib_reference shadeval_reference shadeval_stress)
 set(_lib_exporters shadeval_validate)  # the runners with the reference's hints (validate/renderers.h)
 set(_lib_compare shadeval_compare shadeval_reference)  # + reference: renders to measure
 set(_lib_validate shadeval_validate)
 set(_lib_scenes shadeval_reference)
-set(_lib_cli shadeval_validate)
+set(_lib_cli shadeval_validate shadeval_scene_import)
 foreach(_folder IN LISTS _test_folders)
   file(GLOB _sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${_folder}/*.cpp)
   if(NOT assimp_FOUND)  # `shadeval import` is not built in: its tests neither
