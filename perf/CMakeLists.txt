@@ -32,10 +32,15 @@ target_link_libraries(trace_ratio PRIVATE shadeval_perf_pov)
 # ru_maxrss is its own (see measured_exec.cpp).
 add_executable(measured_exec measured_exec.cpp)
 target_link_libraries(measured_exec PRIVATE shadeval_warnings)
+# Its reference runs are scale_reference, which links the renderer alone (no image files:
+# its peak memory is the renderer's); `shadeval render` is measured beside it.
+add_executable(scale_reference scale_reference.cpp)
+target_link_libraries(scale_reference PRIVATE shadeval_reference nlohmann_json::nlohmann_json
+                      shadeval_warnings)
 add_executable(scale_sweep scale_sweep.cpp scale_scenes.cpp)
 target_link_libraries(scale_sweep PRIVATE shadeval_validate shadeval_perf_pov CLI11::CLI11
                       fmt::fmt nlohmann_json::nlohmann_json shadeval_warnings)
-add_dependencies(scale_sweep measured_exec)
+add_dependencies(scale_sweep measured_exec scale_reference shadeval)
 
 # Its smoke test, when the tests are built too: the two smallest points at half size, one run
 # (a few seconds), and POV-Ray missing is exit 3.

@@ -4,17 +4,19 @@
 // in double:
 //
 //   scale_sweep [--out DIR] [--points crowd:1000,mesh:1e5,...] [--runs R] [--scale F]
-//               [--povray EXE] [--timeout S] [--scenes DIR]
+//               [--povray EXE] [--shadeval EXE] [--timeout S] [--scenes DIR]
 //   scale_sweep --write-scenes DIR [--points ...] [--scale F]
 //
 // Per point and run: POV-Ray renders the standalone export (what `shadeval export --to povray`
 // writes; -A, +WT1, one pass since both lights cast shadows) and its own Parse, Bounding and
-// Trace Times and ray counts are read from its statistics; the reference runs in a child
-// process (this program again, --reference-child) that times the scene load and render()
-// (threads 1): set-up = load + (render()'s wall time - the pixel loops), loop =
-// RenderStats::loop_seconds. Peak memory is each process's ru_maxrss from wait4(), taken by
-// perf/measured_exec (a small parent, so that the number is the process's own); the same for
-// an empty scene gives each renderer's floor. Medians of R runs, interleaved. Writes
+// Trace Times and ray counts are read from its statistics; the reference runs in
+// perf/scale_reference, a program that links the renderer alone and times the scene load and
+// render() (threads 1): set-up = load + (render()'s wall time - the pixel loops), loop =
+// RenderStats::loop_seconds. Then, once per point, `shadeval render SCENE -o OUT.exr
+// --threads 1` (the command a user runs: its peak memory includes OpenImageIO's libraries,
+// its wall time their loading). Peak memory is each process's ru_maxrss from wait4(), taken
+// by perf/measured_exec (a small parent, so that the number is the process's own); the same
+// for an empty scene gives each process's floor. Medians of R runs, interleaved. Writes
 // DIR/scale_sweep.json, .txt (the table) and .svg (time per ray against N, log-log).
 //
 // Exit 0; 1 when a reference run failed or timed out (reported in the outputs); 2 on a usage
@@ -37,13 +39,11 @@
 
 #include "core/cleanup.h"
 #include "core/exit_codes.h"
-#include "core/fresh_memory.h"
 #include "core/image_io.h"
 #include "core/process.h"
 #include "exporters/pov/pov_writer.h"
 #include "perf/pov_stats.h"
 #include "perf/scale_scenes.h"
-#include "reference/render.h"
 #include "scene/loader.h"
 #include "validate/plot.h"
 #include "validate/renderers.h"
@@ -68,7 +68,8 @@ struct Args {
     double timeout = 3600.0;
     std::string scenes;        // keep the scenes (and POV-Ray's files) here
     std::string write_scenes;  // only write the scenes
-    std::string reference_child, pov_export, result;
+    std::string shadeval;      // default: the build's, beside this program's folder
+    std::string pov_export, result;
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -81,37 +82,6 @@ std::string read_text(const fs::path& path) {
 }
 
 // ---- The children (each a mode of this program, so that its peak memory is its own). ----
-
-// --reference-child SCENE --result FILE: load, render on one thread, write the timings.
-int reference_child(const Args& a) {
-    shadeval::use_huge_pages_for_the_heap();  // as `shadeval` does first (cli/main.cpp)
-    const auto t0 = std::chrono::steady_clock::now();
-    shadeval::LoadResult loaded = shadeval::load_scene_file(a.reference_child);
-    const double load = seconds_since(t0);
-    if (!loaded) {
-        std::fprintf(stderr, "%s\n", loaded.error.c_str());
-        return shadeval::kExitUsageOrInput;
-    }
-    shadeval::RenderOptions o;
-    o.precision = shadeval::Precision::Double;
-    o.threads = kThreads;
-    o.grid_k = 1;
-    const auto t1 = std::chrono::steady_clock::now();
-    const shadeval::RenderResult r = shadeval::render(*loaded.scene, o);
-    const double wall = seconds_since(t1);
-    const json out = {{"load_s", load},
-                      {"render_s", wall},
-                      {"loop_s", r.stats.loop_seconds},
-                      {"primary_rays", r.stats.primary_rays},
-                      {"shadow_rays", r.stats.shadow_rays},
-                      {"width", r.width},
-                      {"height", r.height}};
-    if (auto e = shadeval::write_text_atomically(a.result, out.dump(2) + "\n"); !e.empty()) {
-        std::fprintf(stderr, "%s\n", e.c_str());
-        return shadeval::kExitUsageOrInput;
-    }
-    return shadeval::kExitOk;
-}
 
 // --pov-export SCENE --result DIR: the standalone POV-Ray files, and DIR/export.json.
 int pov_export_child(const Args& a) {
@@ -188,9 +158,10 @@ double mb(long kib) {
     return double(kib) * 1024.0 / 1e6;
 }
 
-// The paths a sweep needs: this program (the children) and measured_exec beside it.
+// The paths a sweep needs: this program (its children), measured_exec and scale_reference
+// beside it, and the shadeval command.
 struct Tools {
-    fs::path exe, launcher;
+    fs::path exe, launcher, reference, cli;
     std::string povray;  // absolute: the processes run in other folders
 };
 
@@ -224,13 +195,17 @@ struct PovRun {
 struct RefRun {
     double load = 0, setup = 0, loop = 0, primary = 0, shadow = 0, rss_mb = 0;
 };
+struct CliRun {
+    double wall = 0, rss_mb = 0;
+};
 
 struct Point {
     json scene;  // the manifest's entry
     std::string name;
     std::vector<PovRun> pov;
     std::vector<RefRun> ref;
-    std::string pov_error, ref_error;
+    std::optional<CliRun> cli;
+    std::string pov_error, ref_error, cli_error;
     bool ref_timed_out = false;
 };
 
@@ -289,13 +264,12 @@ std::string run_reference(const Args& a, const Tools& t, const fs::path& scene, 
     const fs::path result = dir / fmt::format("reference-run{}.json", run);
     std::error_code ec;
     fs::remove(result, ec);
-    const Measured m = run_measured(
-        t, {t.exe.string(), "--reference-child", scene.string(), "--result", result.string()}, dir,
-        dir / fmt::format("reference-run{}.log", run), a.timeout);
+    const Measured m = run_measured(t, {t.reference.string(), scene.string(), result.string()}, dir,
+                                    dir / fmt::format("reference-run{}.log", run), a.timeout);
     timed_out = m.process.timed_out;
     if (m.process.timed_out)
         return fmt::format("the reference timed out after {:g} s (--timeout)", a.timeout);
-    if (!m.process.ok()) return m.process.describe("the reference child");
+    if (!m.process.ok()) return m.process.describe("scale_reference");
     if (!(m.rss_mb > 0)) return "measured_exec reported no peak memory for the reference";
     try {
         const json j = json::parse(read_text(result));
@@ -308,6 +282,21 @@ std::string run_reference(const Args& a, const Tools& t, const fs::path& scene, 
     } catch (const std::exception& e) {
         return fmt::format("{}: {}", result.string(), e.what());
     }
+    return {};
+}
+
+// One `shadeval render` of the scene on one thread; "" or the error.
+std::string run_cli(const Args& a, const Tools& t, const fs::path& scene, const fs::path& dir,
+                    CliRun& out) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Measured m = run_measured(t,
+                                    {t.cli.string(), "render", scene.string(), "-o",
+                                     (dir / "cli.exr").string(), "--threads", "1"},
+                                    dir, dir / "cli.log", a.timeout);
+    out.wall = seconds_since(t0);
+    if (!m.process.ok()) return m.process.describe("shadeval render");
+    if (!(m.rss_mb > 0)) return "measured_exec reported no peak memory for shadeval render";
+    out.rss_mb = m.rss_mb;
     return {};
 }
 
@@ -393,6 +382,10 @@ json point_json(const Point& p, const Args& a) {
             j["reference"]["timeout_s"] = a.timeout;
         }
     }
+    if (p.cli)
+        j["cli"] = {{"peak_rss_mb", p.cli->rss_mb}, {"wall_s", p.cli->wall}};
+    else
+        j["cli"] = {{"error", p.cli_error.empty() ? std::string("not run") : p.cli_error}};
     j["trace_ratio"] =
         pov_trace && ref_loop ? json(*pov_trace / std::max(*ref_loop, 1e-9)) : json(nullptr);
     j["setup_ratio"] =
@@ -423,19 +416,23 @@ std::string table(const json& rows, const json& meta) {
         "Reference: set-up = scene load + render() outside the pixel loops; loop = the pixel "
         "loops; rays = primary + shadow.\n"
         "trace ratio = POV-Ray trace / reference loop; set-up ratio = POV-Ray parse+bounding / "
-        "reference set-up. MB = peak resident set (ru_maxrss) of the process; of an empty "
-        "scene (1x1 pixel, no objects): POV-Ray {:.1f} MB, reference {:.1f} MB.\n\n",
+        "reference set-up. MB = peak resident set (ru_maxrss) of the process: ref the renderer "
+        "alone (perf/scale_reference), cli `shadeval render -o OUT.exr --threads 1` (one run; "
+        "cli s its wall time, process start and EXR writing included); of an empty scene (1x1 "
+        "pixel, no objects): POV-Ray {:.1f} MB, reference {:.1f} MB, cli {:.1f} MB.\n\n",
         meta.at("date").get<std::string>(), meta.at("runs").get<int>(),
         meta.at("scale").get<double>(), meta.at("empty_scene_rss_mb").at("povray").get<double>(),
-        meta.at("empty_scene_rss_mb").at("reference").get<double>());
+        meta.at("empty_scene_rss_mb").at("reference").get<double>(),
+        meta.at("empty_scene_rss_mb").at("cli").get<double>());
     t += fmt::format(
-        "{:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} "
-        "{:>8} {:>8}\n",
+        "{:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} "
+        "{:>8} {:>8} {:>8}\n",
         "point", "size", "pov set", "pov trc", "ref set", "ref loop", "trace x", "set-up x",
-        "pov MB", "ref MB", "pov rays", "ref rays", "pov ns", "ref ns");
+        "pov MB", "ref MB", "cli MB", "cli s", "pov rays", "ref rays", "pov ns", "ref ns");
     for (const json& r : rows) {
         const json& pov = r.at("povray");
         const json& ref = r.at("reference");
+        const json& cli = r.at("cli");
         std::string ref_loop = cell(ref, "{:.4f}", "loop_s");
         std::string ratio = cell(r, "{:.3g}", "trace_ratio");
         if (ref.value("timed_out", false)) {
@@ -445,18 +442,19 @@ std::string table(const json& rows, const json& meta) {
         }
         t += fmt::format(
             "{:<14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} "
-            "{:>8}\n",
+            "{:>8} {:>8} {:>8}\n",
             r.at("name").get<std::string>(),
             fmt::format("{}x{}", r.at("width").get<int>(), r.at("height").get<int>()),
             cell(pov, "{:.3f}", "parse_bounding_s"), cell(pov, "{:.3f}", "trace_s"),
             cell(ref, "{:.4f}", "setup_s"), ref_loop, ratio, cell(r, "{:.3g}", "setup_ratio"),
             cell(pov, "{:.1f}", "peak_rss_mb"), cell(ref, "{:.1f}", "peak_rss_mb"),
+            cell(cli, "{:.1f}", "peak_rss_mb"), cell(cli, "{:.3f}", "wall_s"),
             pov.contains("rays") ? si(pov.at("rays").get<double>()) : "-",
             ref.contains("rays") ? si(ref.at("rays").get<double>()) : "-",
             cell(pov, "{:.0f}", "ns_per_ray"), cell(ref, "{:.0f}", "ns_per_ray"));
     }
     for (const json& r : rows)
-        for (const char* who : {"povray", "reference"})
+        for (const char* who : {"povray", "reference", "cli"})
             if (r.at(who).contains("error"))
                 t += fmt::format("{} {}: {}\n", r.at("name").get<std::string>(), who,
                                  r.at(who).at("error").get<std::string>());
@@ -546,6 +544,9 @@ int sweep(const Args& a) {
     Tools t;
     t.exe = self_exe();
     t.launcher = t.exe.parent_path() / "measured_exec";
+    t.reference = t.exe.parent_path() / "scale_reference";
+    t.cli = a.shadeval.empty() ? t.exe.parent_path().parent_path() / "shadeval"
+                               : fs::path(shadeval::find_executable(a.shadeval));
     std::error_code ec;
     t.povray = fs::absolute(shadeval::find_executable(a.povray), ec).string();
     if (t.exe.empty() || shadeval::find_executable(t.launcher.string()).empty()) {
@@ -555,6 +556,21 @@ int sweep(const Args& a) {
                      t.launcher.string().c_str());
         return shadeval::kExitUsageOrInput;
     }
+    if (shadeval::find_executable(t.reference.string()).empty()) {
+        std::fprintf(stderr,
+                     "scale_sweep: cannot find scale_reference beside this program (%s); build "
+                     "the scale_reference target\n",
+                     t.reference.string().c_str());
+        return shadeval::kExitUsageOrInput;
+    }
+    if (t.cli.empty() || shadeval::find_executable(t.cli.string()).empty()) {
+        std::fprintf(stderr,
+                     "scale_sweep: cannot find the shadeval command (%s); build it, or name it "
+                     "with --shadeval\n",
+                     a.shadeval.empty() ? t.cli.string().c_str() : a.shadeval.c_str());
+        return shadeval::kExitUsageOrInput;
+    }
+    t.cli = fs::absolute(t.cli, ec);
     const fs::path out = a.out;
     fs::create_directories(out, ec);
     if (ec) {
@@ -586,7 +602,7 @@ int sweep(const Args& a) {
     const json manifest = json::parse(read_text(work / kManifest));
 
     // The memory floor of each renderer's process, from the empty scene.
-    json floor = {{"povray", 0.0}, {"reference", 0.0}};
+    json floor = {{"povray", 0.0}, {"reference", 0.0}, {"cli", 0.0}};
     {
         const fs::path dir = work / "empty";
         fs::create_directories(dir / "povray", ec);
@@ -609,9 +625,16 @@ int sweep(const Args& a) {
             std::fprintf(stderr, "scale_sweep: the empty scene: %s\n", e.c_str());
             return shadeval::kExitComparisonFailed;
         }
-        floor = {{"povray", pr.rss_mb}, {"reference", rr.rss_mb}};
-        progress(fmt::format("empty scene: povray {:.1f} MB, reference {:.1f} MB", pr.rss_mb,
-                             rr.rss_mb));
+        CliRun cr;
+        if (e = run_cli(a, t, scene, dir, cr); !e.empty()) {
+            std::fprintf(stderr, "scale_sweep: the empty scene: %s\n", e.c_str());
+            return shadeval::kExitComparisonFailed;
+        }
+        floor = {{"povray", pr.rss_mb}, {"reference", rr.rss_mb}, {"cli", cr.rss_mb}};
+        progress(
+            fmt::format("empty scene: povray {:.1f} MB, reference {:.1f} MB, shadeval "
+                        "render {:.1f} MB ({:.3f} s)",
+                        pr.rss_mb, rr.rss_mb, cr.rss_mb, cr.wall));
     }
 
     std::vector<Point> points;
@@ -651,6 +674,20 @@ int sweep(const Args& a) {
                         run, a.runs, rr.setup, rr.loop, rr.rss_mb));
                 }
             }
+        }
+        if (p.ref_error.empty()) {  // the command a user runs, once
+            CliRun cr;
+            progress(fmt::format("{}: shadeval render", p.name));
+            p.cli_error = run_cli(a, t, scene, dir, cr);
+            if (p.cli_error.empty()) {
+                p.cli = cr;
+                progress(fmt::format("{}: shadeval render {:.3f} s, {:.1f} MB", p.name, cr.wall,
+                                     cr.rss_mb));
+            }
+        }
+        if (!p.cli_error.empty()) {
+            std::fprintf(stderr, "scale_sweep: %s: %s\n", p.name.c_str(), p.cli_error.c_str());
+            status = shadeval::worst_exit(status, shadeval::kExitComparisonFailed);
         }
         if (!p.pov_error.empty()) {
             std::fprintf(stderr, "scale_sweep: %s: %s\n", p.name.c_str(), p.pov_error.c_str());
@@ -709,6 +746,9 @@ int main(int argc, char** argv) {
     app.add_option("--scale", a.scale, "Image size factor (default 1: crowd 480x360, mesh 640x480)")
         ->check(CLI::Range(1e-3, 16.0));
     app.add_option("--povray", a.povray, "POV-Ray executable (default povray on PATH)");
+    app.add_option("--shadeval", a.shadeval,
+                   "The shadeval command measured once per point (default: the build's, "
+                   "../shadeval from this program)");
     app.add_option("--timeout", a.timeout,
                    "Limit per process in seconds (default 3600); a reference run that hits it "
                    "is reported as timed out (exit 1), a POV-Ray run as failed (exit 3)")
@@ -718,7 +758,6 @@ int main(int argc, char** argv) {
                    "a temporary folder, removed)");
     app.add_option("--write-scenes", a.write_scenes,
                    "Only write the scenes (JSON + OBJ) into this folder, with scale_scenes.json");
-    app.add_option("--reference-child", a.reference_child)->group("");
     app.add_option("--pov-export", a.pov_export)->group("");
     app.add_option("--result", a.result)->group("");
     try {
@@ -733,7 +772,6 @@ int main(int argc, char** argv) {
             return shadeval::kExitUsageOrInput;
         }
     try {
-        if (!a.reference_child.empty()) return reference_child(a);
         if (!a.pov_export.empty()) return pov_export_child(a);
         if (!a.write_scenes.empty()) return write_scenes(a);
         return sweep(a);

@@ -4,7 +4,8 @@
     scale_sweep_smoke.py SCALE_SWEEP WORK_DIR
 
 Checks that scale_sweep.json, .txt and .svg are written, that every number in the JSON is
-finite and the measured times, rays, ns per ray and peak memory are positive; that
+finite and the measured times, rays, ns per ray and peak memory are positive (`shadeval
+render`'s too), that the renderer alone's memory floor is well under the command's; that
 `--povray /nonexistent` exits 3 with a message naming povray; and that a bad --points is a
 usage error (exit 2)."""
 import json
@@ -75,8 +76,17 @@ def main():
         for k, lo in (("trace_ratio", 0.0), ("setup_ratio", -1.0)):
             if not (isinstance(p[k], (int, float)) and p[k] > lo):
                 fail(f"{p['name']}.{k} = {p[k]}, expected a number > {lo}")
-        if doc["empty_scene_rss_mb"]["povray"] <= 0 or doc["empty_scene_rss_mb"]["reference"] <= 0:
-            fail(f"empty_scene_rss_mb {doc['empty_scene_rss_mb']}")
+        for k in ("peak_rss_mb", "wall_s"):
+            if "error" in p["cli"] or not p["cli"][k] > 0:
+                fail(f"{p['name']}.cli = {p['cli']}, expected {k} > 0")
+    floor = doc["empty_scene_rss_mb"]
+    if not all(floor[k] > 0 for k in ("povray", "reference", "cli")):
+        fail(f"empty_scene_rss_mb {floor}")
+    # The reference runs link the renderer alone: OpenImageIO (some 120 MB in Debian's build,
+    # which `shadeval render` loads) must not be in them.
+    if not floor["reference"] < 0.5 * floor["cli"]:
+        fail(f"empty_scene_rss_mb {floor}: the renderer alone should take well under half of "
+             "`shadeval render`'s floor (has scale_reference linked the image files?)")
     with open(os.path.join(out, "scale_sweep.svg")) as f:
         svg = f.read()
     if "<svg" not in svg or "ns per ray" not in svg or "crowd reference" not in svg:
