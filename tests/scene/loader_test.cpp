@@ -1284,6 +1284,24 @@ TEST_P(LoaderObjRejects, NamingTheFileThePathAndTheLine) {
 }
 
 const std::string kTri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+
+// `count` copies of `line`: the OBJ checker reads 1 MiB blocks of whole lines, so files past
+// a block must count their lines on across the blocks' edges.
+std::string Repeat(const std::string& line, size_t count) {
+    std::string s;
+    s.reserve(line.size() * count);
+    for (size_t i = 0; i < count; ++i) s += line;
+    return s;
+}
+// A comment line, then CR LF lines, the CR of one of them the first block's last byte
+// (index 2^20 - 1) and its LF the next block's first.
+std::string CrLfAcrossTheBlockEdge() {
+    const size_t block = size_t(1) << 20, line = 9;  // "v 0 0 0\r\n"
+    const size_t first = block - 8 - line * 116000;  // CR of line 116001 at block - 1
+    return "#" + std::string(first - 3, 'x') + "\r\n" + Repeat("v 0 0 0\r\n", 130000) +
+           "v 0 nan 0\r\n";
+}
+
 INSTANTIATE_TEST_SUITE_P(
     LoaderStrict, LoaderObjRejects,
     ::testing::Values(
@@ -1335,7 +1353,15 @@ INSTANTIATE_TEST_SUITE_P(
                 "line 1: byte 0xE9 is not UTF-8"},
         ObjCase{"Utf8Bom", "\xEF\xBB\xBF" + kTri + "f 1 2 3\n", "UTF-8 byte-order mark"},
         ObjCase{"OnlyZeroAreaFaces", kTri + "v 2 0 0\nf 1 2 4\nf 1 1 3\n",
-                "all 2 triangles of the mesh in OBJ file"}),
+                "all 2 triangles of the mesh in OBJ file"},
+        ObjCase{"ErrorPastTheFirstBlock", Repeat("v 0 0 0\n", 150000) + "v 1 nan 0\n",
+                "line 150001: nan is not finite"},
+        ObjCase{"CrLfAcrossTheBlockEdge", CrLfAcrossTheBlockEdge(),
+                "line 130002: nan is not finite"},
+        ObjCase{"LoneCrPastTheFirstBlock", Repeat("v 0 0 0\r", 150000) + "v 0 inf 0\r",
+                "line 150001: inf is not finite"},
+        ObjCase{"LastLineWithoutEnd", Repeat("v 0 0 0\n", 140000) + "f 1 2",
+                "line 140001: a face with 2 corners"}),
     [](const ::testing::TestParamInfo<ObjCase>& case_info) { return case_info.param.name; });
 
 TEST_F(LoaderMesh, Utf8CommentsCrLfAndLoneCrAreText) {
