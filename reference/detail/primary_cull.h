@@ -71,11 +71,9 @@ class PrimaryCull {
         for (const auto& n : prep.objects.nodes) {
             const dvec3 lo(n.lo), hi(n.hi);
             const Rect r = box_rect(lo, hi);
-            const double m =
-                std::max({std::abs(r.x0), std::abs(r.x1), std::abs(r.y0), std::abs(r.y1)});
-            const double extra = perspective_ ? 1e-5 * (1.0 + m * m)  // as tan_widen, x10
-                                              : 1e-5 * (glm::length(lo) + glm::length(hi) + 1.0);
-            nodes_.push_back(std::isfinite(m) ? widen(r, extra) : r);
+            nodes_.push_back(perspective_
+                                 ? tan_widen(r, 1e-5)  // ten times a primitive's
+                                 : widen(r, 1e-5 * (glm::length(lo) + glm::length(hi) + 1.0)));
         }
         has_bvh_ = !prep.bvh.empty();
         if (has_bvh_) bvh_ = box_rect(dvec3(prep.bvh.nodes()[0].lo), dvec3(prep.bvh.nodes()[0].hi));
@@ -233,6 +231,28 @@ class PrimaryCull {
         return r;
     }
 
+    // Perspective: where on the image plane the part in front of the eye (camera-frame z > 0)
+    // of what lies in the camera-frame box [lo, hi] can project, for a box that reaches the
+    // eye plane or behind it (lo.z near 0 or below), where tangent planes and corner
+    // projections do not bound it. Near z = 0 a point's x / z runs off to minus infinity when
+    // its x can be negative, to plus infinity when it can be positive; otherwise x / z is
+    // bounded by the box: at least lo.x / hi.z when x > 0 throughout, at most hi.x / hi.z
+    // when x < 0 throughout; y likewise. `margin` (camera-frame length) covers the corners'
+    // rounding: a coordinate within it of 0 counts as either sign. So an object beside or
+    // below the eye, straddling its plane, covers a quarter of the plane that often misses
+    // the image (a camera inside a crowd made every 4 x 4 block's list long), where it used
+    // to cover it all.
+    static Rect reaching_eye_plane_rect(const dvec3& lo, const dvec3& hi, double margin) {
+        if (!(hi.z > -margin)) return kNowhere;  // wholly behind the eye
+        const double z = hi.z + margin;
+        Rect r;
+        r.x0 = lo.x < margin ? -kInf : (lo.x - margin) / z;
+        r.x1 = hi.x > -margin ? kInf : (hi.x + margin) / z;
+        r.y0 = lo.y < margin ? -kInf : (lo.y - margin) / z;
+        r.y1 = hi.y > -margin ? kInf : (hi.y + margin) / z;
+        return tan_widen(r);
+    }
+
     Rect sphere_rect(const dvec3& center, double radius) const {
         const dvec3 c = camera_frame(center);
         if (!perspective_) {
@@ -242,7 +262,11 @@ class PrimaryCull {
         }
         if (c.z + radius * (1.0 + 1e-6) < 0.0) return kNowhere;  // behind the eye
         const double denom = c.z * c.z - radius * radius;
-        if (!(c.z > 0.0) || !(denom > 1e-6 * c.z * c.z)) return kEverywhere;  // around the eye
+        if (!(c.z > 0.0) || !(denom > 1e-6 * c.z * c.z)) {  // reaching the eye plane
+            const double margin = 1e-6 * (glm::length(c) + radius);
+            const dvec3 r(radius * (1.0 + 1e-6));
+            return reaching_eye_plane_rect(c - r, c + r, margin);
+        }
         // The planes through the eye tangent to the sphere: x = t z with
         // (c.x - t c.z)^2 = r^2 (1 + t^2), and likewise for y.
         auto span = [&](double a, double& lo, double& hi) {
@@ -258,16 +282,21 @@ class PrimaryCull {
 
     Rect box_rect(const dvec3& lo, const dvec3& hi) const {
         Rect r = kNowhere;
-        bool behind = true;
+        bool behind = true, reaches_eye_plane = false;
+        dvec3 frame_lo(kInf), frame_hi(-kInf);  // the corners' camera-frame bounds
+        double size = 0.0;
         for (int i = 0; i < 8; ++i) {
             const dvec3 corner(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
             const dvec3 c = camera_frame(corner);
             behind = behind && c.z < 0.0;
+            frame_lo = glm::min(frame_lo, c);
+            frame_hi = glm::max(frame_hi, c);
+            size = std::max(size, glm::length(c));
             double x = c.x, y = c.y;
             if (perspective_) {
-                // A corner near or behind the eye plane: the projection is unbounded.
+                // A corner near or behind the eye plane: corner projections do not bound it.
                 if (!(c.z > 1e-6 * glm::length(c))) {
-                    r = kEverywhere;
+                    reaches_eye_plane = true;
                     continue;
                 }
                 x /= c.z;
@@ -280,14 +309,18 @@ class PrimaryCull {
         }
         if (behind) return kNowhere;  // every corner behind: the whole (convex) box is
         if (!perspective_) return widen(r, 1e-6 * (glm::length(lo) + glm::length(hi) + 1.0));
-        if (r.x0 == -kInf) return kEverywhere;
+        // The box lies within its corners' camera-frame bounds (it is their convex hull).
+        if (reaches_eye_plane) return reaching_eye_plane_rect(frame_lo, frame_hi, 1e-6 * size);
         return tan_widen(r);
     }
 
-    // 1e-6 rad or more at every tan value (d(angle) = d(tan) / (1 + tan^2)).
-    static Rect tan_widen(const Rect& r) {
-        const double m = std::max({std::abs(r.x0), std::abs(r.x1), std::abs(r.y0), std::abs(r.y1)});
-        return widen(r, 1e-6 * (1.0 + m * m));
+    // Each side moved out by `rad` radians at its own tan value v (d(angle) = d(tan) /
+    // (1 + v^2)); an infinite side stays. A rectangle inside another stays inside it when
+    // both are widened so (v - rad (1 + v^2) rises with v up to v = 1 / (2 rad)), so a node's
+    // rectangle still holds its primitives'.
+    static Rect tan_widen(const Rect& r, double rad = 1e-6) {
+        auto by = [&](double v) { return std::isfinite(v) ? rad * (1.0 + v * v) : 0.0; };
+        return {r.x0 - by(r.x0), r.x1 + by(r.x1), r.y0 - by(r.y0), r.y1 + by(r.y1)};
     }
 
     // The block lists' references stay within this many (else the walk of the BVH serves):

@@ -495,6 +495,43 @@ TEST(RenderPlanSkips, PrimaryCullingIsExactOnRandomScenes) {
     }
 }
 
+// A camera inside a crowd: spheres and boxes all around the eye, a third of them across the
+// plane through the eye facing the view (whose image-plane rectangles are quarter planes,
+// PrimaryCull::reaching_eye_plane_rect), a few around the eye itself; 1 spp (the 4 x 4
+// blocks' lists) and 4 spp (the rows' walks), near and far from the origin: bit-identical
+// to the render that skips nothing.
+TEST(RenderPlanSkips, PrimaryCullingIsExactAroundTheEye) {
+    Uniform uniform(20261225);
+    for (int trial = 0; trial < 6; ++trial) {
+        const double offset = trial % 3 == 0 ? 0.0 : (trial % 3 == 1 ? 1e4 : 1e6);
+        std::string objects =
+            R"({"type": "plane", "point": [@, @-2, @], "normal": [0, 1, 0], "material": "m"})";
+        for (int i = 0; i < 240; ++i) {
+            const double x = uniform(-3, 3), y = uniform(-2, 2);
+            const double z = i % 3 == 0 ? uniform(-0.4, 0.4) : uniform(-3, 3);  // the eye plane
+            const double r = i % 40 == 0 ? uniform(0.6, 1.2) : uniform(0.05, 0.5);
+            if (i % 2)
+                objects += fmt::format(
+                    R"(, {{"type": "sphere", "center": [@{:+}, @{:+}, @{:+}], "radius": {}, "material": "m"}})",
+                    x, y, z, r);
+            else
+                objects += fmt::format(
+                    R"(, {{"type": "box", "min": [@{:+}, @{:+}, @{:+}], "max": [@{:+}, @{:+}, @{:+}], "material": "m"}})",
+                    x - r, y - r, z - r, x + r, y + r, z + r);
+        }
+        const Scene s =
+            scene_from(at_offset(fmt::format(R"({{"format": "shadeval-scene/1", "name": "inside",
+          "image": {{"width": 61, "height": 47, "samples_per_pixel": {}}},
+          "camera": {{"type": "perspective", "position": [@, @, @], "look_at": [@+0.3, @-0.2, @-2], "fov_y": 70}},
+          "lights": [{{"type": "point", "position": [@+1, @+2.5, @+1]}}],
+          "materials": {{"m": {{"kd": 0.6, "ks": 0.4, "shininess": 25}}}},
+          "objects": [{}]}})",
+                                             trial < 3 ? 1 : 4, objects),
+                                 offset));
+        expect_skips_bit_identical(s, fmt::format("trial {} (offset {})", trial, offset));
+    }
+}
+
 // The spheres and boxes' BVH (detail/object_bvh.h) must give exactly what testing them one
 // by one gives: dense random crowds (hundreds of small spheres and boxes, many touching, some
 // listed twice so that equal t must go to the object listed first, boxes sharing faces),
