@@ -454,6 +454,18 @@ TEST(RenderPlanSkips, ConstantHalfVectorSpecularAndFresnelSkips) {
 
 using Uniform = test::SeededUniform;  // random scenes, the same each run
 
+// ", {sphere}" and ", {box}" of material m for an objects list, at '@' offsets (at_offset).
+std::string offset_sphere(double x, double y, double z, double r) {
+    return fmt::format(
+        R"(, {{"type": "sphere", "center": [@{:+}, @{:+}, @{:+}], "radius": {}, "material": "m"}})",
+        x, y, z, r);
+}
+std::string offset_box(double x0, double y0, double z0, double x1, double y1, double z1) {
+    return fmt::format(
+        R"(, {{"type": "box", "min": [@{:+}, @{:+}, @{:+}], "max": [@{:+}, @{:+}, @{:+}], "material": "m"}})",
+        x0, y0, z0, x1, y1, z1);
+}
+
 // Primary-ray culling (part of the plan's skips) may drop a primitive only where no ray of
 // the span can hit it: random crowds of small spheres and boxes (many near span and
 // silhouette boundaries), both cameras, near and far from the origin, must render
@@ -470,14 +482,8 @@ TEST(RenderPlanSkips, PrimaryCullingIsExactOnRandomScenes) {
         for (int i = 0; i < 25; ++i) {
             const double x = uniform(-3, 3), y = uniform(-1.5, 1.5), z = uniform(-3, 1);
             const double r = uniform(0.01, 0.4);
-            if (i % 2)
-                objects += fmt::format(
-                    R"(, {{"type": "sphere", "center": [@{:+}, @{:+}, @{:+}], "radius": {}, "material": "m"}})",
-                    x, y, z, r);
-            else
-                objects += fmt::format(
-                    R"(, {{"type": "box", "min": [@{:+}, @{:+}, @{:+}], "max": [@{:+}, @{:+}, @{:+}], "material": "m"}})",
-                    x, y, z, x + r, y + 2 * r, z + r);
+            objects +=
+                i % 2 ? offset_sphere(x, y, z, r) : offset_box(x, y, z, x + r, y + 2 * r, z + r);
         }
         objects +=
             R"(, {"type": "mesh", "material": "m", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
@@ -510,14 +516,8 @@ TEST(RenderPlanSkips, PrimaryCullingIsExactAroundTheEye) {
             const double x = uniform(-3, 3), y = uniform(-2, 2);
             const double z = i % 3 == 0 ? uniform(-0.4, 0.4) : uniform(-3, 3);  // the eye plane
             const double r = i % 40 == 0 ? uniform(0.6, 1.2) : uniform(0.05, 0.5);
-            if (i % 2)
-                objects += fmt::format(
-                    R"(, {{"type": "sphere", "center": [@{:+}, @{:+}, @{:+}], "radius": {}, "material": "m"}})",
-                    x, y, z, r);
-            else
-                objects += fmt::format(
-                    R"(, {{"type": "box", "min": [@{:+}, @{:+}, @{:+}], "max": [@{:+}, @{:+}, @{:+}], "material": "m"}})",
-                    x - r, y - r, z - r, x + r, y + r, z + r);
+            objects += i % 2 ? offset_sphere(x, y, z, r)
+                             : offset_box(x - r, y - r, z - r, x + r, y + r, z + r);
         }
         const Scene s =
             scene_from(at_offset(fmt::format(R"({{"format": "shadeval-scene/1", "name": "inside",
