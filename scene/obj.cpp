@@ -189,7 +189,7 @@ std::string check_lines(std::string_view text, size_t& number) {
 // What tinyobjloader would read past or misread, found line by line (its line ends: LF, CR
 // LF or a lone CR): text that is not UTF-8, numbers in v and vn that are not finite, faces
 // with fewer than 3 corners or malformed corners. Empty when the file is acceptable. Read
-// in blocks of whole lines (cut after a block's last LF, so a CR LF is never split): a
+// in blocks of whole lines (cut after a block's last line end, never inside a CR LF): a
 // stream read a character at a time took 0.32 s of a 77 MB OBJ's load, and the whole text
 // in memory would have raised the load's peak by the file's size (235 -> 283 MB).
 std::string check_file(const std::filesystem::path& path, uint64_t size) {
@@ -206,8 +206,16 @@ std::string check_file(const std::filesystem::path& path, uint64_t size) {
         const auto got = size_t(in.gcount());
         text.resize(kept + got);
         const bool last = got < kBlock;
-        const size_t lf = text.rfind('\n');
-        const size_t whole = last ? text.size() : (lf == std::string::npos ? 0 : lf + 1);
+        // After the last line end known whole: an LF, or a CR with a byte after it (a CR at
+        // the very end may be half of a CR LF). The lines kept from before hold none, but for
+        // a CR at their end, so only the new block is searched (a file of lone CRs is
+        // checked block by block too, not searched again from its start each time).
+        size_t whole = last ? text.size() : 0;
+        for (size_t p = text.size(); !last && p-- > (kept > 0 ? kept - 1 : 0);)
+            if (text[p] == '\n' || (text[p] == '\r' && p + 1 < text.size())) {
+                whole = p + 1;
+                break;
+            }
         if (auto e = check_lines(std::string_view(text).substr(0, whole), number); !e.empty())
             return e;
         if (last) return {};
