@@ -5,8 +5,9 @@
 //
 //   scale_reference SCENE RESULT.json
 //
-// Loads SCENE, renders it on one thread in double at the scene's 1 spp, and writes the load
-// time, render()'s wall time, the pixel loops' time and the ray counts to RESULT.json.
+// Loads SCENE, renders it on one thread in double at 1 spp (whatever the scene asks, as the
+// sweep's POV-Ray runs do), and writes the load time, render()'s wall time, the pixel loops'
+// time and the ray counts to RESULT.json.
 // Exit 0, or 2 on a usage or input error (the message names the file).
 #include <chrono>
 #include <cstdio>

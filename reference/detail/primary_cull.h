@@ -289,13 +289,14 @@ class PrimaryCull {
             const dvec3 corner(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
             const dvec3 c = camera_frame(corner);
             behind = behind && c.z < 0.0;
+            const double length = glm::length(c);
             frame_lo = glm::min(frame_lo, c);
             frame_hi = glm::max(frame_hi, c);
-            size = std::max(size, glm::length(c));
+            size = std::max(size, length);
             double x = c.x, y = c.y;
             if (perspective_) {
                 // A corner near or behind the eye plane: corner projections do not bound it.
-                if (!(c.z > 1e-6 * glm::length(c))) {
+                if (!(c.z > 1e-6 * length)) {
                     reaches_eye_plane = true;
                     continue;
                 }
