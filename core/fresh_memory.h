@@ -53,22 +53,39 @@ void assign_prefaulted(std::vector<T>& v, size_t n, const T& value) {
 // cost a page fault per 4 KiB, and whose memory malloc would hand back to the kernel (and
 // fault in again) as blocks are freed. This grows the heap by that much at once (M_TOP_PAD:
 // an address range, not memory, and kept rather than trimmed) and marks the new range
-// MADV_HUGEPAGE, so that its pages come 2 MiB at a time. It changes no value; where the
-// kernel gives no huge pages (THP "never") only the padding stays. False when the heap did
-// not grow or the range could not be marked.
+// MADV_HUGEPAGE, so that its pages come 2 MiB at a time. The heap's free top below the first
+// whole huge page stays allocated (at most 2 MiB of addresses, a page of each 64 KiB block
+// touched): the heap starts anywhere within a huge page, and a small mesh's whole set-up
+// fitted below it, in small pages (measured, mesh of 10^3 triangles: 0 to 300 faults by the
+// heap's start, 84 of them in the grids). It changes no value; where the kernel gives no
+// huge pages (THP "never") only the padding stays. False when the heap did not grow or the
+// range could not be marked.
 inline constexpr size_t kHugeHeapBytes = size_t(256) << 20;
 inline bool use_huge_pages_for_the_heap() {
     if (mallopt(M_TOP_PAD, int(kHugeHeapBytes)) != 1) return false;
     // Blocks below the mmap threshold come from the heap: allocate until it grows (by the
-    // pad), then free them back into its top.
+    // pad), then until the blocks reach the first whole huge page; free only those past it,
+    // back into its top.
+    constexpr size_t kBlock = size_t(64) << 10;
     const auto before = uintptr_t(sbrk(0));
     std::vector<void*> held;
-    while (uintptr_t(sbrk(0)) == before && held.size() < 4096) held.push_back(malloc(64 << 10));
-    for (void* p : held) free(p);
+    while (uintptr_t(sbrk(0)) == before && held.size() < 4096) held.push_back(malloc(kBlock));
     const auto after = uintptr_t(sbrk(0));
     constexpr uintptr_t kHuge = uintptr_t(2) << 20;
-    const uintptr_t from = (before + kHuge - 1) / kHuge * kHuge;
-    return after > from && madvise(reinterpret_cast<void*>(from), after - from, MADV_HUGEPAGE) == 0;
+    uintptr_t from = (before + kHuge - 1) / kHuge * kHuge;
+    // A page written before the madvise keeps its huge page in small pages: the new top's
+    // header, just past the last block, when that lies beyond the first boundary.
+    if (uintptr_t(held.back()) + kBlock + 64 >= from) from += kHuge;
+    if (!(after > from)) {
+        for (void* p : held) free(p);
+        return false;
+    }
+    const bool marked = madvise(reinterpret_cast<void*>(from), after - from, MADV_HUGEPAGE) == 0;
+    while (held.size() < 8192 && uintptr_t(held.back()) + kBlock < from)
+        held.push_back(malloc(kBlock));
+    for (void* p : held)
+        if (uintptr_t(p) >= from) free(p);  // the rest stay: the small pages' free space
+    return marked;
 }
 
 }  // namespace shadeval

@@ -1,6 +1,6 @@
 // prefault_for_writing: the pages it reports populated are resident before any write, and no
 // value changes (a fresh page reads 0, a written one keeps what it holds).
-// use_huge_pages_for_the_heap: the heap's next blocks lie in a huge-page mapping.
+// use_huge_pages_for_the_heap: the heap's next blocks lie in a huge-page mapping, in huge pages.
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -83,8 +83,9 @@ TEST(FreshMemory, AssignPrefaultedEqualsAssign) {
     }
 }
 
-// The VmFlags of the mapping that holds address a (from /proc/self/smaps), "" if none does.
-std::string vm_flags_at(uintptr_t a) {
+// A field of the mapping that holds address a (from /proc/self/smaps: "VmFlags", or a size
+// such as "AnonHugePages"), the whole line; "" if none does.
+std::string smaps_line_at(uintptr_t a, const std::string& field) {
     std::ifstream smaps("/proc/self/smaps");
     std::string line;
     bool inside = false;
@@ -94,11 +95,14 @@ std::string vm_flags_at(uintptr_t a) {
         std::istringstream head(line);
         if (head >> std::hex >> lo >> dash >> hi && dash == '-') {
             inside = lo <= a && a < hi;
-        } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+        } else if (inside && line.rfind(field + ":", 0) == 0) {
             return line;
         }
     }
     return "";
+}
+std::string vm_flags_at(uintptr_t a) {
+    return smaps_line_at(a, "VmFlags");
 }
 
 // The heap grows by about kHugeHeapBytes, and the blocks malloc hands out next lie in a mapping
@@ -118,6 +122,24 @@ TEST(FreshMemory, HeapGrowsInHugePages) {
     ASSERT_TRUE(shadeval::use_huge_pages_for_the_heap());
     // By the pad, less what its top already had free.
     EXPECT_GE(uintptr_t(sbrk(0)) - before, shadeval::kHugeHeapBytes / 2);
+    // The next block from the heap's top (larger than any block freed so far) lies in a huge
+    // page, written after the mapping was marked. Before the fix the heap's first blocks lay
+    // below its first whole huge page, or in one whose first page malloc had written before
+    // the madvise: small pages either way (AnonHugePages 0 kB).
+    auto* const first = static_cast<char*>(malloc(100 << 10));
+    ASSERT_NE(first, nullptr);
+    std::memset(first, 1, 100 << 10);
+    EXPECT_NE(vm_flags_at(uintptr_t(first)).find(" hg"), std::string::npos);
+    std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
+    std::string modes;
+    std::getline(thp, modes);
+    if (!modes.empty() && modes.find("[never]") == std::string::npos) {
+        const std::string huge = smaps_line_at(uintptr_t(first), "AnonHugePages");
+        long kb = 0;
+        std::istringstream(huge.substr(huge.find(':') + 1)) >> kb;
+        EXPECT_GE(kb, 2048) << huge << " (THP: " << modes << ")";
+    }
+    free(first);
     std::vector<uint32_t*> blocks;
     for (uint32_t i = 0; i < 20000; ++i) {
         blocks.push_back(static_cast<uint32_t*>(malloc(400)));
