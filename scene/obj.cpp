@@ -43,6 +43,23 @@ size_t utf8_length(std::string_view s, size_t i) {
     return 0;
 }
 
+// Whether u is [-]digits[.digits] (either digit run may be empty, not both) with at most 300
+// digits before the point: what from_chars reads whole, as a finite double, without the
+// call (most of the numbers of an OBJ file; anything else takes the full check).
+bool plain_decimal(std::string_view u) {
+    size_t i = u.size() > 0 && u[0] == '-' ? 1 : 0;
+    const size_t int_start = i;
+    while (i < u.size() && u[i] >= '0' && u[i] <= '9') ++i;
+    const size_t int_digits = i - int_start;
+    size_t frac_digits = 0;
+    if (i < u.size() && u[i] == '.') {
+        const size_t frac_start = ++i;
+        while (i < u.size() && u[i] >= '0' && u[i] <= '9') ++i;
+        frac_digits = i - frac_start;
+    }
+    return i == u.size() && int_digits + frac_digits > 0 && int_digits <= 300;
+}
+
 }  // namespace
 
 std::vector<std::string_view> obj_tokens(std::string_view s) {
@@ -63,6 +80,7 @@ std::vector<std::string_view> obj_tokens(std::string_view s) {
 std::string obj_number_problem(std::string_view t) {
     std::string_view u = t;
     if (!u.empty() && u[0] == '+') u.remove_prefix(1);
+    if (plain_decimal(u)) return {};
     double v = 0.0;
     const auto [end, ec] = std::from_chars(u.data(), u.data() + u.size(), v);
     if (u.empty() || end != u.data() + u.size() ||
@@ -79,6 +97,23 @@ std::string obj_number_problem(std::string_view t) {
 }
 
 namespace {
+
+// obj_tokens one at a time, without the list.
+class Tokens {
+  public:
+    explicit Tokens(std::string_view s) : s_(s) {}
+    bool next(std::string_view& token) {
+        while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\t')) ++i_;
+        const size_t start = i_;
+        while (i_ < s_.size() && s_[i_] != ' ' && s_[i_] != '\t') ++i_;
+        token = s_.substr(start, i_ - start);
+        return i_ > start;
+    }
+
+  private:
+    std::string_view s_;
+    size_t i_ = 0;
+};
 
 // A face corner: i, i/j, i//k or i/j/k, each a non-zero integer (negative counts back).
 bool is_corner(std::string_view t) {
@@ -97,7 +132,7 @@ bool is_corner(std::string_view t) {
         if (empty ? parts != 1 : (digits == 0 || nonzero == 0)) return false;
         // tinyobjloader reads an index into an int, wrapping past 2^31 (4294967299 became 3):
         // an index must fit, whatever the file's vertex count (checked later).
-        if (!empty) {
+        if (!empty && digits > 9) {  // nine digits or fewer always fit
             const std::string_view number = t.substr(start, i - start);
             long long v = 0;
             const char* b = number.data() + (number[0] == '+' ? 1 : 0);
@@ -118,7 +153,12 @@ bool is_corner(std::string_view t) {
 std::string check_lines(std::string_view text, size_t& number) {
     for (size_t pos = 0; pos < text.size();) {
         size_t end = pos;
-        while (end < text.size() && text[end] != '\n' && text[end] != '\r') ++end;
+        bool plain = true;  // only ASCII bytes other than NUL: no UTF-8 check needed
+        for (; end < text.size(); ++end) {
+            const auto c = uint8_t(text[end]);
+            if (c == '\n' || c == '\r') break;
+            plain = plain && c != 0 && c < 0x80;
+        }
         const std::string_view line = text.substr(pos, end - pos);
         pos = end;
         if (pos < text.size())
@@ -133,7 +173,7 @@ std::string check_lines(std::string_view text, size_t& number) {
             uint8_t(line[1]) == 0xBB && uint8_t(line[2]) == 0xBF)
             return "line 1: the file starts with a UTF-8 byte-order mark, which would hide its "
                    "first statement; expected plain ASCII or UTF-8 text without one";
-        for (size_t i = 0; i < line.size();) {
+        for (size_t i = 0; !plain && i < line.size();) {
             if (line[i] == '\0')
                 return fmt::format(
                     "line {}: a NUL byte; expected ASCII or UTF-8 text (is the "
@@ -155,32 +195,34 @@ std::string check_lines(std::string_view text, size_t& number) {
         };
         if (statement("v") || statement("vn")) {
             const bool vn = statement("vn");
-            auto args = obj_tokens(s.substr(vn ? 3 : 2));
-            for (size_t i = 0; i < args.size(); ++i)
-                if (args[i][0] == '#') {
-                    args.resize(i);
-                    break;
-                }
-            if (vn ? args.size() != 3 : (args.size() < 3 || args.size() > 7))
+            // The numbers up to a comment, read as they come (no list per line).
+            Tokens args(s.substr(vn ? 3 : 2));
+            size_t count = 0;
+            std::string err;
+            for (std::string_view a; args.next(a) && a[0] != '#'; ++count)
+                if (err.empty()) err = obj_number_problem(a);
+            if (vn ? count != 3 : (count < 3 || count > 7))
                 return fmt::format("line {}: {} with {} numbers; expected {}", number,
-                                   vn ? "vn" : "v", args.size(),
+                                   vn ? "vn" : "v", count,
                                    vn ? "vn x y z" : "v x y z (optionally w, or r g b)");
-            for (const auto& a : args)
-                if (auto err = obj_number_problem(a); !err.empty())
-                    return fmt::format("line {}: {}", number, err);
+            if (!err.empty()) return fmt::format("line {}: {}", number, err);
         } else if (s == "f" || (s.size() > 1 && s[0] == 'f' && s[1] == '#')) {
             return fmt::format("line {}: a face with no corners; expected at least 3", number);
         } else if (statement("f")) {
-            const auto corners = obj_tokens(s.substr(2));
-            if (corners.size() < 3)
+            Tokens corners(s.substr(2));
+            size_t count = 0;
+            std::string_view bad;
+            bool any_bad = false;
+            for (std::string_view c; corners.next(c); ++count)
+                if (!any_bad && !is_corner(c)) any_bad = true, bad = c;
+            if (count < 3)
                 return fmt::format("line {}: a face with {} corner{}; expected at least 3", number,
-                                   corners.size(), corners.size() == 1 ? "" : "s");
-            for (const auto& c : corners)
-                if (!is_corner(c))
-                    return fmt::format(
-                        "line {}: face corner \"{}\" is not i, i/j, i//k or "
-                        "i/j/k with non-zero integer indices (each within +-2147483647)",
-                        number, c);
+                                   count, count == 1 ? "" : "s");
+            if (any_bad)
+                return fmt::format(
+                    "line {}: face corner \"{}\" is not i, i/j, i//k or "
+                    "i/j/k with non-zero integer indices (each within +-2147483647)",
+                    number, bad);
         }
     }
     return {};
