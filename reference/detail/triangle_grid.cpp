@@ -44,7 +44,7 @@ struct TrianglePoints {
 struct BoxPoints {
     static constexpr int kCorners = 8;
     const std::vector<GridBox>& boxes;
-    static GridCost cost() { return {kGridCellsPerBox, kGridReferencesPerBox}; }
+    GridCost cost() const { return box_grid_cost(size()); }
     size_t size() const { return boxes.size(); }
     void get(uint32_t i, dvec3* p) const {
         const GridBox& b = boxes[i];

@@ -61,18 +61,30 @@ inline constexpr double kGridReferencesPerTriangle = 4.0;
 inline constexpr size_t kFineGridTriangles = size_t(1) << 16;
 // The same for the object grids' boxes (a light's spheres and boxes; reference/plan.h says
 // when they are built). Measured on the scale sweep's crowds against 2 and 4 (render loop,
-// min of 5): 10^4 objects 0.0134 s against 0.0147, 10^5 0.0245 against 0.0226; 8 and 16
-// cost 5 ms more set-up at 10^4. These grids are not counted in kTriangleGridMaxReferences:
-// at most 8 references (64 bytes) per object and light.
+// min of 5): 10^4 objects 0.0134 s against 0.0147, 10^5 0.0245 against 0.0226. These grids
+// are not counted in kTriangleGridMaxReferences: at most 8 references (64 bytes) per object
+// and light, twice that below kFineGridBoxes objects (box_grid_cost).
 inline constexpr double kGridCellsPerBox = 4.0;
 inline constexpr double kGridReferencesPerBox = 8.0;
+// Below this many objects a light's object grid takes twice the cells and references per
+// object. A dense crowd (objects close beside each other, tall boxes) filled each cell with
+// about 11 objects, nearly all tested by every shadow ray from the ground and none of them
+// blocking it. Measured (render loop, min of 5, one pinned CPU): random crowds of 12 000
+// and 36 000 spheres and boxes 0.0245 -> 0.0235 s and 0.0352 -> 0.0335 s, the sweep's
+// crowd-10^4 0.0117 -> 0.0114 s, set-up and peak memory unchanged within 1 %; 16 and 32
+// gained 1 % more; at 10^5 objects 8 and 16 were 2 % slower (crowd-10^5 0.0168 -> 0.0172 s).
+inline constexpr size_t kFineGridBoxes = size_t(1) << 16;
 struct GridCost {
     double cells, references;  // per primitive
 };
-// The cost model of a grid over `triangles` triangles.
+// The cost model of a grid over `triangles` triangles, or over `boxes` objects' bounds.
 inline GridCost triangle_grid_cost(size_t triangles) {
     const double f = triangles < kFineGridTriangles ? 2.0 : 1.0;
     return {f * kGridCellsPerTriangle, f * kGridReferencesPerTriangle};
+}
+inline GridCost box_grid_cost(size_t boxes) {
+    const double f = boxes < kFineGridBoxes ? 2.0 : 1.0;
+    return {f * kGridCellsPerBox, f * kGridReferencesPerBox};
 }
 
 // kTriangleGridMinTriangles: reference/plan.h (which meshes get grids is part of the plan).

@@ -275,6 +275,71 @@ TEST(TriangleGrid, NearestHitAgreesWithTheBvhInFloat) {
     nearest<float>(52);
 }
 
+// A light's grid over objects' bounds (its spheres and boxes): within the cost model's
+// references (twice them below kFineGridBoxes objects), and every box a shadow ray from a
+// point under a dense crowd meets (slab test, 0 < t < the light's distance) is in that ray's
+// span before the depth where its scan stops.
+TEST(TriangleGrid, BoxGridsHoldEveryBoxAShadowRayMeets) {
+    EXPECT_EQ(box_grid_cost(1000).references, 2 * kGridReferencesPerBox);
+    EXPECT_EQ(box_grid_cost(1000).cells, 2 * kGridCellsPerBox);
+    EXPECT_EQ(box_grid_cost(kFineGridBoxes).references, kGridReferencesPerBox);
+    GridUniform uniform(17);
+    std::vector<GridBox> boxes;
+    for (int i = 0; i < 3000; ++i) {  // about 3 per unit of ground: cells hold several
+        const dvec3 c(uniform(-15, 15), 0, uniform(-15, 15));
+        const double s = uniform(0.2, 0.7), h = uniform(0.3, 1.5);
+        boxes.push_back({c - dvec3(s, 0, s), c + dvec3(s, h, s)});
+    }
+    auto meets = [&](const GridBox& b, const dvec3& o, const dvec3& d, double t_max) {
+        double t0 = 0, t1 = t_max;
+        for (int a = 0; a < 3; ++a) {
+            if (d[a] == 0) {
+                if (o[a] < b.lo[a] || o[a] > b.hi[a]) return false;
+                continue;
+            }
+            double ta = (b.lo[a] - o[a]) / d[a], tb = (b.hi[a] - o[a]) / d[a];
+            if (ta > tb) std::swap(ta, tb);
+            t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+        }
+        return t0 < t1;
+    };
+    const dvec3 to_light = glm::normalize(dvec3(0.4, 1, 0.5)), light(20, 50, 10);
+    const auto directional = TriangleGrid<double>::directional_boxes(boxes, to_light);
+    const auto point = TriangleGrid<double>::point_boxes(boxes, light);
+    for (const auto* g : {&directional, &point}) {
+        ASSERT_FALSE(g->empty());
+        EXPECT_LE(double(g->entries()),
+                  2 * kGridReferencesPerBox * double(boxes.size()) + 4096.0 * 6);
+        EXPECT_GE(g->entries(), boxes.size());
+    }
+    int met = 0;
+    for (int k = 0; k < 4000; ++k) {
+        const dvec3 o(uniform(-16, 16), uniform(0, 0.5), uniform(-16, 16));
+        for (const bool is_point : {false, true}) {
+            const TriangleGrid<double>& g = is_point ? point : directional;
+            const dvec3 d = is_point ? glm::normalize(light - o) : to_light;
+            const double t_max =
+                is_point ? glm::length(light - o) : std::numeric_limits<double>::infinity();
+            TriangleGrid<double>::Cell cell;
+            ASSERT_TRUE(g.shadow_cell(Ray<double>{o, d}, cell));
+            const auto span = TriangleGrid<double>::span_at(cell);
+            std::vector<bool> listed(boxes.size(), false);
+            for (auto* e = span.cell; e != span.cell_end && double(e->key) <= span.key; ++e)
+                listed[e->triangle] = true;
+            for (auto* e = span.all; e != span.all_end && double(e->key) <= span.key; ++e)
+                listed[e->triangle] = true;
+            for (uint32_t i = 0; i < boxes.size(); ++i)
+                if (meets(boxes[i], o, d, t_max)) {
+                    ++met;
+                    ASSERT_TRUE(listed[i])
+                        << "box " << i << (is_point ? " (point)" : " (directional)") << " ray "
+                        << k;
+                }
+        }
+    }
+    EXPECT_GT(met, 1000);  // the rays do meet boxes
+}
+
 // The grid does less work than the BVH would for the same answers only if cells stay small:
 // every triangle lands in a few cells, not in all of them. And grids keep to a memory budget:
 // the cost model's references per triangle, and a budget for all grids of a render.
