@@ -56,8 +56,9 @@ void assign_prefaulted(std::vector<T>& v, size_t n, const T& value) {
 // MADV_HUGEPAGE, so that its pages come 2 MiB at a time. The heap's free top below the first
 // whole huge page stays allocated (at most 2 MiB of addresses, a page of each 64 KiB block
 // touched): the heap starts anywhere within a huge page, and a small mesh's whole set-up
-// fitted below it, in small pages (measured, mesh of 10^3 triangles: 0 to 300 faults by the
-// heap's start, 84 of them in the grids). It changes no value; where the kernel gives no
+// fitted below it, in small pages (measured, a mesh of 10^3 triangles: 81-87 page faults in
+// the BVH and grids and 4-278 in the outputs, by where the heap started; now 4 and 4). It
+// changes no value; where the kernel gives no
 // huge pages (THP "never") only the padding stays. False when the heap did not grow or the
 // range could not be marked.
 inline constexpr size_t kHugeHeapBytes = size_t(256) << 20;
@@ -81,7 +82,8 @@ inline bool use_huge_pages_for_the_heap() {
         return false;
     }
     const bool marked = madvise(reinterpret_cast<void*>(from), after - from, MADV_HUGEPAGE) == 0;
-    while (held.size() < 8192 && uintptr_t(held.back()) + kBlock < from)
+    // At most 4 MiB to the boundary: 64 blocks, and a few more for free blocks found below.
+    for (int more = 0; more < 128 && uintptr_t(held.back()) + kBlock < from; ++more)
         held.push_back(malloc(kBlock));
     for (void* p : held)
         if (uintptr_t(p) >= from) free(p);  // the rest stay: the small pages' free space

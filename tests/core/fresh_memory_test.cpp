@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -105,6 +106,16 @@ std::string vm_flags_at(uintptr_t a) {
     return smaps_line_at(a, "VmFlags");
 }
 
+// /proc/vmstat's count of huge-page faults that fell back to small pages (-1: unreadable).
+long thp_fault_fallbacks() {
+    std::ifstream vmstat("/proc/vmstat");
+    std::string name;
+    long value = 0;
+    while (vmstat >> name >> value)
+        if (name == "thp_fault_fallback") return value;
+    return -1;
+}
+
 // The heap grows by about kHugeHeapBytes, and the blocks malloc hands out next lie in a mapping
 // marked for huge pages ("hg"); what they hold is what was written.
 TEST(FreshMemory, HeapGrowsInHugePages) {
@@ -126,6 +137,10 @@ TEST(FreshMemory, HeapGrowsInHugePages) {
     // page, written after the mapping was marked. Before the fix the heap's first blocks lay
     // below its first whole huge page, or in one whose first page malloc had written before
     // the madvise: small pages either way (AnonHugePages 0 kB).
+    // (Unless the kernel had no huge page to give: THP "never", or a fault that fell back to
+    // small pages, counted in /proc/vmstat; neither happens for a range it never saw as
+    // eligible.)
+    const long fallbacks = thp_fault_fallbacks();
     auto* const first = static_cast<char*>(malloc(100 << 10));
     ASSERT_NE(first, nullptr);
     std::memset(first, 1, 100 << 10);
@@ -133,7 +148,9 @@ TEST(FreshMemory, HeapGrowsInHugePages) {
     std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
     std::string modes;
     std::getline(thp, modes);
-    if (!modes.empty() && modes.find("[never]") == std::string::npos) {
+    if (thp_fault_fallbacks() != fallbacks) {
+        std::printf("the kernel had no huge page to give (thp_fault_fallback grew)\n");
+    } else if (!modes.empty() && modes.find("[never]") == std::string::npos) {
         const std::string huge = smaps_line_at(uintptr_t(first), "AnonHugePages");
         long kb = 0;
         std::istringstream(huge.substr(huge.find(':') + 1)) >> kb;
