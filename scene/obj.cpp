@@ -60,18 +60,29 @@ bool plain_decimal(std::string_view u) {
     return i == u.size() && int_digits + frac_digits > 0 && int_digits <= 300;
 }
 
+// obj_tokens one at a time, without the list (check_lines reads them so).
+class Tokens {
+  public:
+    explicit Tokens(std::string_view s) : s_(s) {}
+    bool next(std::string_view& token) {
+        while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\t')) ++i_;
+        const size_t start = i_;
+        while (i_ < s_.size() && s_[i_] != ' ' && s_[i_] != '\t') ++i_;
+        token = s_.substr(start, i_ - start);
+        return i_ > start;
+    }
+
+  private:
+    std::string_view s_;
+    size_t i_ = 0;
+};
+
 }  // namespace
 
 std::vector<std::string_view> obj_tokens(std::string_view s) {
     std::vector<std::string_view> out;
-    size_t i = 0;
-    while (i < s.size()) {
-        while (i < s.size() && (s[i] == ' ' || s[i] == '\t')) ++i;
-        size_t j = i;
-        while (j < s.size() && s[j] != ' ' && s[j] != '\t') ++j;
-        if (j > i) out.push_back(s.substr(i, j - i));
-        i = j;
-    }
+    Tokens tokens(s);
+    for (std::string_view t; tokens.next(t);) out.push_back(t);
     return out;
 }
 
@@ -97,23 +108,6 @@ std::string obj_number_problem(std::string_view t) {
 }
 
 namespace {
-
-// obj_tokens one at a time, without the list.
-class Tokens {
-  public:
-    explicit Tokens(std::string_view s) : s_(s) {}
-    bool next(std::string_view& token) {
-        while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\t')) ++i_;
-        const size_t start = i_;
-        while (i_ < s_.size() && s_[i_] != ' ' && s_[i_] != '\t') ++i_;
-        token = s_.substr(start, i_ - start);
-        return i_ > start;
-    }
-
-  private:
-    std::string_view s_;
-    size_t i_ = 0;
-};
 
 // A face corner: i, i/j, i//k or i/j/k, each a non-zero integer (negative counts back).
 bool is_corner(std::string_view t) {
