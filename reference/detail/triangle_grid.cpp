@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include <glm/geometric.hpp>
 
@@ -91,7 +92,7 @@ struct TriangleGrid<T>::Footprint {
     float u_lo, u_hi, v_lo, v_hi;  // the widened bounds, rounded outward
     Entry entry;
     // From the bounds in double (relative to the grid's reference point).
-    Footprint(double ul, double uh, double vl, double vh, Entry e)
+    SHADEVAL_INLINE Footprint(double ul, double uh, double vl, double vh, Entry e)
         : u_lo(float_below(ul)),
           u_hi(float_above(uh)),
           v_lo(float_below(vl)),
@@ -99,16 +100,102 @@ struct TriangleGrid<T>::Footprint {
           entry(e) {}
 };
 
-// The cells of a face's footprints at one resolution: counting (how many references) and
-// filling both walk the same rectangles.
-template <typename Footprint, typename Visit>
-void for_each_cell(const std::vector<Footprint>& footprints, double u0, double su, int nu,
-                   double v0, double sv, int nv, Visit&& visit) {
-    for (const auto& p : footprints) {
+// A triangle's projection on a face: its corners' (u, v) and its widening m along both axes
+// (its widened footprint lies within the triangle of these corners grown by m each way).
+struct Hull {
+    double u[3], v[3], m;
+};
+
+// Footprints without hulls (the objects' bounds, small meshes) keep their rectangles.
+struct NoHull {
+    bool operator()(uint32_t, Hull&) const { return false; }
+};
+
+// Which cells of a row a hull can meet: the separating axis test on its three edges'
+// normals (the rectangle's own axes are the footprint's bounding rectangle, already
+// applied). A cell whose projection on one of them lies beyond the hull's, grown by m, is
+// clear of it; on a row of cells, those not clear form one run, found without visiting them.
+// Everything is grown by far more than the rounding here (a few units in the last place):
+// the hull's extents by a billionth of the magnitudes involved, each cell by a millionth of
+// its size (floor((u - u0) su) rounds too), each run by a thousandth of a cell.
+class HullRows {
+  public:
+    HullRows(const Hull& h, double u0, double su, double v0, double sv, double scale)
+        : u0_(u0), su_(su), v0_(v0), sv_(sv) {
+        for (int c = 0; c < 3; ++c) scale = std::max({scale, std::abs(h.u[c]), std::abs(h.v[c])});
+        const double hu = (0.5 + 1e-6) / su, hv = (0.5 + 1e-6) / sv;  // a cell's half sizes
+        for (int k = 0; k < 3; ++k) {
+            const int a = k, b = (k + 1) % 3;
+            nu_[k] = h.v[a] - h.v[b];
+            nv_[k] = h.u[b] - h.u[a];
+            double s_lo = std::numeric_limits<double>::max(), s_hi = -s_lo;
+            for (int c = 0; c < 3; ++c) {
+                const double s = nu_[k] * h.u[c] + nv_[k] * h.v[c];
+                s_lo = std::min(s_lo, s), s_hi = std::max(s_hi, s);
+            }
+            const double n1 = std::abs(nu_[k]) + std::abs(nv_[k]);
+            // The cell's reach along the normal from its centre, and the tolerance.
+            const double r = std::abs(nu_[k]) * (hu + h.m) + std::abs(nv_[k]) * (hv + h.m);
+            const double tol = 1e-9 * n1 * (scale + h.m + 1.0);
+            lo_[k] = s_lo - r - tol, hi_[k] = s_hi + r + tol;
+            inv_[k] = nu_[k] != 0.0 ? 1.0 / nu_[k] : 0.0;
+        }
+        slack_ = 1e-3 + 1e-9 * (scale + h.m + 1.0) * su;
+    }
+    // The run [i_lo, i_hi] of row j's cells (within [i0, i1]) that the hull can meet;
+    // false when there is none.
+    bool run(int j, int i0, int i1, int& i_lo, int& i_hi) const {
+        const double cv = v0_ + (double(j) + 0.5) / sv_;
+        // A cell of centre (cu, cv) can meet the hull when lo <= nu cu + nv cv <= hi on
+        // every edge: an interval of cu.
+        double a = -std::numeric_limits<double>::infinity(), b = -a;
+        for (int k = 0; k < 3; ++k) {
+            const double lo = lo_[k] - nv_[k] * cv, hi = hi_[k] - nv_[k] * cv;
+            if (nu_[k] > 0.0) {
+                a = std::max(a, lo * inv_[k]), b = std::min(b, hi * inv_[k]);
+            } else if (nu_[k] < 0.0) {
+                a = std::max(a, hi * inv_[k]), b = std::min(b, lo * inv_[k]);
+            } else if (!(lo <= 0.0 && 0.0 <= hi)) {
+                return false;
+            }
+        }
+        if (!(a <= b)) return false;
+        // Cells whose centre u0 + (i + 0.5) / su lies in [a, b].
+        const double x = (a - u0_) * su_ - 0.5 - slack_, y = (b - u0_) * su_ - 0.5 + slack_;
+        i_lo = x > double(i0) ? (x <= double(i1) ? int(std::ceil(x)) : i1 + 1) : i0;
+        i_hi = y < double(i1) ? (y >= double(i0) ? int(std::floor(y)) : i0 - 1) : i1;
+        return i_lo <= i_hi;
+    }
+
+  private:
+    double u0_, su_, v0_, sv_, slack_;
+    double nu_[3], nv_[3], lo_[3], hi_[3], inv_[3];
+};
+
+// The cells of a face's footprints at one resolution, a run of a row at a time: counting (how
+// many references) and filling both walk the same cells. A footprint whose rectangle spans
+// two or more cells each way skips those its hull (if it has one) cannot meet; a rectangle
+// one cell wide or high is met in every cell, the hull being connected.
+template <typename Footprint, typename HullOf, typename Visit>
+void for_each_run(const std::vector<Footprint>& footprints, size_t stride, const HullOf& hull_of,
+                  double u0, double su, int nu, double v0, double sv, int nv, double scale,
+                  Visit&& visit) {
+    Hull h;
+    for (size_t k = 0; k < footprints.size(); k += stride) {
+        const Footprint& p = footprints[k];
         const int i0 = cell(p.u_lo, u0, su, nu), i1 = cell(p.u_hi, u0, su, nu);
         const int j0 = cell(p.v_lo, v0, sv, nv), j1 = cell(p.v_hi, v0, sv, nv);
+        if (!std::is_same_v<HullOf, NoHull> && i1 > i0 && j1 > j0 && su > 0.0 && sv > 0.0 &&
+            hull_of(p.entry.triangle, h)) {
+            const HullRows rows(h, u0, su, v0, sv, scale);
+            int i_lo, i_hi;
+            for (int j = j0; j <= j1; ++j)
+                if (rows.run(j, i0, i1, i_lo, i_hi))
+                    visit(size_t(j) * size_t(nu) + size_t(i_lo), i_hi - i_lo + 1, p.entry);
+            continue;
+        }
         for (int j = j0; j <= j1; ++j)
-            for (int i = i0; i <= i1; ++i) visit(size_t(j) * size_t(nu) + size_t(i), p.entry);
+            visit(size_t(j) * size_t(nu) + size_t(i0), i1 - i0 + 1, p.entry);
     }
 }
 
@@ -128,21 +215,21 @@ SHADEVAL_INLINE const typename TriangleGrid<T>::Face* TriangleGrid<T>::cube_face
 
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
-                                             size_t max_references) {
-    return directional_of(TrianglePoints<T>{bvh}, to_light, max_references);
+                                             size_t max_references, size_t hull_from) {
+    return directional_of(TrianglePoints<T>{bvh}, to_light, max_references, hull_from);
 }
 
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::directional_boxes(const std::vector<GridBox>& boxes,
                                                    const vec3t<T>& to_light,
                                                    size_t max_references) {
-    return directional_of(BoxPoints{boxes}, to_light, max_references);
+    return directional_of(BoxPoints{boxes}, to_light, max_references, SIZE_MAX);
 }
 
 template <typename T>
 template <typename Points>
 TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3t<T>& to_light,
-                                                size_t max_references) {
+                                                size_t max_references, size_t hull_from) {
     if (points.size() == 0) return {};  // nothing to hold (and no centre to take)
     TriangleGrid g;
     g.directional_ = true;
@@ -176,27 +263,42 @@ TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3
                                 Entry{float_below(-(far + widen)), i});
     }
     std::vector<Face> faces;
-    faces.push_back(make_face(std::move(footprints), {}, points.cost()));
+    if constexpr (Points::kCorners == 3) {
+        if (footprints.size() >= hull_from) {
+            auto hull = [&](uint32_t i, Hull& h) {
+                points.get(i, p);
+                h.m = kWiden<T> * (magnitude(p) + g.query_limit_);
+                for (int c = 0; c < 3; ++c) {
+                    h.u[c] = glm::dot(p[c], g.a_) - g.ru_;
+                    h.v[c] = glm::dot(p[c], g.b_) - g.rv_;
+                }
+                return true;
+            };
+            faces.push_back(make_face(std::move(footprints), {}, points.cost(), hull));
+        }
+    }
+    if (faces.empty())
+        faces.push_back(make_face(std::move(footprints), {}, points.cost(), NoHull{}));
     if (!g.keep_faces(std::move(faces), max_references)) return {};
     return g;
 }
 
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::point(const Bvh<T>& bvh, const vec3t<T>& position,
-                                       size_t max_references) {
-    return point_of(TrianglePoints<T>{bvh}, position, max_references);
+                                       size_t max_references, size_t hull_from) {
+    return point_of(TrianglePoints<T>{bvh}, position, max_references, hull_from);
 }
 
 template <typename T>
 TriangleGrid<T> TriangleGrid<T>::point_boxes(const std::vector<GridBox>& boxes,
                                              const vec3t<T>& position, size_t max_references) {
-    return point_of(BoxPoints{boxes}, position, max_references);
+    return point_of(BoxPoints{boxes}, position, max_references, SIZE_MAX);
 }
 
 template <typename T>
 template <typename Points>
 TriangleGrid<T> TriangleGrid<T>::point_of(const Points& points, const vec3t<T>& position,
-                                          size_t max_references) {
+                                          size_t max_references, size_t hull_from) {
     if (points.size() == 0) return {};
     TriangleGrid g;
     g.directional_ = false;
@@ -206,16 +308,41 @@ TriangleGrid<T> TriangleGrid<T>::point_of(const Points& points, const vec3t<T>& 
     // The six faces are independent: built side by side (face 2 * axis + (sign < 0)).
     std::vector<Face> faces(6);
     detail::parallel_for_each_index(0, 6, [&](int f) {
-        faces[size_t(f)] = g.point_face(points, f / 2, f % 2 ? -1.0 : 1.0, light);
+        faces[size_t(f)] = g.point_face(points, f / 2, f % 2 ? -1.0 : 1.0, light, hull_from);
     });
     if (!g.keep_faces(std::move(faces), max_references)) return {};
     return g;
 }
 
+namespace {
+
+// The corners q (relative to a point light, all at depths sign * q[axis] >= z_lo > 2 widen)
+// projected on the face of `axis`, `sign`: u and v, and how far the primitive widened by
+// `widen` reaches beyond them in u and v. Both the footprint's rectangle and its hull.
+template <int N>
+double project(const dvec3 (&q)[N], int axis, double sign, double widen, double z_lo, double* u,
+               double* v) {
+    const int ia = (axis + 1) % 3, ib = (axis + 2) % 3;
+    double extent = 0.0;
+    for (int c = 0; c < N; ++c) {
+        const double z = sign * q[c][axis];
+        u[c] = q[c][ia] / z, v[c] = q[c][ib] / z;
+        extent = std::max({extent, std::abs(u[c]), std::abs(v[c])});
+    }
+    // A point at depth z >= z_lo moved by up to `widen` in each coordinate moves by at
+    // most widen (1 + |u|) / (z - widen) in u (and likewise in v); the projection is
+    // convex, so |u| <= extent over the primitive's hull. The last term covers this
+    // computation's own rounding.
+    return widen * (1.0 + extent) / (z_lo - widen) * (1.0 + 1e-6) + 1e-12 * (1.0 + extent);
+}
+
+}  // namespace
+
 template <typename T>
 template <typename Points>
 typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Points& points, int axis,
-                                                           double sign, double light) const {
+                                                           double sign, double light,
+                                                           size_t hull_from) const {
     const int ia = (axis + 1) % 3, ib = (axis + 2) % 3;
     // Room for every primitive at once: a vector grown by doubling would hold the old and
     // the new array together at each step (the peak memory of a big mesh's set-up); the
@@ -257,20 +384,13 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Points& points,
             everywhere.push_back(entry);
             continue;
         }
+        double u[Points::kCorners], w[Points::kCorners];
+        const double m = project(q, axis, sign, widen, z_lo, u, w);
         double u_lo = std::numeric_limits<double>::max(), u_hi = -u_lo, v_lo = u_lo, v_hi = -u_lo;
-        double extent = 0.0;
-        for (const dvec3& v : q) {
-            const double z = sign * v[axis], u = v[ia] / z, w = v[ib] / z;
-            u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u);
-            v_lo = std::min(v_lo, w), v_hi = std::max(v_hi, w);
-            extent = std::max({extent, std::abs(u), std::abs(w)});
+        for (int c = 0; c < Points::kCorners; ++c) {
+            u_lo = std::min(u_lo, u[c]), u_hi = std::max(u_hi, u[c]);
+            v_lo = std::min(v_lo, w[c]), v_hi = std::max(v_hi, w[c]);
         }
-        // A point at depth z >= z_lo moved by up to `widen` in each coordinate moves by at
-        // most widen (1 + |u|) / (z - widen) in u (and likewise in v); the projection is
-        // convex, so |u| <= extent over the primitive's hull. The last term covers this
-        // computation's own rounding.
-        const double m =
-            widen * (1.0 + extent) / (z_lo - widen) * (1.0 + 1e-6) + 1e-12 * (1.0 + extent);
         u_lo -= m, u_hi += m, v_lo -= m, v_hi += m;
         // The face sees only directions with |u|, |v| <= 1 (a query's u, v are the ratio of
         // smaller to larger components, so within [-1, 1] exactly).
@@ -278,13 +398,28 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Points& points,
         footprints.emplace_back(std::max(u_lo, -1.0), std::min(u_hi, 1.0), std::max(v_lo, -1.0),
                                 std::min(v_hi, 1.0), entry);
     }
-    return make_face(std::move(footprints), std::move(everywhere), points.cost());
+    if constexpr (Points::kCorners == 3) {
+        if (footprints.size() >= hull_from) {
+            auto hull = [&](uint32_t i, Hull& h) {
+                points.get(i, q);
+                const double widen = kWiden<T> * (magnitude(q) + query_limit_ + light);
+                double z_lo = std::numeric_limits<double>::max();
+                for (dvec3& v : q) v -= light_, z_lo = std::min(z_lo, sign * v[axis]);
+                h.m = project(q, axis, sign, widen, z_lo, h.u, h.v);
+                return true;
+            };
+            return make_face(std::move(footprints), std::move(everywhere), points.cost(), hull);
+        }
+    }
+    return make_face(std::move(footprints), std::move(everywhere), points.cost(), NoHull{});
 }
 
 template <typename T>
+template <typename HullOf>
 typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint> footprints,
                                                           std::vector<Entry> everywhere,
-                                                          const GridCost& cost) {
+                                                          const GridCost& cost,
+                                                          const HullOf& hull) {
     auto by_key = [](const Entry& x, const Entry& y) {
         return x.key < y.key || (x.key == y.key && x.triangle < y.triangle);
     };
@@ -307,31 +442,74 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint>
     auto axis_cells = [](double c) {
         return int(std::clamp(std::ceil(c), 1.0, double(kMaxCellsPerAxis)));
     };
+    const double scale = std::max({std::abs(f.u0), std::abs(f.u1), std::abs(f.v0), std::abs(f.v1)});
     f.nu = axis_cells(std::sqrt(cost.cells * n * aspect));
     f.nv = axis_cells(std::sqrt(cost.cells * n / aspect));
+    const double budget =
+        cost.references * n * (std::is_same_v<HullOf, NoHull> ? 1.0 : kHullBudget) + 4096.0;
+    // With hulls (faces of kHullGridTriangles triangles or more), a resolution whose rectangles
+    // exceed the budget may fit. Counting with hulls costs a hull per footprint, so it is done
+    // only when an estimate from every 16th footprint says that it may fit; a count that fits
+    // is kept (f.start).
+    constexpr bool hulls = !std::is_same_v<HullOf, NoHull>;
+    auto runs = [&](size_t stride, auto&& visit) {
+        for_each_run(footprints, stride, hull, f.u0, f.su, f.nu, f.v0, f.sv, f.nv, scale, visit);
+    };
+    auto rectangles = [&](size_t stride) {
+        size_t total = 0;
+        for (size_t k = 0; k < footprints.size(); k += stride) {
+            const Footprint& p = footprints[k];
+            total += size_t(cell(p.u_hi, f.u0, f.su, f.nu) - cell(p.u_lo, f.u0, f.su, f.nu) + 1) *
+                     size_t(cell(p.v_hi, f.v0, f.sv, f.nv) - cell(p.v_lo, f.v0, f.sv, f.nv) + 1);
+        }
+        return total;
+    };
+    // start[c + 1] = how many entries cell c holds; the total.
+    auto count = [&] {
+        f.start.assign(size_t(f.nu) * size_t(f.nv) + 1, 0u);
+        size_t total = 0;
+        runs(1, [&](size_t c, int k, const Entry&) {
+            for (uint32_t* s = f.start.data() + c + 1; s < f.start.data() + c + 1 + k; ++s) ++*s;
+            total += size_t(k);
+        });
+        return total;
+    };
+    bool counted = false;
     for (;;) {
         f.su = wu > 0.0 ? double(f.nu) / wu : 0.0;
         f.sv = wv > 0.0 ? double(f.nv) / wv : 0.0;
-        size_t total = 0;
-        for (const auto& p : footprints)
-            total += size_t(cell(p.u_hi, f.u0, f.su, f.nu) - cell(p.u_lo, f.u0, f.su, f.nu) + 1) *
-                     size_t(cell(p.v_hi, f.v0, f.sv, f.nv) - cell(p.v_lo, f.v0, f.sv, f.nv) + 1);
-        if (double(total) <= cost.references * n + 4096.0 || (f.nu == 1 && f.nv == 1)) break;
+        const size_t total = rectangles(1);
+        if (double(total) <= budget || (f.nu == 1 && f.nv == 1)) break;
+        if constexpr (hulls) {
+            size_t sampled = 0;
+            runs(16, [&](size_t, int k, const Entry&) { sampled += size_t(k); });
+            const double estimate = double(total) * double(sampled) / double(rectangles(16));
+            if (estimate <= 1.05 * budget && double(count()) <= budget) {
+                counted = true;
+                break;
+            }
+        }
         f.nu = std::max(1, f.nu * 3 / 4);
         f.nv = std::max(1, f.nv * 3 / 4);
     }
-    // Count, then fill cell by cell (start[c] is where cell c's entries begin), in key
-    // order: the footprints sorted once, so that every cell's entries come out sorted.
-    std::sort(footprints.begin(), footprints.end(),
-              [&](const Footprint& x, const Footprint& y) { return by_key(x.entry, y.entry); });
-    f.start.assign(size_t(f.nu) * size_t(f.nv) + 1, 0u);
-    for_each_cell(footprints, f.u0, f.su, f.nu, f.v0, f.sv, f.nv,
-                  [&](size_t c, const Entry&) { ++f.start[c + 1]; });
+    // Count, then fill cell by cell (start[c] is where cell c's entries begin), in key order.
+    // Without hulls the footprints are sorted once, so that every cell's entries come out
+    // sorted; with them each cell is sorted after, so that the hulls are read in the order
+    // of their primitives, not in random order (mesh-10^6's set-up 1.96 -> 1.82 s; for the
+    // small grids of 10^3 triangles, sorting each cell cost 25 % more).
+    if (!counted) count();
     for (size_t c = 1; c < f.start.size(); ++c) f.start[c] += f.start[c - 1];
+    if constexpr (!hulls)
+        std::sort(footprints.begin(), footprints.end(),
+                  [&](const Footprint& x, const Footprint& y) { return by_key(x.entry, y.entry); });
     f.entries.resize(f.start.back());
     std::vector<uint32_t> fill(f.start.begin(), f.start.end() - 1);
-    for_each_cell(footprints, f.u0, f.su, f.nu, f.v0, f.sv, f.nv,
-                  [&](size_t c, const Entry& e) { f.entries[fill[c]++] = e; });
+    runs(1, [&](size_t c, int k, const Entry& e) {
+        for (size_t i = c; i < c + size_t(k); ++i) f.entries[fill[i]++] = e;
+    });
+    if constexpr (hulls)
+        for (size_t c = 0; c + 1 < f.start.size(); ++c)
+            std::sort(f.entries.begin() + f.start[c], f.entries.begin() + f.start[c + 1], by_key);
     return f;
 }
 
@@ -555,6 +733,13 @@ template <typename T>
 size_t TriangleGrid<T>::entries() const {
     size_t n = 0;
     for (const auto& f : faces_) n += f.references();
+    return n;
+}
+
+template <typename T>
+size_t TriangleGrid<T>::cells() const {
+    size_t n = 0;
+    for (const auto& f : faces_) n += size_t(f.nu) * size_t(f.nv);
     return n;
 }
 

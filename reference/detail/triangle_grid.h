@@ -41,15 +41,16 @@ namespace shadeval {
 // Memory (the cost model). A grid costs 8 bytes per reference (a cell's entry: a triangle and
 // its depth key) and 4 bytes per cell; a triangle is referenced by every cell that its widened
 // projection's bounding rectangle overlaps, about (1 + w)(1 + h) cells for a footprint w x h
-// cells wide. Larger cells mean fewer references per triangle but more triangles per cell for
-// a ray to test. A face starts at kGridCellsPerTriangle cells per triangle it holds and is made
-// coarser (3/4 per axis at a time) until it holds at most kGridReferencesPerTriangle
-// references per triangle (+ 4096; both doubled below kFineGridTriangles, triangle_grid_cost):
-// a grid costs at most about 8 * 4 + 4 * 2 = 40 bytes per triangle per face that sees it (a point
-// grid's six faces share the triangles out; one across faces counts in each). Measured (1 thread,
-// loop CPU time, min of 7, against the earlier 16-byte entries at up to 32 references per
-// triangle): 1e5- and 1e6-triangle smooth spheres x1.16 and x1.32 faster, smooth-mesh-obj x1.05
-// (fewer bytes per ray); at 2 references and 1 cell per triangle the 1e5 sphere is x0.69 (slower).
+// cells wide (in large grids only those its projection can meet: kHullGridTriangles). Larger cells
+// mean fewer references per triangle but more triangles per cell for a ray to test. A face starts
+// at kGridCellsPerTriangle cells per triangle it holds and is made coarser (3/4 per axis at a time)
+// until it holds at most kGridReferencesPerTriangle references per triangle (+ 4096; both doubled
+// below kFineGridTriangles, triangle_grid_cost): a grid costs at most about 8 * 4 + 4 * 2 = 40
+// bytes per triangle per face that sees it (a point grid's six faces share the triangles out; one
+// across faces counts in each). Measured (1 thread, loop CPU time, min of 7, against the earlier
+// 16-byte entries at up to 32 references per triangle): 1e5- and 1e6-triangle smooth spheres x1.16
+// and x1.32 faster, smooth-mesh-obj x1.05 (fewer bytes per ray); at 2 references and 1 cell per
+// triangle the 1e5 sphere is x0.69 (slower).
 inline constexpr double kGridCellsPerTriangle = 2.0;
 inline constexpr double kGridReferencesPerTriangle = 4.0;
 // Below this many triangles a grid takes twice the cells and references per triangle: it is
@@ -74,6 +75,22 @@ inline constexpr double kGridReferencesPerBox = 8.0;
 // crowd-10^4 0.0117 -> 0.0114 s, set-up and peak memory unchanged within 1 %; 16 and 32
 // gained 1 % more; at 10^5 objects 8 and 16 were 2 % slower (crowd-10^5 0.0168 -> 0.0172 s).
 inline constexpr size_t kFineGridBoxes = size_t(1) << 16;
+// From this many triangles a face sorts each triangle into the cells its projection can meet,
+// not every cell of its bounding rectangle (the separating axis test on its edges): fewer
+// references, so finer cells within the budget. Measured (render loop, min of 5, one pinned
+// CPU; a terrain of 10^5 triangles at a low angle, the scale sweep's meshes, 10^5 random
+// flat triangles): terrain 0.0776 -> 0.0638 s, mesh-10^5 0.0541 -> 0.0462 s, mesh-10^6
+// 0.0758 -> 0.0670 s, random 0.123 -> 0.097 s; the images bit-identical; set-up +10-40 %.
+// Below it the set-up costs more than the loop gains: with hulls everywhere, mesh-10^3's loop
+// went 0.0304 -> 0.0266 s but its grids' set-up 1.3 -> 2.4 ms (its whole set-up is 3.3 ms,
+// POV-Ray's parse 4 ms), mesh-10^4's 0.0378 -> 0.0325 s and 12 -> 20 ms.
+inline constexpr size_t kHullGridTriangles = size_t(1) << 16;
+// Such a face keeps to this share of its references budget. Its count lands nearer the
+// budget than the rectangles' (which coarsen by 3/4 per axis at a time), and at the whole
+// budget mesh-10^5's peak memory rose 2 MB (one huge page) over the rectangles' grids; at
+// 95 % it did not (40.0 MB both), for most of the gain (mesh-10^5 0.0583 -> 0.0516 s, the
+// terrain 0.0805 -> 0.0688 s, mesh-10^6 0.0783 -> 0.0701 s).
+inline constexpr double kHullBudget = 0.95;
 struct GridCost {
     double cells, references;  // per primitive
 };
@@ -113,11 +130,15 @@ class TriangleGrid {
     TriangleGrid() = default;
     // `to_light` is the shadow rays' direction, exactly as they carry it (unit, in T).
     // Empty (not built) when it would hold more than max_references triangle references.
+    // A face of `hull_from` triangles or more sorts them by their hulls (kHullGridTriangles;
+    // tests lower it, to check that path on small meshes).
     static TriangleGrid directional(const Bvh<T>& bvh, const vec3t<T>& to_light,
-                                    size_t max_references = kTriangleGridMaxReferences);
+                                    size_t max_references = kTriangleGridMaxReferences,
+                                    size_t hull_from = kHullGridTriangles);
     // `position` as the renderer holds it (eye-relative, in T).
     static TriangleGrid point(const Bvh<T>& bvh, const vec3t<T>& position,
-                              size_t max_references = kTriangleGridMaxReferences);
+                              size_t max_references = kTriangleGridMaxReferences,
+                              size_t hull_from = kHullGridTriangles);
 
     // The same grids over boxes instead of triangles (the spheres' and boxes' bounds, POV-Ray's
     // light buffers), for the shadow rays toward spheres and boxes: entry k is boxes[k].
@@ -180,6 +201,7 @@ class TriangleGrid {
     double query_limit() const { return query_limit_; }
     size_t entries() const;  // triangle references over all cells (for tests and tuning)
     size_t bytes() const;    // memory held (for measurements)
+    size_t cells() const;    // cells over all faces (for tests and tuning)
 
   private:
     // (u, v) on a face are taken relative to the grid's reference point (ru_, rv_).
@@ -196,18 +218,21 @@ class TriangleGrid {
 
     // The face of these footprints (the finest cells within the cost model) and triangles
     // reaching its plane everywhere.
+    // `hull(i, h)` gives primitive i's projected corners (false: use its rectangle).
+    template <typename HullOf>
     static Face make_face(std::vector<Footprint> footprints, std::vector<Entry> everywhere,
-                          const GridCost& cost);
+                          const GridCost& cost, const HullOf& hull);
     // The grids over triangles or boxes (Points: triangle_grid.cpp).
     template <typename Points>
     static TriangleGrid directional_of(const Points& points, const vec3t<T>& to_light,
-                                       size_t max_references);
+                                       size_t max_references, size_t hull_from);
     template <typename Points>
     static TriangleGrid point_of(const Points& points, const vec3t<T>& position,
-                                 size_t max_references);
+                                 size_t max_references, size_t hull_from);
     // The face for direction axis `axis`, sign `sign` (+1 or -1) of a point grid.
     template <typename Points>
-    Face point_face(const Points& points, int axis, double sign, double light) const;
+    Face point_face(const Points& points, int axis, double sign, double light,
+                    size_t hull_from) const;
     // False, with nothing kept, when the faces hold more than `budget` references.
     bool keep_faces(std::vector<Face> faces, size_t budget);
     bool test(const Bvh<T>& bvh, const Entry* begin, const Entry* end, double key,

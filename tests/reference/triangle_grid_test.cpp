@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -67,8 +68,9 @@ void check(const Bvh<T>& bvh, const TriangleGrid<T>& grid, const Ray<T>& ray, T 
                       << ", " << o.y << ", " << o.z << "), skip " << skip;
 }
 
+// hull_from: TriangleGrid's (0: every face sorts its triangles by their hulls).
 template <typename T>
-void run(uint64_t seed) {
+void run(uint64_t seed, size_t hull_from = kHullGridTriangles) {
     using V = vec3t<T>;
     GridUniform uniform(seed);
     for (int trial = 0; trial < 6; ++trial) {
@@ -84,8 +86,10 @@ void run(uint64_t seed) {
         if (trial == 4) position.x = double(tris[7].p0.x);
         const V light_pos(position);
         const V to_light(glm::normalize(dvec3(uniform(-1, 1), uniform(0.3, 1), uniform(-1, 1))));
-        const TriangleGrid<T> grid = directional ? TriangleGrid<T>::directional(bvh, to_light)
-                                                 : TriangleGrid<T>::point(bvh, light_pos);
+        const TriangleGrid<T> grid =
+            directional
+                ? TriangleGrid<T>::directional(bvh, to_light, kTriangleGridMaxReferences, hull_from)
+                : TriangleGrid<T>::point(bvh, light_pos, kTriangleGridMaxReferences, hull_from);
         ASSERT_FALSE(grid.empty());
         Counts<T> c;
         auto shoot = [&](const V& origin, uint32_t skip, const char* what) {
@@ -137,12 +141,20 @@ TEST(TriangleGrid, AgreesWithTheBvhInFloat) {
     run<float>(32);
 }
 
+TEST(TriangleGrid, AgreesWithTheBvhWithHullsInDouble) {
+    run<double>(33, 0);
+}
+
+TEST(TriangleGrid, AgreesWithTheBvhWithHullsInFloat) {
+    run<float>(34, 0);
+}
+
 // Where rounding decides: rays that graze a lone triangle's corners, and origins level with
 // its far (directional) or near (point) corner, within a few units in the last place. The
 // corners are the grid's own bounds and depth cut-offs, so without the widening these
 // queries would skip a triangle that the test accepts.
 template <typename T>
-void graze(uint64_t seed) {
+void graze(uint64_t seed, size_t hull_from = kHullGridTriangles) {
     using V = vec3t<T>;
     GridUniform uniform(seed);
     int accepted_outside = 0;  // rays the test accepts past a corner (rounding in its favour)
@@ -157,8 +169,10 @@ void graze(uint64_t seed) {
         const bool directional = trial % 2 == 0;
         const V to_light(glm::normalize(dvec3(uniform(-1, 1), uniform(-1, 1), 1.0)));
         const V light(c + dvec3(uniform(-2, 2), uniform(-2, 2), 8.0));
-        const TriangleGrid<T> grid = directional ? TriangleGrid<T>::directional(bvh, to_light)
-                                                 : TriangleGrid<T>::point(bvh, light);
+        const TriangleGrid<T> grid =
+            directional
+                ? TriangleGrid<T>::directional(bvh, to_light, kTriangleGridMaxReferences, hull_from)
+                : TriangleGrid<T>::point(bvh, light, kTriangleGridMaxReferences, hull_from);
         int mismatches = 0;
         for (const V& corner : {t.p0, t.p1, t.p2})
             for (int q = 0; q < 400; ++q) {
@@ -198,12 +212,20 @@ TEST(TriangleGrid, GrazingRaysAgreeAtTheCornersInFloat) {
     graze<float>(42);
 }
 
+TEST(TriangleGrid, GrazingRaysAgreeAtTheCornersWithHullsInDouble) {
+    graze<double>(43, 0);
+}
+
+TEST(TriangleGrid, GrazingRaysAgreeAtTheCornersWithHullsInFloat) {
+    graze<float>(44, 0);
+}
+
 // Primary rays through the camera's grid (closest): the same nearest hit as the BVH, the
 // same triangle on ties (duplicated triangles of other objects at exactly the same t), the
 // same barycentrics, from the grid's point (perspective) or along its direction
 // (orthographic), through shared edges and vertices and past silhouettes.
 template <typename T>
-void nearest(uint64_t seed) {
+void nearest(uint64_t seed, size_t hull_from = kHullGridTriangles) {
     using V = vec3t<T>;
     GridUniform uniform(seed);
     for (int trial = 0; trial < 6; ++trial) {
@@ -221,7 +243,9 @@ void nearest(uint64_t seed) {
         const bool ortho = trial % 2 == 1;
         const V forward(glm::normalize(centre + dvec3(uniform(-1, 1), uniform(-1, 1), 0)));
         const TriangleGrid<T> grid =
-            ortho ? TriangleGrid<T>::directional(bvh, -forward) : TriangleGrid<T>::point(bvh, V(0));
+            ortho
+                ? TriangleGrid<T>::directional(bvh, -forward, kTriangleGridMaxReferences, hull_from)
+                : TriangleGrid<T>::point(bvh, V(0), kTriangleGridMaxReferences, hull_from);
         int queries = 0, hits = 0, mismatches = 0;
         auto shoot = [&](const V& target, const char* what) {
             Ray<T> ray;
@@ -273,6 +297,14 @@ TEST(TriangleGrid, NearestHitAgreesWithTheBvhInDouble) {
 
 TEST(TriangleGrid, NearestHitAgreesWithTheBvhInFloat) {
     nearest<float>(52);
+}
+
+TEST(TriangleGrid, NearestHitAgreesWithTheBvhWithHullsInDouble) {
+    nearest<double>(53, 0);
+}
+
+TEST(TriangleGrid, NearestHitAgreesWithTheBvhWithHullsInFloat) {
+    nearest<float>(54, 0);
 }
 
 // A light's grid over objects' bounds (its spheres and boxes): within the cost model's
@@ -366,6 +398,45 @@ TEST(TriangleGrid, CellsStaySmallWithinABudget) {
         TriangleGrid<double>::directional(bvh, dvec3(0, 1, 0), directional.entries() - 1).empty());
     EXPECT_FALSE(TriangleGrid<double>::point(bvh, dvec3(0, 5, -10), point.entries()).empty());
     EXPECT_TRUE(TriangleGrid<double>::point(bvh, dvec3(0, 5, -10), point.entries() - 1).empty());
+}
+
+// Thin diagonal slivers (a far terrain's triangles seen from its camera) cover little of their
+// bounding rectangles. Sorted by their hulls they take fewer references per cell, so the
+// same budget gives finer cells: a ray tests fewer of them. The answers stay the BVH's.
+TEST(TriangleGrid, HullsGiveSliversFinerCellsWithinTheBudget) {
+    GridUniform uniform(6);
+    std::vector<BvhTriangle<double>> slivers;
+    for (uint32_t k = 0; k < 3000; ++k) {
+        const dvec3 p(uniform(-10, 10), uniform(-10, 10), uniform(-30, -20));
+        const dvec3 along = uniform(1, 3) * glm::normalize(dvec3(1, uniform(0.5, 2), 0));
+        const dvec3 across = uniform(0.01, 0.05) * dvec3(-along.y, along.x, 0);
+        slivers.push_back({p, p + along, p + along + across, 0, k});
+    }
+    const Bvh<double> bvh(slivers);
+    const double budget = triangle_grid_cost(slivers.size()).references * 3000.0 + 4096.0;
+    for (const bool point : {false, true}) {
+        auto grid = [&](size_t hull_from) {
+            return point ? TriangleGrid<double>::point(bvh, dvec3(0.5, 0.2, 0),
+                                                       kTriangleGridMaxReferences, hull_from)
+                         : TriangleGrid<double>::directional(bvh, dvec3(0, 0, 1),
+                                                             kTriangleGridMaxReferences, hull_from);
+        };
+        const auto rectangles = grid(SIZE_MAX), hulls = grid(0);
+        EXPECT_LE(double(hulls.entries()), budget) << point;
+        EXPECT_GT(double(hulls.cells()), 1.5 * double(rectangles.cells())) << point;
+        int mismatches = 0, occluded = 0;
+        for (int q = 0; q < 20000; ++q) {
+            const dvec3 o(uniform(-12, 12), uniform(-12, 12), uniform(-40, -30));
+            const dvec3 d = point ? glm::normalize(dvec3(0.5, 0.2, 0) - o) : dvec3(0, 0, 1);
+            const double t_max = point ? glm::length(dvec3(0.5, 0.2, 0) - o)
+                                       : std::numeric_limits<double>::infinity();
+            const bool expected = bvh.any({o, d}, t_max, UINT32_MAX);
+            occluded += expected ? 1 : 0;
+            mismatches += expected != hulls.any(bvh, {o, d}, t_max, UINT32_MAX) ? 1 : 0;
+        }
+        EXPECT_EQ(mismatches, 0) << point;
+        EXPECT_GT(occluded, 500) << point;
+    }
 }
 
 }  // namespace
