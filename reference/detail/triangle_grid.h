@@ -77,9 +77,9 @@ inline constexpr double kGridReferencesPerBox = 8.0;
 inline constexpr size_t kFineGridBoxes = size_t(1) << 16;
 // From this many triangles a face sorts each triangle into the cells its projection can meet,
 // not every cell of its bounding rectangle (the separating axis test on its edges): fewer
-// references, so finer cells within the budget. Measured (render loop, min of 5, one pinned
-// CPU; a terrain of 10^5 triangles at a low angle, the scale sweep's meshes, 10^5 random
-// flat triangles): terrain 0.0776 -> 0.0638 s, mesh-10^5 0.0541 -> 0.0462 s, mesh-10^6
+// references, so finer cells within the budget. Measured at the whole budget (render loop, min
+// of 5, one pinned CPU; a terrain of 10^5 triangles at a low angle, the scale sweep's meshes,
+// 10^5 random flat triangles): terrain 0.0776 -> 0.0638 s, mesh-10^5 0.0541 -> 0.0462 s, mesh-10^6
 // 0.0758 -> 0.0670 s, random 0.123 -> 0.097 s; the images bit-identical; set-up +10-40 %.
 // Below it the set-up costs more than the loop gains: with hulls everywhere, mesh-10^3's loop
 // went 0.0304 -> 0.0266 s but its grids' set-up 1.3 -> 2.4 ms (its whole set-up is 3.3 ms,
