@@ -244,16 +244,26 @@ TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3
     g.ru_ = glm::dot(centre, g.a_);
     g.rv_ = glm::dot(centre, g.b_);
 
+    // A primitive's widening and a corner's (u, v) on the face, for the footprints and the
+    // hulls alike (a hull must lie where its footprint does).
+    auto widening = [&](const dvec3(&c)[Points::kCorners]) {
+        return kWiden<T> * (magnitude(c) + g.query_limit_);
+    };
+    auto on_face = [&](const dvec3& v, double& u, double& w) {
+        u = glm::dot(v, g.a_) - g.ru_;
+        w = glm::dot(v, g.b_) - g.rv_;
+    };
     std::vector<Footprint> footprints;
     footprints.reserve(points.size());
     dvec3 p[Points::kCorners];
     for (uint32_t i = 0; i < points.size(); ++i) {
         points.get(i, p);
-        const double widen = kWiden<T> * (magnitude(p) + g.query_limit_);
+        const double widen = widening(p);
         double u_lo = std::numeric_limits<double>::max(), u_hi = -u_lo, v_lo = u_lo, v_hi = -u_lo;
         double far = std::numeric_limits<double>::lowest();
         for (const dvec3& v : p) {
-            const double u = glm::dot(v, g.a_) - g.ru_, w = glm::dot(v, g.b_) - g.rv_;
+            double u, w;
+            on_face(v, u, w);
             u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u);
             v_lo = std::min(v_lo, w), v_hi = std::max(v_hi, w);
             far = std::max(far, glm::dot(v, g.d_));
@@ -267,11 +277,8 @@ TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3
         if (footprints.size() >= hull_from) {
             auto hull = [&](uint32_t i, Hull& h) {
                 points.get(i, p);
-                h.m = kWiden<T> * (magnitude(p) + g.query_limit_);
-                for (int c = 0; c < 3; ++c) {
-                    h.u[c] = glm::dot(p[c], g.a_) - g.ru_;
-                    h.v[c] = glm::dot(p[c], g.b_) - g.rv_;
-                }
+                h.m = widening(p);
+                for (int c = 0; c < 3; ++c) on_face(p[c], h.u[c], h.v[c]);
                 return true;
             };
             faces.push_back(make_face(std::move(footprints), {}, points.cost(), hull));
@@ -350,17 +357,25 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Points& points,
     std::vector<Footprint> footprints;
     footprints.reserve(points.size());
     std::vector<Entry> everywhere;
+    // Primitive i's corners relative to the light, its widening and its depths along the
+    // face's axis, for the footprints and the hulls alike.
     dvec3 q[Points::kCorners];
-    for (uint32_t i = 0; i < points.size(); ++i) {
+    struct Depths {
+        double widen, z_lo, z_hi;
+    };
+    auto corners = [&](uint32_t i) {
         points.get(i, q);
-        const double widen = kWiden<T> * (magnitude(q) + query_limit_ + light);
+        Depths d{kWiden<T> * (magnitude(q) + query_limit_ + light),
+                 std::numeric_limits<double>::max(), std::numeric_limits<double>::lowest()};
         for (dvec3& v : q) v -= light_;
-        double z_lo = std::numeric_limits<double>::max(),
-               z_hi = std::numeric_limits<double>::lowest();
         for (const dvec3& v : q) {
-            z_lo = std::min(z_lo, sign * v[axis]);
-            z_hi = std::max(z_hi, sign * v[axis]);
+            d.z_lo = std::min(d.z_lo, sign * v[axis]);
+            d.z_hi = std::max(d.z_hi, sign * v[axis]);
         }
+        return d;
+    };
+    for (uint32_t i = 0; i < points.size(); ++i) {
+        const auto [widen, z_lo, z_hi] = corners(i);
         if (z_hi <= -widen) continue;  // wholly behind the face's plane
         // Wholly outside the face's pyramid (the directions with |u|, |v| <= 1, where z >=
         // |q[ia]| and z >= |q[ib]|) by more than the widening, beyond one of its four sides:
@@ -401,11 +416,8 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Points& points,
     if constexpr (Points::kCorners == 3) {
         if (footprints.size() >= hull_from) {
             auto hull = [&](uint32_t i, Hull& h) {
-                points.get(i, q);
-                const double widen = kWiden<T> * (magnitude(q) + query_limit_ + light);
-                double z_lo = std::numeric_limits<double>::max();
-                for (dvec3& v : q) v -= light_, z_lo = std::min(z_lo, sign * v[axis]);
-                h.m = project(q, axis, sign, widen, z_lo, h.u, h.v);
+                const Depths d = corners(i);
+                h.m = project(q, axis, sign, d.widen, d.z_lo, h.u, h.v);
                 return true;
             };
             return make_face(std::move(footprints), std::move(everywhere), points.cost(), hull);
@@ -445,13 +457,12 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::make_face(std::vector<Footprint>
     const double scale = std::max({std::abs(f.u0), std::abs(f.u1), std::abs(f.v0), std::abs(f.v1)});
     f.nu = axis_cells(std::sqrt(cost.cells * n * aspect));
     f.nv = axis_cells(std::sqrt(cost.cells * n / aspect));
-    const double budget =
-        cost.references * n * (std::is_same_v<HullOf, NoHull> ? 1.0 : kHullBudget) + 4096.0;
     // With hulls (faces of kHullGridTriangles triangles or more), a resolution whose rectangles
     // exceed the budget may fit. Counting with hulls costs a hull per footprint, so it is done
     // only when an estimate from every 16th footprint says that it may fit; a count that fits
     // is kept (f.start).
     constexpr bool hulls = !std::is_same_v<HullOf, NoHull>;
+    const double budget = cost.references * n * (hulls ? kHullBudget : 1.0) + 4096.0;
     auto runs = [&](size_t stride, auto&& visit) {
         for_each_run(footprints, stride, hull, f.u0, f.su, f.nu, f.v0, f.sv, f.nv, scale, visit);
     };
