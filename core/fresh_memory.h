@@ -58,9 +58,8 @@ void assign_prefaulted(std::vector<T>& v, size_t n, const T& value) {
 // touched): the heap starts anywhere within a huge page, and a small mesh's whole set-up
 // fitted below it, in small pages (measured, a mesh of 10^3 triangles: 81-87 page faults in
 // the BVH and grids and 4-278 in the outputs, by where the heap started; now 4 and 4). It
-// changes no value; where the kernel gives no
-// huge pages (THP "never") only the padding stays. False when the heap did not grow or the
-// range could not be marked.
+// changes no value; where the kernel gives no huge pages (THP "never") only the padding
+// stays. False when the heap did not grow or the range could not be marked.
 inline constexpr size_t kHugeHeapBytes = size_t(256) << 20;
 inline bool use_huge_pages_for_the_heap() {
     if (mallopt(M_TOP_PAD, int(kHugeHeapBytes)) != 1) return false;

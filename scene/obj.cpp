@@ -205,14 +205,13 @@ std::string check_lines(std::string_view text, size_t& number) {
         } else if (statement("f")) {
             Tokens corners(s.substr(2));
             size_t count = 0;
-            std::string_view bad;
-            bool any_bad = false;
+            std::string_view bad;  // the first bad corner (tokens are never empty)
             for (std::string_view c; corners.next(c); ++count)
-                if (!any_bad && !is_corner(c)) any_bad = true, bad = c;
+                if (bad.empty() && !is_corner(c)) bad = c;
             if (count < 3)
                 return fmt::format("line {}: a face with {} corner{}; expected at least 3", number,
                                    count, count == 1 ? "" : "s");
-            if (any_bad)
+            if (!bad.empty())
                 return fmt::format(
                     "line {}: face corner \"{}\" is not i, i/j, i//k or "
                     "i/j/k with non-zero integer indices (each within +-2147483647)",
