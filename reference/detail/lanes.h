@@ -218,10 +218,15 @@ class LaneTracer : public Tracer<T> {
         const LightCull& cull = prep_.light_cull[light];
         ShadowBound from{kHuge, -kHuge, kHuge, -kHuge, kHuge};
         ShadowBound group_from[kLaneGroups<T>];
-        if (cull.enabled) {
-            // Each group's pending origins (kLaneGroup lanes), then their union, both widened
-            // by one margin: a primitive is tested only for the groups whose origins it can
-            // shadow, a node of the object BVH when the union's can.
+        // Each group's pending origins (kLaneGroup lanes), then their union, both widened by one
+        // margin: a primitive is tested only for the groups whose origins it can shadow, a node
+        // of the object BVH when the union's can. Only where a walk needs them: the shadow
+        // cache's primitive and the object grid's lanes are tested without them (a filter that
+        // changes no answer), and most of a crowd's batches need nothing else.
+        bool bounds = false;
+        auto bound_origins = [&] {
+            if (bounds || !cull.enabled) return;
+            bounds = true;
             double size = 0.0;
             for (int g = 0; g < kLaneGroups<T>; ++g) {
                 ShadowBound& f = group_from[g];
@@ -246,7 +251,7 @@ class LaneTracer : public Tracer<T> {
             };
             from = widen(from);
             for (ShadowBound& f : group_from) f = widen(f);
-        }
+        };
         // False when no pending shadow ray can meet the primitive bounded by `b`.
         auto reachable = [&](const ShadowBound& b) {  // branch-free: hard to predict
             return (b.a0 <= from.a1) & (from.a0 <= b.a1) & (b.b0 <= from.b1) & (from.b0 <= b.b1) &
@@ -284,7 +289,6 @@ class LaneTracer : public Tracer<T> {
                 }
             return true;
         };
-        const bool bounds = cull.enabled;
         // `groups`: the groups of lanes that may meet the primitive (a BVH leaf's).
         constexpr unsigned kAll = kAllGroups<T>;
         auto sphere = [&](uint32_t i, unsigned groups) {
@@ -374,6 +378,7 @@ class LaneTracer : public Tracer<T> {
                     last = {kind, i};
         };
         if (prep_.objects.empty()) {
+            bound_origins();
             each(HitKind::Sphere, prep_.spheres.size());
             each(HitKind::Plane, prep_.planes.size());
             each(HitKind::Box, prep_.boxes.size());
@@ -382,6 +387,7 @@ class LaneTracer : public Tracer<T> {
                                 last, out)) {
             each(HitKind::Plane, prep_.planes.size());
         } else {  // the spheres and boxes in their BVH, for the lanes still left
+            bound_origins();
             auto visit = [&](const auto& it, unsigned groups) {
                 if (!(cached.kind == it.kind && cached.index == it.index) &&
                     test(it.kind, it.index, groups))
@@ -396,7 +402,9 @@ class LaneTracer : public Tracer<T> {
                 walk_lanes(prep_.objects, rays, t_max, left, false, visit);
             each(HitKind::Plane, prep_.planes.size());
         }
-        if (count == 0 || prep_.bvh.empty() || (cull.enabled && !reachable(cull.triangles))) return;
+        if (count == 0 || prep_.bvh.empty()) return;
+        bound_origins();
+        if (cull.enabled && !reachable(cull.triangles)) return;
         bool unoccluded[kLanes];
         uint32_t skip[kLanes];
         for (int l = 0; l < kLanes; ++l) {
@@ -443,11 +451,7 @@ class LaneTracer : public Tracer<T> {
         Span spans[kLanes];
         {
             typename TriangleGrid<T>::Cell cells[kLanes];
-            for (int l = 0; l < kLanes; ++l) {
-                if (!left[l]) continue;
-                if (!grid.shadow_cell(rays.ray(l), cells[l])) return false;
-                if (prefetch) __builtin_prefetch(cells[l].start);
-            }
+            if (!grid.shadow_cells(rays, left, cells)) return false;
             for (int l = 0; l < kLanes; ++l)
                 if (left[l]) {
                     spans[l] = TriangleGrid<T>::span_at(cells[l]);

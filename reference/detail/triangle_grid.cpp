@@ -593,6 +593,17 @@ bool TriangleGrid<T>::shadow_cell(const Ray<T>& ray, Cell& out) const {
 }
 
 template <typename T>
+bool TriangleGrid<T>::shadow_cells(const RayLanes<T>& rays, const LaneInt<T>* left,
+                                   Cell* out) const {
+    for (int l = 0; l < kRayLanes; ++l) {
+        if (!left[l]) continue;
+        if (!cell_of(rays.ray(l), out[l])) return false;
+        if (prefetch_) __builtin_prefetch(out[l].start);
+    }
+    return true;
+}
+
+template <typename T>
 SHADEVAL_INLINE bool TriangleGrid<T>::any_in(const Bvh<T>& bvh, const Span& span, const Ray<T>& ray,
                                              T t_max, uint32_t skip) const {
     const bool in_cell = span.cell != span.cell_end && span.cell->key <= span.key;

@@ -151,9 +151,11 @@ class TriangleGrid {
     // What a shadow ray toward this grid's light can meet (ray as any() takes it): the cell
     // of its origin and the face's entries everywhere, each in order of `key`; an entry whose
     // key is above `key` lies wholly behind the origin, as do all after it.
+    // (Span and Cell have no initializers: a batch's arrays of them are filled only for its
+    // lanes left, and zeroing them cost 4 % of the object grids' lanes.)
     struct Span {
-        const Entry *cell = nullptr, *cell_end = nullptr, *all = nullptr, *all_end = nullptr;
-        double key = 0.0;
+        const Entry *cell, *cell_end, *all, *all_end;
+        double key;
     };
     // The span in two steps, so that a batch of rays can prefetch between them: where the
     // ray's cell keeps its offsets (shadow_cell, which reads nothing of the cell; false when
@@ -162,11 +164,14 @@ class TriangleGrid {
     // objects are cache misses: one lane at a time, a lane there cost 240 cycles against 100
     // at 10^4 objects, for the same 1.6 objects tested.
     struct Cell {
-        const uint32_t* start = nullptr;  // the cell's [begin, end) in entries
-        const Entry *entries = nullptr, *all = nullptr, *all_end = nullptr;
-        double key = 0.0;
+        const uint32_t* start;  // the cell's [begin, end) in entries
+        const Entry *entries, *all, *all_end;
+        double key;
     };
     bool shadow_cell(const Ray<T>& ray, Cell& out) const;
+    // shadow_cell for the lanes with left[l] != 0, in one call, each cell's offsets prefetched
+    // when prefetches(); false as soon as one lane's is.
+    bool shadow_cells(const RayLanes<T>& rays, const LaneInt<T>* left, Cell* out) const;
     // Whether batches should prefetch between those steps: for grids of kPrefetchReferences
     // references or more, whose cells and primitives no longer stay in cache (measured, the
     // scale sweep's scenes on one pinned CPU: a crowd of 10^5 objects' render loop 0.0222 ->
