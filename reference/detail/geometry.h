@@ -196,6 +196,45 @@ SHADEVAL_INLINE bool box_span_lane(T ox, T oy, T oz, T dx, T dy, T dz, const vec
     return !outside & (t_near <= t_far);
 }
 
+// box_span's crossings estimated with multiplications by the ray's reciprocal direction
+// (inv = 1 / d, once per ray) instead of its six divisions, to rule out boxes the ray surely
+// misses. Each estimate (lo - o) * inv lies within 3 roundings (3 u, relative) of box_span's
+// quotient (lo - o) / d (both from the same lo - o): here `margin` allows 16 eps (32 u) of
+// the sum of the |crossings| plus 16 smallest normals (subnormal results), so box_span's entry
+// lies in [near - margin, near + margin] and its exit in [far - margin, far + margin].
+// `margin` is infinite (nothing can be ruled out) when a crossing is not finite or near
+// overflow: a zero direction component (inv infinite) or a far-away box; box_span decides
+// those. The callers' tests then compare near - margin and far + margin, which an infinite
+// margin makes false.
+template <typename T>
+SHADEVAL_INLINE void box_slab_estimate(T ox, T oy, T oz, T ix, T iy, T iz, const vec3t<T>& lo,
+                                       const vec3t<T>& hi, T& near, T& far, T& margin) {
+    const T ax = (lo.x - ox) * ix, bx = (hi.x - ox) * ix;
+    const T ay = (lo.y - oy) * iy, by = (hi.y - oy) * iy;
+    const T az = (lo.z - oz) * iz, bz = (hi.z - oz) * iz;
+    const T nx = ax > bx ? bx : ax, fx = ax > bx ? ax : bx;
+    const T ny = ay > by ? by : ay, fy = ay > by ? ay : by;
+    const T nz = az > bz ? bz : az, fz = az > bz ? az : bz;
+    near = std::max(std::max(nx, ny), nz);
+    far = std::min(std::min(fx, fy), fz);
+    // A sum, not a max, so that a NaN (0 * inf) or inf anywhere makes the margin infinite.
+    const T mag = ((std::abs(ax) + std::abs(bx)) + (std::abs(ay) + std::abs(by))) +
+                  (std::abs(az) + std::abs(bz));
+    constexpr T kEps = T(16) * std::numeric_limits<T>::epsilon();
+    constexpr T kTiny = T(16) * std::numeric_limits<T>::min();
+    constexpr T kBig = std::numeric_limits<T>::max() / T(16);
+    margin = mag < kBig ? kEps * mag + kTiny : std::numeric_limits<T>::infinity();  // NaN: inf
+}
+
+// From the estimate: true when box_span's [t_near, t_far] is surely empty, or lies wholly at
+// t <= 0, or when its nearest crossing with t > 0 is surely beyond `best` (t_near > best and
+// > 0, so the box's t would be t_near): a closest-hit query cannot take the box.
+template <typename T>
+SHADEVAL_INLINE bool slab_surely_not_nearer(T near, T far, T margin, T best) {
+    return (near - margin > far + margin) | (far + margin <= T(0)) |
+           ((near - margin > T(0)) & (near - margin > best));
+}
+
 template <typename T>
 T difference_of_products(T a, T b, T c, T d) {
     // a*b - c*d with one rounding of the error term (Kahan), as pbrt does.

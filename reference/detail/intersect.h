@@ -202,6 +202,50 @@ SHADEVAL_INLINE bool intersect_lane(const RayLanes<T>& rays, int l, const PlaneL
     return denom != T(0);
 }
 
+// The reciprocals of a batch's ray directions, for box_slab_live_groups (filled on first use:
+// a batch that meets no box needs none).
+template <typename T>
+struct InverseLanes {
+    alignas(64) T x[kLanes], y[kLanes], z[kLanes];
+    bool filled = false;
+    SHADEVAL_INLINE const InverseLanes& of(const RayLanes<T>& rays) {
+        if (!filled) {
+            for (int l = 0; l < kLanes; ++l) {
+                x[l] = T(1) / rays.dx[l];
+                y[l] = T(1) / rays.dy[l];
+                z[l] = T(1) / rays.dz[l];
+            }
+            filled = true;
+        }
+        return *this;
+    }
+};
+
+// After box_bound_live_groups, for a closest-hit query, for the groups in `live`: missed[l] = 1
+// also where the slab estimate rules lane l out (slab_surely_not_nearer, best[l] the lane's
+// best t so far). Returns the groups that still have a lane not missed: only they pay
+// box_span_lane's six divisions.
+template <typename T>
+SHADEVAL_INLINE unsigned box_slab_live_groups(const RayLanes<T>& rays, const InverseLanes<T>& inv,
+                                              const BoxP<T>& b, const T* best, LaneInt<T>* missed,
+                                              unsigned live) {
+    unsigned left = 0;
+    for (int g = 0; g < kLaneGroups<T>; ++g) {
+        if (!(live >> g & 1u)) continue;
+        LaneInt<T> all = 1;
+        for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l) {
+            T near, far, margin;
+            box_slab_estimate(rays.ox[l], rays.oy[l], rays.oz[l], inv.x[l], inv.y[l], inv.z[l],
+                              b.lo, b.hi, near, far, margin);
+            const bool out = slab_surely_not_nearer(near, far, margin, best[l]);
+            missed[l] = ((missed[l] != 0) | out) ? 1 : 0;
+            all &= missed[l];
+        }
+        left |= unsigned(all == 0) << g;
+    }
+    return left;
+}
+
 // Box: box_span_lane only; the bounding-sphere test is box_bound_live_groups, once for all
 // lanes before the loop.
 template <typename T>

@@ -144,10 +144,13 @@ class LaneTracer : public Tracer<T> {
                 out.prim[l] = hit ? I(i) : out.prim[l];
             });
         };
+        InverseLanes<T> inverse;
         auto box = [&](uint32_t i, unsigned groups) {
             const auto& bx = prep_.boxes[i];
             alignas(64) I missed[kLanes];
-            const unsigned live = box_bound_live_groups(rays, bx, missed, groups);
+            unsigned live = box_bound_live_groups(rays, bx, missed, groups);
+            if (live == 0) return;
+            live = box_slab_live_groups(rays, inverse.of(rays), bx, out.t, missed, live);
             if (live == 0) return;
             const I object = I(bx.object);
             for_live_lanes<T>(live, [&](int l) {  // the crossings, then entering ? near : far

@@ -77,7 +77,23 @@ class PrimaryCull {
         }
         has_bvh_ = !prep.bvh.empty();
         if (has_bvh_) bvh_ = box_rect(dvec3(prep.bvh.nodes()[0].lo), dvec3(prep.bvh.nodes()[0].hi));
-        if (enabled_ && block > 0) make_blocks(block);
+        if (enabled_ && block > 0) {
+            // Each block lists its boxes nearest the eye first (by the nearest point of their
+            // bounding spheres, eye-relative): a batch's nearer hits then let the later boxes
+            // be ruled out without their divisions (slab_surely_not_nearer, detail/lanes.h).
+            std::vector<float> depth(prep.boxes.size());
+            for (size_t i = 0; i < prep.boxes.size(); ++i) {
+                const auto& b = prep.boxes[i];
+                const dvec3 c(b.centre);
+                depth[i] =
+                    float((perspective_ ? glm::length(c) : glm::dot(c, f_)) - double(b.radius));
+            }
+            box_order_.resize(prep.boxes.size());
+            for (uint32_t i = 0; i < box_order_.size(); ++i) box_order_[i] = i;
+            std::sort(box_order_.begin(), box_order_.end(),
+                      [&](uint32_t a, uint32_t b) { return depth[a] < depth[b]; });
+            make_blocks(block);
+        }
     }
 
     // Primary rays through pixel coordinates x in [x0, x1], y in [y0, y1].
@@ -405,7 +421,7 @@ class PrimaryCull {
             return;
         }
         auto fill = [&](const std::vector<Rect>& rects, const std::vector<uint32_t>& count,
-                        BlockLists& lists) {
+                        const std::vector<uint32_t>* order, BlockLists& lists) {
             lists.start.assign(blocks + 1, 0);
             for (size_t b = 0; b < blocks; ++b) {
                 const size_t at = (b / bx_n) * stride + b % bx_n;
@@ -413,7 +429,8 @@ class PrimaryCull {
             }
             lists.items.resize(lists.start.back());
             std::vector<uint32_t> cursor(lists.start.begin(), lists.start.end() - 1);
-            for (uint32_t i = 0; i < rects.size(); ++i) {
+            for (uint32_t k = 0; k < rects.size(); ++k) {
+                const uint32_t i = order ? (*order)[k] : k;
                 int bx0, bx1, by0, by1;
                 if (!block_span(rects[i], block, bx0, bx1, by0, by1)) continue;
                 for (int by = by0; by <= by1; ++by) {
@@ -423,8 +440,8 @@ class PrimaryCull {
                 }
             }
         };
-        fill(spheres_, sphere_count, sphere_blocks_);
-        fill(boxes_, box_count, box_blocks_);
+        fill(spheres_, sphere_count, nullptr, sphere_blocks_);
+        fill(boxes_, box_count, &box_order_, box_blocks_);
     }
 
     bool enabled_;
@@ -433,7 +450,8 @@ class PrimaryCull {
     dvec3 f_, r_, u_;
     double width_, height_, scale_, aspect_;
     std::vector<Rect> spheres_, boxes_;
-    std::vector<Rect> nodes_;  // the object BVH's, by node
+    std::vector<uint32_t> box_order_;  // the boxes, nearest the eye first (make_blocks)
+    std::vector<Rect> nodes_;          // the object BVH's, by node
     Rect bvh_ = kNowhere;
     bool has_bvh_ = false, has_objects_ = false;
     int blocks_x_ = 0, blocks_y_ = 0;

@@ -9,9 +9,11 @@
 
 #include <algorithm>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
+#include <glm/geometric.hpp>
 
 #include "reference/detail/prepared.h"
 #include "reference/detail/primary_cull.h"
@@ -69,6 +71,27 @@ std::string crowd_json(CullUniform& u, int count, double o, bool ortho, int widt
                        width, height, lens, o + 0.3, o + 1.0, o + 6.0, o, o, o, objects);
 }
 
+// A candidate list's boxes with their groups, by box.
+std::vector<std::pair<uint32_t, uint8_t>> box_pairs(const detail::Candidates& c) {
+    std::vector<std::pair<uint32_t, uint8_t>> out;
+    for (size_t k = 0; k < c.boxes.size(); ++k)
+        out.emplace_back(c.boxes[k], c.box_groups.empty() ? uint8_t(0xff) : c.box_groups[k]);
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+// The order key of the block lists' boxes: the nearest point of box i's bounding sphere,
+// eye-relative (the orthographic camera: along its view).
+template <typename T>
+float box_depth(const detail::Prepared<T>& prep, const Scene& scene, uint32_t i) {
+    const auto& b = prep.boxes[i];
+    const dvec3 c(b.centre);
+    return float((scene.camera.type == CameraType::Perspective
+                      ? glm::length(c)
+                      : glm::dot(c, scene.camera.forward())) -
+                 double(b.radius));
+}
+
 // Every block's batch, as render.cpp's centre_rows lays it out, through block_lanes and
 // through the walk of its tile narrowed: the same lists. Returns the blocks compared.
 template <typename T>
@@ -101,9 +124,14 @@ int expect_blocks_match_walk(const Scene& scene, const std::string& what, int& w
                 continue;
             }
             EXPECT_EQ(from_blocks.spheres, from_walk.spheres) << at;
-            EXPECT_EQ(from_blocks.boxes, from_walk.boxes) << at;
             EXPECT_EQ(from_blocks.sphere_groups, from_walk.sphere_groups) << at;
-            EXPECT_EQ(from_blocks.box_groups, from_walk.box_groups) << at;
+            // A block lists its boxes nearest the eye first (the walk: by index), each with
+            // the same groups: the same (box, groups) pairs.
+            EXPECT_EQ(box_pairs(from_blocks), box_pairs(from_walk)) << at;
+            for (size_t k = 1; k < from_blocks.boxes.size(); ++k)
+                EXPECT_LE(box_depth(prep, scene, from_blocks.boxes[k - 1]),
+                          box_depth(prep, scene, from_blocks.boxes[k]))
+                    << at;
             EXPECT_EQ(from_blocks.bvh, from_walk.bvh) << at;
             EXPECT_EQ(from_blocks.objects, from_walk.objects) << at;
             compared += !from_walk.spheres.empty() || !from_walk.boxes.empty();
