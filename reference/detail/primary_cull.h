@@ -17,7 +17,9 @@
 namespace shadeval::detail {
 
 // The bounded primitives a group of primary rays can hit (indices into Prepared's arrays, in
-// increasing order, so the hit and its tie rule are exactly those of testing everything).
+// increasing order, so the hit and its tie rule are exactly those of testing everything; a
+// lanes batch's block lists give their boxes nearest the eye first, since the lanes' answer,
+// the least (t, object) pair, does not depend on the order).
 // With the object BVH (Prepared::objects) the lists come from a walk of its nodes' rectangles;
 // with culling off they stay empty and `objects` says the rays walk the BVH themselves.
 // A lanes batch's lists (PrimaryCull::narrow_lanes) also say, per entry, which groups of its

@@ -22,10 +22,10 @@
 //
 // The same grid is built over boxes for a light's spheres and boxes (directional_boxes,
 // point_boxes: each primitive's hull is its bounds' 8 corners instead of 3 vertices), and
-// shadow_cell and span_at hand a shadow ray's cell to the caller, which tests those objects itself
-// (detail/lanes.h). A point grid's face keeps only what can meet its pyramid of directions,
-// so that a row of objects across one of the light's axis planes is not tested by every ray
-// through the faces beside it.
+// shadow_cell (shadow_cells for a batch) and span_at hand a shadow ray's cell to the caller,
+// which tests those objects itself (detail/lanes.h). A point grid's face keeps only what can
+// meet its pyramid of directions, so that a row of objects across one of the light's axis
+// planes is not tested by every ray through the faces beside it.
 #pragma once
 
 #include <cstdint>
