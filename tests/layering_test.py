@@ -92,8 +92,12 @@ def main():
     if len(sys.argv) > 2:
         files = [pathlib.Path(f).resolve() for f in sys.argv[2:]]
     else:
-        files = [p for p in root.rglob("*") if p.suffix in (".h", ".cpp")
-                 and p.relative_to(root).parts[0] in ALLOWED
+        # Only the project's folders are walked: a walk of the whole root also entered a build
+        # folder inside it, where the tests running beside this one create and remove folders,
+        # and one removed during the walk raised FileNotFoundError (once in a ctest -j2; 2 of
+        # 30 runs while a loop made and removed folders in build/, this walk 0 of 30).
+        files = [p for top in sorted(ALLOWED) if (root / top).is_dir()
+                 for p in (root / top).rglob("*") if p.suffix in (".h", ".cpp")
                  and not p.relative_to(root).as_posix().startswith("tests/fuzz/corpus")]
     bad = check(root, files)
     for line in bad:
