@@ -588,11 +588,6 @@ SHADEVAL_INLINE bool TriangleGrid<T>::span_of(const Ray<T>& ray, Span& out) cons
 }
 
 template <typename T>
-bool TriangleGrid<T>::shadow_cell(const Ray<T>& ray, Cell& out) const {
-    return cell_of(ray, out);
-}
-
-template <typename T>
 bool TriangleGrid<T>::shadow_cells(const RayLanes<T>& rays, const LaneInt<T>* left,
                                    Cell* out) const {
     for (int l = 0; l < kRayLanes; ++l) {

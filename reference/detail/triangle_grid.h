@@ -22,8 +22,8 @@
 //
 // The same grid is built over boxes for a light's spheres and boxes (directional_boxes,
 // point_boxes: each primitive's hull is its bounds' 8 corners instead of 3 vertices), and
-// shadow_cell (shadow_cells for a batch) and span_at hand a shadow ray's cell to the caller,
-// which tests those objects itself (detail/lanes.h). A point grid's face keeps only what can
+// shadow_cells (a batch's) and span_at hand a shadow ray's cell to the caller, which tests
+// those objects itself (detail/lanes.h). A point grid's face keeps only what can
 // meet its pyramid of directions, so that a row of objects across one of the light's axis
 // planes is not tested by every ray through the faces beside it.
 #pragma once
@@ -158,7 +158,7 @@ class TriangleGrid {
         double key;
     };
     // The span in two steps, so that a batch of rays can prefetch between them: where the
-    // ray's cell keeps its offsets (shadow_cell, which reads nothing of the cell; false when
+    // ray's cell keeps its offsets (shadow_cells, which reads nothing of the cell; false when
     // the grid cannot answer this ray, and then the BVH must), then the span (span_at). At
     // 10^5 objects a cell is finer than a pixel, and each lane's cell, its entries and its
     // objects are cache misses: one lane at a time, a lane there cost 240 cycles against 100
@@ -168,9 +168,8 @@ class TriangleGrid {
         const Entry *entries, *all, *all_end;
         double key;
     };
-    bool shadow_cell(const Ray<T>& ray, Cell& out) const;
-    // shadow_cell for the lanes with left[l] != 0, in one call, each cell's offsets prefetched
-    // when prefetches(); false as soon as one lane's is.
+    // For the lanes with left[l] != 0, each cell's offsets prefetched when prefetches(); false
+    // as soon as one lane's is.
     bool shadow_cells(const RayLanes<T>& rays, const LaneInt<T>* left, Cell* out) const;
     // Whether batches should prefetch between those steps: for grids of kPrefetchReferences
     // references or more, whose cells and primitives no longer stay in cache (measured, the
@@ -260,7 +259,7 @@ class TriangleGrid {
     // A point grid's face for the direction q from its point, with q's coordinates (u, v) on
     // it and its depth z along the face's axis; null for q = 0.
     SHADEVAL_INLINE const Face* cube_face(const dvec3& q, double& u, double& v, double& z) const;
-    SHADEVAL_INLINE bool cell_of(const Ray<T>& ray, Cell& out) const;  // shadow_cell, inlined
+    SHADEVAL_INLINE bool cell_of(const Ray<T>& ray, Cell& out) const;  // one lane of shadow_cells
     SHADEVAL_INLINE bool span_of(const Ray<T>& ray, Span& out) const;  // both steps
     // The offsets of the cell of (u, v) in face f: [begin, end) of f.entries at [0], [1]
     // (an empty range outside the grid).

@@ -352,9 +352,14 @@ TEST(TriangleGrid, BoxGridsHoldEveryBoxAShadowRayMeets) {
             const dvec3 d = is_point ? glm::normalize(light - o) : to_light;
             const double t_max =
                 is_point ? glm::length(light - o) : std::numeric_limits<double>::infinity();
-            TriangleGrid<double>::Cell cell;
-            ASSERT_TRUE(g.shadow_cell(Ray<double>{o, d}, cell));
-            const auto span = TriangleGrid<double>::span_at(cell);
+            // As the lanes ask (shadow_cells), this ray in lane 0 alone.
+            RayLanes<double> rays;
+            rays.ox[0] = o.x, rays.oy[0] = o.y, rays.oz[0] = o.z;
+            rays.dx[0] = d.x, rays.dy[0] = d.y, rays.dz[0] = d.z;
+            LaneInt<double> left[kRayLanes] = {1};
+            TriangleGrid<double>::Cell cells[kRayLanes];
+            ASSERT_TRUE(g.shadow_cells(rays, left, cells));
+            const auto span = TriangleGrid<double>::span_at(cells[0]);
             std::vector<bool> listed(boxes.size(), false);
             for (auto* e = span.cell; e != span.cell_end && double(e->key) <= span.key; ++e)
                 listed[e->triangle] = true;
