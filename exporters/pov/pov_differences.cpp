@@ -2,6 +2,9 @@
 // any image). Each id is documented in docs/povray.md; the facts are in the povray-3.7 notes.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <utility>
+#include <vector>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -59,8 +62,10 @@ double distance_to_bounds(const dvec3& p, const Bounds& b) {
 }
 
 // Whether the surfaces of two objects come within `tol` of each other (conservative: may say
-// yes for bounds that touch while the surfaces do not; a sphere tested exactly).
-bool surfaces_near(const Shape& a, const Shape& b, double tol) {
+// yes for bounds that touch while the surfaces do not; a sphere tested exactly). `ba` and `bb`:
+// the shapes' bounds when the caller has them (a mesh's take a pass over its vertices).
+bool surfaces_near(const Shape& a, const Shape& b, double tol, const Bounds* ba_given = nullptr,
+                   const Bounds* bb_given = nullptr) {
     const auto* pa = std::get_if<Plane>(&a);
     const auto* pb = std::get_if<Plane>(&b);
     if (pa && pb) {
@@ -73,7 +78,10 @@ bool surfaces_near(const Shape& a, const Shape& b, double tol) {
         if (auto* s = std::get_if<Sphere>(&other))
             return std::abs(glm::dot(p.normal, s->center - p.point)) <= s->radius + tol;
         Bounds bb;
-        bounds_of(other, bb);
+        if (const Bounds* given = pa ? bb_given : ba_given)
+            bb = *given;
+        else
+            bounds_of(other, bb);
         const auto [lo, hi] = plane_range(p, bb);
         return lo <= tol && hi >= -tol;
     }
@@ -84,8 +92,14 @@ bool surfaces_near(const Shape& a, const Shape& b, double tol) {
         return d <= sa->radius + sb->radius + tol && d >= std::abs(sa->radius - sb->radius) - tol;
     }
     Bounds ba, bb;
-    bounds_of(a, ba);
-    bounds_of(b, bb);
+    if (ba_given)
+        ba = *ba_given;
+    else
+        bounds_of(a, ba);
+    if (bb_given)
+        bb = *bb_given;
+    else
+        bounds_of(b, bb);
     if (sa || sb) {
         const Sphere& s = sa ? *sa : *sb;
         return distance_to_bounds(s.center, sa ? bb : ba) <= s.radius + tol;
@@ -94,28 +108,74 @@ bool surfaces_near(const Shape& a, const Shape& b, double tol) {
            glm::all(glm::lessThanEqual(bb.lo, ba.hi + tol));
 }
 
+// The pairs (i < j) of objects whose bounds come within `tol` of each other, or one of which is
+// a plane (unbounded), in increasing order: surfaces_near's candidates (its bound tests are no
+// tighter), found by sweeping the bounds along x, so that a crowd costs about its number of
+// touching neighbours rather than n^2 / 2 pair tests (10^5 objects: 35 s before).
+std::vector<std::pair<uint32_t, uint32_t>> near_pairs(const std::vector<Bounds>& bounds,
+                                                      const std::vector<bool>& bounded,
+                                                      double tol) {
+    std::vector<std::pair<uint32_t, uint32_t>> pairs;
+    std::vector<uint32_t> order, planes;
+    for (uint32_t i = 0; i < bounds.size(); ++i) (bounded[i] ? order : planes).push_back(i);
+    std::sort(order.begin(), order.end(),
+              [&](uint32_t a, uint32_t b) { return bounds[a].lo.x < bounds[b].lo.x; });
+    // Wider than tol by far more than the roundings of surfaces_near's distances (and of the
+    // spheres' bounds, c -+ r), relative to the coordinates: the candidates are a superset.
+    double size = 1.0;
+    for (uint32_t i : order)
+        if (std::isfinite(bounds[i].lo.x))
+            for (int a = 0; a < 3; ++a)
+                size = std::max({size, std::abs(bounds[i].lo[a]), std::abs(bounds[i].hi[a])});
+    tol = 2.0 * tol + 1e-9 * size;
+    for (size_t a = 0; a < order.size(); ++a) {
+        const Bounds& ba = bounds[order[a]];
+        for (size_t b = a + 1; b < order.size() && bounds[order[b]].lo.x <= ba.hi.x + tol; ++b) {
+            const Bounds& bb = bounds[order[b]];
+            if (glm::all(glm::lessThanEqual(ba.lo, bb.hi + tol)) &&
+                glm::all(glm::lessThanEqual(bb.lo, ba.hi + tol)))
+                pairs.emplace_back(std::min(order[a], order[b]), std::max(order[a], order[b]));
+        }
+    }
+    for (uint32_t p : planes)
+        for (uint32_t i = 0; i < bounds.size(); ++i)
+            if (i != p && (bounded[i] || i > p)) pairs.emplace_back(std::min(i, p), std::max(i, p));
+    std::sort(pairs.begin(), pairs.end());
+    return pairs;
+}
+
 // Where POV-Ray's shadow tolerance can light what the spec shadows: two surfaces within 1e-3
 // of each other (contact, intersection, a mesh's own concave creases) or a point light within
-// 1e-3 of a surface, in a scene where some light casts shadows.
+// 1e-3 of a surface, in a scene where some light casts shadows. The first few, in object order.
 std::string contact_shadows(const Scene& s) {
     if (std::none_of(s.lights.begin(), s.lights.end(), [](const Light& l) { return l.shadows; }))
         return {};
     std::string where;
+    auto full = [&] { return where.size() >= 200; };
     auto note = [&](std::string what) {
-        if (where.size() < 200) where += (where.empty() ? "" : "; ") + what;
+        if (!full()) where += (where.empty() ? "" : "; ") + what;
     };
-    for (size_t i = 0; i < s.objects.size(); ++i) {
+    const size_t n = s.objects.size();
+    std::vector<Bounds> bounds(n);
+    std::vector<bool> bounded(n);
+    for (size_t i = 0; i < n; ++i) bounded[i] = bounds_of(s.objects[i].shape, bounds[i]);
+    const auto pairs = near_pairs(bounds, bounded, kShadowTolerance);
+    size_t next = 0;
+    for (size_t i = 0; i < n && !full(); ++i) {
         if (std::holds_alternative<Mesh>(s.objects[i].shape) &&
             std::get<Mesh>(s.objects[i].shape).triangles.size() > 1)
             note(fmt::format("mesh object {} (its own edges)", i));
-        for (size_t j = i + 1; j < s.objects.size(); ++j)
-            if (surfaces_near(s.objects[i].shape, s.objects[j].shape, kShadowTolerance))
+        for (; next < pairs.size() && pairs[next].first == i && !full(); ++next) {
+            const size_t j = pairs[next].second;
+            if (surfaces_near(s.objects[i].shape, s.objects[j].shape, kShadowTolerance, &bounds[i],
+                              &bounds[j]))
                 note(fmt::format("objects {} and {}", i, j));
+        }
     }
-    for (size_t li = 0; li < s.lights.size(); ++li) {
+    for (size_t li = 0; li < s.lights.size() && !full(); ++li) {
         const Light& l = s.lights[li];
         if (!l.shadows || l.type != LightType::Point) continue;
-        for (size_t i = 0; i < s.objects.size(); ++i) {
+        for (size_t i = 0; i < n && !full(); ++i) {
             Sphere dot{l.position, kShadowTolerance};
             if (surfaces_near(dot, s.objects[i].shape, 0.0))
                 note(fmt::format("light {} and object {}", li, i));

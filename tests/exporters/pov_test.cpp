@@ -6,9 +6,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <regex>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -641,6 +643,56 @@ TEST(PovDifferences, NamedWhereExpected) {
     EXPECT_FALSE(
         has_difference(pov::model_differences(load_suite("phong-lobe")), "contact-shadows"));
     EXPECT_TRUE(pov::model_differences(load_suite("blinn-lobe")).empty());
+}
+
+// contact-shadows names the first pairs in object order, whatever their places: 60 unit
+// spheres on two lines (z = 0 and z = 50), listed in a shuffled order; neighbours on a line
+// are 1 + gap apart, and touch (within POV-Ray's 1e-3) where the gap is 0 or 5e-4, not where
+// it is 2e-3. The expected pairs come from the construction, not from the exporter's tests.
+// Without the scene's shadows, nothing is named.
+TEST(PovDifferences, ContactPairsInObjectOrder) {
+    constexpr int kPerLine = 30;
+    std::vector<int> place(2 * kPerLine);  // object i sits at slot place[i]
+    for (int i = 0; i < 2 * kPerLine; ++i) place[size_t(i)] = i;
+    std::mt19937 rng(1234);
+    std::shuffle(place.begin(), place.end(), rng);
+    const double gaps[] = {0.0, 5e-4, 2e-3};
+    std::vector<double> x(2 * kPerLine);
+    for (int line = 0; line < 2; ++line) {
+        double at = 0.0;
+        for (int k = 0; k < kPerLine; ++k) {
+            x[size_t(line * kPerLine + k)] = at;
+            at += 1.0 + gaps[k % 3];
+        }
+    }
+    std::string objects;
+    for (int i = 0; i < 2 * kPerLine; ++i) {
+        const int slot = place[size_t(i)];
+        objects += fmt::format(
+            R"({}{{"type": "sphere", "center": [{}, 0, {}], "radius": 0.5, "material": "m"}})",
+            i ? ", " : "", x[size_t(slot)], slot < kPerLine ? 0 : 50);
+    }
+    std::string expected;
+    for (int i = 0; i < 2 * kPerLine && expected.size() < 200; ++i)
+        for (int j = i + 1; j < 2 * kPerLine && expected.size() < 200; ++j) {
+            const int a = std::min(place[size_t(i)], place[size_t(j)]);
+            const int b = std::max(place[size_t(i)], place[size_t(j)]);
+            if (b == a + 1 && a / kPerLine == b / kPerLine && gaps[a % kPerLine % 3] < 1e-3)
+                expected += (expected.empty() ? "" : "; ") + fmt::format("objects {} and {}", i, j);
+        }
+    ASSERT_GE(expected.size(), 200u);  // the note is cut after the first few
+    for (bool shadows : {true, false}) {
+        const Scene s = load_pov_text(fmt::format(R"({{"format": "shadeval-scene/1", "name": "c",
+          "image": {{"width": 8, "height": 8}},
+          "camera": {{"type": "perspective", "position": [15, 20, 60], "look_at": [15, 0, 25], "fov_y": 60}},
+          "lights": [{{"type": "directional", "direction": [0, -1, 0], "shadows": {}}}],
+          "materials": {{"m": {{}}}}, "objects": [{}]}})",
+                                                  shadows, objects));
+        std::string got;
+        for (const auto& d : pov::model_differences(s))
+            if (d.id == "contact-shadows") got = d.detail.substr(d.detail.find("lost: ") + 6);
+        EXPECT_EQ(got, shadows ? expected : "");
+    }
 }
 
 }  // namespace
