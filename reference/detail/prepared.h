@@ -248,7 +248,7 @@ struct Prepared {
         bounds.reserve(spheres.size() + boxes.size());
         for (const auto& sp : spheres) {
             const dvec3 c(sp.center), r(double(sp.radius));
-            bounds.push_back({c - r, c + r});
+            bounds.push_back({c - r, c + r, c, double(sp.radius)});
         }
         for (const auto& bx : boxes) bounds.push_back({dvec3(bx.lo), dvec3(bx.hi)});
         parallel_for_each_index(size_t(0), lights.size(), [&](size_t i) {

@@ -41,6 +41,7 @@ struct TrianglePoints {
         const auto& root = bvh.nodes()[0];
         return 0.5 * (dvec3(root.lo) + dvec3(root.hi));
     }
+    bool ball(uint32_t, dvec3&, double&) const { return false; }
 };
 struct BoxPoints {
     static constexpr int kCorners = 8;
@@ -56,6 +57,12 @@ struct BoxPoints {
         dvec3 lo(std::numeric_limits<double>::max()), hi(std::numeric_limits<double>::lowest());
         for (const GridBox& b : boxes) lo = glm::min(lo, b.lo), hi = glm::max(hi, b.hi);
         return 0.5 * (lo + hi);
+    }
+    // Whether primitive i is a ball (a sphere): its centre and radius.
+    bool ball(uint32_t i, dvec3& centre, double& radius) const {
+        centre = boxes[i].centre;
+        radius = boxes[i].radius;
+        return radius >= 0.0;
     }
 };
 
@@ -268,6 +275,14 @@ TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3
             v_lo = std::min(v_lo, w), v_hi = std::max(v_hi, w);
             far = std::max(far, glm::dot(v, g.d_));
         }
+        dvec3 c;
+        double r;
+        if (points.ball(i, c, r)) {  // within r of its centre's projection and depth
+            double uc, wc;
+            on_face(c, uc, wc);
+            u_lo = uc - r, u_hi = uc + r, v_lo = wc - r, v_hi = wc + r;
+            far = glm::dot(c, g.d_) + r;
+        }
         // The ray runs from P toward +d: the primitive must reach beyond P's depth.
         footprints.emplace_back(u_lo - widen, u_hi + widen, v_lo - widen, v_hi + widen,
                                 Entry{float_below(-(far + widen)), i});
@@ -343,6 +358,27 @@ double project(const dvec3 (&q)[N], int axis, double sign, double widen, double 
     return widen * (1.0 + extent) / (z_lo - widen) * (1.0 + 1e-6) + 1e-12 * (1.0 + extent);
 }
 
+// A ball's projection from the light on the face of `axis`, `sign` (centre q relative to the
+// light, in front of the face's plane): the planes through the light tangent to it, u = t
+// with (q[ia] - t z)^2 = r^2 (1 + t^2) for z = sign q[axis], and likewise v. It narrows
+// [u_lo, u_hi] x [v_lo, v_hi] (its bounds' corners' projection, which holds it) where the
+// ball subtends well under a right angle (z^2 - r^2 > z^2 / 4, so that no cancellation
+// amplifies the roundings), each side moved out by 1e-12 (1 + |t|), far above them; the
+// widening (project()'s m) is added after, as for the corners.
+void ball_rect(const dvec3& q, double r, int axis, double sign, double& u_lo, double& u_hi,
+               double& v_lo, double& v_hi) {
+    const double z = sign * q[axis], denom = z * z - r * r;
+    if (!(z > 0.0) || !(denom > 0.25 * z * z)) return;
+    auto span = [&](double a, double& lo, double& hi) {
+        const double root = r * std::sqrt(a * a + denom);
+        const double t0 = (a * z - root) / denom, t1 = (a * z + root) / denom;
+        lo = std::max(lo, t0 - 1e-12 * (1.0 + std::abs(t0)));
+        hi = std::min(hi, t1 + 1e-12 * (1.0 + std::abs(t1)));
+    };
+    span(q[(axis + 1) % 3], u_lo, u_hi);
+    span(q[(axis + 2) % 3], v_lo, v_hi);
+}
+
 }  // namespace
 
 template <typename T>
@@ -406,6 +442,9 @@ typename TriangleGrid<T>::Face TriangleGrid<T>::point_face(const Points& points,
             u_lo = std::min(u_lo, u[c]), u_hi = std::max(u_hi, u[c]);
             v_lo = std::min(v_lo, w[c]), v_hi = std::max(v_hi, w[c]);
         }
+        dvec3 c;
+        double r;
+        if (points.ball(i, c, r)) ball_rect(c - light_, r, axis, sign, u_lo, u_hi, v_lo, v_hi);
         u_lo -= m, u_hi += m, v_lo -= m, v_hi += m;
         // The face sees only directions with |u|, |v| <= 1 (a query's u, v are the ratio of
         // smaller to larger components, so within [-1, 1] exactly).

@@ -111,9 +111,14 @@ inline constexpr size_t kTriangleGridMaxReferences = size_t(1) << 26;
 // From this many references (4 MB of entries) a grid's batches prefetch (prefetches()).
 inline constexpr size_t kPrefetchReferences = size_t(1) << 19;
 
-// A sphere's or a box's bounds (eye-relative, in double), for the object grids.
+// A sphere's or a box's bounds (eye-relative, in double), for the object grids. A sphere
+// also gives its centre and radius (radius >= 0), from which its footprint on a face is the
+// projection of the ball, not of its bounds' 8 corners: up to sqrt(3) times narrower along
+// each of a directional light's axes.
 struct GridBox {
     dvec3 lo, hi;
+    dvec3 centre{0.0};
+    double radius = -1.0;  // < 0: a box
 };
 
 template <typename T>

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -375,6 +376,93 @@ TEST(TriangleGrid, BoxGridsHoldEveryBoxAShadowRayMeets) {
         }
     }
     EXPECT_GT(met, 1000);  // the rays do meet boxes
+}
+
+// A light's grid over spheres given as balls (GridBox::radius): each sphere's footprint is its
+// ball's projection, not its bounds' corners'. Every sphere a shadow ray meets (0 < t < the
+// light's distance) is in that ray's span before the depth where its scan stops, also for
+// rays that graze it (passing its centre at r (1 - delta), delta down to 1e-12), from both
+// lights; and the balls' spans list fewer spheres than the same spheres' bounds as boxes.
+TEST(TriangleGrid, BallGridsHoldEverySphereAShadowRayMeets) {
+    GridUniform uniform(23);
+    std::vector<GridBox> balls, cubes;
+    for (int i = 0; i < 3000; ++i) {
+        const double r = uniform(0.2, 0.6);
+        const dvec3 c(uniform(-15, 15), r + uniform(0, 1), uniform(-15, 15));
+        balls.push_back({c - dvec3(r), c + dvec3(r), c, r});
+        cubes.push_back({c - dvec3(r), c + dvec3(r)});
+    }
+    const dvec3 to_light = glm::normalize(dvec3(-0.4, 1, 0.5)), light(20, 50, 10);
+    const auto directional = TriangleGrid<double>::directional_boxes(balls, to_light);
+    const auto point = TriangleGrid<double>::point_boxes(balls, light);
+    const auto directional_cubes = TriangleGrid<double>::directional_boxes(cubes, to_light);
+    const auto point_cubes = TriangleGrid<double>::point_boxes(cubes, light);
+    auto span_of = [](const TriangleGrid<double>& g, const dvec3& o, const dvec3& d) {
+        RayLanes<double> rays;  // as the lanes ask (shadow_cells), this ray in lane 0 alone
+        rays.ox[0] = o.x, rays.oy[0] = o.y, rays.oz[0] = o.z;
+        rays.dx[0] = d.x, rays.dy[0] = d.y, rays.dz[0] = d.z;
+        LaneInt<double> left[kRayLanes] = {1};
+        TriangleGrid<double>::Cell cells[kRayLanes];
+        EXPECT_TRUE(g.shadow_cells(rays, left, cells));
+        std::vector<uint32_t> listed;
+        const auto span = TriangleGrid<double>::span_at(cells[0]);
+        for (auto* e = span.cell; e != span.cell_end && double(e->key) <= span.key; ++e)
+            listed.push_back(e->triangle);
+        for (auto* e = span.all; e != span.all_end && double(e->key) <= span.key; ++e)
+            listed.push_back(e->triangle);
+        return listed;
+    };
+    auto meets = [](const GridBox& b, const dvec3& o, const dvec3& d, double t_max) {
+        const dvec3 oc = o - b.centre;
+        const double half_b = glm::dot(oc, d), c = glm::dot(oc, oc) - b.radius * b.radius;
+        const double disc = half_b * half_b - c;
+        if (disc < 0) return false;
+        const double t1 = -half_b + std::sqrt(disc);  // the far crossing
+        return t1 > 0 && -half_b - std::sqrt(disc) < t_max;
+    };
+    size_t listed_balls = 0, listed_cubes = 0;
+    int met = 0, grazing = 0;
+    constexpr int kRays = 30000;
+    for (int k = 0; k < kRays; ++k) {
+        const bool is_point = k % 2 == 1;
+        const TriangleGrid<double>& g = is_point ? point : directional;
+        dvec3 o;
+        if (k % 3 == 0) {  // from the ground under the crowd
+            o = dvec3(uniform(-16, 16), uniform(0, 0.5), uniform(-16, 16));
+        } else {  // grazing a sphere: through a point just inside its silhouette
+            const GridBox& b = balls[size_t(k) % balls.size()];
+            const dvec3 towards = is_point ? glm::normalize(light - b.centre) : to_light;
+            const dvec3 helper = std::abs(towards.x) < 0.6 ? dvec3(1, 0, 0) : dvec3(0, 1, 0);
+            const dvec3 e1 = glm::normalize(glm::cross(helper, towards)),
+                        e2 = glm::cross(towards, e1);
+            const double angle = uniform(0, 6.283185307179586);
+            const double delta = std::pow(10.0, uniform(-12, -3));
+            const dvec3 x =
+                b.centre + b.radius * (1 - delta) * (std::cos(angle) * e1 + std::sin(angle) * e2);
+            const dvec3 dir = is_point ? glm::normalize(light - x) : to_light;
+            o = x - uniform(0.5, 3) * dir;
+            ++grazing;
+        }
+        const dvec3 d = is_point ? glm::normalize(light - o) : to_light;
+        const double t_max =
+            is_point ? glm::length(light - o) : std::numeric_limits<double>::infinity();
+        const std::vector<uint32_t> listed = span_of(g, o, d);
+        std::vector<bool> in(balls.size(), false);
+        for (uint32_t i : listed) in[i] = true;
+        for (uint32_t i = 0; i < balls.size(); ++i)
+            if (meets(balls[i], o, d, t_max)) {
+                ++met;
+                ASSERT_TRUE(in[i])
+                    << "sphere " << i << (is_point ? " (point)" : " (directional)") << " ray " << k;
+            }
+        listed_balls += listed.size();
+        listed_cubes += span_of(is_point ? point_cubes : directional_cubes, o, d).size();
+    }
+    EXPECT_GT(met, 2 * kRays / 3);  // the grazing rays meet their spheres
+    EXPECT_EQ(grazing, 2 * kRays / 3);
+    EXPECT_LT(double(listed_balls), 0.8 * double(listed_cubes));
+    std::printf("[ balls    ] spheres listed per ray: balls %.2f, their bounds %.2f\n",
+                double(listed_balls) / kRays, double(listed_cubes) / kRays);
 }
 
 // The grid does less work than the BVH would for the same answers only if cells stay small:
