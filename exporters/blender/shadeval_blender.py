@@ -417,11 +417,24 @@ def build_sphere(name, obj, material):
 
 
 def build_objects():
+    """The objects, and the Blender materials they use: one (obj, material) pair per
+    material, obj one of the objects using it. Objects whose shader graphs would be the same
+    (the same scene material, both smooth or both not; a sphere the camera is inside has its
+    own) share one, so that a crowd builds and compiles a few graphs, not one per object (a
+    crowd of 12 000 objects and two lights timed out at 600 s building them)."""
     built = []
+    shared = {}
     for i, obj in enumerate(SCENE["objects"]):
         name = "object%d-%s" % (i, obj.get("kind", obj["type"]))
-        mat_bl = bpy.data.materials.new(name)
-        if obj["type"] == "sphere" and obj["camera_inside"]:
+        inside = obj["type"] == "sphere" and obj["camera_inside"]
+        key = None if inside else (obj["material"], bool(obj.get("smooth", False)))
+        mat_bl = shared.get(key)
+        if mat_bl is None:
+            mat_bl = bpy.data.materials.new(name)
+            built.append((obj, mat_bl))
+            if key is not None:
+                shared[key] = mat_bl
+        if inside:
             # Cycles culls a point-cloud sphere's back faces: seen from inside it vanishes.
             ob = build_mesh(name, uv_sphere(obj))
             ob.data.materials.append(mat_bl)
@@ -430,7 +443,6 @@ def build_objects():
         else:
             ob = build_mesh(name, obj)
             ob.data.materials.append(mat_bl)
-        built.append((obj, mat_bl))
     return built
 
 

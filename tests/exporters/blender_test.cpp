@@ -249,6 +249,40 @@ TEST(BlenderExport, WithoutOutputBuildsAndSavesTheBlend) {
             EXPECT_NE(f.path().extension(), ".exr") << f.path();
 }
 
+// Objects whose shader graphs are the same share one Blender material (a crowd builds a few
+// graphs, not one per object): here two scene materials on five objects, one smooth mesh,
+// give three, named after the first object of each.
+TEST(BlenderExport, ObjectsShareAMaterialWhereTheirGraphsAreTheSame) {
+    const fs::path dir = fresh_dir("shared-materials");
+    const Scene scene = load_text(R"({
+      "format": "shadeval-scene/1", "name": "shared", "image": {"width": 8, "height": 6},
+      "camera": {"type": "perspective", "position": [0, 1, 8], "look_at": [0, 0, 0],
+                 "fov_y": 40},
+      "lights": [{"type": "directional", "direction": [-1, -1, -1]}],
+      "materials": {"m0": {"ks": 0.5}, "m1": {"color": [0.2, 0.8, 0.2]}},
+      "objects": [{"type": "sphere", "center": [-2, 0, 0], "radius": 0.5, "material": "m0"},
+                  {"type": "box", "min": [-1, 0, 0], "max": [-0.5, 1, 0.5], "material": "m1"},
+                  {"type": "sphere", "center": [0, 0, 0], "radius": 0.5, "material": "m1"},
+                  {"type": "box", "min": [1, 0, 0], "max": [1.5, 1, 0.5], "material": "m0"},
+                  {"type": "mesh", "smooth": true, "material": "m0",
+                   "vertices": [[2, 0, 0], [3, 0, 0], [2, 1, 0], [2, 0, 1]],
+                   "normals": [[0, 0, 1], [0, 0, 1], [0, 0, 1], [0, 0, 1]],
+                   "triangles": [[0, 1, 2], [0, 3, 1]]}]})");
+    ASSERT_EQ(export_scene(RendererId::Blender, scene, dir), "");
+    std::string log;
+    ASSERT_EQ(
+        test::run_shell("cd " + dir.string() +
+                            " && blender -b --factory-startup -noaudio --python-exit-code 1 "
+                            "-P shared.py && blender -b --factory-startup -noaudio shared.blend "
+                            "--python-expr \"import bpy; print('materials:', "
+                            "' '.join(sorted(m.name for m in bpy.data.materials)))\"",
+                        log),
+        0)
+        << log;
+    EXPECT_NE(log.find("materials: object0-sphere object1-box object4-mesh\n"), std::string::npos)
+        << log;
+}
+
 TEST(BlenderRunner, MissingBlenderIsExit3WithTheHint) {
     const test::RunResult run = test::run_shadeval(
         {"render", "--renderer", "blender", SHADEVAL_SOURCE_DIR "/scenes/blinn-lobe.json", "-o",
