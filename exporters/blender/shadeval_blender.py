@@ -395,23 +395,35 @@ def uv_sphere(obj, n_lat=256, n_lon=512):
     return {"positions": pos, "triangles": tri}
 
 
-def build_sphere(name, obj, material):
-    # A one-point point cloud: Cycles intersects it as an exact sphere.
-    ob = link(bpy.data.objects.new(name, bpy.data.meshes.new(name)))
+def build_spheres(name, spheres, material):
+    # One point cloud for all the spheres of one material (a point per sphere: Cycles
+    # intersects each as an exact sphere): a mesh of their centres, their radii as a point
+    # attribute, turned into points by geometry nodes. One object and one node tree per
+    # material, not per sphere: 8 316 spheres took 16 s to build one by one.
+    me = bpy.data.meshes.new(name)
+    me.vertices.add(len(spheres))
+    me.vertices.foreach_set("co", array("f", [c for o in spheres for c in o["center"]]))
+    radius = me.attributes.new("shadeval_radius", "FLOAT", "POINT")
+    radius.data.foreach_set("value", array("f", [o["radius"] for o in spheres]))
+    ob = link(bpy.data.objects.new(name, me))
     tree = bpy.data.node_groups.new(name, "GeometryNodeTree")
     tree.inputs.new("NodeSocketGeometry", "Geometry")
     tree.outputs.new("NodeSocketGeometry", "Geometry")
     out = tree.nodes.new("NodeGroupOutput")
-    tree.nodes.new("NodeGroupInput")
-    pts = tree.nodes.new("GeometryNodePoints")
-    pts.inputs["Count"].default_value = 1
-    pts.inputs["Position"].default_value = tuple(obj["center"])
-    pts.inputs["Radius"].default_value = obj["radius"]
+    inp = tree.nodes.new("NodeGroupInput")
+    pts = tree.nodes.new("GeometryNodeMeshToPoints")
+    pts.mode = "VERTICES"
+    attr = tree.nodes.new("GeometryNodeInputNamedAttribute")
+    attr.data_type = "FLOAT"
+    attr.inputs["Name"].default_value = "shadeval_radius"
+    value = [o for o in attr.outputs if o.name == "Attribute" and o.enabled][0]
     setm = tree.nodes.new("GeometryNodeSetMaterial")
     setm.inputs["Material"].default_value = material
-    tree.links.new(pts.outputs["Geometry"], setm.inputs["Geometry"])
+    tree.links.new(inp.outputs["Geometry"], pts.inputs["Mesh"])
+    tree.links.new(value, pts.inputs["Radius"])
+    tree.links.new(pts.outputs["Points"], setm.inputs["Geometry"])
     tree.links.new(setm.outputs["Geometry"], out.inputs["Geometry"])
-    mod = ob.modifiers.new("sphere", "NODES")
+    mod = ob.modifiers.new("spheres", "NODES")
     mod.node_group = tree
     return ob
 
@@ -424,6 +436,7 @@ def build_objects():
     crowd of 12 000 objects and two lights timed out at 600 s building them)."""
     built = []
     shared = {}
+    spheres = {}  # by material: the spheres of one point cloud
     for i, obj in enumerate(SCENE["objects"]):
         name = "object%d-%s" % (i, obj.get("kind", obj["type"]))
         inside = obj["type"] == "sphere" and obj["camera_inside"]
@@ -439,10 +452,12 @@ def build_objects():
             ob = build_mesh(name, uv_sphere(obj))
             ob.data.materials.append(mat_bl)
         elif obj["type"] == "sphere":
-            ob = build_sphere(name, obj, mat_bl)
+            spheres.setdefault(key, (mat_bl, []))[1].append(obj)
         else:
             ob = build_mesh(name, obj)
             ob.data.materials.append(mat_bl)
+    for key, (mat_bl, objs) in spheres.items():
+        build_spheres("spheres-m%d" % key[0], objs, mat_bl)
     return built
 
 

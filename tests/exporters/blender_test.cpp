@@ -251,7 +251,8 @@ TEST(BlenderExport, WithoutOutputBuildsAndSavesTheBlend) {
 
 // Objects whose shader graphs are the same share one Blender material (a crowd builds a few
 // graphs, not one per object): here two scene materials on five objects, one smooth mesh,
-// give three, named after the first object of each.
+// give three, named after the first object of each. The spheres of one material are one
+// point cloud, one object.
 TEST(BlenderExport, ObjectsShareAMaterialWhereTheirGraphsAreTheSame) {
     const fs::path dir = fresh_dir("shared-materials");
     const Scene scene = load_text(R"({
@@ -275,11 +276,16 @@ TEST(BlenderExport, ObjectsShareAMaterialWhereTheirGraphsAreTheSame) {
                             " && blender -b --factory-startup -noaudio --python-exit-code 1 "
                             "-P shared.py && blender -b --factory-startup -noaudio shared.blend "
                             "--python-expr \"import bpy; print('materials:', "
-                            "' '.join(sorted(m.name for m in bpy.data.materials)))\"",
+                            "' '.join(sorted(m.name for m in bpy.data.materials))); "
+                            "print('objects:', ' '.join(sorted(o.name for o in "
+                            "bpy.data.objects if o.type == 'MESH')))\"",
                         log),
         0)
         << log;
     EXPECT_NE(log.find("materials: object0-sphere object1-box object4-mesh\n"), std::string::npos)
+        << log;
+    EXPECT_NE(log.find("objects: object1-box object3-box object4-mesh spheres-m0 spheres-m1\n"),
+              std::string::npos)
         << log;
 }
 
