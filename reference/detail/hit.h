@@ -29,6 +29,12 @@ struct Hit {
 struct Occluder {
     HitKind kind = HitKind::None;
     uint32_t index = 0;
+    // How this light's batches whose shadow rays all start on one object have fared walking
+    // the object BVH (LaneTracer::walks_go_deep): a decaying count of such walks and of the
+    // spheres and boxes they visited, and the batches sent to the light's grid since the
+    // last walk. Set only by those batches; the shadow cache's updates keep them.
+    uint32_t walks = 0, visits = 0, since_walk = 0;
+    void cache(HitKind k, uint32_t i) { kind = k, index = i; }
 };
 
 // Primary rays' nearest hits, kLanes at a time (RayLanes, geometry.h). Lane integers have

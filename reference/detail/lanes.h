@@ -27,6 +27,10 @@ namespace shadeval::detail {
 // origins lie on this many objects or more: 2, any batch not wholly on one object (measured
 // on the scale sweep's crowds: 2, 3 and 5 gave 0.0132, 0.0133 and 0.0151 s at 10^4 objects).
 inline constexpr int kGridMinObjects = 2;
+// Batches on one object: see LaneTracer::walks_go_deep.
+inline constexpr uint32_t kVisitsPerWalk = 1;
+inline constexpr uint32_t kResampleWalks = 8;
+inline constexpr uint32_t kWalkWindow = 64;
 
 template <typename T>
 class LaneTracer : public Tracer<T> {
@@ -373,28 +377,32 @@ class LaneTracer : public Tracer<T> {
             return false;
         };
         const Occluder cached = last;
+        bool coherent = false;  // a batch on one object, with the light's object grid
         if (count == 0) return;
         if (test(cached.kind, cached.index, kAll) && count == 0) return;
         auto each = [&](HitKind kind, size_t n) {
             for (uint32_t i = 0; i < n && count > 0; ++i)
                 if (!(cached.kind == kind && cached.index == i) && test(kind, i, kAll))
-                    last = {kind, i};
+                    last.cache(kind, i);
         };
         if (prep_.objects.empty()) {
             bound_origins();
             each(HitKind::Sphere, prep_.spheres.size());
             each(HitKind::Plane, prep_.planes.size());
             each(HitKind::Box, prep_.boxes.size());
-        } else if (!prep_.object_grids[light].empty() && incoherent(at, left) &&
+        } else if (!prep_.object_grids[light].empty() &&
+                   (incoherent(at, left) || ((coherent = true), walks_go_deep(last))) &&
                    grid_objects(prep_.object_grids[light], rays, t_max, at, left, count, cached,
                                 last, out)) {
             each(HitKind::Plane, prep_.planes.size());
         } else {  // the spheres and boxes in their BVH, for the lanes still left
             bound_origins();
+            uint32_t visits = 0;
             auto visit = [&](const auto& it, unsigned groups) {
+                visits += uint32_t(coherent);
                 if (!(cached.kind == it.kind && cached.index == it.index) &&
                     test(it.kind, it.index, groups))
-                    last = {it.kind, it.index};
+                    last.cache(it.kind, it.index);
                 return count == 0;
             };
             if (cull.enabled)  // a directional light: the nodes its rays can reach, in its frame
@@ -403,6 +411,7 @@ class LaneTracer : public Tracer<T> {
                     [&](const auto& it) { return visit(it, kAll); });
             else  // the groups with a lane that met the leaf's box
                 walk_lanes(prep_.objects, rays, t_max, left, false, visit);
+            if (coherent) record_walk(last, visits);
             each(HitKind::Plane, prep_.planes.size());
         }
         if (count == 0 || prep_.bvh.empty()) return;
@@ -419,6 +428,24 @@ class LaneTracer : public Tracer<T> {
             prep_.bvh.any_lanes(rays, unoccluded, t_max, skip, out);
         else
             grid.any_lanes(prep_.bvh, rays, unoccluded, t_max, skip, out);
+    }
+
+    // Whether a batch whose lanes start on one object takes the light's object grid rather than
+    // a walk of the object BVH: while this thread's recent such walks for the light visited
+    // more than kVisitsPerWalk spheres or boxes on average. A walk that stops near the root
+    // (shadow rays from open ground) costs less than sixteen cells; one that goes down to the
+    // leaves costs more. Every kResampleWalks-th such batch walks anyway, so that the average
+    // follows the image.
+    static bool walks_go_deep(Occluder& w) {
+        if (!(w.visits > kVisitsPerWalk * w.walks)) return false;
+        if (++w.since_walk < kResampleWalks) return true;
+        w.since_walk = 0;
+        return false;
+    }
+    static void record_walk(Occluder& w, uint32_t visits) {
+        w.walks += 1;
+        w.visits += visits;
+        if (w.walks >= kWalkWindow) w.walks /= 2, w.visits /= 2;
     }
 
     // Whether the lanes left start on kGridMinObjects or more objects: then their walks share
@@ -486,9 +513,10 @@ class LaneTracer : public Tracer<T> {
             auto scan = [&](const auto* e, const auto* end) {
                 for (; e != end && double(e->key) <= sp.key; ++e)
                     if (!is_cached(e->triangle) && blocks(e->triangle)) {
-                        last = e->triangle < nspheres
-                                   ? Occluder{HitKind::Sphere, e->triangle}
-                                   : Occluder{HitKind::Box, e->triangle - nspheres};
+                        if (e->triangle < nspheres)
+                            last.cache(HitKind::Sphere, e->triangle);
+                        else
+                            last.cache(HitKind::Box, e->triangle - nspheres);
                         return true;
                     }
                 return false;

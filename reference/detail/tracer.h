@@ -163,7 +163,7 @@ class Tracer {
         const Occluder cached = last;
         if (cached.kind != HitKind::None && test(cached.kind, cached.index)) return true;
         auto found = [&](HitKind kind, uint32_t i) {
-            last = {kind, i};
+            last.cache(kind, i);
             return true;
         };
         const bool walk = !prep_.objects.empty();  // spheres and boxes in their BVH
