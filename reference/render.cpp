@@ -75,16 +75,6 @@ CameraRay CameraRays::world(double x, double y) const {
     return r;
 }
 
-dvec3 Camera::forward() const {
-    return glm::normalize(look_at - position);
-}
-dvec3 Camera::right() const {
-    return glm::normalize(glm::cross(forward(), up));
-}
-dvec3 Camera::true_up() const {
-    return glm::cross(right(), forward());
-}
-
 namespace {
 
 using detail::Candidates;

@@ -2,7 +2,8 @@
 # `validation` settings, finding the scene files of a run (discovery). shadeval_scene_import:
 # importing models with assimp (import_assimp, import_mapping), textures read through
 # core's image files, apart so that loading a scene needs neither assimp nor OpenImageIO.
-add_library(shadeval_scene STATIC loader.cpp obj.cpp validation_settings.cpp discovery.cpp)
+add_library(shadeval_scene STATIC scene.cpp loader.cpp obj.cpp validation_settings.cpp
+            discovery.cpp)
 target_include_directories(shadeval_scene PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shadeval_scene
   PUBLIC shadeval_core glm::glm nlohmann_json::nlohmann_json
