@@ -235,6 +235,17 @@ SHADEVAL_INLINE bool slab_surely_not_nearer(T near, T far, T margin, T best) {
            ((near - margin > T(0)) & (near - margin > best));
 }
 
+// The lines through the origin tangent to a circle of radius r about (a, z), a across and z
+// in depth (z^2 > r^2): x = t z for t = t0 <= t1, from (a - t z)^2 = r^2 (1 + t^2). A ball's
+// extent, seen from a point, along one axis of an image plane (PrimaryCull's eye, a point
+// light's grid faces).
+inline void tangent_slopes(double a, double z, double r, double& t0, double& t1) {
+    const double denom = z * z - r * r;
+    const double root = r * std::sqrt(std::max(0.0, a * a + denom));
+    t0 = (a * z - root) / denom;
+    t1 = (a * z + root) / denom;
+}
+
 template <typename T>
 T difference_of_products(T a, T b, T c, T d) {
     // a*b - c*d with one rounding of the error term (Kahan), as pbrt does.

@@ -285,16 +285,10 @@ class PrimaryCull {
             const dvec3 r(radius * (1.0 + 1e-6));
             return reaching_eye_plane_rect(c - r, c + r, margin);
         }
-        // The planes through the eye tangent to the sphere: x = t z with
-        // (c.x - t c.z)^2 = r^2 (1 + t^2), and likewise for y.
-        auto span = [&](double a, double& lo, double& hi) {
-            const double root = radius * std::sqrt(std::max(0.0, a * a + denom));
-            lo = (a * c.z - root) / denom;
-            hi = (a * c.z + root) / denom;
-        };
+        // The planes through the eye tangent to the sphere, in x and in y.
         Rect r;
-        span(c.x, r.x0, r.x1);
-        span(c.y, r.y0, r.y1);
+        tangent_slopes(c.x, c.z, radius, r.x0, r.x1);
+        tangent_slopes(c.y, c.z, radius, r.y0, r.y1);
         return tan_widen(r);
     }
 

@@ -268,13 +268,6 @@ TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3
         const double widen = widening(p);
         double u_lo = std::numeric_limits<double>::max(), u_hi = -u_lo, v_lo = u_lo, v_hi = -u_lo;
         double far = std::numeric_limits<double>::lowest();
-        for (const dvec3& v : p) {
-            double u, w;
-            on_face(v, u, w);
-            u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u);
-            v_lo = std::min(v_lo, w), v_hi = std::max(v_hi, w);
-            far = std::max(far, glm::dot(v, g.d_));
-        }
         dvec3 c;
         double r;
         if (points.ball(i, c, r)) {  // within r of its centre's projection and depth
@@ -282,6 +275,14 @@ TriangleGrid<T> TriangleGrid<T>::directional_of(const Points& points, const vec3
             on_face(c, uc, wc);
             u_lo = uc - r, u_hi = uc + r, v_lo = wc - r, v_hi = wc + r;
             far = glm::dot(c, g.d_) + r;
+        } else {
+            for (const dvec3& v : p) {
+                double u, w;
+                on_face(v, u, w);
+                u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u);
+                v_lo = std::min(v_lo, w), v_hi = std::max(v_hi, w);
+                far = std::max(far, glm::dot(v, g.d_));
+            }
         }
         // The ray runs from P toward +d: the primitive must reach beyond P's depth.
         footprints.emplace_back(u_lo - widen, u_hi + widen, v_lo - widen, v_hi + widen,
@@ -359,8 +360,8 @@ double project(const dvec3 (&q)[N], int axis, double sign, double widen, double 
 }
 
 // A ball's projection from the light on the face of `axis`, `sign` (centre q relative to the
-// light, in front of the face's plane): the planes through the light tangent to it, u = t
-// with (q[ia] - t z)^2 = r^2 (1 + t^2) for z = sign q[axis], and likewise v. It narrows
+// light, in front of the face's plane): the planes through the light tangent to it
+// (tangent_slopes, at depth z = sign q[axis]), in u and in v. It narrows
 // [u_lo, u_hi] x [v_lo, v_hi] (its bounds' corners' projection, which holds it) where the
 // ball subtends well under a right angle (z^2 - r^2 > z^2 / 4, so that no cancellation
 // amplifies the roundings), each side moved out by 1e-12 (1 + |t|), far above them; the
@@ -370,8 +371,8 @@ void ball_rect(const dvec3& q, double r, int axis, double sign, double& u_lo, do
     const double z = sign * q[axis], denom = z * z - r * r;
     if (!(z > 0.0) || !(denom > 0.25 * z * z)) return;
     auto span = [&](double a, double& lo, double& hi) {
-        const double root = r * std::sqrt(a * a + denom);
-        const double t0 = (a * z - root) / denom, t1 = (a * z + root) / denom;
+        double t0, t1;
+        tangent_slopes(a, z, r, t0, t1);
         lo = std::max(lo, t0 - 1e-12 * (1.0 + std::abs(t0)));
         hi = std::min(hi, t1 + 1e-12 * (1.0 + std::abs(t1)));
     };
