@@ -50,6 +50,24 @@ inline bool box_bound_missed(const Ray<T>& ray, const BoxP<T>& b) {
     return glm::dot(f, f) > r2;
 }
 
+// True when the ray starts outside one of box b's slabs, or on its face, and moves away from
+// it: then box_span's two crossings of that slab are both t <= 0 (the signs of its divisions
+// are exact), so the box has no crossing at t > 0, and a shadow ray's test of it is false
+// whether or not it is the ray's own box. Six comparisons instead of the bound's dozen
+// multiplications and the slab's six divisions: a shadow ray from a roof rules out its own box
+// and every lower box beside it this way.
+template <typename T>
+SHADEVAL_INLINE bool box_left_behind(T ox, T oy, T oz, T dx, T dy, T dz, const BoxP<T>& b) {
+    return ((ox <= b.lo.x) & (dx < T(0))) | ((ox >= b.hi.x) & (dx > T(0))) |
+           ((oy <= b.lo.y) & (dy < T(0))) | ((oy >= b.hi.y) & (dy > T(0))) |
+           ((oz <= b.lo.z) & (dz < T(0))) | ((oz >= b.hi.z) & (dz > T(0)));
+}
+template <typename T>
+SHADEVAL_INLINE bool box_left_behind(const Ray<T>& ray, const BoxP<T>& b) {
+    return box_left_behind(ray.origin.x, ray.origin.y, ray.origin.z, ray.dir.x, ray.dir.y,
+                           ray.dir.z, b);
+}
+
 // The lanes of a batch in groups of one AVX2 vector (4 doubles or 8 floats): a primitive's
 // costly half (square roots, divisions) runs only for the groups that have a lane its cheap
 // half did not rule out. Across a crowd of small objects most primitives a batch meets are
@@ -111,6 +129,26 @@ inline unsigned box_bound_live_groups(const RayLanes<T>& rays, const BoxP<T>& b,
         live |= unsigned(all == 0) << g;
     }
     return live;
+}
+
+// box_left_behind for the lanes of the groups in `live` (missed[l] |= 1 where it is true);
+// returns those groups that still have a lane not missed.
+template <typename T>
+SHADEVAL_INLINE unsigned box_left_behind_live_groups(const RayLanes<T>& rays, const BoxP<T>& b,
+                                                     LaneInt<T>* missed, unsigned live) {
+    unsigned left = 0;
+    for (int g = 0; g < kLaneGroups<T>; ++g) {
+        if (!(live >> g & 1u)) continue;
+        LaneInt<T> all = 1;
+        for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l) {
+            const bool behind = box_left_behind(rays.ox[l], rays.oy[l], rays.oz[l], rays.dx[l],
+                                                rays.dy[l], rays.dz[l], b);
+            missed[l] = ((missed[l] != 0) | behind) ? 1 : 0;
+            all &= missed[l];
+        }
+        left |= unsigned(all == 0) << g;
+    }
+    return left;
 }
 
 // The kernels for one ray. Sphere: both crossings t0 <= t1 (sphere_roots; false when the ray

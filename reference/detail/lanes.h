@@ -347,7 +347,8 @@ class LaneTracer : public Tracer<T> {
             if (groups == 0) return false;
             const auto& b = prep_.boxes[i];
             alignas(64) I missed[kLanes];
-            const unsigned live = box_bound_live_groups(rays, b, missed, groups);
+            const unsigned live = box_left_behind_live_groups(
+                rays, b, missed, box_bound_live_groups(rays, b, missed, groups));
             if (live == 0) return false;
             const I object = I(b.object);
             for (int l = 0; l < kLanes; ++l) occ[l] = 0;

@@ -116,6 +116,7 @@ class Tracer {
     bool box_blocks(uint32_t i, const Ray<T>& ray, T t_max, uint32_t from) const {
         auto counts = [&](T t) { return t > T(0) && t < t_max; };
         const auto& b = prep_.boxes[i];
+        if (box_left_behind(ray, b)) return false;
         T tn, tf;
         int an, af;
         if (!intersect(ray, b, tn, tf, an, af)) return false;

@@ -10,6 +10,7 @@
 #include <glm/geometric.hpp>
 
 #include "reference/detail/geometry.h"
+#include "reference/detail/intersect.h"
 #include "tests/seeded_uniform.h"
 
 namespace shadeval {
@@ -106,6 +107,99 @@ TEST(SlabEstimate, ZeroDirectionComponentRulesNothingOut) {
     // An ordinary miss is ruled out: the ray passes beside the box.
     box_slab_estimate(3.0, -1.0, 0.5, 1.0 / 0.1, 1.0 / 0.99, 1.0 / 0.1, lo, hi, near, far, margin);
     EXPECT_TRUE(slab_surely_not_nearer(near, far, margin, 1e300));
+}
+
+using detail::BoxP;
+using detail::kAllGroups;
+using detail::kLaneGroup;
+using detail::kLanes;
+
+// box_left_behind (detail/intersect.h) may rule a box out of a shadow ray's test only where
+// box_span finds no crossing at t > 0. The hard rays start on a face, an edge or a corner (on
+// lattice points) or run parallel to a face (a zero direction component): a ray along a face
+// it starts on still meets the box ahead, so a test of the direction that let zero count as
+// "away" would fail here.
+template <typename T>
+int check_left_behind(uint64_t seed, int& ahead) {
+    using V = vec3t<T>;
+    test::SeededUniform u(seed);
+    int ruled_out = 0;
+    for (int trial = 0; trial < 200000; ++trial) {
+        BoxP<T> b{};
+        for (int a = 0; a < 3; ++a) {
+            b.lo[a] = T(u.index(5) - 2);
+            b.hi[a] = b.lo[a] + T(u.index(3));  // 0: a flat box
+        }
+        V o, d;
+        for (int a = 0; a < 3; ++a) {
+            o[a] = trial % 2 ? T(u.index(9) - 4) * T(0.5) : T(u(-3, 3));
+            d[a] = trial % 3 ? T(u.index(5) - 2) : T(u(-1, 1));
+        }
+        if (trial % 4 == 0)  // toward a point of the box: on it, or through it
+            for (int a = 0; a < 3; ++a)
+                d[a] = b.lo[a] + (b.hi[a] - b.lo[a]) * T(u.index(3)) * T(0.5) - o[a];
+        if (d == V(T(0))) continue;
+        d = glm::normalize(d);
+        T tn, tf;
+        int an, af;
+        const bool span = box_span(Ray<T>{o, d}, b.lo, b.hi, tn, tf, an, af);
+        const bool crosses_ahead = span && (tn > T(0) || tf > T(0));
+        const bool behind = box_left_behind(Ray<T>{o, d}, b);
+        EXPECT_FALSE(behind && crosses_ahead)
+            << "trial " << trial << " o (" << o.x << ", " << o.y << ", " << o.z << ") d (" << d.x
+            << ", " << d.y << ", " << d.z << ")";
+        ruled_out += behind;
+        ahead += crosses_ahead;
+        // The lanes' form gives each lane the scalar answer.
+        RayLanes<T> rays;
+        for (int l = 0; l < kLanes; ++l) {
+            const V ol = l % 2 ? o : o + V(T(l));
+            rays.ox[l] = ol.x, rays.oy[l] = ol.y, rays.oz[l] = ol.z;
+            rays.dx[l] = d.x, rays.dy[l] = d.y, rays.dz[l] = d.z;
+        }
+        LaneInt<T> missed[kLanes] = {};
+        const unsigned live = box_left_behind_live_groups(rays, b, missed, kAllGroups<T>);
+        unsigned expect_live = 0;
+        for (int l = 0; l < kLanes; ++l) {
+            const bool lane_behind = box_left_behind(rays.ray(l), b);
+            EXPECT_EQ(missed[l] != 0, lane_behind) << "trial " << trial << " lane " << l;
+            if (!lane_behind) expect_live |= 1u << (l / kLaneGroup<T>);
+        }
+        EXPECT_EQ(live, expect_live) << "trial " << trial;
+    }
+    return ruled_out;
+}
+
+TEST(BoxLeftBehind, RulesOutOnlyBoxesWithNoCrossingAhead) {
+    for (uint64_t seed : {1u, 2u}) {
+        int ahead_d = 0, ahead_f = 0;
+        const int d = check_left_behind<double>(seed, ahead_d);
+        const int f = check_left_behind<float>(seed, ahead_f);
+        // Both outcomes are common: it rules boxes out, and many rays still meet theirs.
+        EXPECT_GT(d, 40000) << ahead_d;
+        EXPECT_GT(f, 40000) << ahead_f;
+        EXPECT_GT(ahead_d, 20000) << d;
+        EXPECT_GT(ahead_f, 20000) << f;
+    }
+}
+
+// A shadow ray from a box's roof toward a high light: its own box and every lower box beside it
+// are left behind; a taller box beside it is not.
+TEST(BoxLeftBehind, RoofRaysLeaveLowerBoxesBehind) {
+    auto box = [](dvec3 lo, dvec3 hi) {
+        BoxP<double> b{};
+        b.lo = lo;
+        b.hi = hi;
+        return b;
+    };
+    const Ray<double> ray{dvec3(0.5, 2.0, 0.5), glm::normalize(dvec3(1, 1, 0.2))};
+    EXPECT_TRUE(box_left_behind(ray, box(dvec3(0, 0, 0), dvec3(1, 2, 1))));    // its own
+    EXPECT_TRUE(box_left_behind(ray, box(dvec3(1, 0, 0), dvec3(2, 1.5, 1))));  // lower
+    EXPECT_FALSE(box_left_behind(ray, box(dvec3(1, 0, 0), dvec3(2, 3, 1))));   // taller
+    // Along the roof (no rise): the box beside at the same height is met at its edge (box_span
+    // counts the touching crossing), so it is not left behind.
+    const Ray<double> flat{dvec3(0.5, 2.0, 0.5), dvec3(1, 0, 0)};
+    EXPECT_FALSE(box_left_behind(flat, box(dvec3(1, 0, 0), dvec3(2, 2, 1))));
 }
 
 }  // namespace
