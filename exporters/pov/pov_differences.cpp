@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <utility>
 #include <vector>
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
 
+#include "exporters/pov/near_pairs.h"
 #include "exporters/pov/pov_writer.h"
 
 namespace shadeval::pov {
@@ -19,16 +21,6 @@ namespace {
 constexpr double kShadowTolerance = 1e-3;  // shadow rays count hits at 1e-3 < t < dist - 1e-3
 constexpr double kMinHit = 1e-4;           // other rays ignore hits nearer than this
 constexpr double kMaxHit = 1e7;            // ... and beyond this
-
-// An axis-aligned bound of a finite shape (planes have none).
-struct Bounds {
-    dvec3 lo{std::numeric_limits<double>::infinity()};
-    dvec3 hi{-std::numeric_limits<double>::infinity()};
-    void add(const dvec3& p) {
-        lo = glm::min(lo, p);
-        hi = glm::max(hi, p);
-    }
-};
 
 bool bounds_of(const Shape& shape, Bounds& b) {
     if (auto* s = std::get_if<Sphere>(&shape)) {
@@ -108,42 +100,6 @@ bool surfaces_near(const Shape& a, const Shape& b, double tol, const Bounds* ba_
            glm::all(glm::lessThanEqual(bb.lo, ba.hi + tol));
 }
 
-// The pairs (i < j) of objects whose bounds come within `tol` of each other, or one of which is
-// a plane (unbounded), in increasing order: surfaces_near's candidates (its bound tests are no
-// tighter), found by sweeping the bounds along x, so that a crowd costs about its number of
-// touching neighbours rather than n^2 / 2 pair tests (10^5 objects: 35 s before).
-std::vector<std::pair<uint32_t, uint32_t>> near_pairs(const std::vector<Bounds>& bounds,
-                                                      const std::vector<bool>& bounded,
-                                                      double tol) {
-    std::vector<std::pair<uint32_t, uint32_t>> pairs;
-    std::vector<uint32_t> order, planes;
-    for (uint32_t i = 0; i < bounds.size(); ++i) (bounded[i] ? order : planes).push_back(i);
-    std::sort(order.begin(), order.end(),
-              [&](uint32_t a, uint32_t b) { return bounds[a].lo.x < bounds[b].lo.x; });
-    // Wider than tol by far more than the roundings of surfaces_near's distances (and of the
-    // spheres' bounds, c -+ r), relative to the coordinates: the candidates are a superset.
-    double size = 1.0;
-    for (uint32_t i : order)
-        if (std::isfinite(bounds[i].lo.x))
-            for (int a = 0; a < 3; ++a)
-                size = std::max({size, std::abs(bounds[i].lo[a]), std::abs(bounds[i].hi[a])});
-    tol = 2.0 * tol + 1e-9 * size;
-    for (size_t a = 0; a < order.size(); ++a) {
-        const Bounds& ba = bounds[order[a]];
-        for (size_t b = a + 1; b < order.size() && bounds[order[b]].lo.x <= ba.hi.x + tol; ++b) {
-            const Bounds& bb = bounds[order[b]];
-            if (glm::all(glm::lessThanEqual(ba.lo, bb.hi + tol)) &&
-                glm::all(glm::lessThanEqual(bb.lo, ba.hi + tol)))
-                pairs.emplace_back(std::min(order[a], order[b]), std::max(order[a], order[b]));
-        }
-    }
-    for (uint32_t p : planes)
-        for (uint32_t i = 0; i < bounds.size(); ++i)
-            if (i != p && (bounded[i] || i > p)) pairs.emplace_back(std::min(i, p), std::max(i, p));
-    std::sort(pairs.begin(), pairs.end());
-    return pairs;
-}
-
 // Where POV-Ray's shadow tolerance can light what the spec shadows: two surfaces within 1e-3
 // of each other (contact, intersection, a mesh's own concave creases) or a point light within
 // 1e-3 of a surface, in a scene where some light casts shadows. The first few, in object order.
@@ -159,14 +115,15 @@ std::string contact_shadows(const Scene& s) {
     std::vector<Bounds> bounds(n);
     std::vector<bool> bounded(n);
     for (size_t i = 0; i < n; ++i) bounded[i] = bounds_of(s.objects[i].shape, bounds[i]);
-    const auto pairs = near_pairs(bounds, bounded, kShadowTolerance);
-    size_t next = 0;
-    for (size_t i = 0; i < n && !full(); ++i) {
+    NearPairs pairs(bounds, bounded, kShadowTolerance);
+    std::vector<uint32_t> partners;
+    for (uint32_t i = 0; i < n && !full(); ++i) {
         if (std::holds_alternative<Mesh>(s.objects[i].shape) &&
             std::get<Mesh>(s.objects[i].shape).triangles.size() > 1)
             note(fmt::format("mesh object {} (its own edges)", i));
-        for (; next < pairs.size() && pairs[next].first == i && !full(); ++next) {
-            const size_t j = pairs[next].second;
+        pairs.partners(i, partners);
+        for (size_t k = 0; k < partners.size() && !full(); ++k) {
+            const uint32_t j = partners[k];
             if (surfaces_near(s.objects[i].shape, s.objects[j].shape, kShadowTolerance, &bounds[i],
                               &bounds[j]))
                 note(fmt::format("objects {} and {}", i, j));

@@ -695,5 +695,118 @@ TEST(PovDifferences, ContactPairsInObjectOrder) {
     }
 }
 
+// The same note on layouts that defeat a sweep along one axis or a cell grid: rows along each
+// axis, piles of coincident spheres, nested spheres (bounds that overlap, surfaces that do
+// not), boxes spanning many cells (a ground slab, a wall) and a plane, listed in a shuffled
+// order. The expected pairs come from the shapes' own distances, tested for every pair here.
+TEST(PovDifferences, ContactPairsOnRowsPilesAndLargeBoxes) {
+    struct Ball {
+        double x, y, z, r;
+    };
+    struct Slab {
+        double lo[3], hi[3];
+    };
+    constexpr double kTol = 1e-3;
+    for (uint32_t seed = 1; seed <= 24; ++seed) {
+        std::mt19937 rng(seed);
+        auto pick = [&](int n) { return int(rng() % uint32_t(n)); };
+        std::vector<int> kind;  // 0 sphere, 1 box, 2 plane
+        std::vector<Ball> balls;
+        std::vector<Slab> slabs;
+        auto sphere = [&](double x, double y, double z, double r) {
+            kind.push_back(0);
+            balls.push_back({x, y, z, r});
+            slabs.push_back({});
+        };
+        auto box = [&](Slab b) {
+            kind.push_back(1);
+            balls.push_back({});
+            slabs.push_back(b);
+        };
+        const double gaps[] = {0.0, 5e-4, 2e-3, 0.3};
+        for (int k = 0; k < 60; ++k) {  // a row along a random axis, spheres on the ground
+            const int axis = seed % 3 == 0 ? 1 : int(seed % 2) * 2;
+            double at[3] = {0.0, 0.5, 0.0};
+            at[axis] += k * (1.0 + gaps[pick(4)]);
+            sphere(at[0], at[1] + (axis == 1 ? 0.0 : gaps[pick(4)]), at[2], 0.5);
+        }
+        for (int k = 0; k < 12; ++k) sphere(7.0, 3.0, 7.0, 0.25);  // a pile
+        for (int k = 1; k <= 12; ++k)                              // nested, one grazing
+            sphere(-9.0, 9.0, -9.0, k == 6 ? 5.0 + 0.5 * (k - 5) + 4e-4 : 0.5 * k);
+        box({{-40.0, -1.0, -40.0}, {40.0, 0.0, 40.0}});               // the ground slab
+        box({{-2.0, 0.0, -3.0}, {-1.0 - gaps[pick(4)], 4.0, 80.0}});  // a wall beside the rows
+        for (int k = 0; k < 30; ++k) {                                // scattered small boxes
+            const double x = pick(40) - 20.0, z = pick(40) - 20.0, y = gaps[pick(4)];
+            box({{x, y, z}, {x + 0.4, y + 0.4, z + 0.4}});
+        }
+        kind.push_back(2);  // a plane high above everything but the nested spheres' tops
+        balls.push_back({});
+        slabs.push_back({});
+        const size_t n = kind.size();
+        std::vector<size_t> order(n);  // object i is shape order[i]
+        for (size_t i = 0; i < n; ++i) order[i] = i;
+        std::shuffle(order.begin(), order.end(), rng);
+        auto dist_to = [](const Ball& b, const Slab& s) {
+            double d2 = 0.0;
+            const double c[3] = {b.x, b.y, b.z};
+            for (int a = 0; a < 3; ++a) {
+                const double e = std::max({s.lo[a] - c[a], c[a] - s.hi[a], 0.0});
+                d2 += e * e;
+            }
+            return std::sqrt(d2);
+        };
+        auto near = [&](size_t a, size_t b) {
+            if (kind[a] == 2 || kind[b] == 2) {
+                const size_t o = kind[a] == 2 ? b : a;
+                if (kind[o] == 0) return std::abs(balls[o].y - 14.0) <= balls[o].r + kTol;
+                return slabs[o].hi[1] >= 14.0 - kTol;
+            }
+            if (kind[a] == 0 && kind[b] == 0) {
+                const Ball &p = balls[a], &q = balls[b];
+                const double d = std::hypot(p.x - q.x, p.y - q.y, p.z - q.z);
+                return d <= p.r + q.r + kTol && d >= std::abs(p.r - q.r) - kTol;
+            }
+            if (kind[a] == 0 || kind[b] == 0)
+                return kind[a] == 0 ? dist_to(balls[a], slabs[b]) <= balls[a].r + kTol
+                                    : dist_to(balls[b], slabs[a]) <= balls[b].r + kTol;
+            for (int ax = 0; ax < 3; ++ax)
+                if (slabs[a].lo[ax] > slabs[b].hi[ax] + kTol ||
+                    slabs[b].lo[ax] > slabs[a].hi[ax] + kTol)
+                    return false;
+            return true;
+        };
+        std::string objects, expected;
+        for (size_t i = 0; i < n; ++i) {
+            const size_t k = order[i];
+            std::string o;
+            if (kind[k] == 0)
+                o = fmt::format(R"({{"type": "sphere", "center": [{}, {}, {}], "radius": {}, )",
+                                balls[k].x, balls[k].y, balls[k].z, balls[k].r);
+            else if (kind[k] == 1)
+                o = fmt::format(R"({{"type": "box", "min": [{}, {}, {}], "max": [{}, {}, {}], )",
+                                slabs[k].lo[0], slabs[k].lo[1], slabs[k].lo[2], slabs[k].hi[0],
+                                slabs[k].hi[1], slabs[k].hi[2]);
+            else
+                o = R"({"type": "plane", "point": [0, 14, 0], "normal": [0, 1, 0], )";
+            objects += (i ? ", " : "") + o + R"("material": "m"})";
+        }
+        for (size_t i = 0; i < n && expected.size() < 200; ++i)
+            for (size_t j = i + 1; j < n && expected.size() < 200; ++j)
+                if (near(order[i], order[j]))
+                    expected +=
+                        (expected.empty() ? "" : "; ") + fmt::format("objects {} and {}", i, j);
+        const Scene s = load_pov_text(fmt::format(R"({{"format": "shadeval-scene/1", "name": "c",
+          "image": {{"width": 8, "height": 8}},
+          "camera": {{"type": "perspective", "position": [30, 30, 90], "look_at": [0, 0, 0], "fov_y": 60}},
+          "lights": [{{"type": "directional", "direction": [0, -1, 0], "shadows": true}}],
+          "materials": {{"m": {{}}}}, "objects": [{}]}})",
+                                                  objects));
+        std::string got;
+        for (const auto& d : pov::model_differences(s))
+            if (d.id == "contact-shadows") got = d.detail.substr(d.detail.find("lost: ") + 6);
+        EXPECT_EQ(got, expected) << "seed " << seed;
+    }
+}
+
 }  // namespace
 }  // namespace shadeval
