@@ -9,6 +9,7 @@
 #include "reference/detail/bvh.h"
 #include "reference/detail/geometry.h"
 #include "reference/detail/intersect.h"
+#include "reference/detail/object_bvh.h"
 #include "reference/render.h"
 
 namespace shadeval {
@@ -40,13 +41,14 @@ class Tracer {
             } else if (const auto* p = std::get_if<Plane>(&shape)) {
                 planes_.push_back({p->point - eye_, p->normal, i});
             } else if (const auto* b = std::get_if<Box>(&shape)) {
-                boxes_.push_back({b->min - eye_, b->max - eye_, i});
+                boxes_.push_back({b->min - eye_, b->max - eye_, i, V(0.0), 0.0});
             } else if (const auto* m = std::get_if<Mesh>(&shape)) {
                 meshes_[i] = m;
                 bvh_meshes.push_back({m->positions, m->triangles, i});  // zero-area: dropped
             }
         }
         bvh_ = Bvh<double>(bvh_meshes, eye_);
+        objects_ = detail::ObjectBvh<double>(spheres_, boxes_);
     }
 
     V eye_relative(const V& world) const { return world - eye_; }
@@ -59,23 +61,28 @@ class Tracer {
             if (t < best.t || (t == best.t && object < best.object))
                 best = {kind, object, prim, t, 0.0, 0.0, axis};
         };
-        for (uint32_t i = 0; i < spheres_.size(); ++i) {
-            double t0, t1;
-            if (detail::intersect(ray, spheres_[i], t0, t1))
-                offer(Kind::Sphere, spheres_[i].object, i, t0 > 0.0 ? t0 : t1, 0);
-        }
         for (uint32_t i = 0; i < planes_.size(); ++i) {
             double t;
             if (detail::intersect(ray, planes_[i], t))
                 offer(Kind::Plane, planes_[i].object, i, t, 0);
         }
-        for (uint32_t i = 0; i < boxes_.size(); ++i) {
-            double tn, tf;
-            int an, af;
-            if (box_span(ray, boxes_[i].lo, boxes_[i].hi, tn, tf, an, af))
-                tn > 0.0 ? offer(Kind::Box, boxes_[i].object, i, tn, an)
-                         : offer(Kind::Box, boxes_[i].object, i, tf, af);
-        }
+        // The spheres and boxes through their BVH, each up to the best t (with its slack).
+        detail::walk_closest(
+            objects_, ray, [&] { return best.t * kBoxSlack<double>; },
+            [&](const detail::ObjectBvh<double>::Item& it) {
+                const uint32_t i = it.index;
+                if (it.kind == detail::HitKind::Sphere) {
+                    double t0, t1;
+                    if (detail::intersect(ray, spheres_[i], t0, t1))
+                        offer(Kind::Sphere, spheres_[i].object, i, t0 > 0.0 ? t0 : t1, 0);
+                    return;
+                }
+                double tn, tf;
+                int an, af;
+                if (box_span(ray, boxes_[i].lo, boxes_[i].hi, tn, tf, an, af))
+                    tn > 0.0 ? offer(Kind::Box, boxes_[i].object, i, tn, an)
+                             : offer(Kind::Box, boxes_[i].object, i, tf, af);
+            });
         if (!bvh_.empty()) {
             double t_max = std::numeric_limits<double>::infinity(), b1 = 0.0, b2 = 0.0;
             uint32_t index = 0;
@@ -92,30 +99,29 @@ class Tracer {
     // origin on `at` (none when at.kind is None): the spec's shadow-ray rule.
     bool any(const Ray<double>& ray, double t_max, const Hit& at) const {
         auto inside = [&](double t) { return t > 0.0 && t < t_max; };
-        for (const auto& s : spheres_) {
-            double t0, t1;
-            if (!detail::intersect(ray, s, t0, t1)) continue;
-            if (at.kind == Kind::Sphere && at.object == s.object) {
-                if (inside(far_root_from_zero(t0, t1))) return true;
-            } else if (inside(t0) || inside(t1)) {
-                return true;
-            }
-        }
         for (const auto& p : planes_) {
             if (at.kind == Kind::Plane && at.object == p.object) continue;
             double t;
             if (detail::intersect(ray, p, t) && inside(t)) return true;
         }
-        for (const auto& b : boxes_) {
+        auto blocks = [&](const detail::ObjectBvh<double>::Item& it) {
+            if (it.kind == detail::HitKind::Sphere) {
+                const auto& s = spheres_[it.index];
+                double t0, t1;
+                if (!detail::intersect(ray, s, t0, t1)) return false;
+                if (at.kind == Kind::Sphere && at.object == s.object)
+                    return inside(far_root_from_zero(t0, t1));
+                return inside(t0) || inside(t1);
+            }
+            const auto& b = boxes_[it.index];
             double tn, tf;
             int an, af;
-            if (!box_span(ray, b.lo, b.hi, tn, tf, an, af)) continue;
-            if (at.kind == Kind::Box && at.object == b.object) {
-                if (inside(far_root_from_zero(tn, tf))) return true;
-            } else if (inside(tn) || inside(tf)) {
-                return true;
-            }
-        }
+            if (!box_span(ray, b.lo, b.hi, tn, tf, an, af)) return false;
+            if (at.kind == Kind::Box && at.object == b.object)
+                return inside(far_root_from_zero(tn, tf));
+            return inside(tn) || inside(tf);
+        };
+        if (detail::walk_any(objects_, ray, t_max, blocks)) return true;
         return !bvh_.empty() &&
                bvh_.any(ray, t_max, at.kind == Kind::Triangle ? at.prim : UINT32_MAX);
     }
@@ -150,18 +156,18 @@ class Tracer {
     }
 
   private:
-    // Spheres and planes as the renderer holds them, for its kernels (detail/intersect.h);
-    // boxes without its bounding sphere, for box_span alone.
+    // Spheres, planes and boxes as the renderer holds them, for its kernels
+    // (detail/intersect.h; the boxes without their bounding spheres, for box_span alone), and
+    // the spheres and boxes in the renderer's BVH of them: a crowd of 10^4 objects took 11 s of
+    // a validation's 31 s when every sample tested every object.
     using S = detail::SphereP<double>;
     using P = detail::PlaneP<double>;
-    struct B {
-        V lo, hi;
-        uint32_t object;
-    };
+    using B = detail::BoxP<double>;
     V eye_;
     std::vector<S> spheres_;
     std::vector<P> planes_;
     std::vector<B> boxes_;
+    detail::ObjectBvh<double> objects_;
     std::vector<const Mesh*> meshes_;
     Bvh<double> bvh_;
 };
