@@ -171,12 +171,30 @@ class LaneTracer : public Tracer<T> {
                 out.axis[l] = hit ? (entering ? an : af) : out.axis[l];
             });
         };
-        // Each candidate for the groups of lanes that may hit it (all when not recorded).
+        // Each candidate for the groups of lanes that may hit it (all when not recorded). A
+        // block's lists (nearest first, with near depths) skip the groups whose lanes all hit
+        // nearer than the entry can be hit, and end where every group does: a view low over a
+        // crowd, or into a cube of spheres, then stops after the first few rows. (Testing the
+        // planes first, for the lanes on the ground, measured no better.)
         constexpr unsigned kAll = kAllGroups<T>;
         const bool by_group = cand.sphere_groups.size() == cand.spheres.size() &&
                               cand.box_groups.size() == cand.boxes.size();
-        for (size_t k = 0; k < cand.spheres.size(); ++k)
-            sphere(cand.spheres[k], by_group ? cand.sphere_groups[k] : kAll);
+        auto beyond = [&](float near) {  // the groups whose best hits all lie before `near`
+            unsigned groups = 0;
+            for (int g = 0; g < kLaneGroups<T>; ++g) {
+                LaneInt<T> all = 1;
+                for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l)
+                    all &= LaneInt<T>(T(near) > out.t[l]);
+                groups |= unsigned(all != 0) << g;
+            }
+            return groups;
+        };
+        for (size_t k = 0; k < cand.spheres.size(); ++k) {
+            const unsigned skip = cand.sphere_near ? beyond(cand.sphere_near[cand.spheres[k]]) : 0u;
+            if (skip == kAll) break;
+            const unsigned g = (by_group ? cand.sphere_groups[k] : kAll) & ~skip;
+            if (g) sphere(cand.spheres[k], g);
+        }
         for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
             const auto& p = prep_.planes[i];
             const PlaneLane<T> pl = lane_form(p);
@@ -191,8 +209,12 @@ class LaneTracer : public Tracer<T> {
                 out.prim[l] = hit ? I(i) : out.prim[l];
             }
         }
-        for (size_t k = 0; k < cand.boxes.size(); ++k)
-            box(cand.boxes[k], by_group ? cand.box_groups[k] : kAll);
+        for (size_t k = 0; k < cand.boxes.size(); ++k) {
+            const unsigned skip = cand.box_near ? beyond(cand.box_near[cand.boxes[k]]) : 0u;
+            if (skip == kAll) break;
+            const unsigned g = (by_group ? cand.box_groups[k] : kAll) & ~skip;
+            if (g) box(cand.boxes[k], g);
+        }
         if (cand.objects) {  // the spheres and boxes in their BVH, each lane up to its best t
             alignas(64) T limit[kLanes];
             alignas(64) I all[kLanes];

@@ -18,15 +18,19 @@ namespace shadeval::detail {
 
 // The bounded primitives a group of primary rays can hit (indices into Prepared's arrays, in
 // increasing order, so the hit and its tie rule are exactly those of testing everything; a
-// lanes batch's block lists give their boxes nearest the eye first, since the lanes' answer,
-// the least (t, object) pair, does not depend on the order).
+// lanes batch's block lists give them nearest the eye first, since the lanes' answer, the
+// least (t, object) pair, does not depend on the order).
 // With the object BVH (Prepared::objects) the lists come from a walk of its nodes' rectangles;
 // with culling off they stay empty and `objects` says the rays walk the BVH themselves.
 // A lanes batch's lists (PrimaryCull::narrow_lanes) also say, per entry, which groups of its
 // lanes (kLaneGroup, detail/intersect.h) may hit it (bit g: group g); empty: every group.
+// A block's lists also point to each primitive's near depth (PrimaryCull::near_depth: no
+// primary ray can hit it at a smaller t), so that the lanes stop at the first entry that lies
+// beyond every lane's best hit; null elsewhere.
 struct Candidates {
     std::vector<uint32_t> spheres, boxes;
     std::vector<uint8_t> sphere_groups, box_groups;
+    const float *sphere_near = nullptr, *box_near = nullptr;  // by sphere, by box
     bool bvh = true;
     bool objects = false;
 };
@@ -80,20 +84,22 @@ class PrimaryCull {
         has_bvh_ = !prep.bvh.empty();
         if (has_bvh_) bvh_ = box_rect(dvec3(prep.bvh.nodes()[0].lo), dvec3(prep.bvh.nodes()[0].hi));
         if (enabled_ && block > 0) {
-            // Each block lists its boxes nearest the eye first (by the nearest point of their
-            // bounding spheres, eye-relative): a batch's nearer hits then let the later boxes
-            // be ruled out without their divisions (slab_surely_not_nearer, detail/lanes.h).
-            std::vector<float> depth(prep.boxes.size());
-            for (size_t i = 0; i < prep.boxes.size(); ++i) {
-                const auto& b = prep.boxes[i];
-                const dvec3 c(b.centre);
-                depth[i] =
-                    float((perspective_ ? glm::length(c) : glm::dot(c, f_)) - double(b.radius));
-            }
-            box_order_.resize(prep.boxes.size());
-            for (uint32_t i = 0; i < box_order_.size(); ++i) box_order_[i] = i;
-            std::sort(box_order_.begin(), box_order_.end(),
-                      [&](uint32_t a, uint32_t b) { return depth[a] < depth[b]; });
+            // Each block lists its spheres and its boxes nearest the eye first (by the nearest
+            // point of their bounding spheres): a batch's nearer hits then rule the later ones
+            // out, and end the list once they lie beyond every lane's best hit (detail/lanes.h).
+            for (const auto& sp : prep.spheres)
+                sphere_near_.push_back(near_depth(dvec3(sp.center), double(sp.radius)));
+            for (const auto& b : prep.boxes)
+                box_near_.push_back(near_depth(dvec3(b.centre), double(b.radius)));
+            auto nearest_first = [](const std::vector<float>& near) {
+                std::vector<uint32_t> order(near.size());
+                for (uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+                std::sort(order.begin(), order.end(),
+                          [&](uint32_t a, uint32_t b) { return near[a] < near[b]; });
+                return order;
+            };
+            sphere_order_ = nearest_first(sphere_near_);
+            box_order_ = nearest_first(box_near_);
             make_blocks(block);
         }
     }
@@ -140,6 +146,14 @@ class PrimaryCull {
 
     // Whether the primitives were sorted into blocks (culling on, and within kBlockBudget).
     bool has_blocks() const { return !sphere_blocks_.start.empty(); }
+    // A block whose rectangle meets more primitives' than this walks the object BVH instead
+    // (front to back, each lane up to its best hit): a list that long is a view into the
+    // depth of a crowd (a camera low over it, or inside it), where testing every entry cost
+    // several times the walk (a crowd of 10^5 seen from inside: 60 ms against 14 ms) before
+    // the lists were sorted nearest first and cut at the lanes' best hits. Since then 48 ->
+    // 192 (render loop, min of 5, 2 rounds): crowd of 10^5 from (60, 4, 60) -14 %, the cube
+    // of 10^5 spheres -25 %, from (60, 15, 60) -5 %; 384 and 1024 gained no more.
+    static constexpr uint32_t kListAtMost = 192;
     // How many blocks walk the object BVH rather than a list (kListAtMost; for tests).
     size_t walked_blocks() const { return size_t(std::count(walk_.begin(), walk_.end(), 1)); }
 
@@ -152,8 +166,11 @@ class PrimaryCull {
         const size_t b = size_t(by) * size_t(blocks_x_) + size_t(bx);
         if (walk_[b])
             narrow({nullptr, nullptr}, {nullptr, nullptr}, has_bvh_, true, n, x, y, out);
-        else
+        else {
             narrow(sphere_blocks_.of(b), box_blocks_.of(b), has_bvh_, false, n, x, y, out);
+            out.sphere_near = sphere_near_.data();
+            out.box_near = box_near_.data();
+        }
     }
 
   private:
@@ -204,6 +221,7 @@ class PrimaryCull {
         out.boxes.clear();
         out.sphere_groups.clear();
         out.box_groups.clear();
+        out.sphere_near = out.box_near = nullptr;
         out.bvh = bvh && (!enabled_ || bvh_.overlaps(all));
         out.objects = objects;
         auto groups = [&](const Rect& r) {
@@ -236,6 +254,16 @@ class PrimaryCull {
     // Image-plane coordinates of pixel coordinates (the spec's xs, ys times tan or h/2).
     double plane_x(double x) const { return (2.0 * x / width_ - 1.0) * aspect_ * scale_; }
     double plane_y(double y) const { return (1.0 - 2.0 * y / height_) * scale_; }
+
+    // A lower bound of the t at which a primary ray can meet the ball (centre c, radius r,
+    // eye-relative): its distance from the eye (perspective) or from the image plane
+    // (orthographic), less 1e-6 of its size (far more than the rounding of a hit's t), rounded
+    // down to float.
+    float near_depth(const dvec3& c, double r) const {
+        const double d = (perspective_ ? glm::length(c) : glm::dot(c, f_)) - r;
+        const double margin = 1e-6 * (glm::length(c) + r);
+        return std::nextafter(float(d - margin), -std::numeric_limits<float>::infinity());
+    }
 
     dvec3 camera_frame(const dvec3& p) const {
         return {glm::dot(p, r_), glm::dot(p, u_), glm::dot(p, f_)};
@@ -339,11 +367,6 @@ class PrimaryCull {
     // The block lists' references stay within this many (else the walk of the BVH serves):
     // about 4 MB, enough for a crowd of a million small objects.
     static constexpr size_t kBlockBudget = size_t(1) << 20;
-    // A block whose rectangle meets more primitives' than this walks the object BVH instead
-    // (front to back, each lane up to its best hit): a list that long is a view into the
-    // depth of a crowd (a camera low over it, or inside it), where testing every entry costs
-    // several times the walk (a crowd of 10^5 seen from inside: 60 ms against 14 ms).
-    static constexpr uint32_t kListAtMost = 48;
 
     // The blocks whose sample rectangles rectangle r can meet: those within 1e-3 pixel of it
     // by the inverses of plane_x and plane_y, whose rounding is some 1e-12 pixel. False when
@@ -436,7 +459,7 @@ class PrimaryCull {
                 }
             }
         };
-        fill(spheres_, sphere_count, nullptr, sphere_blocks_);
+        fill(spheres_, sphere_count, &sphere_order_, sphere_blocks_);
         fill(boxes_, box_count, &box_order_, box_blocks_);
     }
 
@@ -446,8 +469,9 @@ class PrimaryCull {
     dvec3 f_, r_, u_;
     double width_, height_, scale_, aspect_;
     std::vector<Rect> spheres_, boxes_;
-    std::vector<uint32_t> box_order_;  // the boxes, nearest the eye first (make_blocks)
-    std::vector<Rect> nodes_;          // the object BVH's, by node
+    std::vector<float> sphere_near_, box_near_;       // near_depth, by sphere and by box
+    std::vector<uint32_t> sphere_order_, box_order_;  // nearest the eye first (make_blocks)
+    std::vector<Rect> nodes_;                         // the object BVH's, by node
     Rect bvh_ = kNowhere;
     bool has_bvh_ = false, has_objects_ = false;
     int blocks_x_ = 0, blocks_y_ = 0;

@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
 
+#include "reference/detail/intersect.h"
 #include "reference/detail/prepared.h"
 #include "reference/detail/primary_cull.h"
 #include "reference/plan.h"
@@ -80,16 +81,49 @@ std::vector<std::pair<uint32_t, uint8_t>> box_pairs(const detail::Candidates& c)
     return out;
 }
 
-// The order key of the block lists' boxes: the nearest point of box i's bounding sphere,
-// eye-relative (the orthographic camera: along its view).
+// A candidate list's spheres with their groups, by sphere.
+std::vector<std::pair<uint32_t, uint8_t>> sphere_pairs(const detail::Candidates& c) {
+    std::vector<std::pair<uint32_t, uint8_t>> out;
+    for (size_t k = 0; k < c.spheres.size(); ++k)
+        out.emplace_back(c.spheres[k],
+                         c.sphere_groups.empty() ? uint8_t(0xff) : c.sphere_groups[k]);
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+// Every sample's ray that meets a listed sphere or box meets it at t >= its near depth (the
+// lanes end a list there), and the lists come nearest first. Returns the crossings checked.
 template <typename T>
-float box_depth(const detail::Prepared<T>& prep, const Scene& scene, uint32_t i) {
-    const auto& b = prep.boxes[i];
-    const dvec3 c(b.centre);
-    return float((scene.camera.type == CameraType::Perspective
-                      ? glm::length(c)
-                      : glm::dot(c, scene.camera.forward())) -
-                 double(b.radius));
+int expect_near_depths_hold(const detail::Prepared<T>& prep, const CameraRays& rays,
+                            const detail::Candidates& c, int n, const double* x, const double* y,
+                            const std::string& at) {
+    int checked = 0;
+    for (size_t k = 1; k < c.spheres.size(); ++k)
+        EXPECT_LE(c.sphere_near[c.spheres[k - 1]], c.sphere_near[c.spheres[k]]) << at;
+    for (size_t k = 1; k < c.boxes.size(); ++k)
+        EXPECT_LE(c.box_near[c.boxes[k - 1]], c.box_near[c.boxes[k]]) << at;
+    for (int l = 0; l < n; ++l) {
+        const CameraRay w = rays.eye_relative(x[l], y[l]);
+        const Ray<T> ray{vec3t<T>(w.origin), vec3t<T>(w.dir)};
+        for (uint32_t i : c.spheres) {
+            T t0, t1;
+            if (!detail::intersect(ray, prep.spheres[i], t0, t1)) continue;
+            const T t = t0 > T(0) ? t0 : t1;
+            if (!(t > T(0))) continue;
+            EXPECT_GE(t, T(c.sphere_near[i])) << at << " sphere " << i;
+            ++checked;
+        }
+        for (uint32_t i : c.boxes) {
+            T tn, tf;
+            int an, af;
+            if (!detail::intersect(ray, prep.boxes[i], tn, tf, an, af)) continue;
+            const T t = tn > T(0) ? tn : tf;
+            if (!(t > T(0))) continue;
+            EXPECT_GE(t, T(c.box_near[i])) << at << " box " << i;
+            ++checked;
+        }
+    }
+    return checked;
 }
 
 // Every block's batch, as render.cpp's centre_rows lays it out, through block_lanes and
@@ -102,7 +136,8 @@ int expect_blocks_match_walk(const Scene& scene, const std::string& what, int& w
     EXPECT_FALSE(walk.has_blocks()) << what;
     if (!blocks.has_blocks()) return 0;
     const int w = scene.image.width, h = scene.image.height;
-    int compared = 0, with_bvh = 0, walked = 0;
+    const CameraRays rays(scene);
+    int compared = 0, with_bvh = 0, walked = 0, crossings = 0;
     detail::Candidates tile, from_walk, from_blocks;
     for (int j0 = 0; j0 < h; j0 += kCullBlock)
         for (int i0 = 0; i0 < w; i0 += kCullBlock) {
@@ -123,15 +158,14 @@ int expect_blocks_match_walk(const Scene& scene, const std::string& what, int& w
                 ++walked;
                 continue;
             }
-            EXPECT_EQ(from_blocks.spheres, from_walk.spheres) << at;
-            EXPECT_EQ(from_blocks.sphere_groups, from_walk.sphere_groups) << at;
-            // A block lists its boxes nearest the eye first (the walk: by index), each with
-            // the same groups: the same (box, groups) pairs.
+            // A block lists its spheres and boxes nearest the eye first (the walk: by index),
+            // each with the same groups: the same (primitive, groups) pairs.
+            EXPECT_EQ(sphere_pairs(from_blocks), sphere_pairs(from_walk)) << at;
             EXPECT_EQ(box_pairs(from_blocks), box_pairs(from_walk)) << at;
-            for (size_t k = 1; k < from_blocks.boxes.size(); ++k)
-                EXPECT_LE(box_depth(prep, scene, from_blocks.boxes[k - 1]),
-                          box_depth(prep, scene, from_blocks.boxes[k]))
-                    << at;
+            EXPECT_TRUE(from_walk.sphere_near == nullptr && from_walk.box_near == nullptr) << at;
+            EXPECT_TRUE(from_blocks.sphere_near != nullptr && from_blocks.box_near != nullptr)
+                << at;
+            crossings += expect_near_depths_hold(prep, rays, from_blocks, n, x, y, at);
             EXPECT_EQ(from_blocks.bvh, from_walk.bvh) << at;
             EXPECT_EQ(from_blocks.objects, from_walk.objects) << at;
             compared += !from_walk.spheres.empty() || !from_walk.boxes.empty();
@@ -140,6 +174,7 @@ int expect_blocks_match_walk(const Scene& scene, const std::string& what, int& w
     EXPECT_GT(with_bvh, 0) << what;
     EXPECT_LT(with_bvh, (w / kCullBlock) * (h / kCullBlock)) << what;
     EXPECT_EQ(size_t(walked), blocks.walked_blocks()) << what;
+    EXPECT_GT(crossings, 1000) << what;  // the near depths were tested against real hits
     walked_total += walked;
     return compared;
 }
@@ -152,7 +187,7 @@ TEST(PrimaryCullBlocks, SameCandidatesAsTheWalkOnRandomCrowds) {
             trial % 4 == 0 ? 0.0 : (trial % 4 == 1 ? 1e4 : (trial % 4 == 2 ? 1e6 : -3e5));
         const bool ortho = trial % 2 == 1;
         const int width = 61 + 7 * trial, height = 45 + 3 * trial;  // not all multiples of 4
-        const Scene s = cull_scene(crowd_json(u, 300 + 40 * trial, offset, ortho, width, height));
+        const Scene s = cull_scene(crowd_json(u, 900 + 120 * trial, offset, ortho, width, height));
         const std::string what = fmt::format("trial {} ({}, offset {})", trial,
                                              ortho ? "orthographic" : "perspective", offset);
         compared += expect_blocks_match_walk<double>(s, what + " double", walked);
@@ -205,7 +240,8 @@ TEST(PrimaryCullBlocks, NoBlockListsPastTheBudget) {
 // More than kListAtMost primitives over every block: every block walks the object BVH (and
 // holds no references, so this is within any budget), the image that of one ray at a time.
 TEST(PrimaryCullBlocks, LongListsWalkTheObjectBvh) {
-    const Scene deep = covering_spheres(49, 96, 64);
+    constexpr int kDeep = int(detail::PrimaryCull<double>::kListAtMost) + 1;
+    const Scene deep = covering_spheres(kDeep, 96, 64);
     const detail::Prepared<double> prep(deep, make_plan(deep), true);
     const detail::PrimaryCull<double> cull(deep, prep, true, kCullBlock);
     EXPECT_TRUE(cull.has_blocks());
@@ -213,7 +249,7 @@ TEST(PrimaryCullBlocks, LongListsWalkTheObjectBvh) {
     expect_lanes_match_one_at_a_time(deep);
     // A random crowd, some of its blocks walked and most listed.
     CullUniform u(7);
-    const Scene mixed = cull_scene(crowd_json(u, 600, 0.0, false, 96, 72));
+    const Scene mixed = cull_scene(crowd_json(u, 2400, 0.0, false, 96, 72));
     const detail::Prepared<double> mixed_prep(mixed, make_plan(mixed), true);
     const detail::PrimaryCull<double> mixed_cull(mixed, mixed_prep, true, kCullBlock);
     EXPECT_GT(mixed_cull.walked_blocks(), 0u);
