@@ -179,22 +179,23 @@ class LaneTracer : public Tracer<T> {
         constexpr unsigned kAll = kAllGroups<T>;
         const bool by_group = cand.sphere_groups.size() == cand.spheres.size() &&
                               cand.box_groups.size() == cand.boxes.size();
-        auto beyond = [&](float near) {  // the groups whose best hits all lie before `near`
-            unsigned groups = 0;
-            for (int g = 0; g < kLaneGroups<T>; ++g) {
-                LaneInt<T> all = 1;
-                for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l)
-                    all &= LaneInt<T>(T(near) > out.t[l]);
-                groups |= unsigned(all != 0) << g;
+        // One list, each entry for its groups less those whose lanes all hit nearer than it.
+        auto each = [&](const std::vector<uint32_t>& list, const std::vector<uint8_t>& groups,
+                        const float* near, auto&& test) {
+            for (size_t k = 0; k < list.size(); ++k) {
+                unsigned skip = 0;
+                for (int g = 0; near && g < kLaneGroups<T>; ++g) {
+                    I all = 1;
+                    for (int l = g * kLaneGroup<T>; l < (g + 1) * kLaneGroup<T>; ++l)
+                        all &= I(T(near[list[k]]) > out.t[l]);
+                    skip |= unsigned(all != 0) << g;
+                }
+                if (skip == kAll) break;
+                const unsigned g = (by_group ? groups[k] : kAll) & ~skip;
+                if (g) test(list[k], g);
             }
-            return groups;
         };
-        for (size_t k = 0; k < cand.spheres.size(); ++k) {
-            const unsigned skip = cand.sphere_near ? beyond(cand.sphere_near[cand.spheres[k]]) : 0u;
-            if (skip == kAll) break;
-            const unsigned g = (by_group ? cand.sphere_groups[k] : kAll) & ~skip;
-            if (g) sphere(cand.spheres[k], g);
-        }
+        each(cand.spheres, cand.sphere_groups, cand.sphere_near, sphere);
         for (uint32_t i = 0; i < prep_.planes.size(); ++i) {
             const auto& p = prep_.planes[i];
             const PlaneLane<T> pl = lane_form(p);
@@ -209,12 +210,7 @@ class LaneTracer : public Tracer<T> {
                 out.prim[l] = hit ? I(i) : out.prim[l];
             }
         }
-        for (size_t k = 0; k < cand.boxes.size(); ++k) {
-            const unsigned skip = cand.box_near ? beyond(cand.box_near[cand.boxes[k]]) : 0u;
-            if (skip == kAll) break;
-            const unsigned g = (by_group ? cand.box_groups[k] : kAll) & ~skip;
-            if (g) box(cand.boxes[k], g);
-        }
+        each(cand.boxes, cand.box_groups, cand.box_near, box);
         if (cand.objects) {  // the spheres and boxes in their BVH, each lane up to its best t
             alignas(64) T limit[kLanes];
             alignas(64) I all[kLanes];
