@@ -41,7 +41,7 @@ class Tracer {
             } else if (const auto* p = std::get_if<Plane>(&shape)) {
                 planes_.push_back({p->point - eye_, p->normal, i});
             } else if (const auto* b = std::get_if<Box>(&shape)) {
-                boxes_.push_back({b->min - eye_, b->max - eye_, i, V(0.0), 0.0});
+                boxes_.push_back(detail::make_box(b->min - eye_, b->max - eye_, i));
             } else if (const auto* m = std::get_if<Mesh>(&shape)) {
                 meshes_[i] = m;
                 bvh_meshes.push_back({m->positions, m->triangles, i});  // zero-area: dropped
@@ -157,7 +157,7 @@ class Tracer {
 
   private:
     // Spheres, planes and boxes as the renderer holds them, for its kernels
-    // (detail/intersect.h; the boxes without their bounding spheres, for box_span alone), and
+    // (detail/intersect.h; the boxes are tested by box_span alone), and
     // the spheres and boxes in the renderer's BVH of them: a crowd of 10^4 objects took 11 s of
     // a validation's 31 s when every sample tested every object.
     using S = detail::SphereP<double>;

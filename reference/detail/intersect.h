@@ -37,6 +37,15 @@ struct BoxP {
     T radius;         // it cannot meet the box, whatever the rounding (box_bound_missed)
 };
 
+// Box [lo, hi] of object `object` with its bounding sphere: about the box's centre, its half
+// diagonal widened by 1e-5 relative (of itself and of the centre's distance).
+template <typename T>
+BoxP<T> make_box(const vec3t<T>& lo, const vec3t<T>& hi, uint32_t object) {
+    const dvec3 centre = 0.5 * (dvec3(lo) + dvec3(hi));
+    const double half = 0.5 * glm::length(dvec3(hi) - dvec3(lo));
+    return {lo, hi, object, vec3t<T>(centre), T(half + 1e-5 * (half + glm::length(centre)))};
+}
+
 // True when the ray (t > 0) surely misses box b: a dozen multiplications instead of the
 // slab test's six divisions, for the many rays that pass far from a box.
 template <typename T>

@@ -122,11 +122,7 @@ struct Prepared {
             } else if (const auto* p = std::get_if<Plane>(&o.shape)) {
                 planes.push_back({rel(p->point), V(p->normal), i});
             } else if (const auto* b = std::get_if<Box>(&o.shape)) {
-                const V lo = rel(b->min), hi = rel(b->max);
-                const dvec3 centre = 0.5 * (dvec3(lo) + dvec3(hi));
-                const double half = 0.5 * glm::length(dvec3(hi) - dvec3(lo));
-                boxes.push_back(
-                    {lo, hi, i, V(centre), T(half + 1e-5 * (half + glm::length(centre)))});
+                boxes.push_back(make_box(rel(b->min), rel(b->max), i));
             } else if (const auto* m = std::get_if<Mesh>(&o.shape)) {
                 bvh_meshes.push_back({m->positions, m->triangles, i});
                 meshes[i] = mesh_normals(*m);
